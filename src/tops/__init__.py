@@ -1,1 +1,14 @@
-"""tops."""
+"""tops: Transition-based vOlatility-controlled Policy Search and risk-averse baselines.
+
+    agent = tops.make("tops-npg", "CartPole-v1", lam=1.0)
+    agent.learn(50_000)
+    agent.evaluate(episodes=20)
+"""
+
+__version__ = "0.1.0"
+
+from .agent import Agent, load, make  # noqa: E402
+from .algorithms import REGISTRY as ALGORITHMS  # noqa: E402
+from .config import Config  # noqa: E402
+
+__all__ = ["ALGORITHMS", "Agent", "Config", "load", "make", "__version__"]

@@ -1,0 +1,57 @@
+"""Pieces shared by the actor updates: flat parameter vectors, Fisher-vector products, CG."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+
+
+def flat_grad(y: torch.Tensor, params: list[torch.Tensor], **kw) -> torch.Tensor:
+    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, params, **kw)])
+
+
+def add_to_params(params: list[torch.Tensor], step: torch.Tensor) -> None:
+    with torch.no_grad():
+        i = 0
+        for p in params:
+            n = p.numel()
+            p.add_(step[i : i + n].view_as(p))
+            i += n
+
+
+def fisher_vector_product(policy, old, obs: torch.Tensor, params) -> Callable[[torch.Tensor], torch.Tensor]:
+    """``v -> F v`` with ``F`` the Hessian of the mean ``KL(pi_old || pi)`` at ``pi = pi_old``:
+    the Fisher information of Eq. 1, with the exact sum over actions for discrete policies."""
+    grad_kl = flat_grad(policy.kl(old, obs), params, create_graph=True)
+
+    def fvp(v: torch.Tensor) -> torch.Tensor:
+        return flat_grad(grad_kl @ v, params, retain_graph=True)
+
+    return fvp
+
+
+def conjugate_gradient(
+    matvec: Callable[[torch.Tensor], torch.Tensor], b: torch.Tensor, iters: int, tol: float = 1e-10
+) -> torch.Tensor:
+    """Solve ``A x = b`` for symmetric positive-definite ``A`` given only ``v -> A v``."""
+    x = torch.zeros_like(b)
+    r = b.clone()
+    p = b.clone()
+    rr = r @ r
+    for _ in range(iters):
+        if rr <= tol:
+            break
+        ap = matvec(p)
+        alpha = rr / (p @ ap)
+        x += alpha * p
+        r -= alpha * ap
+        rr_new = r @ r
+        p = r + (rr_new / rr) * p
+        rr = rr_new
+    return x
+
+
+def policy_stats(policy, old, obs: torch.Tensor) -> dict[str, float]:
+    with torch.no_grad():
+        return {"kl": float(policy.kl(old, obs)), "entropy": float(policy.entropy(obs).mean())}

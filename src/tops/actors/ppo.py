@@ -1,0 +1,100 @@
+"""Proximal policy optimisation actors.
+
+* ``EnergyPPO`` - neural PPO of Eq. 12 for the energy-based policy: regress ``f_theta`` by SGD
+  onto the closed-form maximiser of the KL-penalised objective (Eq. 3),
+  ``f* = (alpha_k f_k + A / beta) / alpha_{k+1}``, ``alpha_{k+1} = alpha_k + 1/beta``.
+* ``SurrogatePPO`` - the clipped surrogate (Schulman et al. 2017, as in the released code) or the
+  KL-penalty form of Eq. 3, for any policy (Gaussian or energy-based).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..critics import minibatches
+from ..nets import project_all
+from .common import policy_stats
+
+
+class EnergyPPO:
+    """Eq. 12 with ``pi ∝ exp(alpha f)`` (the paper's ``exp(f / tau)``, ``alpha = 1 / tau``).
+
+    ``alpha_{k+1} f_{k+1} = alpha_k f_k + A / beta`` is the KL-penalised closed form (Eq. 3);
+    growing ``alpha`` keeps the regression target a bounded average. With every-action advantages
+    the regression covers every action of each sampled state; with taken-action advantages only
+    the sampled pairs, as in the paper.
+    """
+
+    def __init__(self, policy, cfg, generator):
+        self.cfg, self.gen = cfg, generator
+        self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr)
+
+    def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
+        cfg, obs = self.cfg, batch.obs
+        old = policy.snapshot(obs)
+        alpha = float(policy.alpha)
+        alpha_new = alpha + 1.0 / cfg.ppo_beta
+        with torch.no_grad():
+            f_k = policy.energies(obs)
+            if adv.dim() == 1:
+                f_k = f_k.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
+            target = (alpha * f_k + adv / cfg.ppo_beta) / alpha_new  # Eq. 12
+        for idx in minibatches(len(batch), cfg.actor_minibatch, cfg.actor_epochs, self.gen):
+            pred = policy.energies(obs[idx])
+            if adv.dim() == 1:
+                pred = pred.gather(-1, batch.actions[idx].long().unsqueeze(-1)).squeeze(-1)
+            loss = (pred - target[idx]).pow(2).mean()
+            self.opt.zero_grad(set_to_none=True)
+            loss.backward()
+            self.opt.step()
+            project_all(policy)
+        policy.alpha.fill_(alpha_new)
+        return policy_stats(policy, old, obs) | {"alpha": alpha_new}
+
+
+class SurrogatePPO:
+    """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``)."""
+
+    def __init__(self, policy, cfg, generator):
+        self.cfg, self.gen = cfg, generator
+        self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
+
+    def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
+        cfg, obs, actions = self.cfg, batch.obs, batch.actions
+        if adv.dim() == 2:  # every-action advantages: the surrogate needs the taken action's
+            adv = adv.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
+        old = policy.snapshot(obs)
+        with torch.no_grad():
+            old_logp = policy.log_prob(obs, actions)
+        stopped = False
+        for epoch in range(cfg.actor_epochs):
+            for idx in minibatches(len(batch), cfg.actor_minibatch, 1, self.gen):
+                a = adv[idx]
+                if cfg.normalize_advantage and a.numel() > 1:
+                    a = (a - a.mean()) / (a.std() + 1e-8)
+                logp = policy.log_prob(obs[idx], actions[idx])
+                ratio = torch.exp(logp - old_logp[idx])
+                if cfg.ppo_loss == "clip":
+                    clipped = torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
+                    loss = -torch.min(ratio * a, clipped * a).mean()
+                else:  # Eq. 3
+                    sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1])
+                    loss = -(ratio * a).mean() + cfg.ppo_beta * policy.kl(sub, obs[idx])
+                if cfg.ent_coef:
+                    loss = loss - cfg.ent_coef * policy.entropy(obs[idx]).mean()
+                self.opt.zero_grad(set_to_none=True)
+                loss.backward()
+                nn.utils.clip_grad_norm_(policy.parameters(), cfg.max_grad_norm)
+                self.opt.step()
+                project_all(policy)
+                if cfg.target_kl is not None:
+                    with torch.no_grad():
+                        log_ratio = logp.detach() - old_logp[idx]
+                        approx_kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
+                    if approx_kl > 1.5 * cfg.target_kl:
+                        stopped = True
+                        break
+            if stopped:
+                break
+        return policy_stats(policy, old, obs) | {"actor_epochs_run": epoch + 1}

@@ -1,0 +1,286 @@
+"""``tops.make``, ``tops.load`` and the ``Agent`` they return."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import tempfile
+from pathlib import Path
+from typing import Any, Callable
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from . import __version__
+from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
+from .algorithms import REGISTRY, AlgoSpec
+from .config import Config, config_from_settings, resolve, validate
+from .critics import CRITICS
+from .evaluate import evaluate_policy
+from .normalize import RunningNormalizer
+from .policies import EnergyPolicy, GaussianPolicy
+from .rollout import EnvSpec, Sampler, env_factory, make_vector_env
+from .spaces import SpaceSpec, decode_actions, describe, encode_obs
+
+FORMAT = "tops-agent"
+FORMAT_VERSION = 1
+
+
+def _algo_spec(algo: str) -> AlgoSpec:
+    if algo not in REGISTRY:
+        import difflib
+
+        close = difflib.get_close_matches(algo, list(REGISTRY), n=3)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise ValueError(f"unknown algorithm {algo!r}{hint}; registered: {', '.join(REGISTRY)}")
+    return REGISTRY[algo]
+
+
+def _net_kwargs(cfg: Config, output_gain: float) -> dict:
+    return dict(kind=cfg.net, width=cfg.width, hidden=cfg.hidden, radius=cfg.radius, output_gain=output_gain)
+
+
+class Agent:
+    """A policy, its critic, its actor update and its sampler, trained by ``learn``.
+
+    Build one with ``tops.make``; restore one with ``tops.load``.
+    """
+
+    def __init__(
+        self,
+        cfg: Config,
+        obs_spec: SpaceSpec,
+        act_spec: SpaceSpec,
+        env: EnvSpec | None,
+    ):
+        self.spec = _algo_spec(cfg.algo)
+        self.cfg, self.obs_spec, self.act_spec = cfg, obs_spec, act_spec
+        self.env = env
+        self.env_id = env if isinstance(env, str) else None
+        torch.manual_seed(cfg.seed)  # anything that draws from torch's global RNG
+        self.gen = torch.Generator().manual_seed(cfg.seed)
+        self.eval_gen = torch.Generator().manual_seed(cfg.seed + 1)
+        disc = act_spec.discrete
+        if disc:
+            self.policy = EnergyPolicy(obs_spec.dim, act_spec.dim, _net_kwargs(cfg, 0.01), self.gen)
+        else:
+            self.policy = GaussianPolicy(
+                obs_spec.dim, act_spec.dim, _net_kwargs(cfg, 0.01), self.gen, cfg.log_std_init
+            )
+        self.critic = CRITICS[cfg.critic](obs_spec.dim, act_spec, _net_kwargs(cfg, 1.0), cfg, self.gen)
+        if self.spec.actor == "npg":
+            self.actor = (EnergyNPG if disc else GaussianNPG)(self.policy, cfg)
+        elif cfg.ppo_loss == "regression":
+            self.actor = EnergyPPO(self.policy, cfg, self.gen)
+        else:
+            self.actor = SurrogatePPO(self.policy, cfg, self.gen)
+        self.algorithm = self.spec.cls(self.policy, self.critic, self.actor, cfg, self.gen)
+        self.normalizer = RunningNormalizer(obs_spec.dim, cfg.obs_clip, bool(cfg.normalize_obs))
+        self.num_timesteps = 0
+        self.iterations = 0
+        self.last_stats: dict[str, float] = {}
+        self._sampler: Sampler | None = None
+        self._eval_envs = None
+        self._eval_seeded = False
+
+    # --- training ---------------------------------------------------------------------
+    def _factory(self) -> Callable[[], gym.Env]:
+        if self.env is None:
+            raise RuntimeError(
+                "this agent has no env (it was loaded from a model saved with a callable env): "
+                "pass env= to tops.load to train or evaluate it"
+            )
+        return env_factory(self.env, self.cfg.env_kwargs, self.cfg.action_noise)
+
+    @property
+    def sampler(self) -> Sampler:
+        if self._sampler is None:
+            self._sampler = Sampler(
+                self._factory(), self.cfg.n_envs, self.obs_spec, self.act_spec, self.normalizer,
+                self.cfg.segment_length, seed=self.cfg.seed + 1000 * self.iterations,
+            )
+        return self._sampler
+
+    @property
+    def batch_size(self) -> int:
+        return self.cfg.n_envs * self.cfg.n_steps
+
+    def learn(self, total_steps: int, callback: Callable[["Agent"], Any] | None = None) -> "Agent":
+        """Train for ``total_steps`` more environment steps (rounded up to whole batches).
+
+        A second call continues where the first stopped. ``callback(agent)`` runs after every
+        iteration; returning ``False`` stops training.
+        """
+        if not isinstance(total_steps, int) or isinstance(total_steps, bool) or total_steps < 0:
+            raise ValueError(f"total_steps must be a non-negative integer, got {total_steps!r}")
+        target = self.num_timesteps + total_steps
+        while self.num_timesteps < target:
+            batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
+            self.num_timesteps += len(batch)
+            self.iterations += 1
+            self.last_stats = self.algorithm.update(batch)
+            if callback is not None and callback(self) is False:
+                break
+        return self
+
+    # --- acting -----------------------------------------------------------------------
+    def _encode(self, obs) -> tuple[torch.Tensor, bool]:
+        obs = np.asarray(obs)
+        single = obs.shape == tuple(self.obs_spec.shape) if not self.obs_spec.discrete else obs.ndim == 0
+        x = encode_obs(obs[None] if single else obs, self.obs_spec)
+        return torch.from_numpy(self.normalizer(x)), single
+
+    def act(self, obs, deterministic: bool = False) -> np.ndarray:
+        """Actions for a batch of raw observations (a single observation gives a single action)."""
+        x, single = self._encode(obs)
+        with torch.no_grad():
+            a = self.policy.mode(x) if deterministic else self.policy.sample(x, self.eval_gen)
+        out = decode_actions(a.numpy(), self.act_spec)
+        return out[0] if single else out
+
+    def action_probabilities(self, obs) -> np.ndarray:
+        """``pi(a|s)`` as ``(batch, n_actions)`` for Discrete action spaces."""
+        if not self.act_spec.discrete:
+            raise ValueError("action_probabilities is defined for Discrete action spaces only")
+        x, single = self._encode(obs)
+        with torch.no_grad():
+            p = torch.softmax(self.policy.logits(x).double(), -1).numpy()
+        return p[0] if single else p
+
+    def evaluate(self, episodes: int | None = None, deterministic: bool | None = None) -> dict[str, float]:
+        """Metrics over whole episodes on separate eval envs (frozen normalisation, raw rewards)."""
+        episodes = self.cfg.eval_episodes if episodes is None else episodes
+        det = self.cfg.eval_deterministic if deterministic is None else deterministic
+        factory = self._factory()
+
+        def make_envs(n: int):
+            if self._eval_envs is None or self._eval_envs.num_envs != n:
+                self._eval_envs = make_vector_env(factory, n)
+                self._eval_seeded = False
+            return self._eval_envs
+
+        seed = None
+        if not self._eval_seeded:
+            seed, self._eval_seeded = self.cfg.seed + 10_000, True
+        # evaluation only reads the normaliser: frozen by construction (no update call here)
+        return evaluate_policy(
+            make_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
+            self.cfg.lam, det, self.eval_gen, seed=seed,
+        )
+
+    # --- persistence ------------------------------------------------------------------
+    def state(self) -> dict:
+        return {
+            "policy": self.policy.state_dict(),
+            "critic": self.critic.state_dict(),
+            "normalizer": self.normalizer.state_dict(),
+            "algorithm": self.algorithm.state_dict(),
+            "num_timesteps": self.num_timesteps,
+            "iterations": self.iterations,
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the model (config, spaces, weights, normaliser statistics) atomically."""
+        path = Path(path)
+        payload = {
+            "format": FORMAT,
+            "format_version": FORMAT_VERSION,
+            "tops_version": __version__,
+            "config": self.cfg.to_dict(),
+            "env_id": self.env_id,
+            "obs_spec": self.obs_spec.to_dict(),
+            "act_spec": self.act_spec.to_dict(),
+            "state": self.state(),
+        }
+        atomic_torch_save(payload, path)
+        return path
+
+    def close(self) -> None:
+        for v in (self._sampler.envs if self._sampler else None, self._eval_envs):
+            if v is not None:
+                v.close()
+
+
+def atomic_torch_save(obj: Any, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec]:
+    e = env_factory(env, cfg.env_kwargs)()
+    try:
+        return describe(e.observation_space, "observation"), describe(e.action_space, "action")
+    finally:
+        e.close()
+
+
+def make(
+    algo: str,
+    env: EnvSpec,
+    *,
+    lam: float | None = None,
+    gamma: float = 0.99,
+    seed: int = 0,
+    **settings: Any,
+) -> Agent:
+    """Build an agent of a registered algorithm for a Gymnasium id or env-building callable.
+
+    ``lam`` defaults to 1.0 (``npg``/``ppo`` fix it at 0).
+    Any ``Config`` field may be given as a keyword; unknown or inconsistent ones raise
+    ``ValueError`` naming the accepted values.
+    """
+    spec = _algo_spec(algo)
+    fixed_lam = spec.fixed.get("lam")
+    if fixed_lam is not None and lam is not None and lam != fixed_lam:
+        raise ValueError(f"{algo} fixes lam={fixed_lam} (risk-neutral); got lam={lam}")
+    lam = fixed_lam if fixed_lam is not None else (1.0 if lam is None else lam)
+    cfg = config_from_settings(algo=algo, lam=lam, gamma=gamma, seed=seed, **settings)
+    obs_spec, act_spec = _spaces_of(env, cfg)
+    cfg = resolve(cfg, act_spec.discrete)
+    if cfg.normalize_obs is None:
+        cfg = dataclasses.replace(cfg, normalize_obs=not obs_spec.discrete)
+    validate(cfg, act_spec.discrete)
+    return Agent(cfg, obs_spec, act_spec, env)
+
+
+def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
+    """Rebuild an agent saved by ``Agent.save`` (loaded with ``weights_only=True``)."""
+    path = Path(path)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # truncated, corrupted or code-carrying files
+        raise ValueError(f"cannot read tops model {path}: {exc}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a tops model file")
+    if payload.get("format_version") != FORMAT_VERSION:
+        raise ValueError(
+            f"{path} has model format version {payload.get('format_version')}; this tops reads "
+            f"version {FORMAT_VERSION}"
+        )
+    cfg = Config.from_dict(payload["config"])
+    agent = Agent(
+        cfg,
+        SpaceSpec.from_dict(payload["obs_spec"]),
+        SpaceSpec.from_dict(payload["act_spec"]),
+        env if env is not None else payload["env_id"],
+    )
+    st = payload["state"]
+    agent.policy.load_state_dict(st["policy"])
+    agent.critic.load_state_dict(st["critic"])
+    agent.normalizer.load_state_dict(st["normalizer"])
+    agent.algorithm.load_state_dict(st["algorithm"])
+    agent.num_timesteps, agent.iterations = int(st["num_timesteps"]), int(st["iterations"])
+    return agent

@@ -1,0 +1,39 @@
+"""TOPS, Algorithm 1: one critic update and one actor step per batch of transitions."""
+
+from __future__ import annotations
+
+import torch
+
+from ..objective import augmented_reward
+
+
+class TOPS:
+    """Transition-based vOlatility-controlled Policy Search (Algorithm 1).
+
+    Objective: ``J_lambda(pi) = E[R] - lambda Var(R)`` of the per-step reward ``R`` under the
+    occupancy ``sigma_pi``, in its Fenchel form (Eq. 8). Per batch of transitions (any mix of
+    segments or restarts): ``y = mean(r)`` (Eq. 10), augmented reward ``r~`` (Eq. 9), one critic
+    update of ``Q~`` by TD (Eq. 13) and one NPG (Eq. 11) or PPO (Eq. 12) actor step.
+    """
+
+    def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
+        self.policy, self.critic, self.actor = policy, critic, actor
+        self.cfg, self.gen = cfg, generator
+        self.y = 0.0
+
+    def estimate_y(self, batch) -> float:
+        return float(batch.rewards.double().mean())  # Eq. 10
+
+    def update(self, batch) -> dict[str, float]:
+        self.y = self.estimate_y(batch)
+        r_aug = augmented_reward(batch.rewards, self.y, self.cfg.lam)  # Eq. 9
+        critic_loss = self.critic.update(batch, r_aug, self.policy, self.gen)  # Eq. 13
+        signal = self.critic.signal(batch, r_aug, self.policy, self.gen)
+        stats = self.actor.update(self.policy, batch, signal)  # Eq. 11 / Eq. 12
+        return {"y": self.y, "critic_loss": critic_loss, **stats}
+
+    def state_dict(self) -> dict:
+        return {"y": self.y}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.y = float(d["y"])

@@ -1,0 +1,34 @@
+"""One batch of transitions, as the sampler hands it to an algorithm."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+
+
+@dataclass
+class Batch:
+    """``T = n_steps * n_envs`` transitions, flattened time-major (index ``t * n_envs + e``).
+
+    ``obs`` and ``next_obs`` are encoded (and normalised) network inputs. ``next_obs`` is always
+    the true successor state, also at a truncation (Gymnasium's ``final_obs``), so critics bootstrap
+    through time limits. ``terminated`` marks true terminations (no bootstrap); ``ends`` marks every
+    place the sequence is cut (termination, truncation, or a segment boundary), which only matters
+    to estimators that run along the sequence (GAE, Monte-Carlo returns).
+    """
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    rewards: torch.Tensor
+    next_obs: torch.Tensor
+    terminated: torch.Tensor
+    ends: torch.Tensor
+    n_envs: int
+
+    def __len__(self) -> int:
+        return self.rewards.shape[0]
+
+    @property
+    def n_steps(self) -> int:
+        return len(self) // self.n_envs

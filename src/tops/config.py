@@ -1,0 +1,215 @@
+"""The typed configuration of one agent.
+
+Every field has a docstring (the string literal below it). Fields left at ``None`` get a default
+that depends on the kind of action space (as SB3's do), never on the env's identity; ``resolve``
+fills them in and ``validate`` refuses inconsistent settings with a message naming what is accepted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class Config:
+    algo: str = "tops-npg"
+    """Registered algorithm name (``tops.ALGORITHMS``)."""
+    lam: float = 1.0
+    """Risk aversion lambda >= 0 of ``J_lambda = E[R] - lambda Var(R)``; 0 is risk-neutral."""
+    gamma: float = 0.99
+    """Discount factor in (0, 1)."""
+    seed: int = 0
+    """Seed of networks, action sampling, minibatch order and env resets."""
+
+    # --- sampling -------------------------------------------------------------------------
+    n_envs: int | None = None
+    """Parallel training envs (Gymnasium SyncVectorEnv). Default: 8 (Discrete actions), 1 (Box)."""
+    n_steps: int | None = None
+    """Steps per env per iteration; batch size T = n_envs * n_steps. Default: 256 / 2048."""
+    segment_length: int | None = None
+    """Cut every env's stream into segments of this many steps (forced restart, bootstrapped):
+    transitions then come from short segments only, the paper's point. None: no cuts."""
+    action_noise: float = 0.0
+    """Std of Gaussian noise added to every Box action in training and evaluation envs (MVPI's
+    protocol uses 0.1 on MuJoCo to make the task stochastic). Box actions only."""
+    normalize_obs: bool | None = None
+    """Running mean/std normalisation of Box observations (stats saved with the model, frozen in
+    evaluation). Default: on for Box observations, off for Discrete (one-hot) ones."""
+    obs_clip: float = 10.0
+    """Clip normalised observations to [-obs_clip, obs_clip]."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments passed to ``gymnasium.make`` when ``env`` is an id."""
+
+    # --- networks -------------------------------------------------------------------------
+    net: str = "overparam"
+    """"overparam": the two-layer ReLU network of Eq. 4-5 (fixed output signs, projection);
+    "mlp": a tanh MLP as in the released code."""
+    width: int = 256
+    """Width m of the two-layer network (actor and critic)."""
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden sizes of the MLP variant."""
+    radius: float | None = 100.0
+    """Radius Upsilon of the projection ball around the initial weights (two-layer network);
+    None disables the projection."""
+    log_std_init: float = 0.0
+    """Initial log standard deviation of the Gaussian policy (Box actions)."""
+
+    # --- critic ---------------------------------------------------------------------------
+    critic: str = "q"
+    """"q": Q~(s,a) by semi-gradient TD on transitions (Eq. 13, the paper); "v": V~(s) fit to
+    GAE returns of r~ along rollout segments (the released code)."""
+    critic_lr: float | None = None
+    """Adam learning rate of the critic. Default: 1e-2 (Discrete), 1e-3 (Box)."""
+    critic_epochs: int = 10
+    """Passes over the batch per critic update."""
+    critic_minibatch: int = 256
+    """Critic minibatch size."""
+    td_target: str = "expected"
+    """Bootstrap term of the TD target: "sample" uses Q(s', a') with a' ~ pi(s') (Algorithm 1);
+    "expected" uses E_{a'~pi} Q(s', a') (exact for Discrete, ``critic_action_samples`` draws for
+    Box): the same fixed point with less variance."""
+    critic_action_samples: int = 4
+    """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
+    gae_lambda: float = 0.95
+    """GAE lambda of the "v" critic."""
+
+    # --- actor ----------------------------------------------------------------------------
+    npg_step: float = 2.0
+    """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
+    inverse temperature grows by eta per iteration."""
+    npg_max_kl: float | None = None
+    """KL size delta of each Gaussian NPG step (Box actions). Default 1e-2."""
+    cg_iters: int | None = None
+    """Conjugate-gradient iterations of the NPG solve. Default: 20 (Discrete), 10 (Box)."""
+    cg_damping: float | None = None
+    """Damping added to the Fisher in the NPG solve. Default: 1e-3 (Discrete), 0.1 (Box)."""
+    ppo_loss: str | None = None
+    """"regression": Eq. 12 (energy policy, Discrete actions; the default there); "clip": clipped
+    surrogate (default for Box actions); "kl": the KL-penalised surrogate of Eq. 3."""
+    ppo_beta: float = 0.5
+    """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta)."""
+    actor_lr: float | None = None
+    """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete), 3e-4 (Box)."""
+    actor_epochs: int = 10
+    """PPO epochs over the batch per iteration."""
+    actor_minibatch: int = 64
+    """PPO minibatch size."""
+    clip_range: float = 0.2
+    """PPO clipping range."""
+    target_kl: float | None = 0.01
+    """Stop PPO epochs early when approx-KL exceeds 1.5 x this (None: never)."""
+    normalize_advantage: bool = True
+    """Standardise advantages per minibatch in the PPO surrogate (the policy signal only; rewards
+    are never rescaled)."""
+    ent_coef: float = 0.0
+    """Entropy bonus of the PPO surrogate."""
+    max_grad_norm: float = 0.5
+    """Gradient-norm clip of the PPO surrogate and the V critic."""
+
+    # --- evaluation -----------------------------------------------------------------------
+    eval_episodes: int = 20
+    """Episodes of ``Agent.evaluate()`` by default."""
+    eval_deterministic: bool = False
+    """Evaluate with the policy's mode instead of sampled actions."""
+
+    def to_dict(self) -> dict[str, Any]:
+        d = dataclasses.asdict(self)
+        d["hidden"] = list(self.hidden)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "Config":
+        d = dict(d)
+        if "hidden" in d:
+            d["hidden"] = tuple(d["hidden"])
+        return cls(**d)
+
+
+FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Config))
+
+CHOICES = {
+    "net": ("overparam", "mlp"),
+    "critic": ("q", "v"),
+    "td_target": ("sample", "expected"),
+    "ppo_loss": ("regression", "clip", "kl"),
+}
+
+
+def config_from_settings(**settings: Any) -> Config:
+    """Build a ``Config`` from keywords, refusing unknown names with close matches."""
+    unknown = [k for k in settings if k not in FIELD_NAMES]
+    if unknown:
+        hints = []
+        for k in unknown:
+            close = difflib.get_close_matches(k, FIELD_NAMES, n=3)
+            hints.append(f"{k!r}" + (f" (did you mean {', '.join(close)}?)" if close else ""))
+        raise ValueError(
+            f"unknown setting {', '.join(hints)}; accepted settings: {', '.join(FIELD_NAMES)}"
+        )
+    if "hidden" in settings:
+        settings["hidden"] = tuple(settings["hidden"])
+    return Config(**settings)
+
+
+def resolve(cfg: Config, discrete_actions: bool) -> Config:
+    """Fill the space-dependent defaults (returns a new Config)."""
+    defaults = (
+        dict(n_envs=8, n_steps=256, critic_lr=1e-2, cg_iters=20, cg_damping=1e-3,
+             ppo_loss="regression", actor_lr=1e-2, npg_max_kl=1e-2)
+        if discrete_actions
+        else dict(n_envs=1, n_steps=2048, critic_lr=1e-3, cg_iters=10, cg_damping=0.1,
+                  ppo_loss="clip", actor_lr=3e-4, npg_max_kl=1e-2)
+    )
+    filled = {k: v for k, v in defaults.items() if getattr(cfg, k) is None}
+    return dataclasses.replace(cfg, **filled)
+
+
+def _positive(name: str, value, integer: bool = False) -> None:
+    ok = isinstance(value, int) and not isinstance(value, bool) if integer else isinstance(value, (int, float))
+    if not ok or not value > 0 or (not integer and not math.isfinite(value)):
+        kind = "a positive integer" if integer else "a positive finite number"
+        raise ValueError(f"{name} must be {kind}, got {value!r}")
+
+
+def validate(cfg: Config, discrete_actions: bool) -> None:
+    """Raise ``ValueError`` on any out-of-range or inconsistent setting."""
+    if not isinstance(cfg.lam, (int, float)) or not math.isfinite(cfg.lam) or cfg.lam < 0:
+        raise ValueError(f"lam must be a finite number >= 0 (0 is risk-neutral), got {cfg.lam!r}")
+    if not isinstance(cfg.gamma, (int, float)) or not 0 < cfg.gamma < 1:
+        raise ValueError(f"gamma must be in the open interval (0, 1), got {cfg.gamma!r}")
+    if not isinstance(cfg.seed, int) or isinstance(cfg.seed, bool) or cfg.seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, got {cfg.seed!r}")
+    for name, choices in CHOICES.items():
+        if getattr(cfg, name) not in choices:
+            raise ValueError(f"{name} must be one of {', '.join(choices)}; got {getattr(cfg, name)!r}")
+    for name in ("n_envs", "n_steps", "width", "critic_epochs", "critic_minibatch", "cg_iters",
+                 "actor_epochs", "actor_minibatch", "eval_episodes", "critic_action_samples"):
+        _positive(name, getattr(cfg, name), integer=True)
+    for name in ("critic_lr", "actor_lr", "npg_step", "npg_max_kl", "cg_damping", "ppo_beta",
+                 "clip_range", "obs_clip", "max_grad_norm"):
+        _positive(name, getattr(cfg, name))
+    if cfg.segment_length is not None:
+        _positive("segment_length", cfg.segment_length, integer=True)
+    if cfg.radius is not None:
+        _positive("radius", cfg.radius)
+    if cfg.target_kl is not None:
+        _positive("target_kl", cfg.target_kl)
+    if not 0 <= cfg.gae_lambda <= 1:
+        raise ValueError(f"gae_lambda must be in [0, 1], got {cfg.gae_lambda!r}")
+    if not isinstance(cfg.action_noise, (int, float)) or cfg.action_noise < 0:
+        raise ValueError(f"action_noise must be >= 0, got {cfg.action_noise!r}")
+    if cfg.action_noise and discrete_actions:
+        raise ValueError("action_noise applies to Box action spaces only; this env's actions are Discrete")
+    if cfg.ppo_loss == "regression" and not discrete_actions:
+        raise ValueError(
+            "ppo_loss='regression' (Eq. 12) needs the energy-based policy of Discrete actions; "
+            "for Box actions use 'clip' or 'kl'"
+        )
+    if cfg.width % 2:
+        raise ValueError(f"width must be even (symmetric initialisation), got {cfg.width}")
+    if not cfg.hidden or any(not isinstance(h, int) or h <= 0 for h in cfg.hidden):
+        raise ValueError(f"hidden must be a non-empty tuple of positive integers, got {cfg.hidden!r}")

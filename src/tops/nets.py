@@ -1,0 +1,148 @@
+"""Function approximators: the over-parameterised two-layer ReLU network of the paper and a plain MLP.
+
+Both map a batch of input vectors ``x`` of shape ``(..., in_dim)`` to ``(..., out_dim)``.
+Every network exposes ``project()``, called after each optimiser step; for the two-layer network
+it keeps the weights inside the ball ``D = {theta : ||theta - theta_init|| <= radius}`` (Sec. 2),
+for the MLP it does nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+NET_KINDS = ("overparam", "mlp")
+
+
+class TwoLayerReLU(nn.Module):
+    """``f(x; theta) = m^-1/2 sum_v b_v ReLU(x . theta_v)`` (Eq. 4), only ``theta`` trained.
+
+    ``theta_v ~ N(0, I/d)`` and ``b_v ~ Unif{-1, +1}`` (Eq. 5). With ``symmetric=True`` the second
+    half of the neurons copies the first half with opposite output signs, so ``f == 0`` at
+    initialisation (the usual doubling trick of the NTK literature): the policy starts exactly
+    uniform and the critic at zero, and the features still span what the random ones span.
+    ``input_bias`` appends a constant 1 to the input so the network is not forced through the
+    origin (the paper's inputs are one-hot or normalised; harmless either way).
+    """
+
+    def __init__(
+        self,
+        in_dim: int,
+        out_dim: int = 1,
+        width: int = 256,
+        radius: float | None = None,
+        symmetric: bool = True,
+        input_bias: bool = True,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        super().__init__()
+        if width < 2 or (symmetric and width % 2):
+            raise ValueError(f"width must be >= 2 (and even when symmetric), got {width}")
+        if radius is not None and not radius > 0:
+            raise ValueError(f"radius must be positive or None, got {radius}")
+        self.in_dim, self.out_dim, self.width = in_dim, out_dim, width
+        self.radius = radius
+        self.input_bias = input_bias
+        d = in_dim + int(input_bias)
+        half = width // 2 if symmetric else width
+        theta = torch.randn(half, d, generator=generator) / math.sqrt(d)
+        b = torch.randint(0, 2, (half, out_dim), generator=generator).float() * 2 - 1
+        if symmetric:
+            theta = torch.cat([theta, theta])
+            b = torch.cat([b, -b])
+        self.theta = nn.Parameter(theta)
+        self.register_buffer("theta_init", theta.clone())
+        self.register_buffer("b", b / math.sqrt(width))
+
+    def _input(self, x: torch.Tensor) -> torch.Tensor:
+        if self.input_bias:
+            x = torch.cat([x, torch.ones_like(x[..., :1])], dim=-1)
+        return x
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.relu(self._input(x) @ self.theta.T) @ self.b
+
+    @torch.no_grad()
+    def project(self) -> None:
+        """Project ``theta`` onto the ball of radius ``radius`` around its initialisation."""
+        if self.radius is None:
+            return
+        delta = self.theta - self.theta_init
+        norm = delta.norm()
+        if norm > self.radius:
+            self.theta.copy_(self.theta_init + delta * (self.radius / norm))
+
+    def distance_from_init(self) -> float:
+        return float((self.theta - self.theta_init).norm())
+
+
+class MLP(nn.Module):
+    """Tanh MLP with orthogonal initialisation (the released TOPS code and SB3 use 64x64)."""
+
+    def __init__(
+        self,
+        in_dim: int,
+        out_dim: int = 1,
+        hidden: tuple[int, ...] = (64, 64),
+        output_gain: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> None:
+        super().__init__()
+        layers: list[nn.Module] = []
+        sizes = (in_dim, *hidden)
+        for a, b in zip(sizes[:-1], sizes[1:]):
+            layers += [nn.Linear(a, b), nn.Tanh()]
+        layers.append(nn.Linear(sizes[-1], out_dim))
+        self.body = nn.Sequential(*layers)
+        gains = [math.sqrt(2)] * len(hidden) + [output_gain]
+        linears = [m for m in self.body if isinstance(m, nn.Linear)]
+        with torch.no_grad():
+            for lin, gain in zip(linears, gains):
+                _orthogonal_(lin.weight, gain, generator)
+                lin.bias.zero_()
+        self.in_dim, self.out_dim = in_dim, out_dim
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body(x)
+
+    def project(self) -> None:
+        return None
+
+
+def _orthogonal_(w: torch.Tensor, gain: float, generator: torch.Generator | None) -> None:
+    # nn.init.orthogonal_ takes a generator only in recent torch; do it by hand to stay seedable.
+    rows, cols = w.shape
+    a = torch.randn(max(rows, cols), min(rows, cols), generator=generator)
+    q, r = torch.linalg.qr(a)
+    q = q * torch.sign(torch.diagonal(r))
+    if rows < cols:
+        q = q.T
+    w.copy_(gain * q[:rows, :cols])
+
+
+def build_net(
+    kind: str,
+    in_dim: int,
+    out_dim: int,
+    *,
+    width: int,
+    hidden: tuple[int, ...],
+    radius: float | None,
+    output_gain: float,
+    generator: torch.Generator,
+) -> nn.Module:
+    """Build a network of the configured kind ("overparam" or "mlp")."""
+    if kind == "overparam":
+        return TwoLayerReLU(in_dim, out_dim, width=width, radius=radius, generator=generator)
+    if kind == "mlp":
+        return MLP(in_dim, out_dim, hidden=hidden, output_gain=output_gain, generator=generator)
+    raise ValueError(f"unknown network kind {kind!r}; accepted: {', '.join(NET_KINDS)}")
+
+
+def project_all(module: nn.Module) -> None:
+    """Call ``project()`` on every sub-network that has one."""
+    for m in module.modules():
+        if m is not module and isinstance(m, (TwoLayerReLU, MLP)):
+            m.project()

@@ -1,0 +1,174 @@
+"""The mean-volatility objective and the risk metrics reported for a policy.
+
+The TOPS objective (paper §2) is defined on the *per-step* reward ``R``, the reward of a
+state-action pair drawn from the normalised discounted occupancy ``sigma_pi``:
+``J_lambda = E[R] - lambda * Var(R)``. The functions here work on samples (a batch of
+transitions, or whole evaluation episodes); ``tops.tabular`` computes the same quantities
+exactly on small MDPs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+METRIC_NAMES: tuple[str, ...] = (
+    "return_mean",
+    "return_var",
+    "return_std",
+    "reward_mean",
+    "reward_var",
+    "j_lambda",
+    "mean_variance",
+    "sharpe",
+    "cvar_10",
+    "episode_length",
+    "failure_rate",
+    "episodes",
+)
+
+
+def _as_float_array(values: Any, name: str) -> np.ndarray:
+    """Flatten ``values`` (array-like or torch tensor) to a non-empty 1-D float array."""
+    if hasattr(values, "detach"):  # a torch tensor: leave the graph and the device behind
+        values = values.detach().cpu().numpy()
+    try:
+        arr = np.asarray(values, dtype=float).ravel()
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be numeric (an array of numbers), got {values!r}") from exc
+    if arr.size == 0:
+        raise ValueError(f"{name} is empty; at least one value is needed")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values; only finite numbers are accepted")
+    return arr
+
+
+def _check_lam(lam: Any) -> float:
+    """Return ``lam`` as a float, refusing negative or non-finite values."""
+    try:
+        value = float(lam)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"lam must be a real number >= 0, got {lam!r}") from exc
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"lam must be a finite number >= 0, got {lam!r}")
+    return value
+
+
+def estimate_y(rewards: Any) -> float:
+    """Estimate the dual variable ``y`` as the batch mean of per-step rewards (Eq. 10).
+
+    The maximiser of Eq. 8 over ``y`` is ``E[R]``; a batch of transitions sampled from
+    ``sigma_pi`` gives an unbiased estimate, whatever the batch's episode structure.
+    """
+    return float(np.mean(_as_float_array(rewards, "rewards")))
+
+
+def augmented_reward(r: Any, y: Any, lam: float) -> Any:
+    """Augmented reward ``r - lam r^2 + 2 lam r y`` of the augmented MDP (Eq. 9).
+
+    Pure arithmetic, so it works elementwise on floats, numpy arrays and torch tensors
+    (and keeps a tensor's dtype, device and graph).
+    """
+    lam = _check_lam(lam)
+    return r - lam * r**2 + 2 * lam * r * y
+
+
+def j_lambda(rewards: Any, lam: float) -> float:
+    """Sample mean-volatility objective ``mean(r) - lam * Var(r)`` of per-step rewards.
+
+    Population variance (ddof=0): this is the plug-in estimate of ``E[R] - lam Var(R)``
+    (paper §2, the definition of ``J_lambda``).
+    """
+    lam = _check_lam(lam)
+    arr = _as_float_array(rewards, "rewards")
+    return float(arr.mean() - lam * arr.var())
+
+
+def cvar(returns: Any, alpha: float = 0.1) -> float:
+    """Conditional value at risk of the lower tail: mean of the worst ``ceil(alpha n)`` returns.
+
+    ``alpha`` in (0, 1]; ``alpha=1`` gives the plain mean. With few returns the tail is
+    at least one value, so ``cvar`` of a single return is that return.
+    """
+    arr = _as_float_array(returns, "returns")
+    try:
+        alpha = float(alpha)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"alpha must be a number in (0, 1], got {alpha!r}") from exc
+    if not 0 < alpha <= 1:
+        raise ValueError(f"alpha must be a number in (0, 1], got {alpha!r}")
+    # The small slack keeps 0.1 * 30 = 3.0000000000000004 from rounding up to 4.
+    k = max(1, math.ceil(alpha * arr.size - 1e-9))
+    return float(np.sort(arr)[:k].mean())
+
+
+def _check_episodes(
+    episode_rewards: Sequence[Any], terminated: Sequence[bool]
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """Validate the per-episode reward arrays and termination flags of ``episode_metrics``."""
+    if len(episode_rewards) == 0:
+        raise ValueError("episode_rewards is empty; at least one episode is needed")
+    episodes = []
+    for i, rewards in enumerate(episode_rewards):
+        if hasattr(rewards, "detach"):
+            rewards = rewards.detach().cpu().numpy()
+        arr = np.asarray(rewards, dtype=float)
+        if arr.ndim != 1:
+            raise ValueError(
+                f"episode_rewards[{i}] must be a 1-D array of per-step rewards, got shape {arr.shape}"
+            )
+        if arr.size == 0:
+            raise ValueError(f"episode_rewards[{i}] has no steps; every episode needs at least one")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"episode_rewards[{i}] contains NaN or infinite values")
+        episodes.append(arr)
+    flags = np.asarray(terminated)
+    if flags.shape != (len(episodes),):
+        raise ValueError(
+            f"terminated must hold one flag per episode ({len(episodes)}), got shape {flags.shape}"
+        )
+    if flags.dtype.kind not in "biu" or not np.isin(flags, (0, 1)).all():
+        raise ValueError(f"terminated must hold booleans (True/False or 0/1), got {list(flags)}")
+    return episodes, flags.astype(bool)
+
+
+def episode_metrics(
+    episode_rewards: Sequence[Any], terminated: Sequence[bool], lam: float
+) -> dict[str, float]:
+    """Risk metrics of a set of evaluation episodes (DESIGN §5), keyed by ``METRIC_NAMES``.
+
+    ``episode_rewards[i]`` is the 1-D array of raw per-step rewards of episode ``i``;
+    ``terminated[i]`` says whether it ended by termination (before the time limit), which
+    counts as a failure. Returns are undiscounted episode sums. All variances are
+    population variances (ddof=0). ``reward_*`` pool every step of every episode, so
+    ``j_lambda`` is the empirical mean-volatility objective; ``mean_variance`` is the
+    return mean-variance ``E[G] - lam Var(G)`` (Eq. 7). ``sharpe`` is 0.0 when the returns
+    have (numerically) zero spread.
+    """
+    lam = _check_lam(lam)
+    episodes, flags = _check_episodes(episode_rewards, terminated)
+    returns = np.array([ep.sum() for ep in episodes])
+    pooled = np.concatenate(episodes)
+    return_mean, return_var = float(returns.mean()), float(returns.var())
+    return_std = math.sqrt(return_var)
+    reward_mean, reward_var = float(pooled.mean()), float(pooled.var())
+    # Returns that differ only by float rounding would give an absurd ratio.
+    flat = return_std <= 1e-12 * max(1.0, abs(return_mean))
+    metrics = {
+        "return_mean": return_mean,
+        "return_var": return_var,
+        "return_std": return_std,
+        "reward_mean": reward_mean,
+        "reward_var": reward_var,
+        "j_lambda": reward_mean - lam * reward_var,
+        "mean_variance": return_mean - lam * return_var,
+        "sharpe": 0.0 if flat else return_mean / return_std,
+        "cvar_10": cvar(returns, 0.1),
+        "episode_length": float(np.mean([ep.size for ep in episodes])),
+        "failure_rate": float(flags.mean()),
+        "episodes": float(len(episodes)),
+    }
+    return metrics

@@ -1,0 +1,185 @@
+"""Building envs and sampling transitions from a Gymnasium vector env.
+
+The vector env runs in Gymnasium's ``SAME_STEP`` autoreset mode: the step that ends an episode
+returns the first observation of the next one and puts the true last observation in
+``info["final_obs"]``. Every step is therefore a real transition, and its successor state is the
+final observation when the episode ended there (so a truncated episode is bootstrapped from where
+it really stopped, and no "reset step" with a meaningless reward ever enters a batch).
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Callable
+
+import gymnasium as gym
+import numpy as np
+import torch
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+from .batch import Batch
+from .normalize import RunningNormalizer
+from .spaces import SpaceSpec, decode_actions, encode_obs
+
+EnvSpec = str | Callable[[], gym.Env]
+
+
+class ActionNoise(gym.ActionWrapper):
+    """Adds ``N(0, std^2)`` to every Box action, then clips to the bounds (MVPI's protocol).
+
+    The noise is part of the environment: it is drawn from the env's own seeded RNG and the agent
+    stores the action it chose, not the noisy one.
+    """
+
+    def __init__(self, env: gym.Env, std: float):
+        super().__init__(env)
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise ValueError("action_noise applies to Box action spaces only")
+        self.std = float(std)
+
+    def action(self, action):
+        noisy = action + self.np_random.normal(0.0, self.std, size=np.shape(action))
+        return np.clip(noisy, self.action_space.low, self.action_space.high).astype(
+            self.action_space.dtype
+        )
+
+
+def env_factory(env: EnvSpec, env_kwargs: dict, action_noise: float = 0.0) -> Callable[[], gym.Env]:
+    """A zero-argument callable building one env: ``gymnasium.make(id)`` or the user's callable."""
+    if isinstance(env, str):
+        check_env_id(env)
+
+        def build() -> gym.Env:
+            return gym.make(env, **env_kwargs)
+
+    elif callable(env):
+        if env_kwargs:
+            raise ValueError("env_kwargs apply only when env is a Gymnasium id, not a callable")
+        build = env
+    else:
+        raise ValueError(
+            f"env must be a Gymnasium id (str) or a callable returning a gymnasium.Env, got {env!r}"
+        )
+
+    def make_one() -> gym.Env:
+        e = build()
+        if not isinstance(e, gym.Env):
+            raise ValueError(f"the env callable returned {type(e).__name__}, not a gymnasium.Env")
+        return ActionNoise(e, action_noise) if action_noise else e
+
+    return make_one
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ValueError`` with close matches when ``env_id`` is not registered."""
+    from . import tabular  # registers tops/ envs
+
+    tabular.register_envs()
+    if env_id in gym.registry:
+        return
+    close = difflib.get_close_matches(env_id, list(gym.registry), n=5, cutoff=0.5)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise ValueError(f"unknown env id {env_id!r}{hint} (any id in gymnasium.registry is accepted)")
+
+
+def make_vector_env(factory: Callable[[], gym.Env], n: int) -> SyncVectorEnv:
+    return SyncVectorEnv([factory] * n, autoreset_mode=AutoresetMode.SAME_STEP)
+
+
+class Sampler:
+    """Collects ``n_steps`` transitions from each of ``n_envs`` envs per call.
+
+    ``segment_length`` cuts each env's stream: after that many steps without an episode end, the
+    env is restarted and the cut transition is marked in ``ends`` (bootstrapped like a truncation).
+    Observations are normalised with the running statistics as they arrive (what the policy saw is
+    what is stored). Rewards are stored raw and checked to be finite.
+    """
+
+    def __init__(
+        self,
+        factory: Callable[[], gym.Env],
+        n_envs: int,
+        obs_spec: SpaceSpec,
+        act_spec: SpaceSpec,
+        normalizer: RunningNormalizer,
+        segment_length: int | None,
+        seed: int,
+    ):
+        self.envs = make_vector_env(factory, n_envs)
+        self.n_envs, self.obs_spec, self.act_spec = n_envs, obs_spec, act_spec
+        self.norm, self.segment_length = normalizer, segment_length
+        raw, _ = self.envs.reset(seed=seed)
+        self.norm.update(encode_obs(raw, obs_spec))
+        self.current = self.norm(encode_obs(raw, obs_spec))
+        self.seg_steps = np.zeros(n_envs, np.int64)
+        self.ep_return = np.zeros(n_envs)
+        self.ep_length = np.zeros(n_envs, np.int64)
+        self.finished: list[tuple[float, int, bool]] = []  # (return, length, terminated)
+        self.total_steps = 0
+
+    def collect(self, policy, n_steps: int, generator: torch.Generator) -> Batch:
+        e, od = self.n_envs, self.obs_spec.dim
+        disc = self.act_spec.discrete
+        obs_buf = np.empty((n_steps, e, od), np.float32)
+        next_buf = np.empty((n_steps, e, od), np.float32)
+        act_buf = np.empty((n_steps, e) if disc else (n_steps, e, self.act_spec.dim), np.int64 if disc else np.float32)
+        rew_buf = np.empty((n_steps, e), np.float64)
+        term_buf = np.empty((n_steps, e), bool)
+        end_buf = np.empty((n_steps, e), bool)
+        for t in range(n_steps):
+            obs = self.current
+            with torch.no_grad():
+                a = policy.sample(torch.from_numpy(obs), generator).numpy()
+            raw_next, r, term, trunc, info = self.envs.step(decode_actions(a, self.act_spec))
+            self.total_steps += e
+            r = np.asarray(r, np.float64)
+            if not np.isfinite(r).all():
+                i = int(np.flatnonzero(~np.isfinite(r))[0])
+                raise ValueError(
+                    f"env {i} returned a non-finite reward {r[i]!r} at environment step "
+                    f"{self.total_steps - e + i + 1}; rewards must be finite numbers"
+                )
+            done = term | trunc
+            self.seg_steps += 1
+            cut = ~done & (self.seg_steps >= self.segment_length) if self.segment_length else np.zeros(e, bool)
+            next_enc = encode_obs(raw_next, self.obs_spec)
+            self.norm.update(next_enc)
+            cur = self.norm(next_enc)
+            succ = cur.copy()
+            if done.any():
+                for i in np.flatnonzero(done):
+                    succ[i] = self.norm(encode_obs(np.asarray(info["final_obs"][i])[None], self.obs_spec))[0]
+            if cut.any():
+                raw_reset, _ = self.envs.reset(options={"reset_mask": cut})
+                reset_enc = encode_obs(raw_reset, self.obs_spec)
+                cur[cut] = self.norm(reset_enc)[cut]
+            obs_buf[t], next_buf[t], act_buf[t] = obs, succ, a
+            rew_buf[t], term_buf[t], end_buf[t] = r, term, done | cut
+            self._track(r, done | cut, term)
+            self.seg_steps[done | cut] = 0
+            self.current = cur
+        flat = lambda x: torch.from_numpy(x.reshape(n_steps * e, *x.shape[2:]))  # noqa: E731
+        return Batch(
+            obs=flat(obs_buf),
+            actions=flat(act_buf),
+            rewards=flat(rew_buf).float(),
+            next_obs=flat(next_buf),
+            terminated=flat(term_buf).float(),
+            ends=flat(end_buf).float(),
+            n_envs=e,
+        )
+
+    def _track(self, r: np.ndarray, done: np.ndarray, term: np.ndarray) -> None:
+        self.ep_return += r
+        self.ep_length += 1
+        for i in np.flatnonzero(done):
+            self.finished.append((float(self.ep_return[i]), int(self.ep_length[i]), bool(term[i])))
+        self.ep_return[done] = 0.0
+        self.ep_length[done] = 0
+
+    def pop_finished(self) -> list[tuple[float, int, bool]]:
+        out, self.finished = self.finished, []
+        return out
+
+    def close(self) -> None:
+        self.envs.close()

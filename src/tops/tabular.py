@@ -1,0 +1,626 @@
+"""Exact tools for small finite MDPs: occupancy, values, moments, the global optimum.
+
+Conventions, used throughout:
+
+- ``P`` has shape ``(S, A, S)`` with ``P[s, a, s']`` the transition probability;
+- ``R`` has shape ``(S, A)``, the deterministic reward of ``(s, a)``;
+- ``mu0`` has shape ``(S,)``, the start distribution;
+- a policy ``pi`` has shape ``(S, A)``, rows summing to 1;
+- ``gamma`` is the discount, in (0, 1).
+
+The per-step reward ``R`` of the TOPS objective is the reward of ``(s, a) ~ sigma_pi``, the
+normalised discounted occupancy ``sigma(s, a) = (1 - gamma) sum_t gamma^t Pr(s_t=s, a_t=a)``
+(paper §2). Values are ``(1 - gamma)``-normalised as in the paper, except the return moments
+(``return_moments``, ``second_moment_q``), which are those of the plain discounted return
+``G = sum_t gamma^t r_t``.
+
+Everything is solved as a linear system, never iterated to a tolerance, so these are the
+reference numbers against which the learning code is checked (DESIGN §1).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .objective import _check_lam, augmented_reward
+
+RISK_CHAIN_ID = "tops/RiskChain-v0"
+ENUMERATE_LIMIT = 200_000  # "auto" enumerates when A**S is at most this
+_PROB_TOL = 1e-8  # how far a probability vector's sum may stray from 1
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _check_gamma(gamma: Any) -> float:
+    """Return ``gamma`` as a float in the open interval (0, 1)."""
+    try:
+        value = float(gamma)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"gamma must be a number in (0, 1), got {gamma!r}") from exc
+    if not 0.0 < value < 1.0:
+        raise ValueError(f"gamma must be in the open interval (0, 1), got {gamma!r}")
+    return value
+
+
+def _check_distribution(x: np.ndarray, name: str) -> None:
+    """Refuse arrays whose last axis is not a probability vector."""
+    if not np.all(np.isfinite(x)) or np.any(x < 0):
+        raise ValueError(f"{name} must hold finite non-negative probabilities")
+    sums = x.sum(axis=-1)
+    if sums.ndim == 0:
+        if abs(sums - 1.0) > _PROB_TOL:
+            raise ValueError(f"{name} must sum to 1, got a sum of {float(sums):.10g}")
+        return
+    bad = np.argwhere(np.abs(sums - 1.0) > _PROB_TOL)
+    if len(bad):
+        row = tuple(int(i) for i in bad[0])
+        raise ValueError(
+            f"{name} must be probability rows summing to 1; row {row} sums to {float(sums[row]):.10g}"
+        )
+
+
+def _check_transitions(P: Any) -> np.ndarray:
+    """Return ``P`` as a float array of shape (S, A, S) whose rows are distributions."""
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 3 or P.shape[0] != P.shape[2] or P.shape[0] == 0 or P.shape[1] == 0:
+        raise ValueError(f"P must have shape (S, A, S) with S, A >= 1, got shape {P.shape}")
+    _check_distribution(P, "P[s, a, :]")
+    return P
+
+
+def _check_start(mu0: Any, n_states: int) -> np.ndarray:
+    """Return ``mu0`` as a float distribution over ``n_states`` states."""
+    mu0 = np.asarray(mu0, dtype=float)
+    if mu0.shape != (n_states,):
+        raise ValueError(f"mu0 must have shape (S,) = ({n_states},), got shape {mu0.shape}")
+    _check_distribution(mu0, "mu0")
+    return mu0
+
+
+def _check_reward(R: Any, shape: tuple[int, int]) -> np.ndarray:
+    """Return ``R`` as a finite float array of shape (S, A)."""
+    R = np.asarray(R, dtype=float)
+    if R.shape != shape:
+        raise ValueError(f"R must have shape (S, A) = {shape}, got shape {R.shape}")
+    if not np.all(np.isfinite(R)):
+        raise ValueError("R must hold finite rewards")
+    return R
+
+
+def _check_policy(pi: Any, shape: tuple[int, int]) -> np.ndarray:
+    """Return ``pi`` as a float array of shape (S, A) whose rows are distributions."""
+    pi = np.asarray(pi, dtype=float)
+    if pi.shape != shape:
+        raise ValueError(f"pi must have shape (S, A) = {shape}, got shape {pi.shape}")
+    _check_distribution(pi, "pi[s, :]")
+    return pi
+
+
+def validate_mdp(
+    P: Any, R: Any, mu0: Any, gamma: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Check a finite MDP and return it as ``(P, R, mu0, gamma)`` float arrays.
+
+    Raises ``ValueError`` naming the problem: shapes other than ``(S, A, S)``, ``(S, A)``,
+    ``(S,)``; negative or non-finite entries; rows of ``P`` or ``mu0`` not summing to 1;
+    ``gamma`` outside (0, 1).
+    """
+    P = _check_transitions(P)
+    n_states, n_actions = P.shape[:2]
+    R = _check_reward(R, (n_states, n_actions))
+    mu0 = _check_start(mu0, n_states)
+    return P, R, mu0, _check_gamma(gamma)
+
+
+# --------------------------------------------------------------------------- exact evaluation
+
+
+def _policy_transitions(P: np.ndarray, pi: np.ndarray) -> np.ndarray:
+    """State-to-state kernel ``P_pi[s, s'] = sum_a pi(a|s) P[s, a, s']``."""
+    return np.einsum("sa,sat->st", pi, P)
+
+
+def _occupancy(P: np.ndarray, mu0: np.ndarray, gamma: float, pi: np.ndarray) -> np.ndarray:
+    """Unchecked ``occupancy``."""
+    n_states = P.shape[0]
+    # nu = (1-g) mu0 + g P_pi^T nu: the fixed point of the discounted state visitation.
+    lhs = np.eye(n_states) - gamma * _policy_transitions(P, pi).T
+    nu = np.linalg.solve(lhs, (1.0 - gamma) * mu0)
+    return nu[:, None] * pi
+
+
+def _moments(sigma: np.ndarray, R: np.ndarray) -> tuple[float, float]:
+    """Mean and variance of ``R`` under the distribution ``sigma`` over (s, a)."""
+    mean = float(np.sum(sigma * R))
+    # The centred form cannot go negative through cancellation.
+    return mean, float(np.sum(sigma * (R - mean) ** 2))
+
+
+def _values(
+    P: np.ndarray, r: np.ndarray, gamma: float, pi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(1-gamma)-normalised ``V`` and ``Q`` of reward ``r`` under ``pi``, solved exactly."""
+    n_states = P.shape[0]
+    r_pi = np.sum(pi * r, axis=1)
+    v = np.linalg.solve(np.eye(n_states) - gamma * _policy_transitions(P, pi), (1.0 - gamma) * r_pi)
+    q = (1.0 - gamma) * r + gamma * P @ v
+    return v, q
+
+
+def occupancy(P: Any, mu0: Any, gamma: float, pi: Any) -> np.ndarray:
+    """Normalised discounted occupancy ``sigma_pi`` of shape (S, A); it sums to 1.
+
+    ``sigma(s, a) = (1 - gamma) sum_t gamma^t Pr(s_t=s, a_t=a)`` (paper §2), from one
+    linear solve of ``nu = (1 - gamma) mu0 + gamma P_pi^T nu`` and ``sigma = nu * pi``.
+    """
+    P = _check_transitions(P)
+    mu0 = _check_start(mu0, P.shape[0])
+    pi = _check_policy(pi, P.shape[:2])
+    return _occupancy(P, mu0, _check_gamma(gamma), pi)
+
+
+def reward_moments(P: Any, R: Any, mu0: Any, gamma: float, pi: Any) -> tuple[float, float]:
+    """Exact ``(E[R], Var(R))`` of the per-step reward ``R`` with ``(s, a) ~ sigma_pi``."""
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    pi = _check_policy(pi, R.shape)
+    return _moments(_occupancy(P, mu0, gamma, pi), R)
+
+
+def j_lambda(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float) -> float:
+    """Exact mean-volatility objective ``J_lambda(pi) = E[R] - lam Var(R)`` (paper §2)."""
+    lam = _check_lam(lam)
+    mean, var = reward_moments(P, R, mu0, gamma, pi)
+    return mean - lam * var
+
+
+def q_values(P: Any, R: Any, gamma: float, pi: Any) -> np.ndarray:
+    """Exact (1-gamma)-normalised action values ``Q = (1-gamma) R + gamma P V`` of ``pi``."""
+    P = _check_transitions(P)
+    R = _check_reward(R, P.shape[:2])
+    pi = _check_policy(pi, R.shape)
+    return _values(P, R, _check_gamma(gamma), pi)[1]
+
+
+def augmented_q(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float, y: float) -> np.ndarray:
+    """Exact normalised action values of ``pi`` in the augmented MDP with dual variable ``y``.
+
+    The reward is ``r~ = R - lam R^2 + 2 lam R y`` (Eq. 9), and ``Q~ = (1-gamma) r~ + gamma P V~``
+    is the fixed point the TD critic of Eq. 13 estimates. ``mu0`` does not enter the values;
+    it is validated so that the call matches the rest of this module.
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    pi = _check_policy(pi, R.shape)
+    lam = _check_lam(lam)
+    return _values(P, augmented_reward(R, float(y), lam), gamma, pi)[1]
+
+
+def _second_moments(
+    P: np.ndarray, R: np.ndarray, gamma: float, pi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unchecked ``second_moment_q``."""
+    n_states = P.shape[0]
+    p_pi = _policy_transitions(P, pi)
+    eye = np.eye(n_states)
+    v1 = np.linalg.solve(eye - gamma * p_pi, np.sum(pi * R, axis=1))
+    q1 = R + gamma * P @ v1
+    # G = r + gamma G', and G' is independent of r given s', so
+    # E[G^2 | s, a] = r^2 + 2 gamma r E[G'|s, a] + gamma^2 E[G'^2 | s, a].
+    cross = R**2 + 2.0 * gamma * R * (P @ v1)
+    vm = np.linalg.solve(eye - gamma**2 * p_pi, np.sum(pi * cross, axis=1))
+    m = cross + gamma**2 * P @ vm
+    return q1, m
+
+
+def second_moment_q(P: Any, R: Any, gamma: float, pi: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Exact first and second moments of the (un-normalised) discounted return given (s, a).
+
+    ``Q1(s, a) = E[G | s, a]`` and ``M(s, a) = E[G^2 | s, a]``, where ``M`` solves the linear
+    system ``M = R^2 + 2 gamma R (P V1) + gamma^2 P (sum_a' pi M)`` with
+    ``V1(s') = sum_a' pi(a'|s') Q1(s', a')`` (the VARAC critics of DESIGN §4).
+    """
+    P = _check_transitions(P)
+    R = _check_reward(R, P.shape[:2])
+    pi = _check_policy(pi, R.shape)
+    return _second_moments(P, R, _check_gamma(gamma), pi)
+
+
+def return_moments(P: Any, R: Any, mu0: Any, gamma: float, pi: Any) -> tuple[float, float]:
+    """Exact ``(E[G], Var(G))`` of the discounted return ``G = sum_t gamma^t r_t``, ``s0 ~ mu0``.
+
+    Infinite horizon, not normalised: ``E[G] = E[R] / (1 - gamma)``.
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    pi = _check_policy(pi, R.shape)
+    q1, m = _second_moments(P, R, gamma, pi)
+    mean = float(mu0 @ np.sum(pi * q1, axis=1))
+    second = float(mu0 @ np.sum(pi * m, axis=1))
+    return mean, max(second - mean**2, 0.0)
+
+
+# --------------------------------------------------------------------------- deterministic policies
+
+
+def _one_hot(actions: np.ndarray, n_actions: int) -> np.ndarray:
+    """Policy matrix of the deterministic policy ``s -> actions[s]``."""
+    return np.eye(n_actions)[actions]
+
+
+def deterministic_policies(n_states: int, n_actions: int) -> Iterator[np.ndarray]:
+    """Yield all ``A**S`` deterministic policies as one-hot (S, A) arrays.
+
+    The order is that of ``itertools.product(range(A), repeat=S)``: state 0 varies slowest.
+    """
+    if n_states < 1 or n_actions < 1:
+        raise ValueError(f"n_states and n_actions must be >= 1, got {n_states}, {n_actions}")
+    for actions in itertools.product(range(n_actions), repeat=n_states):
+        yield _one_hot(np.array(actions), n_actions)
+
+
+def _action_batch(start: int, stop: int, n_states: int, n_actions: int) -> np.ndarray:
+    """Rows ``start..stop-1`` of the enumeration of ``deterministic_policies``, as actions (B, S)."""
+    index = np.arange(start, stop, dtype=np.int64)[:, None]
+    place = n_actions ** np.arange(n_states - 1, -1, -1, dtype=np.int64)
+    return (index // place) % n_actions
+
+
+def _evaluate_deterministic(
+    P: np.ndarray, R: np.ndarray, mu0: np.ndarray, gamma: float, lam: float, actions: np.ndarray
+) -> np.ndarray:
+    """``J_lambda`` of a batch of deterministic policies given as actions (B, S), vectorised."""
+    n_states = P.shape[0]
+    states = np.arange(n_states)
+    p_pi = P[states, actions]  # (B, S, S)
+    r_pi = R[states, actions]  # (B, S)
+    lhs = np.eye(n_states) - gamma * np.swapaxes(p_pi, 1, 2)
+    rhs = np.broadcast_to((1.0 - gamma) * mu0, r_pi.shape)[..., None]
+    nu = np.linalg.solve(lhs, rhs)[..., 0]
+    mean = np.sum(nu * r_pi, axis=1)
+    var = np.sum(nu * (r_pi - mean[:, None]) ** 2, axis=1)
+    return mean - lam * var
+
+
+def _optimum_enumerate(
+    P: np.ndarray, R: np.ndarray, mu0: np.ndarray, gamma: float, lam: float
+) -> tuple[float, np.ndarray]:
+    """Best deterministic policy by evaluating all ``A**S`` of them in batches."""
+    n_states, n_actions = R.shape
+    total = n_actions**n_states
+    batch = max(1, 2_000_000 // (n_states * n_states))  # keeps each batch near 16 MB
+    best_j, best_actions = -math.inf, None
+    for start in range(0, total, batch):
+        actions = _action_batch(start, min(start + batch, total), n_states, n_actions)
+        j = _evaluate_deterministic(P, R, mu0, gamma, lam, actions)
+        k = int(np.argmax(j))
+        if j[k] > best_j:
+            best_j, best_actions = float(j[k]), actions[k]
+    return best_j, best_actions
+
+
+def _policy_iteration(
+    P: np.ndarray, rewards: np.ndarray, gamma: float, max_rounds: int = 1000
+) -> np.ndarray:
+    """Optimal deterministic actions (G, S) of G discounted MDPs with rewards (G, S, A).
+
+    Howard's policy iteration, run on all G reward tables at once. An action is only
+    replaced by a strictly better one, so ties cannot make it cycle.
+    """
+    n_mdps, n_states, _ = rewards.shape
+    states = np.arange(n_states)
+    rows = np.arange(n_mdps)[:, None]
+    actions = np.argmax(rewards, axis=2)
+    for _ in range(max_rounds):
+        p_pi = P[states, actions]  # (G, S, S)
+        r_pi = rewards[rows, states, actions]  # (G, S)
+        v = np.linalg.solve(np.eye(n_states) - gamma * p_pi, r_pi[..., None])[..., 0]
+        q = rewards + gamma * np.einsum("sat,gt->gsa", P, v)
+        q_now = np.take_along_axis(q, actions[..., None], axis=2)[..., 0]
+        better = q.max(axis=2) > q_now + 1e-10 * (1.0 + np.abs(q_now))
+        if not better.any():
+            return actions
+        actions = np.where(better, np.argmax(q, axis=2), actions)
+    raise RuntimeError(f"policy iteration did not settle in {max_rounds} rounds")
+
+
+def _optimum_ygrid(
+    P: np.ndarray, R: np.ndarray, mu0: np.ndarray, gamma: float, lam: float, grid: int,
+    refine_rounds: int = 10,
+) -> tuple[float, np.ndarray]:
+    """Best policy among the optimal policies of the augmented MDPs on a grid of ``y``.
+
+    ``max_pi J_lambda = max_y max_pi J^y`` (Eq. 8) and ``J^y`` is linear in ``sigma``, so for
+    each ``y`` an optimal deterministic policy of the augmented MDP (reward Eq. 9) is a
+    candidate; the optimum itself is optimal for ``y* = E_{sigma*}[R]``, which lies in
+    ``[min R, max R]``. The grid is then refined by MVPI-style rounds
+    ``y <- E_sigma[R]``, re-solve, which never lower ``J_lambda``.
+    """
+    ys = np.linspace(R.min(), R.max(), grid)
+    actions = _policy_iteration(P, augmented_reward(R[None], ys[:, None, None], lam), gamma)
+    candidates = np.unique(actions, axis=0)
+    j = _evaluate_deterministic(P, R, mu0, gamma, lam, candidates)
+    best_j, best_actions = float(j.max()), candidates[int(np.argmax(j))]
+    for _ in range(refine_rounds):
+        pi = _one_hot(best_actions, R.shape[1])
+        y = _moments(_occupancy(P, mu0, gamma, pi), R)[0]
+        new_actions = _policy_iteration(P, augmented_reward(R, y, lam)[None], gamma)[0]
+        new_j = float(_evaluate_deterministic(P, R, mu0, gamma, lam, new_actions[None])[0])
+        if new_j <= best_j + 1e-13 * (1.0 + abs(best_j)):
+            break
+        best_j, best_actions = new_j, new_actions
+    return best_j, best_actions
+
+
+def optimum(
+    P: Any, R: Any, mu0: Any, gamma: float, lam: float, method: str = "auto", grid: int = 2001
+) -> tuple[float, np.ndarray]:
+    """Global maximum ``(J_star, pi_star)`` of ``J_lambda`` over all policies.
+
+    For fixed ``y``, ``J^y`` (Eq. 8) is linear in ``sigma``, so the maximum is attained at a
+    deterministic policy (DESIGN §1); ``pi_star`` is returned one-hot, shape (S, A).
+
+    ``method``: ``"enumerate"`` evaluates all ``A**S`` deterministic policies (exact);
+    ``"ygrid"`` solves the augmented MDP exactly for ``grid`` values of ``y`` spanning
+    ``[min R, max R]`` and refines (exact up to the grid resolution, in practice exact);
+    ``"auto"`` enumerates when ``A**S <= 200000``, else uses the grid.
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    lam = _check_lam(lam)
+    if method not in ("auto", "enumerate", "ygrid"):
+        raise ValueError(f"method must be 'auto', 'enumerate' or 'ygrid', got {method!r}")
+    if not isinstance(grid, (int, np.integer)) or grid < 2:
+        raise ValueError(f"grid must be an integer >= 2, got {grid!r}")
+    n_states, n_actions = R.shape
+    if method == "auto":
+        method = "enumerate" if n_actions**n_states <= ENUMERATE_LIMIT else "ygrid"
+    if method == "enumerate":
+        best_j, actions = _optimum_enumerate(P, R, mu0, gamma, lam)
+    else:
+        best_j, actions = _optimum_ygrid(P, R, mu0, gamma, lam, int(grid))
+    return best_j, _one_hot(actions, n_actions)
+
+
+# --------------------------------------------------------------------------- exact TOPS
+
+
+def _softmax(logits: np.ndarray) -> np.ndarray:
+    """Row-wise softmax, shifted by the row maximum so large logits cannot overflow."""
+    z = np.exp(logits - logits.max(axis=1, keepdims=True))
+    return z / z.sum(axis=1, keepdims=True)
+
+
+def _policy_step(logits: np.ndarray, adv: np.ndarray, step: float) -> np.ndarray:
+    """One exact NPG / mirror-descent step on softmax logits.
+
+    For a tabular softmax policy the natural gradient direction is the advantage itself,
+    so ``logits + step * A`` is what the neural NPG of Eq. 11 approximates
+    (``pi_{k+1} ∝ pi_k exp(step * A_k)``). Kept alone so the step rule can change.
+    """
+    return logits + step * adv
+
+
+def exact_tops(
+    P: Any,
+    R: Any,
+    mu0: Any,
+    gamma: float,
+    lam: float,
+    iterations: int = 200,
+    *,
+    step: float = 1.0,
+    logits0: Any = None,
+) -> dict[str, np.ndarray]:
+    """Run TOPS (Algorithm 1) with exact expectations in place of samples and critics.
+
+    Iteration k: ``pi_k = softmax(logits)``, ``y_k = E_{sigma_k}[R]`` (Eq. 10 with the exact
+    expectation), ``Q~ = augmented_q(..., y_k)`` (Eqs. 9, 13), ``A = Q~ - sum_a pi_k Q~``,
+    then one policy step ``logits += step * A`` (Eq. 11). Logits start at 0 (uniform policy)
+    unless ``logits0`` (S, A) is given.
+
+    Returns a dict: ``pi`` the final policy, ``logits`` its logits, and ``j`` and ``y``, arrays
+    of length ``iterations + 1`` holding ``J_lambda(pi_k)`` and ``y_k`` for k = 0..iterations
+    (index 0 is the start, the last entry the returned policy).
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    lam = _check_lam(lam)
+    if not isinstance(iterations, (int, np.integer)) or iterations < 0:
+        raise ValueError(f"iterations must be an integer >= 0, got {iterations!r}")
+    try:
+        step = float(step)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"step must be a finite number > 0, got {step!r}") from exc
+    if not (math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a finite number > 0, got {step!r}")
+    if logits0 is None:
+        logits = np.zeros(R.shape)
+    else:
+        logits = np.array(logits0, dtype=float)
+        if logits.shape != R.shape or not np.all(np.isfinite(logits)):
+            raise ValueError(f"logits0 must be a finite array of shape {R.shape}, got {logits.shape}")
+    js, ys = [], []
+    for k in range(iterations + 1):
+        pi = _softmax(logits)
+        mean, var = _moments(_occupancy(P, mu0, gamma, pi), R)
+        js.append(mean - lam * var)
+        ys.append(mean)
+        if k == iterations:
+            break
+        q = _values(P, augmented_reward(R, mean, lam), gamma, pi)[1]
+        adv = q - np.sum(pi * q, axis=1, keepdims=True)
+        logits = _policy_step(logits, adv, step)
+    return {"pi": pi, "logits": logits, "j": np.array(js), "y": np.array(ys)}
+
+
+def normalized_gap(
+    P: Any,
+    R: Any,
+    mu0: Any,
+    gamma: float,
+    lam: float,
+    pi: Any,
+    J_star: float | None = None,
+    method: str = "auto",
+    grid: int = 2001,
+) -> float:
+    """Optimality gap of ``pi`` relative to the uniform policy's: ``(J* - J(pi)) / (J* - J(unif))``.
+
+    0 means optimal, 1 means no better than uniform. ``J_star`` is computed with
+    ``optimum(..., method, grid)`` when not given. Returns 0.0 when the uniform policy is
+    already optimal (denominator below 1e-12).
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    lam = _check_lam(lam)
+    if J_star is None:
+        J_star = optimum(P, R, mu0, gamma, lam, method=method, grid=grid)[0]
+    uniform = np.full(R.shape, 1.0 / R.shape[1])
+    denom = J_star - j_lambda(P, R, mu0, gamma, uniform, lam)
+    if abs(denom) < 1e-12:
+        return 0.0
+    return float((J_star - j_lambda(P, R, mu0, gamma, pi, lam)) / denom)
+
+
+# --------------------------------------------------------------------------- example MDPs
+
+
+def random_mdp(
+    n_states: int = 6,
+    n_actions: int = 3,
+    rng: np.random.Generator | int | None = None,
+    reward: str = "uniform",
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A random MDP ``(P, R, mu0)``: ``P[s, a] ~ Dirichlet(1)``, ``mu0 ~ Dirichlet(1)``.
+
+    ``reward="uniform"`` draws ``R ~ U[0, 1]``, ``"normal"`` draws ``R ~ N(0, 1)``. ``rng`` is a
+    numpy Generator, an int seed, or None (fresh entropy).
+    """
+    if n_states < 1 or n_actions < 1:
+        raise ValueError(f"n_states and n_actions must be >= 1, got {n_states}, {n_actions}")
+    if reward not in ("uniform", "normal"):
+        raise ValueError(f"reward must be 'uniform' or 'normal', got {reward!r}")
+    rng = np.random.default_rng(rng)
+    P = rng.dirichlet(np.ones(n_states), size=(n_states, n_actions))
+    if reward == "uniform":
+        R = rng.uniform(0.0, 1.0, size=(n_states, n_actions))
+    else:
+        R = rng.normal(0.0, 1.0, size=(n_states, n_actions))
+    mu0 = rng.dirichlet(np.ones(n_states))
+    return P, R, mu0
+
+
+def risk_chain(gamma: float = 0.9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The RiskChain MDP of the MVPI code (DESIGN §6) as ``(P, R, mu0)``.
+
+    States s0..s3, actions a0, a1. From s0, a0 leads to s1 or s2 with probability 1/2 each
+    and a1 leads to s3, both paying 0; leaving s1 pays +1, leaving s2 or s3 pays -1, and
+    every action there returns to s0. Start at s0. So a0 is a fair coin (mean 0) and a1 a
+    sure loss of 1, with less volatility: with
+    ``nu(s0) = 1 / (1 + gamma)``, ``J_lambda(a0) = -lam gamma / (1 + gamma)`` and
+    ``J_lambda(a1) = -gamma / (1 + gamma) - lam gamma / (1 + gamma)^2``, so a1 is optimal
+    iff ``lam > (1 + gamma) / gamma``. The dynamics do not depend on ``gamma``; it is
+    validated only, so that the call and its threshold read with the discount in use.
+    """
+    _check_gamma(gamma)
+    P = np.zeros((4, 2, 4))
+    P[0, 0, 1] = P[0, 0, 2] = 0.5
+    P[0, 1, 3] = 1.0
+    P[1:, :, 0] = 1.0
+    R = np.zeros((4, 2))
+    R[1, :] = 1.0
+    R[2:, :] = -1.0
+    mu0 = np.array([1.0, 0.0, 0.0, 0.0])
+    return P, R, mu0
+
+
+# --------------------------------------------------------------------------- gymnasium env
+
+
+class TabularMDPEnv(gym.Env):
+    """A finite MDP ``(P, R, mu0)`` as a gymnasium env whose transitions follow ``sigma_pi``.
+
+    ``reset`` draws ``s0 ~ mu0``; ``step(a)`` pays ``R[s, a]`` and moves to ``s' ~ P[s, a]``.
+    After every step the episode is truncated with probability ``1 - gamma`` (never
+    terminated), returning the true next state ``s'`` so that a learner bootstraps through
+    the cut; the next ``reset`` restarts from ``mu0``. A geometric restart with rate
+    ``1 - gamma`` is what makes the sampled (s, a) pairs distributed as the normalised
+    discounted occupancy ``sigma_pi`` (paper §2). ``max_episode_steps`` adds an optional
+    hard truncation. The MDP is kept as attributes ``P``, ``R``, ``mu0``, ``gamma`` so the
+    exact tools can be applied to ``env.unwrapped``.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(
+        self, P: Any, R: Any, mu0: Any, gamma: float, max_episode_steps: int | None = None
+    ) -> None:
+        self.P, self.R, self.mu0, self.gamma = validate_mdp(P, R, mu0, gamma)
+        if max_episode_steps is not None and (
+            not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1
+        ):
+            raise ValueError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
+        self.max_episode_steps = max_episode_steps
+        n_states, n_actions = self.R.shape
+        self.observation_space = spaces.Discrete(n_states)
+        self.action_space = spaces.Discrete(n_actions)
+        # Cumulative tables, pinned to end at exactly 1, for inverse-CDF sampling.
+        self._next_cdf = np.cumsum(self.P, axis=2)
+        self._next_cdf /= self._next_cdf[..., -1:]
+        self._start_cdf = np.cumsum(self.mu0) / self.mu0.sum()
+        self._state: int | None = None
+        self._steps = 0
+
+    def _draw(self, cdf: np.ndarray) -> int:
+        """Sample an index from the distribution with cumulative table ``cdf``."""
+        index = int(np.searchsorted(cdf, self.np_random.random(), side="right"))
+        return min(index, cdf.size - 1)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[int, dict[str, Any]]:
+        """Start an episode at ``s0 ~ mu0``; ``seed`` reseeds the env's generator."""
+        super().reset(seed=seed)
+        self._state = self._draw(self._start_cdf)
+        self._steps = 0
+        return self._state, {}
+
+    def step(self, action: Any) -> tuple[int, float, bool, bool, dict[str, Any]]:
+        """Take ``action``: reward ``R[s, a]``, next state ``s' ~ P[s, a]``, random truncation."""
+        if self._state is None:
+            raise RuntimeError("call reset() before step()")
+        if not self.action_space.contains(action):
+            raise ValueError(f"action must be an integer in [0, {self.action_space.n}), got {action!r}")
+        state, action = self._state, int(action)
+        reward = float(self.R[state, action])
+        self._state = self._draw(self._next_cdf[state, action])
+        self._steps += 1
+        truncated = bool(self.np_random.random() < 1.0 - self.gamma)
+        if self.max_episode_steps is not None and self._steps >= self.max_episode_steps:
+            truncated = True
+        return self._state, reward, False, truncated, {}
+
+
+def make_env_fn(P: Any, R: Any, mu0: Any, gamma: float, **env_kwargs: Any) -> Callable[[], TabularMDPEnv]:
+    """A zero-argument callable that builds ``TabularMDPEnv(P, R, mu0, gamma, **env_kwargs)``.
+
+    The MDP is validated now, so a bad one fails here and not inside a worker. The
+    callable is a ``functools.partial`` and therefore picklable.
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    return functools.partial(TabularMDPEnv, P, R, mu0, gamma, **env_kwargs)
+
+
+def risk_chain_env(gamma: float = 0.9, max_episode_steps: int | None = None) -> TabularMDPEnv:
+    """The RiskChain env (``risk_chain``) with restarts at rate ``1 - gamma``."""
+    return TabularMDPEnv(*risk_chain(gamma), gamma, max_episode_steps=max_episode_steps)
+
+
+def register_envs() -> None:
+    """Register ``tops/RiskChain-v0`` (kwarg ``gamma``, default 0.9) with gymnasium; idempotent."""
+    if RISK_CHAIN_ID not in gym.registry:
+        gym.register(id=RISK_CHAIN_ID, entry_point="tops.tabular:risk_chain_env", kwargs={"gamma": 0.9})
