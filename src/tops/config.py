@@ -78,7 +78,7 @@ class Config:
     """GAE lambda of the "v" critic."""
 
     # --- actor ----------------------------------------------------------------------------
-    npg_step: float = 2.0
+    npg_step: float = 2.0  # = DEFAULT_NPG_STEP, also the exact iteration's default
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
     inverse temperature grows by eta per iteration."""
     npg_max_kl: float | None = None
@@ -128,6 +128,8 @@ class Config:
             d["hidden"] = tuple(d["hidden"])
         return cls(**d)
 
+
+DEFAULT_NPG_STEP = 2.0
 
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Config))
 

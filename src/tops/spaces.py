@@ -34,11 +34,11 @@ class SpaceSpec:
     def to_dict(self) -> dict:
         return {
             "kind": self.kind,
-            "dim": self.dim,
-            "shape": list(self.shape),
-            "start": self.start,
-            "low": None if self.low is None else list(self.low),
-            "high": None if self.high is None else list(self.high),
+            "dim": int(self.dim),
+            "shape": [int(x) for x in self.shape],
+            "start": int(self.start),
+            "low": None if self.low is None else [float(x) for x in self.low],
+            "high": None if self.high is None else [float(x) for x in self.high],
         }
 
     @classmethod

@@ -30,6 +30,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .config import DEFAULT_NPG_STEP
+
 from .objective import _check_lam, augmented_reward
 
 RISK_CHAIN_ID = "tops/RiskChain-v0"
@@ -412,9 +414,9 @@ def exact_tops(
     mu0: Any,
     gamma: float,
     lam: float,
-    iterations: int = 200,
+    iterations: int = 1000,
     *,
-    step: float = 1.0,
+    step: float = DEFAULT_NPG_STEP,
     logits0: Any = None,
 ) -> dict[str, np.ndarray]:
     """Run TOPS (Algorithm 1) with exact expectations in place of samples and critics.

@@ -1,0 +1,139 @@
+"""The ``tops`` command line: ``train``, ``evaluate``, ``verify``, ``algorithms``."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, help="Risk-averse RL with TOPS and its baselines.")
+
+
+def parse_settings(pairs: list[str]) -> dict:
+    """``["width=512", "critic=v"]`` -> ``{"width": 512, "critic": "v"}`` (values parsed as JSON
+    when they can be, else kept as strings)."""
+    out = {}
+    for p in pairs:
+        if "=" not in p:
+            raise typer.BadParameter(f"--set takes KEY=VALUE, got {p!r}")
+        k, v = p.split("=", 1)
+        try:
+            out[k] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k] = v
+    return out
+
+
+def _fail(exc: Exception) -> None:
+    typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+    raise typer.Exit(2)
+
+
+@app.command()
+def train(
+    algo: str = typer.Option("tops-npg", help="Registered algorithm (see `tops algorithms`)."),
+    env: str = typer.Option("CartPole-v1", help="Gymnasium env id."),
+    lam: Optional[float] = typer.Option(None, help="Risk aversion lambda (default 1; npg/ppo fix 0)."),
+    steps: int = typer.Option(50_000, help="Environment steps."),
+    seed: int = typer.Option(0, help="Random seed."),
+    out: Optional[Path] = typer.Option(None, help="Run directory (default runs/<algo>_<env>_...)."),
+    eval_interval: int = typer.Option(10_000, help="Evaluate every this many steps."),
+    eval_episodes: int = typer.Option(20, help="Episodes per periodic evaluation."),
+    final_eval_episodes: int = typer.Option(100, help="Episodes of the final evaluation."),
+    set_: list[str] = typer.Option([], "--set", help="Any config field, KEY=VALUE (repeatable)."),
+    quiet: bool = typer.Option(False, help="No progress bar."),
+) -> None:
+    """Train one agent and write a run directory: config.json, evaluations.csv, model.pt."""
+    from .run import default_run_dir
+    from .run import train as run_train
+
+    try:
+        settings = parse_settings(set_)
+        run_dir = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed)
+        path = run_train(
+            algo, env, steps, run_dir, lam=lam, seed=seed, eval_interval=eval_interval,
+            eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
+            progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
+        )
+    except ValueError as exc:
+        _fail(exc)
+    typer.echo(f"run directory: {path}")
+
+
+@app.command()
+def evaluate(
+    run_dir: Path = typer.Argument(..., help="A run directory written by `tops train`."),
+    episodes: int = typer.Option(100, help="Episodes."),
+    deterministic: bool = typer.Option(False, help="Use the policy's mode."),
+) -> None:
+    """Rebuild the agent from a run directory alone and print its evaluation metrics."""
+    from .run import load_run
+
+    try:
+        agent = load_run(run_dir)
+        metrics = agent.evaluate(episodes, deterministic=deterministic)
+    except (ValueError, FileNotFoundError, RuntimeError) as exc:
+        _fail(exc)
+    for k, v in metrics.items():
+        typer.echo(f"{k:>16s}  {v:.6g}")
+
+
+@app.command()
+def verify(
+    instances: int = typer.Option(8, help="Random MDPs per lambda."),
+    lam: list[float] = typer.Option([0.0, 1.0, 3.0], help="Lambdas (repeatable)."),
+    algo: list[str] = typer.Option(["tops-npg", "tops-ppo"], help="Algorithms (repeatable)."),
+    steps: int = typer.Option(200_000, help="Environment steps per run."),
+    states: int = typer.Option(6, help="States of each random MDP."),
+    actions: int = typer.Option(3, help="Actions of each random MDP."),
+    gamma: float = typer.Option(0.9, help="Discount."),
+    reward: str = typer.Option("uniform", help="Reward distribution: uniform or normal."),
+    workers: Optional[int] = typer.Option(None, help="Worker processes (default: all cores)."),
+    plot: Path = typer.Option(Path("verify.png"), help="Where to write the gap-vs-iterations plot."),
+    tol: float = typer.Option(0.05, help="Gap tolerance of the summary."),
+) -> None:
+    """Run TOPS on random small MDPs and compare with the exact global optimum."""
+    from . import verify as V
+
+    done = [0]
+    total = len(algo) * len(lam) * instances
+
+    def progress(r):
+        done[0] += 1
+        typer.echo(f"[{done[0]}/{total}] {r.algo} lam={r.lam:g} mdp={r.instance}: gap {r.final_gap:.4f} "
+                   f"(exact iteration {r.exact_gap:.4f})")
+
+    try:
+        results = V.run_many(algo, lam, instances, workers=workers, progress=progress, steps=steps,
+                             gamma=gamma, n_states=states, n_actions=actions, reward=reward)
+    except ValueError as exc:
+        _fail(exc)
+    rows = V.summarize(results, tol)
+    typer.echo(f"\n{'algo':>9s} {'lam':>4s} {'runs':>4s} {'median gap':>10s} {'gap<=tol':>8s} "
+               f"{'<=exact+tol':>11s} {'exact gap':>9s} {'exact misses':>12s}")
+    for r in rows:
+        typer.echo(f"{r['algo']:>9s} {r['lam']:>4g} {r['runs']:>4d} {r['median_gap']:>10.4f} "
+                   f"{r['share_gap_ok']:>8.0%} {r['share_within_exact']:>11.0%} "
+                   f"{r['median_exact_gap']:>9.4f} {r['exact_misses']:>12.0%}")
+    V.plot(results, str(plot))
+    typer.echo(f"plot: {plot}")
+
+
+@app.command()
+def algorithms() -> None:
+    """List the registered algorithms."""
+    from .algorithms import REGISTRY
+
+    for name, spec in REGISTRY.items():
+        typer.echo(f"{name:>10s}  {spec.summary}")
+
+
+def main() -> None:  # pragma: no cover
+    app()
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,164 @@
+"""Checking the global-optimality claim on random small MDPs where the optimum is known exactly.
+
+For each instance: the exact global optimum ``J*`` (enumeration of deterministic policies), the
+normalised optimality gap ``(J* - J(pi_k)) / (J* - J(uniform))`` of the learning agent after every
+iteration (exact ``J`` of its current policy), and where the exact TOPS iteration (exact ``Q~``
+and ``y``, same step, same uniform start) ends. The exact iteration can stop at a local optimum
+when ``lam > 0`` (``J_lambda`` is not concave in the occupancy), so the agent is judged both
+against the global optimum and against that exact iteration.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import tabular
+
+
+@dataclass
+class InstanceResult:
+    algo: str
+    lam: float
+    instance: int
+    seed: int
+    steps: list[int] = field(default_factory=list)
+    gaps: list[float] = field(default_factory=list)
+    exact_gap: float = float("nan")
+
+    @property
+    def final_gap(self) -> float:
+        return self.gaps[-1]
+
+
+def run_instance(
+    algo: str,
+    lam: float,
+    instance: int,
+    seed: int = 0,
+    steps: int = 200_000,
+    gamma: float = 0.9,
+    n_states: int = 6,
+    n_actions: int = 3,
+    reward: str = "uniform",
+    settings: dict | None = None,
+) -> InstanceResult:
+    """Train ``algo`` on random MDP number ``instance`` and record its exact gap per iteration."""
+    import torch
+
+    import tops
+
+    torch.set_num_threads(1)
+    P, R, mu0 = tabular.random_mdp(n_states, n_actions, rng=instance, reward=reward)
+    j_star, _ = tabular.optimum(P, R, mu0, gamma, lam)
+    agent = tops.make(algo, tabular.make_env_fn(P, R, mu0, gamma), lam=lam, gamma=gamma, seed=seed,
+                      **(settings or {}))
+    states = np.arange(n_states)
+    res = InstanceResult(algo, lam, instance, seed)
+
+    def record(a) -> None:
+        pi = a.action_probabilities(states)
+        res.steps.append(a.num_timesteps)
+        res.gaps.append(tabular.normalized_gap(P, R, mu0, gamma, lam, pi, J_star=j_star))
+
+    record(agent)
+    agent.learn(steps, callback=record)
+    agent.close()
+    ex = tabular.exact_tops(P, R, mu0, gamma, lam, step=_exact_step(agent))
+    res.exact_gap = tabular.normalized_gap(P, R, mu0, gamma, lam, ex["pi"], J_star=j_star)
+    return res
+
+
+def _exact_step(agent) -> float:
+    # the logits of both energy actors move by step * A per iteration: eta (Eq. 11) or 1/beta (Eq. 12)
+    return agent.cfg.npg_step if agent.spec.actor == "npg" else 1.0 / agent.cfg.ppo_beta
+
+
+def _run(args: tuple) -> InstanceResult:
+    return run_instance(*args[:4], **args[4])
+
+
+def run_many(
+    algos: list[str],
+    lams: list[float],
+    instances: int,
+    seeds: int = 1,
+    workers: int | None = None,
+    progress=None,
+    **kw,
+) -> list[InstanceResult]:
+    """All combinations, in worker processes (one torch thread each)."""
+    jobs = [(a, l, i, s, kw) for a in algos for l in lams for i in range(instances) for s in range(seeds)]
+    workers = workers or max(1, min(len(jobs), os.cpu_count() or 1))
+    out: list[InstanceResult] = []
+    if workers == 1:
+        for j in jobs:
+            out.append(_run(j))
+            if progress:
+                progress(out[-1])
+        return out
+    with ProcessPoolExecutor(workers) as pool:
+        for r in pool.map(_run, jobs):
+            out.append(r)
+            if progress:
+                progress(r)
+    return out
+
+
+def summarize(results: list[InstanceResult], tol: float = 0.05) -> list[dict]:
+    """One row per (algo, lam): share of runs within ``tol`` of the optimum and of the exact
+    iteration, median gaps, and how often the exact iteration itself misses the optimum."""
+    rows = []
+    keys = sorted({(r.algo, r.lam) for r in results})
+    for algo, lam in keys:
+        rs = [r for r in results if r.algo == algo and r.lam == lam]
+        final = np.array([r.final_gap for r in rs])
+        exact = np.array([r.exact_gap for r in rs])
+        rows.append({
+            "algo": algo,
+            "lam": lam,
+            "runs": len(rs),
+            "median_gap": float(np.median(final)),
+            "share_gap_ok": float(np.mean(final <= tol)),
+            "share_within_exact": float(np.mean(final - exact <= tol)),
+            "median_exact_gap": float(np.median(exact)),
+            "exact_misses": float(np.mean(exact > tol)),
+        })
+    return rows
+
+
+def plot(results: list[InstanceResult], path: str) -> None:
+    """Median normalised gap against iterations per (algo, lam), log-log, with ``1/sqrt(K)``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lams = sorted({r.lam for r in results})
+    fig, axes = plt.subplots(1, len(lams), figsize=(5 * len(lams), 4), squeeze=False)
+    for ax, lam in zip(axes[0], lams):
+        for algo in sorted({r.algo for r in results}):
+            rs = [r for r in results if r.algo == algo and r.lam == lam]
+            k = min(len(r.gaps) for r in rs)
+            g = np.array([r.gaps[:k] for r in rs])
+            it = np.arange(1, k + 1)
+            med = np.median(g, 0)
+            lo, hi = np.percentile(g, 25, 0), np.percentile(g, 75, 0)
+            ax.plot(it, np.maximum(med, 1e-4), label=f"{algo} (median)")
+            ax.fill_between(it, np.maximum(lo, 1e-4), np.maximum(hi, 1e-4), alpha=0.2)
+            ex = np.median([r.exact_gap for r in rs])
+            ax.axhline(max(ex, 1e-4), ls=":", lw=1, color="gray")
+        ax.plot(it, 1 / np.sqrt(it), "k--", lw=1, label=r"$1/\sqrt{K}$")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("iteration K")
+        ax.set_ylabel("normalised optimality gap")
+        ax.set_title(f"lambda = {lam:g}  ({len(rs)} runs; dotted: exact iteration's end)")
+        ax.legend(fontsize=8)
+    fig.suptitle("TOPS on random MDPs: exact gap (J* - J(pi_K)) / (J* - J(uniform)); band: IQR")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

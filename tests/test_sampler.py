@@ -1,0 +1,127 @@
+"""The sampler: Gymnasium 1.x autoreset, truncation vs termination, segments, noise, normalisation."""
+
+import numpy as np
+import pytest
+import torch
+
+import tops
+from tops.batch import Batch
+from tops.critics import QCritic, VCritic
+from tops.config import Config
+
+from helpers import count_env
+
+
+def collect(agent, n_steps):
+    return agent.sampler.collect(agent.policy, n_steps, agent.gen)
+
+
+def raw_t(agent, x):
+    """Undo nothing: these tests switch normalisation off, so obs are the raw counters."""
+    return x[:, 0].numpy()
+
+
+def test_terminations_and_truncations_are_marked_and_successors_are_final_obs():
+    # terminates at t=5; a TimeLimit of 3 truncates first -> every episode is truncated at t=3
+    agent = tops.make("tops-npg", count_env(terminate_at=5, max_steps=3), normalize_obs=False, n_envs=2, n_steps=9)
+    b = collect(agent, 9)
+    t, t_next = raw_t(agent, b.obs), raw_t(agent, b.next_obs)
+    # every stored transition is a real one: t -> t + 1 with reward t + 1, never a reset step
+    np.testing.assert_array_equal(t_next, t + 1)
+    np.testing.assert_array_equal(b.rewards.numpy(), t + 1)
+    assert b.terminated.sum() == 0  # truncation is not termination
+    np.testing.assert_array_equal(b.ends.numpy(), (t_next == 3).astype(np.float32))
+
+    agent = tops.make("tops-npg", count_env(terminate_at=2, max_steps=10), normalize_obs=False, n_envs=2, n_steps=6)
+    b = collect(agent, 6)
+    t, t_next = raw_t(agent, b.obs), raw_t(agent, b.next_obs)
+    np.testing.assert_array_equal(t_next, t + 1)
+    np.testing.assert_array_equal(b.terminated.numpy(), (t_next == 2).astype(np.float32))
+    np.testing.assert_array_equal(b.ends.numpy(), b.terminated.numpy())
+    # after an episode ends the env restarts: the next transition starts at t = 0
+    seq = t.reshape(6, 2)[:, 0]
+    np.testing.assert_array_equal(seq, [0, 1, 0, 1, 0, 1])
+
+
+def _td_fixed_point(terminated: float, gamma=0.9):
+    cfg = Config(gamma=gamma, critic_lr=0.02, critic_epochs=1000, critic_minibatch=8, td_target="expected")
+    agent = tops.make("tops-npg", count_env(reward=1.0), normalize_obs=False, gamma=gamma)
+    obs = torch.zeros(8, 1)
+    # both actions observed, so the bootstrap E_pi Q(s', .) is pinned down too
+    b = Batch(obs=obs, actions=torch.arange(8) % 2, rewards=torch.ones(8), next_obs=obs,
+              terminated=torch.full((8,), terminated), ends=torch.ones(8), n_envs=1)
+    critic = QCritic(1, agent.act_spec, dict(kind="overparam", width=64, hidden=(64,), radius=None, output_gain=1.0),
+                     cfg, torch.Generator().manual_seed(0))
+    critic.update(b, b.rewards, agent.policy, agent.gen)
+    return float(critic.q(obs[:1], torch.zeros(1, dtype=torch.long)).detach())
+
+
+def test_q_critic_bootstraps_through_truncation_not_termination():
+    # s -> s with reward 1: normalised Q = (1-g) r + g Q -> 1 when bootstrapped; 1-g = 0.1 when terminal
+    assert _td_fixed_point(terminated=0.0) == pytest.approx(1.0, abs=0.05)
+    assert _td_fixed_point(terminated=1.0) == pytest.approx(0.1, abs=0.01)
+
+
+def test_gae_restarts_at_cuts_and_bootstraps_only_through_truncation():
+    cfg = Config(gamma=0.5, gae_lambda=1.0, critic_lr=1e-3)
+    agent = tops.make("tops-npg", count_env(reward=1.0), normalize_obs=False, critic="v")
+    critic = VCritic(1, agent.act_spec, dict(kind="overparam", width=8, hidden=(8,), radius=None, output_gain=1.0),
+                     cfg, torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        critic.net.theta.zero_()  # V == 0 everywhere: the advantage is the (1-g)-scaled return
+    obs = torch.zeros(4, 1)
+    b = Batch(obs=obs, actions=torch.zeros(4, dtype=torch.long), rewards=torch.ones(4), next_obs=obs,
+              terminated=torch.tensor([0.0, 1.0, 0.0, 0.0]), ends=torch.tensor([0.0, 1.0, 0.0, 1.0]), n_envs=1)
+    adv = critic.gae(b, b.rewards).numpy()
+    # episode 1: steps 0,1 (terminated); episode 2: steps 2,3 (cut). (1-g) = 0.5 per reward.
+    np.testing.assert_allclose(adv, [0.5 + 0.5 * 0.5, 0.5, 0.5 + 0.5 * 0.5, 0.5], atol=1e-6)
+
+
+def test_segment_length_cuts_streams_and_restarts():
+    agent = tops.make("tops-npg", count_env(), normalize_obs=False, n_envs=2, n_steps=8, segment_length=3)
+    b = collect(agent, 8)
+    t = raw_t(agent, b.obs).reshape(8, 2)
+    np.testing.assert_array_equal(t[:, 0], [0, 1, 2, 0, 1, 2, 0, 1])
+    ends = b.ends.numpy().reshape(8, 2)[:, 0]
+    np.testing.assert_array_equal(ends, [0, 0, 1, 0, 0, 1, 0, 0])
+    assert b.terminated.sum() == 0
+    # the successor of a cut transition is the true next state, not the restart
+    np.testing.assert_array_equal(raw_t(agent, b.next_obs).reshape(8, 2)[:, 0], [1, 2, 3, 1, 2, 3, 1, 2])
+
+
+def test_action_noise_perturbs_env_actions_only():
+    from tops.rollout import ActionNoise
+    from helpers import CountEnv
+
+    env = ActionNoise(CountEnv(continuous=True), 0.1)
+    env.reset(seed=0)
+    a = np.zeros(1, np.float32)
+    noisy = np.array([env.action(a) for _ in range(2000)])
+    assert abs(noisy.std() - 0.1) < 0.01 and abs(noisy.mean()) < 0.01
+    agent = tops.make("tops-ppo", count_env(continuous=True, max_steps=5), action_noise=0.1)
+    b = collect(agent, 4)
+    assert b.actions.shape == (4, 1)
+
+
+def test_observation_normalisation_is_saved_and_frozen_in_evaluation(tmp_path):
+    agent = tops.make("tops-npg", count_env(max_steps=20), n_envs=2, n_steps=50)
+    collect(agent, 50)
+    mean = agent.normalizer.mean.copy()
+    assert mean[0] > 1.0  # counters up to 19 were seen
+    agent.evaluate(episodes=3)
+    np.testing.assert_array_equal(agent.normalizer.mean, mean)  # evaluation does not update
+    agent.save(tmp_path / "m.pt")
+    again = tops.load(tmp_path / "m.pt", env=count_env(max_steps=20))
+    np.testing.assert_array_equal(again.normalizer.mean, mean)
+
+
+def test_rewards_are_stored_raw():
+    agent = tops.make("tops-npg", count_env(reward=123.5, max_steps=4), n_steps=4, n_envs=1)
+    b = collect(agent, 4)
+    assert torch.all(b.rewards == 123.5)
+
+
+def test_non_finite_reward_names_the_step():
+    agent = tops.make("tops-npg", count_env(reward=float("nan")), n_envs=1, n_steps=4)
+    with pytest.raises(ValueError, match="non-finite reward.*step 1"):
+        collect(agent, 4)
