@@ -1,0 +1,58 @@
+"""Learning tests with seeds and thresholds with margin.
+
+The default suite runs small versions; ``pytest -m slow`` runs the issue-sized checks (the random
+MDP family at 200k steps, InvertedPendulum-v5)."""
+
+import numpy as np
+import pytest
+
+import tops
+from tops import tabular, verify
+
+GAMMA = 0.9
+
+
+@pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
+@pytest.mark.parametrize("lam, best", [(0.0, 0), (3.0, 1)])
+def test_risk_chain_choice_flips_with_lambda(algo, lam, best):
+    # a0 is a fair coin, a1 a sure loss with less volatility: a1 is optimal iff lam > (1+g)/g = 2.11
+    agent = tops.make(algo, "tops/RiskChain-v0", gamma=GAMMA, lam=lam, seed=0).learn(40_000)
+    p = agent.action_probabilities(np.array([0]))[0]
+    assert p[best] > 0.9, p
+
+
+@pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
+def test_random_mdp_reaches_global_optimum(algo):
+    res = verify.run_instance(algo, 1.0, instance=1001, steps=100_000)
+    assert res.final_gap <= 0.05, res.final_gap
+    assert res.gaps[-1] < 0.5 * res.gaps[0]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
+@pytest.mark.parametrize("lam", [0.0, 1.0])
+def test_random_mdp_family_gap(algo, lam):
+    results = [verify.run_instance(algo, lam, instance=2000 + i, seed=i) for i in range(10)]
+    gaps = np.array([r.final_gap for r in results])
+    assert np.mean(gaps <= 0.05) >= 0.9, gaps
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
+def test_random_mdp_family_lam3_follows_exact_iteration(algo):
+    results = [verify.run_instance(algo, 3.0, instance=3000 + i, seed=i) for i in range(10)]
+    diffs = np.array([r.final_gap - r.exact_gap for r in results])
+    assert np.mean(diffs <= 0.05) >= 0.9, diffs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo, critic", [("tops-ppo", "v"), ("tops-npg", "v")])
+def test_inverted_pendulum(algo, critic):
+    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, action_noise=0.1, critic=critic, seed=0)
+    best = 0.0
+    while agent.num_timesteps < 200_000:
+        agent.learn(10_000)
+        best = max(best, agent.evaluate(20)["return_mean"])
+        if best >= 900:
+            break
+    assert best >= 900, best
