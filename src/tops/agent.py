@@ -14,9 +14,10 @@ import torch
 
 from . import __version__
 from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
+from .actors.pg import EpisodicPG
 from .algorithms import REGISTRY, AlgoSpec
-from .config import Config, config_from_settings, resolve, validate
-from .critics import CRITICS
+from .config import Config, check_names, config_from_settings, resolve, validate
+from .critics import CRITICS, MomentCritic
 from .evaluate import evaluate_policy
 from .normalize import RunningNormalizer
 from .policies import EnergyPolicy, GaussianPolicy
@@ -68,9 +69,17 @@ class Agent:
             self.policy = GaussianPolicy(
                 obs_spec.dim, act_spec.dim, _net_kwargs(cfg, 0.01), self.gen, cfg.log_std_init
             )
-        self.critic = CRITICS[cfg.critic](obs_spec.dim, act_spec, _net_kwargs(cfg, 1.0), cfg, self.gen)
+        net = _net_kwargs(cfg, 1.0)
+        if self.spec.critic == "config":
+            self.critic = CRITICS[cfg.critic](obs_spec.dim, act_spec, net, cfg, self.gen)
+        elif self.spec.critic == "moments":
+            self.critic = MomentCritic(obs_spec.dim, act_spec, net, cfg, self.gen)
+        else:
+            self.critic = None
         if self.spec.actor == "npg":
             self.actor = (EnergyNPG if disc else GaussianNPG)(self.policy, cfg)
+        elif self.spec.actor == "pg":
+            self.actor = EpisodicPG(self.policy, cfg)
         elif cfg.ppo_loss == "regression":
             self.actor = EnergyPPO(self.policy, cfg, self.gen)
         else:
@@ -173,7 +182,7 @@ class Agent:
     def state(self) -> dict:
         return {
             "policy": self.policy.state_dict(),
-            "critic": self.critic.state_dict(),
+            "critic": self.critic.state_dict() if self.critic is not None else {},
             "normalizer": self.normalizer.state_dict(),
             "algorithm": self.algorithm.state_dict(),
             "num_timesteps": self.num_timesteps,
@@ -217,10 +226,13 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
         raise
 
 
-def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec]:
+def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec, int | None]:
+    """Observation and action specs, and the episode length limit if the env declares one."""
     e = env_factory(env, cfg.env_kwargs)()
     try:
-        return describe(e.observation_space, "observation"), describe(e.action_space, "action")
+        horizon = e.spec.max_episode_steps if e.spec is not None else None
+        horizon = horizon or getattr(e.unwrapped, "max_episode_steps", None)
+        return describe(e.observation_space, "observation"), describe(e.action_space, "action"), horizon
     finally:
         e.close()
 
@@ -245,12 +257,28 @@ def make(
     if fixed_lam is not None and lam is not None and lam != fixed_lam:
         raise ValueError(f"{algo} fixes lam={fixed_lam} (risk-neutral); got lam={lam}")
     lam = fixed_lam if fixed_lam is not None else (1.0 if lam is None else lam)
+    check_names(settings)
+    not_applicable = sorted(k for k in settings if k not in spec.accepts)
+    if not_applicable:
+        raise ValueError(
+            f"setting {', '.join(not_applicable)} does not apply to {algo}; it accepts: "
+            f"{', '.join(sorted(spec.accepts))}"
+        )
+    settings = {**spec.defaults, **settings}
     cfg = config_from_settings(algo=algo, lam=lam, gamma=gamma, seed=seed, **settings)
-    obs_spec, act_spec = _spaces_of(env, cfg)
+    obs_spec, act_spec, horizon = _spaces_of(env, cfg)
     cfg = resolve(cfg, act_spec.discrete)
     if cfg.normalize_obs is None:
         cfg = dataclasses.replace(cfg, normalize_obs=not obs_spec.discrete)
     validate(cfg, act_spec.discrete)
+    if spec.needs_trajectories and cfg.segment_length is not None and (
+        horizon is None or cfg.segment_length < horizon
+    ):
+        raise ValueError(
+            f"{algo} learns from whole trajectories: segment_length={cfg.segment_length} would cut "
+            f"episodes (this env's episodes last up to {horizon or 'an unknown number of'} steps); "
+            f"leave segment_length unset, or use tops-npg / tops-ppo, which learn from transitions"
+        )
     return Agent(cfg, obs_spec, act_spec, env)
 
 
@@ -279,7 +307,8 @@ def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
     )
     st = payload["state"]
     agent.policy.load_state_dict(st["policy"])
-    agent.critic.load_state_dict(st["critic"])
+    if agent.critic is not None:
+        agent.critic.load_state_dict(st["critic"])
     agent.normalizer.load_state_dict(st["normalizer"])
     agent.algorithm.load_state_dict(st["algorithm"])
     agent.num_timesteps, agent.iterations = int(st["num_timesteps"]), int(st["iterations"])

@@ -15,7 +15,8 @@ class Batch:
     the true successor state, also at a truncation (Gymnasium's ``final_obs``), so critics bootstrap
     through time limits. ``terminated`` marks true terminations (no bootstrap); ``ends`` marks every
     place the sequence is cut (termination, truncation, or a segment boundary), which only matters
-    to estimators that run along the sequence (GAE, Monte-Carlo returns).
+    to estimators that run along the sequence (GAE, Monte-Carlo returns). ``starts`` marks
+    transitions whose ``obs`` is the first state of an episode (after any reset, cuts included).
     """
 
     obs: torch.Tensor
@@ -25,6 +26,7 @@ class Batch:
     terminated: torch.Tensor
     ends: torch.Tensor
     n_envs: int
+    starts: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return self.rewards.shape[0]

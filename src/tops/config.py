@@ -63,7 +63,7 @@ class Config:
     """"q": Q~(s,a) by semi-gradient TD on transitions (Eq. 13, the paper); "v": V~(s) fit to
     GAE returns of r~ along rollout segments (the released code)."""
     critic_lr: float | None = None
-    """Adam learning rate of the critic. Default: 1e-2 (Discrete), 1e-3 (Box)."""
+    """Adam learning rate of the critic. Default: 1e-3."""
     critic_epochs: int = 10
     """Passes over the batch per critic update."""
     critic_minibatch: int = 256
@@ -78,7 +78,7 @@ class Config:
     """GAE lambda of the "v" critic."""
 
     # --- actor ----------------------------------------------------------------------------
-    npg_step: float = 2.0  # = DEFAULT_NPG_STEP, also the exact iteration's default
+    npg_step: float = 5.0  # = DEFAULT_NPG_STEP, also the exact iteration's default
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
     inverse temperature grows by eta per iteration."""
     npg_max_kl: float | None = None
@@ -90,10 +90,11 @@ class Config:
     ppo_loss: str | None = None
     """"regression": Eq. 12 (energy policy, Discrete actions; the default there); "clip": clipped
     surrogate (default for Box actions); "kl": the KL-penalised surrogate of Eq. 3."""
-    ppo_beta: float = 0.5
+    ppo_beta: float = 0.2
     """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta)."""
     actor_lr: float | None = None
-    """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete), 3e-4 (Box)."""
+    """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete; Eq. 12 divides it by the
+    inverse temperature), 3e-4 (Box), 7e-4 (RMSprop, MVP)."""
     actor_epochs: int = 10
     """PPO epochs over the batch per iteration."""
     actor_minibatch: int = 64
@@ -109,6 +110,13 @@ class Config:
     """Entropy bonus of the PPO surrogate."""
     max_grad_norm: float = 0.5
     """Gradient-norm clip of the PPO surrogate and the V critic."""
+
+    # --- MVPI inner loop (Algorithm 3) ---------------------------------------------------
+    mvpi_inner_iters: int = 10
+    """Cap on the critic + actor rounds per batch (fixed y) of MVPI."""
+    mvpi_tol: float | None = 1e-5
+    """MVPI stops its inner loop when the critic's estimate of J^y improves by less than this
+    (None: always run ``mvpi_inner_iters`` rounds)."""
 
     # --- evaluation -----------------------------------------------------------------------
     eval_episodes: int = 20
@@ -129,7 +137,7 @@ class Config:
         return cls(**d)
 
 
-DEFAULT_NPG_STEP = 2.0
+DEFAULT_NPG_STEP = 5.0
 
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Config))
 
@@ -141,8 +149,8 @@ CHOICES = {
 }
 
 
-def config_from_settings(**settings: Any) -> Config:
-    """Build a ``Config`` from keywords, refusing unknown names with close matches."""
+def check_names(settings: dict[str, Any]) -> None:
+    """Refuse unknown setting names, suggesting close matches."""
     unknown = [k for k in settings if k not in FIELD_NAMES]
     if unknown:
         hints = []
@@ -152,6 +160,11 @@ def config_from_settings(**settings: Any) -> Config:
         raise ValueError(
             f"unknown setting {', '.join(hints)}; accepted settings: {', '.join(FIELD_NAMES)}"
         )
+
+
+def config_from_settings(**settings: Any) -> Config:
+    """Build a ``Config`` from keywords, refusing unknown names with close matches."""
+    check_names(settings)
     if "hidden" in settings:
         settings["hidden"] = tuple(settings["hidden"])
     return Config(**settings)
@@ -160,7 +173,7 @@ def config_from_settings(**settings: Any) -> Config:
 def resolve(cfg: Config, discrete_actions: bool) -> Config:
     """Fill the space-dependent defaults (returns a new Config)."""
     defaults = (
-        dict(n_envs=8, n_steps=256, critic_lr=1e-2, cg_iters=20, cg_damping=1e-3,
+        dict(n_envs=8, n_steps=256, critic_lr=1e-3, cg_iters=20, cg_damping=1e-3,
              ppo_loss="regression", actor_lr=1e-2, npg_max_kl=1e-2)
         if discrete_actions
         else dict(n_envs=1, n_steps=2048, critic_lr=1e-3, cg_iters=10, cg_damping=0.1,
@@ -189,7 +202,8 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
         if getattr(cfg, name) not in choices:
             raise ValueError(f"{name} must be one of {', '.join(choices)}; got {getattr(cfg, name)!r}")
     for name in ("n_envs", "n_steps", "width", "critic_epochs", "critic_minibatch", "cg_iters",
-                 "actor_epochs", "actor_minibatch", "eval_episodes", "critic_action_samples"):
+                 "actor_epochs", "actor_minibatch", "eval_episodes", "critic_action_samples",
+                 "mvpi_inner_iters"):
         _positive(name, getattr(cfg, name), integer=True)
     for name in ("critic_lr", "actor_lr", "npg_step", "npg_max_kl", "cg_damping", "ppo_beta",
                  "clip_range", "obs_clip", "max_grad_norm"):
@@ -198,6 +212,8 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
         _positive("segment_length", cfg.segment_length, integer=True)
     if cfg.radius is not None:
         _positive("radius", cfg.radius)
+    if cfg.mvpi_tol is not None and (not isinstance(cfg.mvpi_tol, (int, float)) or cfg.mvpi_tol < 0):
+        raise ValueError(f"mvpi_tol must be a number >= 0, got {cfg.mvpi_tol!r}")
     if cfg.target_kl is not None:
         _positive("target_kl", cfg.target_kl)
     if not 0 <= cfg.gae_lambda <= 1:

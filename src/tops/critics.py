@@ -67,36 +67,44 @@ class QCritic(nn.Module):
         vals = [self.q(obs, policy.sample(obs, generator)) for _ in range(samples)]
         return torch.stack(vals).mean(0)
 
-    def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
-        """Semi-gradient TD (Eq. 13): target ``(1-gamma) r~ + gamma Q(s', a')``, re-evaluated with
-        the current weights at every minibatch."""
-        cfg, gamma = self.cfg, self.cfg.gamma
-        # a' is drawn once per batch (the policy is fixed during the critic update).
-        if cfg.td_target == "sample":
-            with torch.no_grad():
-                next_a = policy.sample(batch.next_obs, generator)
-            next_probs = None
-        else:
-            next_a = None
-            with torch.no_grad():
-                next_probs = policy.probs(batch.next_obs) if self.discrete else None
-                next_a_samples = (
-                    None
-                    if self.discrete
-                    else [policy.sample(batch.next_obs, generator) for _ in range(cfg.critic_action_samples)]
-                )
-        alive = 1.0 - batch.terminated
+    def next_actions(self, batch: Batch, policy, generator):
+        """What the bootstrap needs at ``s'``, drawn once per update (the policy is fixed during
+        it): ``a' ~ pi(s')`` (Alg. 1 line 7) or, for ``td_target="expected"``, ``pi(.|s')`` for
+        Discrete actions / ``critic_action_samples`` draws for Box actions."""
+        return self.action_snapshot(batch.next_obs, policy, generator, self.cfg.td_target == "sample")
+
+    def action_snapshot(self, obs: torch.Tensor, policy, generator, single_sample: bool = False):
+        """The policy's action distribution at ``obs``, frozen: probabilities or action draws."""
+        with torch.no_grad():
+            if single_sample:
+                return "sample", policy.sample(obs, generator)
+            if self.discrete:
+                return "probs", policy.probs(obs)
+            return "draws", [policy.sample(obs, generator) for _ in range(self.cfg.critic_action_samples)]
+
+    def improvement(self, batch: Batch, policy, before, generator) -> float:
+        """``mean_s E_pi Q(s, .) - E_before Q(s, .)`` under the current critic: the estimated gain
+        of the last policy step (performance-difference form, so the critic's bias cancels)."""
+        idx = torch.arange(len(batch))
+        now = self.action_snapshot(batch.obs, policy, generator)
+        return float((self.next_value(now, batch.obs, idx) - self.next_value(before, batch.obs, idx)).mean())
+
+    def next_value(self, nxt, next_obs: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+        """``Q(s', a')`` or ``E_{a'~pi} Q(s', a')`` on the rows ``idx``, no gradient."""
+        kind, data = nxt
+        with torch.no_grad():
+            if kind == "sample":
+                return self.q(next_obs, data[idx])
+            if kind == "probs":
+                return (data[idx] * self.q_all(next_obs)).sum(-1)
+            return torch.stack([self.q(next_obs, a[idx]) for a in data]).mean(0)
+
+    def td_fit(self, batch: Batch, target_fn) -> float:
+        """Semi-gradient TD: regress ``Q(s, a)`` on ``target_fn(idx)``, re-evaluated with the
+        current weights at every minibatch."""
         losses = []
-        for idx in minibatches(len(batch), cfg.critic_minibatch, cfg.critic_epochs, generator):
-            nobs = batch.next_obs[idx]
-            with torch.no_grad():
-                if next_a is not None:
-                    v_next = self.q(nobs, next_a[idx])
-                elif self.discrete:
-                    v_next = (next_probs[idx] * self.q_all(nobs)).sum(-1)
-                else:
-                    v_next = torch.stack([self.q(nobs, a[idx]) for a in next_a_samples]).mean(0)
-                target = (1.0 - gamma) * r_aug[idx] + gamma * alive[idx] * v_next
+        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, self._gen):
+            target = target_fn(idx)
             loss = 0.5 * (self.q(batch.obs[idx], batch.actions[idx]) - target).pow(2).mean()
             self.opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -104,6 +112,18 @@ class QCritic(nn.Module):
             self.net.project()
             losses.append(loss.detach())
         return float(torch.stack(losses).mean()) if losses else float("nan")
+
+    def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
+        """Eq. 13: target ``(1-gamma) r~ + gamma Q(s', a')``, no bootstrap after a termination."""
+        gamma, nxt = self.cfg.gamma, self.next_actions(batch, policy, generator)
+        alive = 1.0 - batch.terminated
+        self._gen = generator
+
+        def target(idx):
+            v_next = self.next_value(nxt, batch.next_obs[idx], idx)
+            return (1.0 - gamma) * r_aug[idx] + gamma * alive[idx] * v_next
+
+        return self.td_fit(batch, target)
 
     def signal(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> torch.Tensor:
         """Advantage for the actor: ``(T, A)`` for Discrete actions (every action), ``(T,)`` else."""
@@ -129,6 +149,14 @@ class VCritic(nn.Module):
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:
         return self.net(obs).squeeze(-1)
+
+    def action_snapshot(self, obs: torch.Tensor, policy, generator, single_sample: bool = False):
+        with torch.no_grad():
+            return float(self.v(obs).mean())
+
+    def improvement(self, batch: Batch, policy, before: float, generator) -> float:
+        """Change of the fitted ``V`` since ``before`` (a V critic cannot score a past policy)."""
+        return self.action_snapshot(batch.obs, policy, generator) - before
 
     def gae(self, batch: Batch, r_aug: torch.Tensor) -> torch.Tensor:
         """GAE along each env's sequence; restarts at every cut, bootstraps from ``next_obs``."""
@@ -167,6 +195,83 @@ class VCritic(nn.Module):
             self._adv = self.gae(batch, r_aug)
         adv, self._adv = self._adv, None
         return adv
+
+
+class MomentCritic(nn.Module):
+    """First and second moments of the return for VARAC (Algorithm 4), each a ``QCritic`` net.
+
+    ``Q(s,a) = E[G | s,a]`` and ``M(s,a) = E[G^2 | s,a]`` obey
+    ``Q = r + gamma Q(s',a')`` and ``M = r^2 + 2 gamma r Q(s',a') + gamma^2 M(s',a')``; both are
+    learnt by TD on transitions, ``(1-gamma)``- and ``(1-gamma)^2``-normalised so they stay on
+    the scale of one reward (``q_moments`` undoes it).
+    """
+
+    kind = "moments"
+
+    def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
+        super().__init__()
+        self.cfg = cfg
+        self.first = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+        self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+        self.discrete = action_spec.discrete
+
+    def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
+        g = self.cfg.gamma
+        nxt = self.first.next_actions(batch, policy, generator)
+        alive = 1.0 - batch.terminated
+        self.first._gen = self.second._gen = generator
+
+        def first_target(idx):
+            q_next = self.first.next_value(nxt, batch.next_obs[idx], idx)
+            return (1 - g) * rewards[idx] + g * alive[idx] * q_next
+
+        def second_target(idx):
+            nobs = batch.next_obs[idx]
+            q_next = self.first.next_value(nxt, nobs, idx)
+            m_next = self.second.next_value(nxt, nobs, idx)
+            r = rewards[idx]
+            return (1 - g) ** 2 * r**2 + alive[idx] * (2 * g * (1 - g) * r * q_next + g**2 * m_next)
+
+        loss_q = self.first.td_fit(batch, first_target)
+        loss_m = self.second.td_fit(batch, second_target)
+        return loss_q + loss_m
+
+    def q_moments(self, obs: torch.Tensor, actions: torch.Tensor | None = None):
+        """Un-normalised ``(Q, M)`` at ``(obs, actions)``, or for every discrete action."""
+        g = self.cfg.gamma
+        with torch.no_grad():
+            if actions is None:
+                q, m = self.first.q_all(obs), self.second.q_all(obs)
+            else:
+                q, m = self.first.q(obs, actions), self.second.q(obs, actions)
+        return q / (1 - g), m / (1 - g) ** 2
+
+    def start_value(self, batch: Batch, policy, generator) -> float | None:
+        """``E[G]`` estimated as ``E_pi Q(s0, .)`` over the episode starts in the batch."""
+        if batch.starts is None or not bool(batch.starts.any()):
+            return None
+        obs = batch.obs[batch.starts]
+        with torch.no_grad():
+            v = self.first.state_value(obs, policy, generator, self.cfg.critic_action_samples)
+        return float(v.mean()) / (1 - self.cfg.gamma)
+
+    def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
+        """Advantage of ``(1 + 2 lam y) Q - lam M`` (the gradient of ``E[G] - lam Var(G)`` with
+        ``y = E[G]``), scaled by ``(1-gamma)`` back to one reward's scale."""
+        g = self.cfg.gamma
+        if self.discrete:
+            q, m = self.q_moments(batch.obs)
+            s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
+            return s - (policy.probs(batch.obs).detach() * s).sum(-1, keepdim=True)
+        q, m = self.q_moments(batch.obs, batch.actions)
+        s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
+        base = []
+        with torch.no_grad():
+            for _ in range(self.cfg.critic_action_samples):
+                a = policy.sample(batch.obs, generator)
+                qa, ma = self.q_moments(batch.obs, a)
+                base.append(((1 + 2 * lam * y) * qa - lam * ma) * (1 - g))
+        return s - torch.stack(base).mean(0)
 
 
 CRITICS = {"q": QCritic, "v": VCritic}

@@ -112,6 +112,7 @@ class Sampler:
         self.norm.update(encode_obs(raw, obs_spec))
         self.current = self.norm(encode_obs(raw, obs_spec))
         self.seg_steps = np.zeros(n_envs, np.int64)
+        self.fresh = np.ones(n_envs, bool)  # current obs is the first of an episode
         self.ep_return = np.zeros(n_envs)
         self.ep_length = np.zeros(n_envs, np.int64)
         self.finished: list[tuple[float, int, bool]] = []  # (return, length, terminated)
@@ -126,6 +127,7 @@ class Sampler:
         rew_buf = np.empty((n_steps, e), np.float64)
         term_buf = np.empty((n_steps, e), bool)
         end_buf = np.empty((n_steps, e), bool)
+        start_buf = np.empty((n_steps, e), bool)
         for t in range(n_steps):
             obs = self.current
             with torch.no_grad():
@@ -154,9 +156,10 @@ class Sampler:
                 reset_enc = encode_obs(raw_reset, self.obs_spec)
                 cur[cut] = self.norm(reset_enc)[cut]
             obs_buf[t], next_buf[t], act_buf[t] = obs, succ, a
-            rew_buf[t], term_buf[t], end_buf[t] = r, term, done | cut
+            rew_buf[t], term_buf[t], end_buf[t], start_buf[t] = r, term, done | cut, self.fresh
             self._track(r, done | cut, term)
             self.seg_steps[done | cut] = 0
+            self.fresh = done | cut
             self.current = cur
         flat = lambda x: torch.from_numpy(x.reshape(n_steps * e, *x.shape[2:]))  # noqa: E731
         return Batch(
@@ -167,6 +170,7 @@ class Sampler:
             terminated=flat(term_buf).float(),
             ends=flat(end_buf).float(),
             n_envs=e,
+            starts=flat(start_buf),
         )
 
     def _track(self, r: np.ndarray, done: np.ndarray, term: np.ndarray) -> None:

@@ -360,6 +360,25 @@ def _optimum_ygrid(
     return best_j, best_actions
 
 
+def j_y(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float, y: float) -> float:
+    """The Fenchel form ``J^y_lambda(pi) = E_sigma[r - lam r^2 + 2 lam r y] - lam y^2`` (Eq. 8)."""
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    lam = _check_lam(lam)
+    pi = _check_policy(pi, R.shape)
+    sigma = _occupancy(P, mu0, gamma, pi)
+    return float(np.sum(sigma * augmented_reward(R, y, lam)) - lam * y**2)
+
+
+def augmented_optimum(P: Any, R: Any, mu0: Any, gamma: float, lam: float, y: float) -> tuple[float, np.ndarray]:
+    """``max_pi J^y_lambda(pi)`` for a fixed ``y`` and a maximiser (one-hot): the exact solution
+    of the augmented MDP (reward Eq. 9), which is what MVPI's inner loop approximates."""
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    lam = _check_lam(lam)
+    actions = _policy_iteration(P, augmented_reward(R, y, lam)[None], gamma)[0]
+    pi = _one_hot(actions, R.shape[1])
+    return j_y(P, R, mu0, gamma, pi, lam, y), pi
+
+
 def optimum(
     P: Any, R: Any, mu0: Any, gamma: float, lam: float, method: str = "auto", grid: int = 2001
 ) -> tuple[float, np.ndarray]:
@@ -554,14 +573,28 @@ class TabularMDPEnv(gym.Env):
     discounted occupancy ``sigma_pi`` (paper §2). ``max_episode_steps`` adds an optional
     hard truncation. The MDP is kept as attributes ``P``, ``R``, ``mu0``, ``gamma`` so the
     exact tools can be applied to ``env.unwrapped``.
+
+    ``restart=False`` turns the random restarts off: episodes then run to ``max_episode_steps``
+    (required), and the discounted return of an episode approximates ``G`` (up to
+    ``gamma ** max_episode_steps``), which is what the trajectory-based baselines (VARAC, MVP)
+    need: with random restarts an episode's return is not a sample of the discounted ``G``.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
 
     def __init__(
-        self, P: Any, R: Any, mu0: Any, gamma: float, max_episode_steps: int | None = None
+        self,
+        P: Any,
+        R: Any,
+        mu0: Any,
+        gamma: float,
+        max_episode_steps: int | None = None,
+        restart: bool = True,
     ) -> None:
         self.P, self.R, self.mu0, self.gamma = validate_mdp(P, R, mu0, gamma)
+        if not restart and max_episode_steps is None:
+            raise ValueError("restart=False needs max_episode_steps (episodes would never end)")
+        self.restart = bool(restart)
         if max_episode_steps is not None and (
             not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1
         ):
@@ -601,7 +634,7 @@ class TabularMDPEnv(gym.Env):
         reward = float(self.R[state, action])
         self._state = self._draw(self._next_cdf[state, action])
         self._steps += 1
-        truncated = bool(self.np_random.random() < 1.0 - self.gamma)
+        truncated = self.restart and bool(self.np_random.random() < 1.0 - self.gamma)
         if self.max_episode_steps is not None and self._steps >= self.max_episode_steps:
             truncated = True
         return self._state, reward, False, truncated, {}

@@ -21,6 +21,7 @@ class EnergyPPO:
     """Eq. 12 with ``pi ∝ exp(alpha f)`` (the paper's ``exp(f / tau)``, ``alpha = 1 / tau``).
 
     ``alpha_{k+1} f_{k+1} = alpha_k f_k + A / beta`` is the KL-penalised closed form (Eq. 3);
+    the regression runs ``actor_epochs`` passes of Adam with step ``actor_lr / alpha_{k+1}``;
     growing ``alpha`` keeps the regression target a bounded average. With every-action advantages
     the regression covers every action of each sampled state; with taken-action advantages only
     the sampled pairs, as in the paper.
@@ -40,6 +41,11 @@ class EnergyPPO:
             if adv.dim() == 1:
                 f_k = f_k.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
             target = (alpha * f_k + adv / cfg.ppo_beta) / alpha_new  # Eq. 12
+        # The target moves f by (A - f_k) / (beta alpha_{k+1}): shrinking with alpha, while the logits
+        # amplify any fitting error by alpha. Scaling Adam's step by 1/alpha keeps the fit's relative
+        # precision constant (a fixed step would leave noise of size lr * alpha in the logits).
+        for group in self.opt.param_groups:
+            group["lr"] = cfg.actor_lr / alpha_new
         for idx in minibatches(len(batch), cfg.actor_minibatch, cfg.actor_epochs, self.gen):
             pred = policy.energies(obs[idx])
             if adv.dim() == 1:

@@ -1,0 +1,94 @@
+"""Reproduce the README's InvertedPendulum-v5 curves: TOPS-NPG and TOPS-PPO, both critic variants.
+
+    python scripts/inverted_pendulum_curves.py --seeds 2 --steps 200000 --out out/inverted_pendulum
+
+lam = 1, action noise 0.1, default settings otherwise; evaluation every 10k steps, 20 episodes.
+Each run is an ordinary `tops train` run directory; the figure is mean +- standard error over seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+CONFIGS = [("tops-ppo", "v"), ("tops-ppo", "q"), ("tops-npg", "v"), ("tops-npg", "q")]
+
+
+def one(args) -> str:
+    algo, critic, seed, steps, out = args
+    import torch
+
+    torch.set_num_threads(1)
+    from tops.run import train
+
+    run_dir = Path(out) / f"{algo}_{critic}_s{seed}"
+    if (run_dir / "model.pt").exists():
+        return str(run_dir)
+    train(algo, "InvertedPendulum-v5", steps, run_dir, lam=1.0, seed=seed, critic=critic,
+          action_noise=0.1, eval_interval=10_000, eval_episodes=20, final_eval_episodes=0,
+          progress=False)
+    return str(run_dir)
+
+
+def read(run_dir: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    with open(run_dir / "evaluations.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r["kind"] == "periodic"]
+    return np.array([int(r["step"]) for r in rows]), np.array([float(r[metric]) for r in rows])
+
+
+def plot(out: Path, seeds: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, metric, label in zip(axes, ["return_mean", "j_lambda"], ["episodic return", "J_lambda of per-step reward"]):
+        for algo, critic in CONFIGS:
+            curves = [read(out / f"{algo}_{critic}_s{s}", metric) for s in range(seeds)]
+            n = min(len(c[1]) for c in curves)
+            steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
+            mean = ys.mean(0)
+            se = ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else np.zeros_like(mean)
+            ax.plot(steps, mean, label=f"{algo}, {critic.upper()} critic")
+            ax.fill_between(steps, mean - se, mean + se, alpha=0.2)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(label)
+        ax.set_title(f"InvertedPendulum-v5, lam=1, action noise 0.1 ({seeds} seeds)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "inverted_pendulum.png", dpi=110)
+    print(f"figure: {out / 'inverted_pendulum.png'}")
+    for algo, critic in CONFIGS:
+        firsts = []
+        for s in range(seeds):
+            st, ret = read(out / f"{algo}_{critic}_s{s}", "return_mean")
+            hit = st[ret >= 900]
+            firsts.append(int(hit[0]) if len(hit) else None)
+        print(f"{algo:9s} {critic}: best return per seed "
+              f"{[float(read(out / f'{algo}_{critic}_s{s}', 'return_mean')[1].max()) for s in range(seeds)]}, "
+              f"first step with return >= 900: {firsts}")
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seeds", type=int, default=2)
+    p.add_argument("--steps", type=int, default=200_000)
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--out", type=Path, default=Path("out/inverted_pendulum"))
+    a = p.parse_args()
+    jobs = [(algo, c, s, a.steps, str(a.out)) for algo, c in CONFIGS for s in range(a.seeds)]
+    with ProcessPoolExecutor(a.workers) as pool:
+        for d in pool.map(one, jobs):
+            print("done", d, flush=True)
+    plot(a.out, a.seeds)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,30 @@
+"""Episodic policy gradient (REINFORCE-style) for MVP."""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ..nets import project_all
+
+
+class EpisodicPG:
+    """One RMSprop step on ``-mean_episodes w_i sum_t log pi(a_t|s_t) - ent_coef * H``."""
+
+    def __init__(self, policy, cfg):
+        self.cfg = cfg
+        self.opt = torch.optim.RMSprop(policy.parameters(), lr=cfg.actor_lr, alpha=0.99, eps=1e-5)
+
+    def update(self, policy, episodes, weights: torch.Tensor) -> dict[str, float]:
+        obs = torch.cat([o for o, _, _ in episodes])
+        actions = torch.cat([a for _, a, _ in episodes])
+        w = torch.cat([weights[i].expand(len(o)) for i, (o, _, _) in enumerate(episodes)])
+        logp = policy.log_prob(obs, actions)
+        entropy = policy.entropy(obs).mean()
+        loss = -(w * logp).sum() / len(episodes) - self.cfg.ent_coef * entropy
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(policy.parameters(), self.cfg.max_grad_norm)
+        self.opt.step()
+        project_all(policy)
+        return {"entropy": float(entropy.detach())}

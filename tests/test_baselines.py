@@ -1,0 +1,150 @@
+"""Baselines: every registered algorithm, exact checks of MVPI, VARAC and MVP, step counting."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import tops
+from tops import tabular
+from tops.algorithms import REGISTRY
+from tops.algorithms.mvp import MVP
+
+from helpers import count_env
+
+GAMMA = 0.9
+P, R, MU0 = tabular.random_mdp(4, 3, rng=11)
+# whole episodes of 40 steps, no random restarts: an episode's discounted return is G (to 0.9^40)
+EPISODIC = tabular.make_env_fn(P, R, MU0, GAMMA, max_episode_steps=40, restart=False)
+
+
+class StepCounter(gym.Wrapper):
+    steps = 0
+
+    def step(self, action):
+        StepCounter.steps += 1
+        return self.env.step(action)
+
+
+def counted(factory):
+    return lambda: StepCounter(factory())
+
+
+@pytest.mark.parametrize("algo", list(REGISTRY))
+def test_every_algorithm_trains_on_discrete_and_mujoco_and_reloads(tmp_path, algo):
+    for env, kw in ((EPISODIC, dict(gamma=GAMMA)), ("InvertedPendulum-v5", {})):
+        agent = tops.make(algo, env, n_envs=2, n_steps=100, **kw).learn(300)
+        assert agent.num_timesteps == 400
+        again = tops.load(agent.save(tmp_path / f"{algo}.pt"), env=env)
+        obs = np.arange(4) if env is EPISODIC else np.random.default_rng(0).normal(size=(6, 4)).astype(np.float32)
+        np.testing.assert_array_equal(agent.act(obs, deterministic=True), again.act(obs, deterministic=True))
+
+
+@pytest.mark.parametrize("algo", list(REGISTRY))
+def test_step_counter_equals_environment_steps(algo):
+    StepCounter.steps = 0
+    agent = tops.make(algo, counted(EPISODIC), gamma=GAMMA, n_envs=3, n_steps=50, mvpi_inner_iters=5) \
+        if algo.startswith("mvpi") else tops.make(algo, counted(EPISODIC), gamma=GAMMA, n_envs=3, n_steps=50)
+    agent.learn(600)
+    assert agent.num_timesteps == StepCounter.steps == 600
+
+
+def test_mvpi_inner_loop_maximises_the_augmented_objective_for_fixed_y():
+    P6, R6, mu6 = tabular.random_mdp(6, 3, rng=5)
+    env = tabular.make_env_fn(P6, R6, mu6, GAMMA)
+    lam = 1.0
+    agent = tops.make("mvpi-npg", env, gamma=GAMMA, lam=lam, n_envs=8, n_steps=512,
+                      critic_minibatch=512, mvpi_inner_iters=30)
+    uniform = np.full((6, 3), 1 / 3)
+    batch = agent.sampler.collect(agent.policy, 512, agent.gen)
+    agent.algorithm.update(batch)
+    y = agent.algorithm.y
+    assert y == pytest.approx(float(batch.rewards.double().mean()))
+    best, _ = tabular.augmented_optimum(P6, R6, mu6, GAMMA, lam, y)
+    start = tabular.j_y(P6, R6, mu6, GAMMA, uniform, lam, y)
+    pi = agent.action_probabilities(np.arange(6))
+    got = tabular.j_y(P6, R6, mu6, GAMMA, pi, lam, y)
+    assert (best - got) / (best - start) <= 0.05
+
+
+def test_varac_second_moment_critic_matches_exact_M():
+    agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, n_envs=8, n_steps=256, critic_epochs=5)
+    for _ in range(25):  # critic only: the policy stays uniform
+        b = agent.sampler.collect(agent.policy, 256, agent.gen)
+        agent.critic.update(b, b.rewards, agent.policy, agent.gen)
+    q1, m = tabular.second_moment_q(P, R, GAMMA, np.full((4, 3), 1 / 3))
+    obs = torch.eye(4).repeat_interleave(3, 0)
+    acts = torch.arange(3).repeat(4)
+    q_hat, m_hat = agent.critic.q_moments(obs, acts)
+    m_hat = m_hat.numpy().reshape(4, 3)
+    q_hat = q_hat.numpy().reshape(4, 3)
+    assert np.abs(m_hat - m).max() / np.abs(m).max() <= 0.05
+    assert np.abs(q_hat - q1).max() / np.abs(q1).max() <= 0.05
+
+
+@pytest.mark.parametrize("lam", [0.5, 2.0])
+def test_mvp_y_update_is_the_closed_form(lam):
+    # deterministic episodes of 3 steps with rewards 1, 2, 3: G = 1 + 2g + 3g^2
+    agent = tops.make("mvp", count_env(terminate_at=3), gamma=GAMMA, lam=lam, n_envs=2, n_steps=6)
+    agent.learn(12)
+    g = 1 + 2 * GAMMA + 3 * GAMMA**2
+    assert agent.algorithm.y == pytest.approx(g + 1 / (2 * lam))
+    assert MVP.y_update(torch.tensor([1.0, 3.0]), lam) == pytest.approx(2.0 + 1 / (2 * lam))
+
+
+def test_mvp_keeps_episodes_across_batches():
+    # 3-step episodes, 2-step batches: every episode spans two batches and must still be used
+    agent = tops.make("mvp", count_env(terminate_at=3), gamma=GAMMA, lam=1.0, n_envs=1, n_steps=2)
+    seen = []
+    agent.learn(12, callback=lambda a: seen.append(a.last_stats.get("episodes", 0.0)))
+    assert sum(seen) == 4  # 12 steps = 4 whole episodes
+
+
+@pytest.mark.parametrize("algo", ["varac-npg", "varac-ppo", "mvp"])
+def test_trajectory_methods_refuse_short_segments(algo):
+    with pytest.raises(ValueError, match="whole trajectories.*segment_length=10"):
+        tops.make(algo, EPISODIC, gamma=GAMMA, segment_length=10)
+    tops.make(algo, EPISODIC, gamma=GAMMA, segment_length=40)  # a whole episode is fine
+
+
+@pytest.mark.parametrize(
+    "algo, setting",
+    [("mvp", {"critic": "v"}), ("mvp", {"npg_step": 1.0}), ("tops-npg", {"mvpi_tol": 0.1}),
+     ("tops-npg", {"clip_range": 0.1}), ("tops-ppo", {"cg_iters": 5}), ("varac-npg", {"critic": "v"})],
+)
+def test_settings_that_do_not_apply_are_refused(algo, setting):
+    with pytest.raises(ValueError, match="does not apply to"):
+        tops.make(algo, EPISODIC, gamma=GAMMA, **setting)
+
+
+def test_every_algorithm_has_a_docstring_with_its_objective():
+    for spec in REGISTRY.values():
+        assert spec.cls.__doc__ and ("Var(G)" in spec.cls.__doc__ or "J_lambda" in spec.cls.__doc__)
+        assert spec.paper and spec.summary
+
+
+def _improves(algo, lam, instance):
+    P6, R6, mu6 = tabular.random_mdp(6, 3, rng=instance)
+    env = tabular.make_env_fn(P6, R6, mu6, GAMMA, max_episode_steps=50, restart=False)
+    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=instance).learn(200_000)
+    def objective(pi):
+        eg, vg = tabular.return_moments(P6, R6, mu6, GAMMA, pi)
+        return eg - lam * vg
+    return objective(agent.action_probabilities(np.arange(6))) > objective(np.full((6, 3), 1 / 3))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["varac-npg", "varac-ppo", "mvp"])
+@pytest.mark.parametrize("lam", [0.0, 1.0])
+def test_return_mean_variance_methods_improve_their_objective(algo, lam):
+    wins = [_improves(algo, lam, 4000 + i) for i in range(10)]
+    assert np.mean(wins) >= 0.9, wins
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("lam", [0.0, 1.0])
+def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
+    from tops import verify
+
+    gaps = np.array([verify.run_instance("mvpi-npg", lam, 5000 + i, seed=i).final_gap for i in range(10)])
+    assert np.mean(gaps <= 0.05) >= 0.9, gaps
