@@ -99,11 +99,11 @@ class QCritic(nn.Module):
                 return (data[idx] * self.q_all(next_obs)).sum(-1)
             return torch.stack([self.q(next_obs, a[idx]) for a in data]).mean(0)
 
-    def td_fit(self, batch: Batch, target_fn) -> float:
+    def td_fit(self, batch: Batch, target_fn, generator: torch.Generator) -> float:
         """Semi-gradient TD: regress ``Q(s, a)`` on ``target_fn(idx)``, re-evaluated with the
         current weights at every minibatch."""
         losses = []
-        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, self._gen):
+        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             target = target_fn(idx)
             loss = 0.5 * (self.q(batch.obs[idx], batch.actions[idx]) - target).pow(2).mean()
             self.opt.zero_grad(set_to_none=True)
@@ -117,13 +117,12 @@ class QCritic(nn.Module):
         """Eq. 13: target ``(1-gamma) r~ + gamma Q(s', a')``, no bootstrap after a termination."""
         gamma, nxt = self.cfg.gamma, self.next_actions(batch, policy, generator)
         alive = 1.0 - batch.terminated
-        self._gen = generator
 
         def target(idx):
             v_next = self.next_value(nxt, batch.next_obs[idx], idx)
             return (1.0 - gamma) * r_aug[idx] + gamma * alive[idx] * v_next
 
-        return self.td_fit(batch, target)
+        return self.td_fit(batch, target, generator)
 
     def signal(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> torch.Tensor:
         """Advantage for the actor: ``(T, A)`` for Discrete actions (every action), ``(T,)`` else."""
@@ -219,7 +218,6 @@ class MomentCritic(nn.Module):
         g = self.cfg.gamma
         nxt = self.first.next_actions(batch, policy, generator)
         alive = 1.0 - batch.terminated
-        self.first._gen = self.second._gen = generator
 
         def first_target(idx):
             q_next = self.first.next_value(nxt, batch.next_obs[idx], idx)
@@ -232,8 +230,8 @@ class MomentCritic(nn.Module):
             r = rewards[idx]
             return (1 - g) ** 2 * r**2 + alive[idx] * (2 * g * (1 - g) * r * q_next + g**2 * m_next)
 
-        loss_q = self.first.td_fit(batch, first_target)
-        loss_m = self.second.td_fit(batch, second_target)
+        loss_q = self.first.td_fit(batch, first_target, generator)
+        loss_m = self.second.td_fit(batch, second_target, generator)
         return loss_q + loss_m
 
     def q_moments(self, obs: torch.Tensor, actions: torch.Tensor | None = None):
