@@ -356,3 +356,20 @@ def test_env_rejects_bad_actions_and_early_steps():
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(2)
+
+
+def test_augmented_optimum_dominates_and_fenchel_identity_holds():
+    tabular = T
+    P, R, mu0 = tabular.random_mdp(5, 3, rng=123)
+    gamma, lam = 0.9, 1.5
+    j_star, pi_star = tabular.optimum(P, R, mu0, gamma, lam)
+    y_star = tabular.reward_moments(P, R, mu0, gamma, pi_star)[0]
+    # Eq. 8 at y = E[R] equals J_lambda, and pi* maximises the augmented MDP at y*
+    assert tabular.j_y(P, R, mu0, gamma, pi_star, lam, y_star) == pytest.approx(j_star, abs=1e-10)
+    best, _ = tabular.augmented_optimum(P, R, mu0, gamma, lam, y_star)
+    assert best == pytest.approx(j_star, abs=1e-8)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        pi = rng.dirichlet(np.ones(3), size=5)
+        y = rng.uniform(0, 1)
+        assert tabular.j_y(P, R, mu0, gamma, pi, lam, y) <= tabular.augmented_optimum(P, R, mu0, gamma, lam, y)[0] + 1e-10
