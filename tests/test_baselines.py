@@ -126,7 +126,7 @@ def test_every_algorithm_has_a_docstring_with_its_objective():
 def _improves(algo, lam, instance):
     P6, R6, mu6 = tabular.random_mdp(6, 3, rng=instance)
     env = tabular.make_env_fn(P6, R6, mu6, GAMMA, max_episode_steps=50, restart=False)
-    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=instance).learn(200_000)
+    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=instance).learn(100_000)
     def objective(pi):
         eg, vg = tabular.return_moments(P6, R6, mu6, GAMMA, pi)
         return eg - lam * vg

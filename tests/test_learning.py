@@ -40,7 +40,9 @@ def test_random_mdp_family_gap(algo, lam):
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
 def test_random_mdp_family_lam3_follows_exact_iteration(algo):
-    results = [verify.run_instance(algo, 3.0, instance=3000 + i, seed=i) for i in range(10)]
+    # N(0,1) rewards: the exact iteration stalls at a local optimum on instances 2, 4 and 8 here
+    results = [verify.run_instance(algo, 3.0, instance=i, seed=i, reward="normal") for i in range(10)]
+    assert sum(r.exact_gap > 0.05 for r in results) >= 2  # the check does meet local optima
     diffs = np.array([r.final_gap - r.exact_gap for r in results])
     assert np.mean(diffs <= 0.05) >= 0.9, diffs
 
