@@ -50,3 +50,84 @@ def test_verify_prints_both_gaps_and_plots(tmp_path):
     assert res.exit_code == 0, res.output
     assert "exact iteration" in res.output and "exact misses" in res.output
     assert png.stat().st_size > 10_000
+
+
+def _train_cmd(run, steps=40960):
+    import sys
+
+    return [sys.executable, "-m", "tops.cli", "train", "--algo", "tops-npg", "--env", "tops/RiskChain-v0",
+            "--steps", str(steps), "--out", str(run), "--eval-interval", "2048", "--eval-episodes", "3",
+            "--final-eval-episodes", "5", "--set", "gamma=0.9", "--quiet"]
+
+
+def _rows(run):
+    return list(csv.DictReader(open(run / "evaluations.csv")))
+
+
+def test_sigkill_then_resume_loses_and_duplicates_no_rows(tmp_path):
+    import signal
+    import subprocess
+    import time
+
+    run = tmp_path / "run"
+    proc = subprocess.Popen(_train_cmd(run))
+    deadline = time.time() + 120
+    while time.time() < deadline and len(list((run / "checkpoints").glob("*.pt")) if (run / "checkpoints").exists() else []) < 2:
+        time.sleep(0.05)
+    while time.time() < deadline and (not (run / "evaluations.csv").exists() or len(_rows(run)) < 4):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (run / "model.pt").exists()
+    killed_at = max(int(r["step"]) for r in _rows(run))
+    res = runner.invoke(app, ["train", "--resume", str(run), "--quiet"])
+    assert res.exit_code == 0, res.output
+    rows = _rows(run)
+    steps = [int(r["step"]) for r in rows if r["kind"] == "periodic"]
+    assert steps == list(range(0, 40960 + 1, 2048))  # complete and unique
+    assert [r["kind"] for r in rows].count("final") == 1
+    assert killed_at < 40960
+    # same seed, same process-independent results: the rows before the kill match a fresh run
+    fresh = tmp_path / "fresh"
+    subprocess.run(_train_cmd(fresh), check=True)
+    a = [(r["step"], r["return_mean"]) for r in _rows(fresh)]
+    b = [(r["step"], r["return_mean"]) for r in rows]
+    assert a[:4] == b[:4]
+    assert (run / "model.pt").exists()
+
+
+def test_damaged_checkpoint_is_named_and_the_previous_one_used(tmp_path, capsys):
+    from tops import run as R
+
+    run = tmp_path / "run"
+    R.train("tops-npg", "tops/RiskChain-v0", 8192, run, gamma=0.9, eval_interval=2048, eval_episodes=2,
+            final_eval_episodes=0, progress=False)
+    (run / "model.pt").unlink()
+    files = R.checkpoint_files(run)
+    assert len(files) == 2
+    files[-1].write_bytes(files[-1].read_bytes()[:100])  # truncated
+    payload, used = R.latest_checkpoint(run)
+    assert used == files[0]
+    assert files[-1].name in capsys.readouterr().err
+    files[0].write_bytes(b"garbage")
+    import pytest
+
+    with pytest.raises(ValueError, match="no readable checkpoint.*ckpt-"):
+        R.latest_checkpoint(run)
+
+
+def test_pickle_carrying_file_is_refused(tmp_path):
+    import pickle
+
+    import pytest
+
+    import tops
+
+    class Evil:
+        def __reduce__(self):
+            return (print, ("this ran",))
+
+    bad = tmp_path / "evil.pt"
+    bad.write_bytes(pickle.dumps({"format": "tops-agent", "x": Evil()}))
+    with pytest.raises(ValueError, match="cannot read tops model"):
+        tops.load(bad)

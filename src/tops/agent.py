@@ -26,6 +26,7 @@ from .spaces import SpaceSpec, decode_actions, describe, encode_obs
 
 FORMAT = "tops-agent"
 FORMAT_VERSION = 1
+MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
 
 
 def _algo_spec(algo: str) -> AlgoSpec:
@@ -91,7 +92,6 @@ class Agent:
         self.last_stats: dict[str, float] = {}
         self._sampler: Sampler | None = None
         self._eval_envs = None
-        self._eval_seeded = False
 
     # --- training ---------------------------------------------------------------------
     def _factory(self) -> Callable[[], gym.Env]:
@@ -157,40 +157,72 @@ class Agent:
             p = torch.softmax(self.policy.logits(x).double(), -1).numpy()
         return p[0] if single else p
 
-    def evaluate(self, episodes: int | None = None, deterministic: bool | None = None) -> dict[str, float]:
-        """Metrics over whole episodes on separate eval envs (frozen normalisation, raw rewards)."""
+    def evaluate(
+        self, episodes: int | None = None, deterministic: bool | None = None, seed: int | None = None
+    ) -> dict[str, float]:
+        """Metrics over whole episodes on separate eval envs (frozen normalisation, raw rewards).
+
+        ``seed`` reseeds the eval envs; by default the first call seeds them and later calls
+        continue their random streams."""
         episodes = self.cfg.eval_episodes if episodes is None else episodes
         det = self.cfg.eval_deterministic if deterministic is None else deterministic
-        factory = self._factory()
-
-        def make_envs(n: int):
-            if self._eval_envs is None or self._eval_envs.num_envs != n:
-                self._eval_envs = make_vector_env(factory, n)
-                self._eval_seeded = False
-            return self._eval_envs
-
-        seed = None
-        if not self._eval_seeded:
-            seed, self._eval_seeded = self.cfg.seed + 10_000, True
+        if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+            raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
+        n = min(episodes, MAX_EVAL_ENVS)
+        if self._eval_envs is None or self._eval_envs.num_envs != n:
+            self._eval_envs = make_vector_env(self._factory(), n)
+            if seed is None:  # a new set of eval envs starts from a seed of its own
+                seed = self.cfg.seed + 10_000 + n
         # evaluation only reads the normaliser: frozen by construction (no update call here)
         return evaluate_policy(
-            make_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
+            self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
             self.cfg.lam, det, self.eval_gen, seed=seed,
         )
 
     # --- persistence ------------------------------------------------------------------
+    def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        """Every optimiser of the actor and critic(s), by a stable name."""
+        opts = {}
+        if hasattr(self.actor, "opt"):
+            opts["actor"] = self.actor.opt
+        if self.critic is not None:
+            for name, m in self.critic.named_modules():
+                if hasattr(m, "opt"):
+                    opts["critic" + (f".{name}" if name else "")] = m.opt
+        return opts
+
     def state(self) -> dict:
+        """Everything needed to continue training: weights, optimisers, normaliser statistics,
+        the algorithm's own variables (``y``), step counters and RNG states. Environment states
+        are not included: a restored agent restarts its envs' episodes."""
         return {
             "policy": self.policy.state_dict(),
             "critic": self.critic.state_dict() if self.critic is not None else {},
+            "optimizers": {k: o.state_dict() for k, o in self._optimizers().items()},
             "normalizer": self.normalizer.state_dict(),
             "algorithm": self.algorithm.state_dict(),
             "num_timesteps": self.num_timesteps,
             "iterations": self.iterations,
+            "rng": {"train": self.gen.get_state(), "eval": self.eval_gen.get_state()},
         }
 
-    def save(self, path: str | os.PathLike) -> Path:
-        """Write the model (config, spaces, weights, normaliser statistics) atomically."""
+    def load_state(self, st: dict) -> None:
+        self.policy.load_state_dict(st["policy"])
+        if self.critic is not None:
+            self.critic.load_state_dict(st["critic"])
+        for k, o in self._optimizers().items():
+            if k in st.get("optimizers", {}):
+                o.load_state_dict(st["optimizers"][k])
+        self.normalizer.load_state_dict(st["normalizer"])
+        self.algorithm.load_state_dict(st["algorithm"])
+        self.num_timesteps, self.iterations = int(st["num_timesteps"]), int(st["iterations"])
+        if "rng" in st:
+            self.gen.set_state(st["rng"]["train"])
+            self.eval_gen.set_state(st["rng"]["eval"])
+
+    def save(self, path: str | os.PathLike, extra: dict | None = None) -> Path:
+        """Write the model (config, spaces, full state) atomically; ``extra`` is stored beside it
+        (a run's evaluation history)."""
         path = Path(path)
         payload = {
             "format": FORMAT,
@@ -201,6 +233,7 @@ class Agent:
             "obs_spec": self.obs_spec.to_dict(),
             "act_spec": self.act_spec.to_dict(),
             "state": self.state(),
+            "extra": extra or {},
         }
         atomic_torch_save(payload, path)
         return path
@@ -282,8 +315,9 @@ def make(
     return Agent(cfg, obs_spec, act_spec, env)
 
 
-def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
-    """Rebuild an agent saved by ``Agent.save`` (loaded with ``weights_only=True``)."""
+def read_model(path: str | os.PathLike) -> dict:
+    """The payload of a model or checkpoint file, read with ``weights_only=True`` (a model file
+    can never run code); ``ValueError`` naming the file if it is damaged or not a tops model."""
     path = Path(path)
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
@@ -298,6 +332,15 @@ def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
             f"{path} has model format version {payload.get('format_version')}; this tops reads "
             f"version {FORMAT_VERSION}"
         )
+    return payload
+
+
+def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
+    """Rebuild an agent saved by ``Agent.save`` (loaded with ``weights_only=True``)."""
+    return agent_from_payload(read_model(path), env)
+
+
+def agent_from_payload(payload: dict, env: EnvSpec | None = None) -> Agent:
     cfg = Config.from_dict(payload["config"])
     agent = Agent(
         cfg,
@@ -305,11 +348,5 @@ def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
         SpaceSpec.from_dict(payload["act_spec"]),
         env if env is not None else payload["env_id"],
     )
-    st = payload["state"]
-    agent.policy.load_state_dict(st["policy"])
-    if agent.critic is not None:
-        agent.critic.load_state_dict(st["critic"])
-    agent.normalizer.load_state_dict(st["normalizer"])
-    agent.algorithm.load_state_dict(st["algorithm"])
-    agent.num_timesteps, agent.iterations = int(st["num_timesteps"]), int(st["iterations"])
+    agent.load_state(payload["state"])
     return agent

@@ -44,19 +44,29 @@ def train(
     eval_episodes: int = typer.Option(20, help="Episodes per periodic evaluation."),
     final_eval_episodes: int = typer.Option(100, help="Episodes of the final evaluation."),
     set_: list[str] = typer.Option([], "--set", help="Any config field, KEY=VALUE (repeatable)."),
+    checkpoint_every: int = typer.Option(1, help="Checkpoint every this many evaluations."),
+    resume: Optional[Path] = typer.Option(None, help="Continue the run in this directory (other options are ignored)."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
-    """Train one agent and write a run directory: config.json, evaluations.csv, model.pt."""
+    """Train one agent and write a run directory: config.json, evaluations.csv, checkpoints, model.pt."""
     from .run import default_run_dir
+    from .run import resume as run_resume
     from .run import train as run_train
 
+    if resume is not None:
+        try:
+            path = run_resume(resume, progress=not quiet)
+        except (ValueError, FileNotFoundError) as exc:
+            _fail(exc)
+        typer.echo(f"run directory: {path}")
+        return
     try:
         settings = parse_settings(set_)
         run_dir = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed)
         path = run_train(
             algo, env, steps, run_dir, lam=lam, seed=seed, eval_interval=eval_interval,
             eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
-            progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
+            checkpoint_every=checkpoint_every, progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
         )
     except ValueError as exc:
         _fail(exc)

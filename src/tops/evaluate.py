@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Callable
-
 import numpy as np
 import torch
 
@@ -54,7 +52,7 @@ def run_episodes(
 
 
 def evaluate_policy(
-    make_envs: Callable[[int], object],
+    envs,
     policy,
     normalizer,
     obs_spec,
@@ -64,12 +62,8 @@ def evaluate_policy(
     deterministic: bool,
     generator: torch.Generator,
     seed: int | None = None,
-    max_envs: int = 10,
 ) -> dict[str, float]:
-    """All metrics of ``objective.episode_metrics`` over ``episodes`` episodes."""
-    if not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
-    envs = make_envs(min(episodes, max_envs))
+    """All metrics of ``objective.episode_metrics`` over ``episodes`` episodes on ``envs``."""
     rewards, term = run_episodes(
         envs, policy, normalizer, obs_spec, act_spec, episodes, deterministic, generator, seed
     )

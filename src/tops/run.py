@@ -1,4 +1,15 @@
-"""One training run -> one run directory (resolved config, evaluation rows, final model)."""
+"""One training run -> one run directory, the single source of truth of that run.
+
+    RUN_DIR/config.json        resolved config, package version, git commit, exact command
+    RUN_DIR/evaluations.csv    one row per evaluation (every metric + training-side figures)
+    RUN_DIR/checkpoints/       full-state checkpoints (the newest two), written atomically
+    RUN_DIR/model.pt           the final model
+
+A run killed at any moment resumes from its newest readable checkpoint (``resume``): the
+evaluation rows are restored from the checkpoint itself, so none are lost or duplicated, and
+evaluation envs are seeded by evaluation index, so a resumed run evaluates as an uninterrupted
+one would. Environment episodes in progress at the checkpoint are restarted.
+"""
 
 from __future__ import annotations
 
@@ -13,10 +24,12 @@ from pathlib import Path
 from typing import Any
 
 from . import __version__
-from .agent import Agent, make
+from .agent import Agent, agent_from_payload, make, read_model
 from .objective import METRIC_NAMES
 
 TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy")
+HEADER = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
+KEEP_CHECKPOINTS = 2
 
 
 def git_commit() -> str | None:
@@ -43,6 +56,13 @@ def default_run_dir(algo: str, env: str, lam: float, seed: int) -> Path:
     return Path("runs") / f"{algo}_{safe_env}_lam{lam:g}_s{seed}_{time.strftime('%Y%m%d-%H%M%S')}"
 
 
+def _check_positive(**values: int) -> None:
+    for name, v in values.items():
+        minimum = 0 if name in ("steps", "final_eval_episodes") else 1
+        if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
+            raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
+
+
 def train(
     algo: str,
     env: Any,
@@ -54,17 +74,19 @@ def train(
     eval_interval: int = 10_000,
     eval_episodes: int = 20,
     final_eval_episodes: int = 100,
+    checkpoint_every: int = 1,
     progress: bool = True,
     command: list[str] | None = None,
     **settings: Any,
 ) -> Path:
-    """Train ``algo`` on ``env`` for ``steps`` steps, evaluating every ``eval_interval`` steps."""
-    for name, v in (("steps", steps), ("eval_interval", eval_interval), ("eval_episodes", eval_episodes),
-                    ("final_eval_episodes", final_eval_episodes)):
-        if not isinstance(v, int) or v < (0 if name in ("steps", "final_eval_episodes") else 1):
-            raise ValueError(f"{name} must be a positive integer, got {v!r}")
-    agent = make(algo, env, lam=lam, seed=seed, **settings)
+    """Train ``algo`` on ``env`` for ``steps`` steps, evaluating every ``eval_interval`` steps and
+    checkpointing every ``checkpoint_every`` evaluations."""
+    _check_positive(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
+                    final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every)
     run_dir = Path(run_dir)
+    if (run_dir / "config.json").exists():
+        raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
+    agent = make(algo, env, lam=lam, seed=seed, **settings)
     run_dir.mkdir(parents=True, exist_ok=True)
     meta = {
         "tops_version": __version__,
@@ -75,57 +97,127 @@ def train(
         "eval_interval": eval_interval,
         "eval_episodes": eval_episodes,
         "final_eval_episodes": final_eval_episodes,
+        "checkpoint_every": checkpoint_every,
         "config": agent.cfg.to_dict(),
     }
     atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
-    header = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
-    rows: list[dict] = []
-    bar = _progress(steps, progress)
-    t0, done_at = time.perf_counter(), 0
+    return _loop(agent, run_dir, meta, rows=[], progress=progress)
 
-    def write_rows() -> None:
-        buf = io.StringIO()
-        w = csv.DictWriter(buf, fieldnames=header, extrasaction="ignore")
-        w.writeheader()
-        w.writerows(rows)
-        atomic_write_text(run_dir / "evaluations.csv", buf.getvalue())
+
+def resume(run_dir: str | os.PathLike, env: Any = None, progress: bool = True) -> Path:
+    """Continue a run from its newest readable checkpoint (``env``: for runs whose env was a
+    callable; runs on a Gymnasium id rebuild it from the config)."""
+    run_dir = Path(run_dir)
+    meta_path = run_dir / "config.json"
+    if not meta_path.exists():
+        raise ValueError(f"{run_dir} is not a run directory (no config.json)")
+    meta = json.loads(meta_path.read_text())
+    if (run_dir / "model.pt").exists():
+        return run_dir  # finished
+    found = latest_checkpoint(run_dir)
+    if found is None:  # killed before the first checkpoint: start over with the same settings
+        cfg = dict(meta["config"])
+        algo, lam, seed = cfg.pop("algo"), cfg.pop("lam"), cfg.pop("seed")
+        from .algorithms import REGISTRY
+
+        settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
+        agent = make(algo, env if env is not None else meta["env"], lam=None if REGISTRY[algo].fixed else lam,
+                     seed=seed, gamma=cfg["gamma"], **settings)
+        return _loop(agent, run_dir, meta, rows=[], progress=progress)
+    payload, _ = found
+    agent = agent_from_payload(payload, env if env is not None else meta["env"])
+    return _loop(agent, run_dir, meta, rows=list(payload["extra"]["rows"]), progress=progress)
+
+
+def checkpoint_files(run_dir: Path) -> list[Path]:
+    return sorted((run_dir / "checkpoints").glob("ckpt-*.pt"))
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[dict, Path] | None:
+    """The newest checkpoint that reads; a damaged one is reported by name and skipped."""
+    files = checkpoint_files(run_dir)
+    errors = []
+    for f in reversed(files):
+        try:
+            return read_model(f), f
+        except ValueError as exc:
+            errors.append(str(exc))
+            print(f"warning: {exc}; trying the previous checkpoint", file=sys.stderr)
+    if files:
+        raise ValueError(f"no readable checkpoint in {run_dir / 'checkpoints'}: " + "; ".join(errors))
+    return None
+
+
+def _write_rows(run_dir: Path, rows: list[dict]) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=HEADER, extrasaction="ignore")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(run_dir / "evaluations.csv", buf.getvalue())
+
+
+def _checkpoint(agent: Agent, run_dir: Path, rows: list[dict]) -> None:
+    path = run_dir / "checkpoints" / f"ckpt-{agent.num_timesteps:012d}.pt"
+    agent.save(path, extra={"rows": rows})
+    for old in checkpoint_files(run_dir)[:-KEEP_CHECKPOINTS]:
+        old.unlink(missing_ok=True)
+
+
+def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: bool) -> Path:
+    steps, interval = meta["steps"], meta["eval_interval"]
+    _write_rows(run_dir, rows)  # rows written after the checkpoint we resumed from are dropped
+    bar = _progress(steps, agent.num_timesteps, progress)
+    t0, start_steps = time.perf_counter(), agent.num_timesteps
 
     def evaluate(kind: str, episodes: int) -> dict:
-        m = agent.evaluate(episodes)
-        sps = agent.num_timesteps / max(time.perf_counter() - t0, 1e-9)
+        # seeded by evaluation index: a resumed run evaluates exactly as an uninterrupted one
+        m = agent.evaluate(episodes, seed=agent.cfg.seed + 10_000 + 7919 * len(rows))
+        sps = (agent.num_timesteps - start_steps) / max(time.perf_counter() - t0, 1e-9)
         row = {"step": agent.num_timesteps, "kind": kind, **m, **agent.last_stats, "steps_per_second": sps}
         rows.append(row)
-        write_rows()
         return row
 
-    evaluate("periodic", eval_episodes)
+    if not rows:
+        evaluate("periodic", meta["eval_episodes"])
+        _checkpoint(agent, run_dir, rows)
+        _write_rows(run_dir, rows)
+    periodic = sum(r["kind"] == "periodic" for r in rows)
     while agent.num_timesteps < steps:
-        chunk = min(eval_interval, steps - agent.num_timesteps)
-        agent.learn(chunk)
-        row = evaluate("periodic", eval_episodes)
+        agent.learn(min(interval, steps - agent.num_timesteps))
+        row = evaluate("periodic", meta["eval_episodes"])
+        periodic += 1
+        if periodic % meta.get("checkpoint_every", 1) == 0 or agent.num_timesteps >= steps:
+            _checkpoint(agent, run_dir, rows)
+        _write_rows(run_dir, rows)
         if bar is not None:
-            bar.update(agent.num_timesteps - done_at)
+            bar.update(agent.num_timesteps - bar.n)
             bar.set_postfix(ret=f"{row['return_mean']:.3g}", J=f"{row['j_lambda']:.3g}")
-        done_at = agent.num_timesteps
-    if final_eval_episodes:
-        evaluate("final", final_eval_episodes)
-    agent.save(run_dir / "model.pt")
+    if meta["final_eval_episodes"]:
+        evaluate("final", meta["final_eval_episodes"])
+    agent.save(run_dir / "model.pt", extra={"rows": rows})
+    _write_rows(run_dir, rows)
     if bar is not None:
         bar.close()
     agent.close()
     return run_dir
 
 
-def _progress(total: int, enabled: bool):
+def _progress(total: int, initial: int, enabled: bool):
     if not enabled:
         return None
     from tqdm import tqdm
 
-    return tqdm(total=total, unit="step", dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, unit="step", dynamic_ncols=True)
 
 
 def load_run(run_dir: str | os.PathLike) -> Agent:
-    """The final model of a run directory."""
+    """The final model of a run directory (or its newest checkpoint if unfinished)."""
     from .agent import load
 
-    return load(Path(run_dir) / "model.pt")
+    run_dir = Path(run_dir)
+    if (run_dir / "model.pt").exists():
+        return load(run_dir / "model.pt")
+    found = latest_checkpoint(run_dir)
+    if found is None:
+        raise ValueError(f"{run_dir} has neither model.pt nor a checkpoint")
+    return agent_from_payload(found[0])
