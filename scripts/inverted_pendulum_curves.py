@@ -24,11 +24,11 @@ def one(args) -> str:
     import torch
 
     torch.set_num_threads(1)
-    from tops.run import train
+    from tops.run import resume, train
 
     run_dir = Path(out) / f"{algo}_{critic}_s{seed}"
-    if (run_dir / "model.pt").exists():
-        return str(run_dir)
+    if (run_dir / "config.json").exists():  # finished (a no-op) or interrupted: continue it
+        return str(resume(run_dir, progress=False))
     train(algo, "InvertedPendulum-v5", steps, run_dir, lam=1.0, seed=seed, critic=critic,
           action_noise=0.1, eval_interval=10_000, eval_episodes=20, final_eval_episodes=0,
           progress=False)
