@@ -18,7 +18,8 @@ from .actors.pg import EpisodicPG
 from .algorithms import REGISTRY, AlgoSpec
 from .config import Config, check_names, config_from_settings, resolve, validate
 from .critics import CRITICS, MomentCritic
-from .evaluate import evaluate_policy
+from .evaluate import run_episodes
+from .objective import episode_metrics
 from .normalize import RunningNormalizer
 from .policies import EnergyPolicy, GaussianPolicy
 from .rollout import EnvSpec, Sampler, env_factory, make_vector_env
@@ -174,10 +175,11 @@ class Agent:
             if seed is None:  # a new set of eval envs starts from a seed of its own
                 seed = self.cfg.seed + 10_000 + n
         # evaluation only reads the normaliser: frozen by construction (no update call here)
-        return evaluate_policy(
+        rewards, terminated = run_episodes(
             self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
-            self.cfg.lam, det, self.eval_gen, seed=seed,
+            det, self.eval_gen, seed=seed,
         )
+        return episode_metrics(rewards, terminated, self.cfg.lam)
 
     # --- persistence ------------------------------------------------------------------
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:

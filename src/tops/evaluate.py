@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .objective import episode_metrics
 from .spaces import decode_actions, encode_obs
 
 
@@ -49,22 +48,3 @@ def run_episodes(
                 rewards[i] = []
                 done_count[i] += 1
     return out_rewards, out_term
-
-
-def evaluate_policy(
-    envs,
-    policy,
-    normalizer,
-    obs_spec,
-    act_spec,
-    episodes: int,
-    lam: float,
-    deterministic: bool,
-    generator: torch.Generator,
-    seed: int | None = None,
-) -> dict[str, float]:
-    """All metrics of ``objective.episode_metrics`` over ``episodes`` episodes on ``envs``."""
-    rewards, term = run_episodes(
-        envs, policy, normalizer, obs_spec, act_spec, episodes, deterministic, generator, seed
-    )
-    return episode_metrics(rewards, term, lam)
