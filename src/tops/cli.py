@@ -1,4 +1,4 @@
-"""The ``tops`` command line: ``train``, ``evaluate``, ``verify``, ``algorithms``."""
+"""The ``tops`` command line: ``train``, ``evaluate``, ``verify``, ``sweep``, ``plot``, ``algorithms``."""
 
 from __future__ import annotations
 
@@ -130,6 +130,45 @@ def verify(
                    f"{r['median_exact_gap']:>9.4f} {r['exact_misses']:>12.0%}")
     V.plot(results, str(plot))
     typer.echo(f"plot: {plot}")
+
+
+@app.command()
+def sweep(
+    config: Path = typer.Argument(..., help="Sweep file (YAML): algos, envs, seeds, steps, settings, grid."),
+    out: Path = typer.Option(Path("sweeps/sweep"), help="Sweep directory."),
+    workers: int = typer.Option(1, help="Local worker processes (one torch thread each)."),
+    backend: str = typer.Option("local", help="local or ray."),
+    address: Optional[str] = typer.Option(None, help="Ray cluster address (default: start a local Ray)."),
+) -> None:
+    """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones."""
+    from .sweep import load_sweep, run_sweep
+
+    try:
+        results = run_sweep(load_sweep(config), out, workers=workers, backend=backend, address=address,
+                            report=typer.echo)
+    except (ValueError, FileNotFoundError) as exc:
+        _fail(exc)
+    failed = [r["name"] for r in results if r["status"] == "failed"]
+    if failed:
+        typer.echo(f"{len(failed)} failed (see runs/<name>/error.txt): {', '.join(failed)}")
+        raise typer.Exit(1)
+
+
+@app.command()
+def plot(
+    sweep_dir: Path = typer.Argument(..., help="A sweep directory."),
+    metric: list[str] = typer.Option(["return_mean"], help="Logged metric(s) to draw (repeatable)."),
+) -> None:
+    """Draw the paper's figure layout for a sweep and write its final-performance table."""
+    from .plot import final_table, plot_sweep
+
+    try:
+        for m in metric:
+            typer.echo(f"figure: {plot_sweep(sweep_dir, m)}")
+        md, csv_path = final_table(sweep_dir)
+    except (ValueError, FileNotFoundError) as exc:
+        _fail(exc)
+    typer.echo(f"table: {md}, {csv_path}")
 
 
 @app.command()

@@ -1,0 +1,135 @@
+"""Figures and tables of a sweep: the paper's Fig. 2/3 layout and a final-performance table."""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from .objective import METRIC_NAMES
+
+TABLE_METRICS = ("return_mean", "return_var", "j_lambda", "cvar_10")
+LABELS = {
+    "return_mean": "episodic return",
+    "return_var": "variance of episodic return",
+    "reward_mean": "mean per-step reward",
+    "reward_var": "per-step reward variance",
+    "j_lambda": "J_lambda of per-step reward",
+    "mean_variance": "E[G] - lambda Var(G)",
+    "failure_rate": "failure rate",
+    "cvar_10": "CVaR 10% of return",
+}
+
+
+def _read_rows(run_dir: Path) -> list[dict]:
+    path = run_dir / "evaluations.csv"
+    if not path.exists():
+        return []
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def _groups(sweep_dir: Path) -> dict[tuple[str, str], list[Path]]:
+    """``(env, label) -> run dirs`` (one per seed); the label is the algorithm plus its grid point."""
+    meta = json.loads((sweep_dir / "sweep.json").read_text())
+    groups: dict[tuple[str, str], list[Path]] = defaultdict(list)
+    for r in meta["runs"]:
+        point = ", ".join(f"{k}={v}" for k, v in r["grid_point"].items())
+        label = r["algo"] + (f" ({point})" if point else "")
+        groups[(r["env"], label)].append(sweep_dir / "runs" / r["name"])
+    return groups
+
+
+def _check_metric(metric: str) -> None:
+    if metric not in METRIC_NAMES:
+        raise ValueError(f"unknown metric {metric!r}; accepted: {', '.join(METRIC_NAMES)}")
+
+
+def plot_sweep(sweep_dir: str | Path, metric: str = "return_mean", out: str | Path | None = None) -> Path:
+    """One panel per env, one line per algorithm: mean over seeds with standard-error bands."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    _check_metric(metric)
+    sweep_dir = Path(sweep_dir)
+    groups = _groups(sweep_dir)
+    envs = sorted({e for e, _ in groups})
+    fig, axes = plt.subplots(1, len(envs), figsize=(5.2 * len(envs), 4), squeeze=False)
+    for ax, env in zip(axes[0], envs):
+        for (e, label), dirs in sorted(groups.items()):
+            if e != env:
+                continue
+            curves = []
+            for d in dirs:
+                rows = [r for r in _read_rows(d) if r["kind"] == "periodic"]
+                if rows:
+                    curves.append((np.array([int(r["step"]) for r in rows]), np.array([float(r[metric]) for r in rows])))
+            if not curves:
+                continue
+            n = min(len(c[1]) for c in curves)
+            steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
+            mean = ys.mean(0)
+            se = ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else np.zeros_like(mean)
+            ax.plot(steps, mean, label=f"{label} ({len(ys)} seeds)")
+            ax.fill_between(steps, mean - se, mean + se, alpha=0.2)
+        ax.set_title(env)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel(LABELS.get(metric, metric))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle(f"{LABELS.get(metric, metric)}: mean over seeds, shaded: standard error")
+    fig.tight_layout()
+    out = Path(out) if out is not None else sweep_dir / f"{metric}.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def bootstrap_ci(x: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int = 0) -> tuple[float, float]:
+    """Percentile bootstrap confidence interval of the mean."""
+    if len(x) < 2:
+        return float(x.mean()), float(x.mean())
+    rng = np.random.default_rng(seed)
+    means = rng.choice(x, size=(reps, len(x)), replace=True).mean(1)
+    lo, hi = np.percentile(means, [(1 - level) / 2 * 100, (1 + level) / 2 * 100])
+    return float(lo), float(hi)
+
+
+def final_table(sweep_dir: str | Path) -> tuple[Path, Path]:
+    """Final performance per env and algorithm (mean over seeds, 95% bootstrap CI), as Markdown
+    and CSV. Uses each run's final evaluation, or its last periodic one if it has none."""
+    sweep_dir = Path(sweep_dir)
+    records = []
+    for (env, label), dirs in sorted(_groups(sweep_dir).items()):
+        finals = []
+        for d in dirs:
+            rows = _read_rows(d)
+            if rows:
+                fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
+                finals.append(fin[-1])
+        if not finals:
+            continue
+        rec = {"env": env, "algo": label, "seeds": len(finals)}
+        for m in TABLE_METRICS:
+            x = np.array([float(r[m]) for r in finals])
+            lo, hi = bootstrap_ci(x)
+            rec |= {m: float(x.mean()), f"{m}_lo": lo, f"{m}_hi": hi}
+        records.append(rec)
+    csv_path, md_path = sweep_dir / "final_table.csv", sweep_dir / "final_table.md"
+    if records:
+        with open(csv_path, "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(records[0]))
+            w.writeheader()
+            w.writerows(records)
+    lines = ["| env | algo | seeds | " + " | ".join(TABLE_METRICS) + " |",
+             "|---|---|---|" + "---|" * len(TABLE_METRICS)]
+    for r in records:
+        cells = [f"{r[m]:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]" for m in TABLE_METRICS]
+        lines.append(f"| {r['env']} | {r['algo']} | {r['seeds']} | " + " | ".join(cells) + " |")
+    md_path.write_text("\n".join(lines) + "\n\nMean over seeds of the final evaluation, [95% bootstrap CI].\n")
+    return md_path, csv_path

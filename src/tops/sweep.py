@@ -1,0 +1,210 @@
+"""Sweeps: algorithms x envs x seeds x settings grids, run as ordinary resumable run directories.
+
+A sweep file (YAML) or the equivalent dict::
+
+    name: small
+    algos: [tops-npg, tops-ppo]
+    envs: [InvertedPendulum-v5]
+    seeds: 2                      # or a list of seeds
+    steps: 20000
+    eval_interval: 10000
+    eval_episodes: 20
+    final_eval_episodes: 100
+    settings: {lam: 1.0, action_noise: 0.1}   # for every run
+    grid: {critic_lr: [1.0e-3, 1.0e-4]}       # every combination becomes runs
+    env_settings: {InvertedPendulum-v5: {npg_max_kl: 0.3}}
+    algo_settings: {tops-ppo: {actor_lr: 3.0e-4}}
+
+Layout: ``SWEEP_DIR/sweep.json`` (the expanded sweep) and ``SWEEP_DIR/runs/<run name>/`` per run.
+Re-running a sweep skips finished runs, resumes unfinished ones and retries failed ones; a run
+that raises leaves ``error.txt`` with its traceback and never stops the others.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+SWEEP_KEYS = {"name", "algos", "envs", "seeds", "steps", "eval_interval", "eval_episodes",
+              "final_eval_episodes", "checkpoint_every", "settings", "grid", "env_settings", "algo_settings"}
+RUN_KEYS = ("eval_interval", "eval_episodes", "final_eval_episodes", "checkpoint_every")
+
+
+@dataclass
+class RunSpec:
+    """One run of a sweep."""
+
+    name: str
+    algo: str
+    env: str
+    seed: int
+    steps: int
+    settings: dict[str, Any] = field(default_factory=dict)
+    run_args: dict[str, Any] = field(default_factory=dict)
+    grid_point: dict[str, Any] = field(default_factory=dict)
+
+
+def load_sweep(path: str | os.PathLike) -> dict:
+    import yaml
+
+    with open(path) as f:
+        spec = yaml.safe_load(f)
+    if not isinstance(spec, dict):
+        raise ValueError(f"{path}: a sweep file is a YAML mapping with keys {', '.join(sorted(SWEEP_KEYS))}")
+    return spec
+
+
+def _fmt(v: Any) -> str:
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def expand(spec: dict) -> list[RunSpec]:
+    """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
+    from .algorithms import REGISTRY
+    from .config import check_names
+    from .rollout import check_env_id
+
+    unknown = set(spec) - SWEEP_KEYS
+    if unknown:
+        raise ValueError(f"unknown sweep key(s) {', '.join(sorted(unknown))}; accepted: {', '.join(sorted(SWEEP_KEYS))}")
+    for key in ("algos", "envs", "steps"):
+        if key not in spec:
+            raise ValueError(f"a sweep needs {key!r}")
+    algos, envs = list(spec["algos"]), list(spec["envs"])
+    for a in algos:
+        if a not in REGISTRY:
+            raise ValueError(f"unknown algorithm {a!r} in the sweep; registered: {', '.join(REGISTRY)}")
+    for e in envs:
+        check_env_id(e)
+    seeds = spec.get("seeds", 1)
+    seeds = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
+    grid = spec.get("grid", {}) or {}
+    for block in [spec.get("settings", {}) or {}, grid, *(spec.get("env_settings", {}) or {}).values(),
+                  *(spec.get("algo_settings", {}) or {}).values()]:
+        check_names({k: v for k, v in block.items() if k not in ("lam", "gamma")})
+    keys = sorted(grid)
+    points = [dict(zip(keys, vals)) for vals in itertools.product(*(list(grid[k]) for k in keys))] or [{}]
+    runs = []
+    for algo, env, point, seed in itertools.product(algos, envs, points, seeds):
+        settings = {**(spec.get("settings") or {}), **(spec.get("env_settings") or {}).get(env, {}),
+                    **(spec.get("algo_settings") or {}).get(algo, {}), **point}
+        if REGISTRY[algo].fixed.get("lam") is not None:
+            settings.pop("lam", None)
+        tag = "_".join(f"{k}{_fmt(v)}" for k, v in point.items())
+        name = "__".join(x for x in (algo, env.replace("/", "_"), tag, f"s{seed}") if x)
+        runs.append(RunSpec(name, algo, env, int(seed), int(spec["steps"]), settings,
+                            {k: spec[k] for k in RUN_KEYS if k in spec}, point))
+    return runs
+
+
+def run_status(run_dir: Path) -> str:
+    if (run_dir / "model.pt").exists():
+        return "done"
+    if (run_dir / "error.txt").exists():
+        return "failed"
+    if (run_dir / "config.json").exists():
+        return "unfinished"
+    return "new"
+
+
+def run_one(run: dict, sweep_dir: str) -> dict:
+    """Run (or resume) one run in its own directory; never raises: failures are recorded."""
+    import torch
+
+    torch.set_num_threads(1)
+    from . import run as R
+
+    spec = RunSpec(**run)
+    run_dir = Path(sweep_dir) / "runs" / spec.name
+    t0 = time.perf_counter()
+    try:
+        (run_dir / "error.txt").unlink(missing_ok=True)
+        if (run_dir / "config.json").exists():
+            R.resume(run_dir, progress=False)
+        else:
+            settings = dict(spec.settings)
+            lam = settings.pop("lam", None)
+            R.train(spec.algo, spec.env, spec.steps, run_dir, lam=lam, seed=spec.seed, progress=False,
+                    command=["tops", "sweep"], **spec.run_args, **settings)
+        status = "done"
+    except Exception:  # noqa: BLE001 - a failing run must not stop its sweep
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / "error.txt").write_text(traceback.format_exc())
+        status = "failed"
+    return {"name": spec.name, "status": status, "seconds": time.perf_counter() - t0, "steps": spec.steps}
+
+
+def run_sweep(
+    spec: dict,
+    sweep_dir: str | os.PathLike,
+    workers: int = 1,
+    backend: str = "local",
+    address: str | None = None,
+    report: Callable[[str], None] = print,
+) -> list[dict]:
+    """Run every unfinished run of ``spec`` under ``sweep_dir`` with the chosen backend."""
+    if backend not in ("local", "ray"):
+        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    runs = expand(spec)
+    sweep_dir = Path(sweep_dir)
+    (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
+    from .run import atomic_write_text
+
+    atomic_write_text(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
+    todo = [r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"]
+    report(f"{len(runs)} runs: {len(runs) - len(todo)} already done, {len(todo)} to run ({backend}, {workers} workers)")
+    results: list[dict] = []
+    t0, steps_done = time.perf_counter(), 0
+
+    def progress(res: dict) -> None:
+        nonlocal steps_done
+        results.append(res)
+        steps_done += res["steps"] if res["status"] == "done" else 0
+        failed = sum(r["status"] == "failed" for r in results)
+        running = min(workers, len(todo) - len(results))
+        report(f"[{len(results)}/{len(todo)}] {res['name']}: {res['status']} ({res['seconds']:.0f} s) | "
+               f"done {len(results) - failed}, running {running}, failed {failed}, "
+               f"{steps_done / max(time.perf_counter() - t0, 1e-9):.0f} steps/s")
+
+    payloads = [asdict(r) for r in todo]
+    if backend == "ray":
+        _run_ray(payloads, str(sweep_dir), address, progress)
+    elif workers == 1:
+        for p in payloads:
+            progress(run_one(p, str(sweep_dir)))
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            pending = {pool.submit(run_one, p, str(sweep_dir)) for p in payloads}
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in finished:
+                    progress(f.result())
+    return results
+
+
+def _run_ray(payloads: list[dict], sweep_dir: str, address: str | None, progress) -> None:
+    try:
+        import ray
+    except ImportError as exc:  # pragma: no cover - depends on the extra
+        raise ValueError("the ray backend needs Ray: pip install 'tops[ray]'") from exc
+    started = not ray.is_initialized()
+    if started:
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    # one task per run; a task whose worker dies is retried, and run_one resumes from checkpoints
+    remote = ray.remote(num_cpus=1, max_retries=3)(run_one)
+    pending = [remote.remote(p, sweep_dir) for p in payloads]
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        for r in ready:
+            progress(ray.get(r))
+    if started:
+        ray.shutdown()

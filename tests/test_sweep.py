@@ -1,0 +1,108 @@
+"""Sweeps (local and Ray backends), fault isolation, re-runs, figures and tables."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from tops.sweep import expand, run_sweep
+
+SPEC = {
+    "name": "tiny",
+    "algos": ["tops-npg", "tops-ppo"],
+    "envs": ["tops/RiskChain-v0", "CartPole-v1"],
+    "seeds": 2,
+    "steps": 4096,
+    "eval_interval": 2048,
+    "eval_episodes": 3,
+    "final_eval_episodes": 4,
+    "settings": {"lam": 1.0, "n_envs": 4, "n_steps": 256},
+    "env_settings": {"tops/RiskChain-v0": {"gamma": 0.9}},
+}
+
+
+def layout(d: Path):
+    return sorted(str(p.relative_to(d)) for p in d.rglob("*") if p.is_file() and "checkpoints" not in p.parts)
+
+
+def test_local_sweep_runs_skips_finished_and_plots(tmp_path):
+    out = tmp_path / "local"
+    results = run_sweep(SPEC, out, workers=2, report=lambda s: None)
+    assert len(results) == 8 and all(r["status"] == "done" for r in results)
+    assert run_sweep(SPEC, out, workers=2, report=lambda s: None) == []  # nothing repeated
+    from tops.plot import final_table, plot_sweep
+
+    png = plot_sweep(out, "return_mean")
+    assert png.stat().st_size > 20_000
+    md, csv_path = final_table(out)
+    text = md.read_text()
+    assert "tops-npg" in text and "CartPole-v1" in text and "[" in text
+    assert len(csv_path.read_text().splitlines()) == 1 + 4  # header + 2 envs x 2 algos
+    with pytest.raises(ValueError, match="unknown metric 'retrun'.*return_mean"):
+        plot_sweep(out, "retrun")
+
+
+def test_ray_sweep_gives_the_same_layout(tmp_path):
+    ray = pytest.importorskip("ray")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        small = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1)
+        run_sweep(small, tmp_path / "ray", backend="ray", report=lambda s: None)
+        run_sweep(small, tmp_path / "local", workers=1, report=lambda s: None)
+    finally:
+        ray.shutdown()
+    assert layout(tmp_path / "ray") == layout(tmp_path / "local")
+    from tops.plot import plot_sweep
+
+    assert plot_sweep(tmp_path / "ray").exists()
+
+
+def test_a_failing_run_is_recorded_and_does_not_stop_the_sweep(tmp_path):
+    spec = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1, algo_settings={"tops-ppo": {"n_steps": -5}})
+    results = run_sweep(spec, tmp_path, workers=1, report=lambda s: None)
+    status = {r["name"].split("__")[0]: r["status"] for r in results}
+    assert status == {"tops-npg": "done", "tops-ppo": "failed"}
+    err = next((tmp_path / "runs").glob("tops-ppo*/error.txt")).read_text()
+    assert "Traceback" in err and "n_steps must be a positive integer" in err
+
+
+def test_killed_sweep_reruns_without_repeating_finished_runs(tmp_path):
+    cfg = tmp_path / "s.yaml"
+    cfg.write_text(yaml.safe_dump(dict(SPEC, envs=["tops/RiskChain-v0"], steps=8192)))
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "tops.cli", "sweep", str(cfg), "--out", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(out.glob("runs/*/model.pt")):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    finished = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("runs/*/model.pt")}
+    assert 1 <= len(finished) < 4
+    res = subprocess.run(cmd, capture_output=True, text=True, check=True)
+    assert f"{len(finished)} already done" in res.stdout
+    for name, mtime in finished.items():
+        assert (out / "runs" / name / "model.pt").stat().st_mtime_ns == mtime  # not re-run
+    assert len(list(out.glob("runs/*/model.pt"))) == 4
+
+
+@pytest.mark.parametrize(
+    "patch, match",
+    [({"algoz": []}, "unknown sweep key"), ({"algos": ["tops-sac"]}, "unknown algorithm 'tops-sac'"),
+     ({"envs": ["CartPol-v1"]}, "CartPole-v1"), ({"grid": {"critc_lr": [1e-3]}}, "did you mean critic_lr")],
+)
+def test_bad_sweeps_are_refused(patch, match):
+    with pytest.raises(ValueError, match=match):
+        expand(dict(SPEC, **patch))
+
+
+def test_grid_expands_every_combination():
+    runs = expand(dict(SPEC, grid={"critic_lr": [1e-3, 1e-4], "npg_step": [1.0, 5.0]}, algos=["tops-npg"]))
+    assert len(runs) == 2 * 4 * 2  # envs x grid points x seeds
+    assert len({r.name for r in runs}) == len(runs)
+    assert json.dumps([r.grid_point for r in runs])
