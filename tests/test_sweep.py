@@ -106,3 +106,30 @@ def test_grid_expands_every_combination():
     assert len(runs) == 2 * 4 * 2  # envs x grid points x seeds
     assert len({r.name for r in runs}) == len(runs)
     assert json.dumps([r.grid_point for r in runs])
+
+
+def test_select_picks_the_best_grid_point_and_reruns_it_on_fresh_seeds(tmp_path):
+    from tops.sweep import select_best, selected_spec
+
+    spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], grid={"npg_step": [0.01, 5.0]})
+    run_sweep(spec, tmp_path, workers=2, report=lambda s: None)
+    sel = select_best(tmp_path, "return_mean")
+    # a tiny step barely moves the uniform policy off the risky action: the large one wins
+    assert sel["tops-npg"]["tops/RiskChain-v0"]["settings"] == {"npg_step": 5.0}
+    assert json.loads((tmp_path / "selection.json").read_text())["metric"] == "return_mean"
+    follow = selected_spec(spec, sel, seeds=2)
+    runs = expand(follow)
+    assert [r.seed for r in runs] == [2, 3] and all(r.settings["npg_step"] == 5.0 for r in runs)
+    with pytest.raises(ValueError, match="unknown metric"):
+        select_best(tmp_path, "score")
+
+
+def test_presets_expand():
+    from tops.sweep import load_sweep
+
+    paper = expand(load_sweep("paper"))
+    assert len(paper) == 9 * 6 * 10
+    assert {r.steps for r in paper} == {1_000_000}
+    assert len(expand(load_sweep("paper-small"))) == 9 * 2 * 2
+    with pytest.raises(ValueError, match="presets: paper, paper-small"):
+        load_sweep("papr")

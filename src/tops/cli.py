@@ -139,13 +139,27 @@ def sweep(
     workers: int = typer.Option(1, help="Local worker processes (one torch thread each)."),
     backend: str = typer.Option("local", help="local or ray."),
     address: Optional[str] = typer.Option(None, help="Ray cluster address (default: start a local Ray)."),
+    select: Optional[str] = typer.Option(None, help="After the sweep, pick each algo/env's best grid point by this metric."),
+    minimize: bool = typer.Option(False, help="With --select: lower is better."),
+    final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected)."),
 ) -> None:
-    """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones."""
-    from .sweep import load_sweep, run_sweep
+    """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
+
+    CONFIG is a YAML file or a preset name (paper, paper-small)."""
+    from .sweep import load_sweep, run_sweep, select_best, selected_spec
 
     try:
-        results = run_sweep(load_sweep(config), out, workers=workers, backend=backend, address=address,
-                            report=typer.echo)
+        spec = load_sweep(config)
+        results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo)
+        if select:
+            selection = select_best(out, select, minimize)
+            typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")
+            for algo, by_env in selection.items():
+                for env, c in by_env.items():
+                    typer.echo(f"  {algo:>10s} {env:>24s}: {c['settings']}  ({select} = {c['score']:.4g}, {c['seeds']} seeds)")
+            if final_seeds:
+                results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
+                                     backend=backend, address=address, report=typer.echo)
     except (ValueError, FileNotFoundError) as exc:
         _fail(exc)
     failed = [r["name"] for r in results if r["status"] == "failed"]

@@ -14,6 +14,11 @@ A sweep file (YAML) or the equivalent dict::
     grid: {critic_lr: [1.0e-3, 1.0e-4]}       # every combination becomes runs
     env_settings: {InvertedPendulum-v5: {npg_max_kl: 0.3}}
     algo_settings: {tops-ppo: {actor_lr: 3.0e-4}}
+    actor_env_settings: {npg: {Hopper-v5: {critic_lr: 1.0e-2}}}   # every algorithm with an NPG actor
+    pair_settings: {tops-npg: {Hopper-v5: {npg_max_kl: 0.05}}}    # one algorithm on one env
+
+Later blocks override earlier ones: settings < env_settings < actor_env_settings < algo_settings
+< pair_settings < grid point.
 
 Layout: ``SWEEP_DIR/sweep.json`` (the expanded sweep) and ``SWEEP_DIR/runs/<run name>/`` per run.
 Re-running a sweep skips finished runs, resumes unfinished ones and retries failed ones; a run
@@ -32,8 +37,11 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
+import numpy as np
+
 SWEEP_KEYS = {"name", "algos", "envs", "seeds", "steps", "eval_interval", "eval_episodes",
-              "final_eval_episodes", "checkpoint_every", "settings", "grid", "env_settings", "algo_settings"}
+              "final_eval_episodes", "checkpoint_every", "settings", "grid", "env_settings", "algo_settings",
+              "actor_env_settings", "pair_settings"}
 RUN_KEYS = ("eval_interval", "eval_episodes", "final_eval_episodes", "checkpoint_every")
 
 
@@ -51,9 +59,18 @@ class RunSpec:
     grid_point: dict[str, Any] = field(default_factory=dict)
 
 
+PRESETS = Path(__file__).parent / "presets"
+
+
 def load_sweep(path: str | os.PathLike) -> dict:
+    """A sweep file, or a preset by name (``paper``, ``paper-small``)."""
     import yaml
 
+    if not Path(path).exists() and (PRESETS / f"{path}.yaml").exists():
+        path = PRESETS / f"{path}.yaml"
+    if not Path(path).exists():
+        names = ", ".join(sorted(p.stem for p in PRESETS.glob("*.yaml")))
+        raise ValueError(f"no sweep file {path} (presets: {names})")
     with open(path) as f:
         spec = yaml.safe_load(f)
     if not isinstance(spec, dict):
@@ -86,15 +103,20 @@ def expand(spec: dict) -> list[RunSpec]:
     seeds = spec.get("seeds", 1)
     seeds = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
     grid = spec.get("grid", {}) or {}
+    nested = [v for by_env in ((spec.get("actor_env_settings") or {}) | (spec.get("pair_settings") or {})).values()
+              for v in by_env.values()]
     for block in [spec.get("settings", {}) or {}, grid, *(spec.get("env_settings", {}) or {}).values(),
-                  *(spec.get("algo_settings", {}) or {}).values()]:
+                  *(spec.get("algo_settings", {}) or {}).values(), *nested]:
         check_names({k: v for k, v in block.items() if k not in ("lam", "gamma")})
     keys = sorted(grid)
     points = [dict(zip(keys, vals)) for vals in itertools.product(*(list(grid[k]) for k in keys))] or [{}]
     runs = []
     for algo, env, point, seed in itertools.product(algos, envs, points, seeds):
+        actor = REGISTRY[algo].actor
         settings = {**(spec.get("settings") or {}), **(spec.get("env_settings") or {}).get(env, {}),
-                    **(spec.get("algo_settings") or {}).get(algo, {}), **point}
+                    **(spec.get("actor_env_settings") or {}).get(actor, {}).get(env, {}),
+                    **(spec.get("algo_settings") or {}).get(algo, {}),
+                    **(spec.get("pair_settings") or {}).get(algo, {}).get(env, {}), **point}
         if REGISTRY[algo].fixed.get("lam") is not None:
             settings.pop("lam", None)
         tag = "_".join(f"{k}{_fmt(v)}" for k, v in point.items())
@@ -208,3 +230,52 @@ def _run_ray(payloads: list[dict], sweep_dir: str, address: str | None, progress
             progress(ray.get(r))
     if started:
         ray.shutdown()
+
+
+def _score(run_dir: Path, metric: str) -> float | None:
+    from .plot import _read_rows
+
+    rows = _read_rows(run_dir)
+    if not rows:
+        return None
+    fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
+    return float(fin[-1][metric])
+
+
+def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False) -> dict:
+    """Per algorithm and env, the grid point with the best mean ``metric`` over seeds (each run's
+    final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
+    from .objective import METRIC_NAMES
+    from .run import atomic_write_text
+
+    if metric not in METRIC_NAMES:
+        raise ValueError(f"unknown metric {metric!r}; accepted: {', '.join(METRIC_NAMES)}")
+    sweep_dir = Path(sweep_dir)
+    meta = json.loads((sweep_dir / "sweep.json").read_text())
+    scores: dict[tuple[str, str, str], list[float]] = {}
+    for r in meta["runs"]:
+        s = _score(sweep_dir / "runs" / r["name"], metric)
+        if s is not None:
+            scores.setdefault((r["algo"], r["env"], json.dumps(r["grid_point"], sort_keys=True)), []).append(s)
+    selection: dict[str, dict[str, dict]] = {}
+    for (algo, env, point), vals in sorted(scores.items()):
+        mean = float(np.mean(vals))
+        best = selection.setdefault(algo, {}).get(env)
+        if best is None or (mean < best["score"] if minimize else mean > best["score"]):
+            selection[algo][env] = {"settings": json.loads(point), "score": mean, "seeds": len(vals)}
+    atomic_write_text(sweep_dir / "selection.json", json.dumps({"metric": metric, "selection": selection}, indent=2))
+    return selection
+
+
+def selected_spec(spec: dict, selection: dict, seeds: int) -> dict:
+    """The sweep of the chosen settings on fresh seeds (after the grid's own)."""
+    used = spec.get("seeds", 1)
+    first = used if isinstance(used, int) else max(used) + 1
+    pairs: dict[str, dict[str, dict]] = {}
+    for algo, by_env in selection.items():
+        for env, choice in by_env.items():
+            pairs.setdefault(algo, {})[env] = {**(spec.get("pair_settings") or {}).get(algo, {}).get(env, {}),
+                                               **choice["settings"]}
+    out = {k: v for k, v in spec.items() if k != "grid"}
+    out.update(seeds=list(range(first, first + seeds)), pair_settings=pairs, name=f"{spec.get('name', 'sweep')}-selected")
+    return out
