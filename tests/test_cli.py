@@ -131,3 +131,20 @@ def test_pickle_carrying_file_is_refused(tmp_path):
     bad.write_bytes(pickle.dumps({"format": "tops-agent", "x": Evil()}))
     with pytest.raises(ValueError, match="cannot read tops model"):
         tops.load(bad)
+
+
+def test_tensorboard_events_are_written(tmp_path):
+    import pytest
+
+    pytest.importorskip("tensorboard")
+    from tops import run as R
+
+    run = tmp_path / "run"
+    R.train("tops-npg", "tops/RiskChain-v0", 4096, run, gamma=0.9, eval_interval=2048, eval_episodes=2,
+            final_eval_episodes=0, tensorboard=True, progress=False)
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    acc = EventAccumulator(str(run / "tensorboard"))
+    acc.Reload()
+    steps = [e.step for e in acc.Scalars("periodic/return_mean")]
+    assert steps == [0, 2048, 4096]

@@ -45,6 +45,7 @@ def train(
     final_eval_episodes: int = typer.Option(100, help="Episodes of the final evaluation."),
     set_: list[str] = typer.Option([], "--set", help="Any config field, KEY=VALUE (repeatable)."),
     checkpoint_every: int = typer.Option(1, help="Checkpoint every this many evaluations."),
+    tensorboard: bool = typer.Option(False, help="Also write TensorBoard events (needs tops[tensorboard])."),
     resume: Optional[Path] = typer.Option(None, help="Continue the run in this directory (other options are ignored)."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
@@ -66,7 +67,7 @@ def train(
         path = run_train(
             algo, env, steps, run_dir, lam=lam, seed=seed, eval_interval=eval_interval,
             eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
-            checkpoint_every=checkpoint_every, progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
+            checkpoint_every=checkpoint_every, tensorboard=tensorboard, progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
         )
     except ValueError as exc:
         _fail(exc)

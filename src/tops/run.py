@@ -4,6 +4,7 @@
     RUN_DIR/evaluations.csv    one row per evaluation (every metric + training-side figures)
     RUN_DIR/checkpoints/       full-state checkpoints (the newest two), written atomically
     RUN_DIR/model.pt           the final model
+    RUN_DIR/tensorboard/       TensorBoard events (optional, ``tensorboard=True``)
 
 A run killed at any moment resumes from its newest readable checkpoint (``resume``): the
 evaluation rows are restored from the checkpoint itself, so none are lost or duplicated, and
@@ -75,6 +76,7 @@ def train(
     eval_episodes: int = 20,
     final_eval_episodes: int = 100,
     checkpoint_every: int = 1,
+    tensorboard: bool = False,
     progress: bool = True,
     command: list[str] | None = None,
     **settings: Any,
@@ -98,6 +100,7 @@ def train(
         "eval_episodes": eval_episodes,
         "final_eval_episodes": final_eval_episodes,
         "checkpoint_every": checkpoint_every,
+        "tensorboard": bool(tensorboard),
         "config": agent.cfg.to_dict(),
     }
     atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
@@ -168,6 +171,7 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
     _write_rows(run_dir, rows)  # rows written after the checkpoint we resumed from are dropped
     bar = _progress(steps, agent.num_timesteps, progress)
     t0, start_steps = time.perf_counter(), agent.num_timesteps
+    writer = _tensorboard(run_dir, agent.num_timesteps) if meta.get("tensorboard") else None
 
     def evaluate(kind: str, episodes: int) -> dict:
         # seeded by evaluation index: a resumed run evaluates exactly as an uninterrupted one
@@ -175,6 +179,11 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
         sps = (agent.num_timesteps - start_steps) / max(time.perf_counter() - t0, 1e-9)
         row = {"step": agent.num_timesteps, "kind": kind, **m, **agent.last_stats, "steps_per_second": sps}
         rows.append(row)
+        if writer is not None:
+            for k, v in row.items():
+                if isinstance(v, (int, float)) and k != "step":
+                    writer.add_scalar(f"{kind}/{k}", v, agent.num_timesteps)
+            writer.flush()
         return row
 
     if not rows:
@@ -198,8 +207,19 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
     _write_rows(run_dir, rows)
     if bar is not None:
         bar.close()
+    if writer is not None:
+        writer.close()
     agent.close()
     return run_dir
+
+
+def _tensorboard(run_dir: Path, step: int):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError as exc:
+        raise ValueError("tensorboard logging needs the extra: pip install 'tops[tensorboard]'") from exc
+    # purge_step drops events a killed run wrote after the checkpoint it resumes from
+    return SummaryWriter(str(run_dir / "tensorboard"), purge_step=step or None)
 
 
 def _progress(total: int, initial: int, enabled: bool):
