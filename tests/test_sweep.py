@@ -50,16 +50,19 @@ def test_local_sweep_runs_skips_finished_and_plots(tmp_path):
 def test_ray_sweep_gives_the_same_layout(tmp_path):
     ray = pytest.importorskip("ray")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    try:
-        small = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1)
-        run_sweep(small, tmp_path / "ray", backend="ray", report=lambda s: None)
-        run_sweep(small, tmp_path / "local", workers=1, report=lambda s: None)
+    try:  # the full 2 algos x 2 envs x 2 seeds sweep, on a local Ray instance and on processes
+        results = run_sweep(SPEC, tmp_path / "ray", backend="ray", report=lambda s: None)
     finally:
         ray.shutdown()
-    assert layout(tmp_path / "ray") == layout(tmp_path / "local")
-    from tops.plot import plot_sweep
+    run_sweep(SPEC, tmp_path / "local", workers=2, report=lambda s: None)
+    assert len(results) == 8 and all(r["status"] == "done" for r in results)
+    from tops.plot import final_table, plot_sweep
 
-    assert plot_sweep(tmp_path / "ray").exists()
+    for d in (tmp_path / "ray", tmp_path / "local"):
+        plot_sweep(d)
+        final_table(d)
+    assert layout(tmp_path / "ray") == layout(tmp_path / "local")
+    assert "return_mean.png" in layout(tmp_path / "ray")
 
 
 def test_a_failing_run_is_recorded_and_does_not_stop_the_sweep(tmp_path):
