@@ -187,6 +187,25 @@ def plot(
 
 
 @app.command()
+def bench(
+    env: str = typer.Option("Hopper-v5", help="Gymnasium env id."),
+    steps: int = typer.Option(20_480, help="Timed environment steps per measurement."),
+    rounds: int = typer.Option(3, help="Rounds; contenders alternate within each."),
+    contender: list[str] = typer.Option(list(), help="Subset of contenders (repeatable); default all."),
+    out: Optional[Path] = typer.Option(None, help="Also write the raw results as JSON here."),
+) -> None:
+    """Training throughput of tops against the raw env rate and SB3 PPO, side by side."""
+    from .bench import CONTENDERS, run
+
+    try:
+        res = run(env, steps, rounds, contender or CONTENDERS, report=typer.echo)
+    except (ValueError, RuntimeError) as exc:
+        _fail(exc)
+    if out is not None:
+        out.write_text(json.dumps(res, indent=2))
+
+
+@app.command()
 def algorithms() -> None:
     """List the registered algorithms."""
     from .algorithms import REGISTRY

@@ -1,0 +1,117 @@
+"""Throughput benchmark: tops against the raw environment rate and Stable-Baselines3 PPO.
+
+Every contender runs in a fresh subprocess (one torch thread) so peak RSS is its own; rounds
+alternate the contenders so machine noise hits them alike; medians and ratios are printed.
+
+Contenders (``CONTENDERS``):
+  env-random      the raw env rate: random actions, same env and vector settings (the limit)
+  eval            ``Agent.evaluate`` of an untrained tops-ppo (batched over eval envs)
+  tops-ppo-sb3    tops-ppo at SB3 PPO's default settings (2048 x 1 env, 10 epochs, minibatch 64,
+                  64x64 tanh MLPs, GAE critic, clipped surrogate, no KL stop, no obs normalisation)
+  sb3-ppo         Stable-Baselines3 PPO with its defaults (the ``bench`` extra)
+  tops-ppo        tops-ppo with its own defaults
+  tops-npg        tops-npg with its own defaults
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import subprocess
+import sys
+import time
+
+CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg")
+
+SB3_IDENTICAL = dict(
+    net="mlp", hidden=(64, 64), critic="v", ppo_loss="clip", n_envs=1, n_steps=2048, actor_epochs=10,
+    actor_minibatch=64, critic_epochs=10, critic_minibatch=64, critic_lr=3e-4, actor_lr=3e-4,
+    clip_range=0.2, target_kl=None, gae_lambda=0.95, normalize_obs=False, ent_coef=0.0, max_grad_norm=0.5,
+)
+
+
+def _child(name: str, env: str, steps: int) -> dict:
+    """Runs inside the subprocess: warm up, then time ``steps`` environment steps."""
+    import resource
+
+    import numpy as np
+    import torch
+
+    torch.set_num_threads(1)
+    warm = 2048
+    if name == "env-random":
+        import gymnasium as gym
+
+        e = gym.make(env)
+        e.reset(seed=0)
+        e.action_space.seed(0)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            _, _, term, trunc, _ = e.step(e.action_space.sample())
+            if term or trunc:
+                e.reset()
+        dt = time.perf_counter() - t0
+    elif name == "sb3-ppo":
+        from stable_baselines3 import PPO
+
+        model = PPO("MlpPolicy", env, seed=0, device="cpu", verbose=0)
+        model.learn(warm)
+        t0 = time.perf_counter()
+        model.learn(steps, reset_num_timesteps=False)
+        dt = time.perf_counter() - t0
+    else:
+        import tops
+
+        settings = SB3_IDENTICAL if name == "tops-ppo-sb3" else {}
+        algo = "tops-ppo" if name in ("tops-ppo-sb3", "eval") else name
+        agent = tops.make(algo, env, lam=1.0, seed=0, **settings)
+        if name == "eval":
+            agent.evaluate(2)
+            t0 = time.perf_counter()
+            n = 0
+            while n < steps:
+                m = agent.evaluate(10)
+                n += int(m["episode_length"] * m["episodes"])
+            steps, dt = n, time.perf_counter() - t0
+        else:
+            agent.learn(warm)
+            t0 = time.perf_counter()
+            agent.learn(steps)
+            dt = time.perf_counter() - t0
+            steps = agent.num_timesteps - warm
+    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return {"name": name, "steps": steps, "seconds": dt, "sps": steps / dt, "rss_mb": rss_mb,
+            "numpy": np.__version__}
+
+
+def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders=CONTENDERS, report=print) -> dict:
+    unknown = [c for c in contenders if c not in CONTENDERS]
+    if unknown:
+        raise ValueError(f"unknown contender(s) {unknown}; accepted: {', '.join(CONTENDERS)}")
+    if "sb3-ppo" in contenders:
+        try:
+            import stable_baselines3  # noqa: F401
+        except ImportError:
+            report("stable-baselines3 not installed (pip install 'tops[bench]'): skipping sb3-ppo")
+            contenders = [c for c in contenders if c != "sb3-ppo"]
+    results: dict[str, list[dict]] = {c: [] for c in contenders}
+    for r in range(rounds):
+        for c in contenders:
+            out = subprocess.run(
+                [sys.executable, "-c", f"import json, tops.bench as b; print(json.dumps(b._child({c!r}, {env!r}, {steps})))"],
+                capture_output=True, text=True,
+            )
+            if out.returncode != 0:
+                raise RuntimeError(f"benchmark of {c} failed:\n{out.stderr[-2000:]}")
+            res = json.loads(out.stdout.strip().splitlines()[-1])
+            results[c].append(res)
+            report(f"round {r + 1}/{rounds} {c:>13s}: {res['sps']:8.0f} steps/s, peak RSS {res['rss_mb']:.0f} MB")
+    med = {c: statistics.median(x["sps"] for x in v) for c, v in results.items()}
+    rss = {c: max(x["rss_mb"] for x in v) for c, v in results.items()}
+    report(f"\n{env}, {steps} steps per measurement, {rounds} rounds (medians):")
+    report(f"{'contender':>13s} {'steps/s':>9s} {'x env':>7s} {'x sb3':>7s} {'peak RSS MB':>12s}")
+    for c in contenders:
+        x_env = med[c] / med["env-random"] if "env-random" in med else float("nan")
+        x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med else float("nan")
+        report(f"{c:>13s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
+    return {"env": env, "steps": steps, "rounds": rounds, "median_sps": med, "peak_rss_mb": rss, "raw": results}
