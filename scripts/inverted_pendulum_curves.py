@@ -47,16 +47,13 @@ def plot(out: Path, seeds: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from tops.plot import mean_band
+
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for ax, metric, label in zip(axes, ["return_mean", "j_lambda"], ["episodic return", "J_lambda of per-step reward"]):
         for algo, critic in CONFIGS:
             curves = [read(out / f"{algo}_{critic}_s{s}", metric) for s in range(seeds)]
-            n = min(len(c[1]) for c in curves)
-            steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
-            mean = ys.mean(0)
-            se = ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else np.zeros_like(mean)
-            ax.plot(steps, mean, label=f"{algo}, {critic.upper()} critic")
-            ax.fill_between(steps, mean - se, mean + se, alpha=0.2)
+            mean_band(ax, curves, f"{algo}, {critic.upper()} critic")
         ax.set_xlabel("environment steps")
         ax.set_ylabel(label)
         ax.set_title(f"InvertedPendulum-v5, lam=1, action noise 0.1 ({seeds} seeds)")

@@ -48,6 +48,16 @@ def _check_metric(metric: str) -> None:
         raise ValueError(f"unknown metric {metric!r}; accepted: {', '.join(METRIC_NAMES)}")
 
 
+def mean_band(ax, curves: list[tuple[np.ndarray, np.ndarray]], label: str) -> None:
+    """Plot the mean over ``(steps, values)`` curves (cut to the shortest) with a standard-error band."""
+    n = min(len(c[1]) for c in curves)
+    steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
+    mean = ys.mean(0)
+    se = ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else np.zeros_like(mean)
+    ax.plot(steps, mean, label=label)
+    ax.fill_between(steps, mean - se, mean + se, alpha=0.2)
+
+
 def plot_sweep(sweep_dir: str | Path, metric: str = "return_mean", out: str | Path | None = None) -> Path:
     """One panel per env, one line per algorithm: mean over seeds with standard-error bands."""
     import matplotlib
@@ -71,12 +81,7 @@ def plot_sweep(sweep_dir: str | Path, metric: str = "return_mean", out: str | Pa
                     curves.append((np.array([int(r["step"]) for r in rows]), np.array([float(r[metric]) for r in rows])))
             if not curves:
                 continue
-            n = min(len(c[1]) for c in curves)
-            steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
-            mean = ys.mean(0)
-            se = ys.std(0, ddof=1) / np.sqrt(len(ys)) if len(ys) > 1 else np.zeros_like(mean)
-            ax.plot(steps, mean, label=f"{label} ({len(ys)} seeds)")
-            ax.fill_between(steps, mean - se, mean + se, alpha=0.2)
+            mean_band(ax, curves, f"{label} ({len(curves)} seeds)")
         ax.set_title(env)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(LABELS.get(metric, metric))
