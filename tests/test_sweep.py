@@ -136,3 +136,17 @@ def test_presets_expand():
     assert len(expand(load_sweep("paper-small"))) == 9 * 2 * 2
     with pytest.raises(ValueError, match="presets: paper, paper-small"):
         load_sweep("papr")
+
+
+def test_sweep_from_flags(tmp_path):
+    from typer.testing import CliRunner
+
+    from tops.cli import app
+
+    res = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path), "--algo", "tops-npg", "--env", "tops/RiskChain-v0",
+                                   "--steps", "2048", "--set", "gamma=0.9", "--set", "n_envs=2",
+                                   "--grid", "npg_step=1.0,5.0"])
+    assert res.exit_code == 0, res.output
+    assert len(list(tmp_path.glob("runs/*/model.pt"))) == 2
+    res = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path)])
+    assert res.exit_code == 2 and "--algo" in res.output

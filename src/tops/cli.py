@@ -135,11 +135,17 @@ def verify(
 
 @app.command()
 def sweep(
-    config: Path = typer.Argument(..., help="Sweep file (YAML): algos, envs, seeds, steps, settings, grid."),
+    config: Optional[Path] = typer.Argument(None, help="Sweep file (YAML) or preset (paper, paper-small); or use the flags."),
     out: Path = typer.Option(Path("sweeps/sweep"), help="Sweep directory."),
     workers: int = typer.Option(1, help="Local worker processes (one torch thread each)."),
     backend: str = typer.Option("local", help="local or ray."),
     address: Optional[str] = typer.Option(None, help="Ray cluster address (default: start a local Ray)."),
+    algo: list[str] = typer.Option([], help="Without CONFIG: algorithm (repeatable)."),
+    env: list[str] = typer.Option([], help="Without CONFIG: env id (repeatable)."),
+    seeds: int = typer.Option(1, help="Without CONFIG: seeds 0..N-1."),
+    steps: int = typer.Option(100_000, help="Without CONFIG: steps per run."),
+    set_: list[str] = typer.Option([], "--set", help="Without CONFIG: setting for every run, KEY=VALUE."),
+    grid: list[str] = typer.Option([], help="Without CONFIG: grid axis KEY=V1,V2,... (repeatable)."),
     select: Optional[str] = typer.Option(None, help="After the sweep, pick each algo/env's best grid point by this metric."),
     minimize: bool = typer.Option(False, help="With --select: lower is better."),
     final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected)."),
@@ -150,7 +156,17 @@ def sweep(
     from .sweep import load_sweep, run_sweep, select_best, selected_spec
 
     try:
-        spec = load_sweep(config)
+        if config is not None:
+            spec = load_sweep(config)
+        elif algo and env:
+            axes = {}
+            for g in grid:
+                k, _, vals = g.partition("=")
+                axes[k] = [json.loads(v) if v.strip() else v for v in vals.split(",")] if vals else []
+            spec = {"algos": algo, "envs": env, "seeds": seeds, "steps": steps,
+                    "settings": parse_settings(set_), "grid": axes}
+        else:
+            raise ValueError("give a sweep file or preset, or at least one --algo and one --env")
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo)
         if select:
             selection = select_best(out, select, minimize)
