@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import tops
-from tops import tabular, verify
+from tops import verify
 
 GAMMA = 0.9
 

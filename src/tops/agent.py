@@ -112,10 +112,6 @@ class Agent:
             )
         return self._sampler
 
-    @property
-    def batch_size(self) -> int:
-        return self.cfg.n_envs * self.cfg.n_steps
-
     def learn(self, total_steps: int, callback: Callable[["Agent"], Any] | None = None) -> "Agent":
         """Train for ``total_steps`` more environment steps (rounded up to whole batches).
 

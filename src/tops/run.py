@@ -232,11 +232,9 @@ def _progress(total: int, initial: int, enabled: bool):
 
 def load_run(run_dir: str | os.PathLike) -> Agent:
     """The final model of a run directory (or its newest checkpoint if unfinished)."""
-    from .agent import load
-
     run_dir = Path(run_dir)
     if (run_dir / "model.pt").exists():
-        return load(run_dir / "model.pt")
+        return agent_from_payload(read_model(run_dir / "model.pt"))
     found = latest_checkpoint(run_dir)
     if found is None:
         raise ValueError(f"{run_dir} has neither model.pt nor a checkpoint")

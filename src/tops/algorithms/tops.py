@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from ..objective import augmented_reward
+from ..objective import augmented_reward, estimate_y
 
 
 class TOPS:
@@ -22,7 +22,7 @@ class TOPS:
         self.y = 0.0
 
     def estimate_y(self, batch) -> float:
-        return float(batch.rewards.double().mean())  # Eq. 10
+        return estimate_y(batch.rewards)  # Eq. 10
 
     def update(self, batch) -> dict[str, float]:
         self.y = self.estimate_y(batch)
