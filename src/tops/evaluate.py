@@ -19,32 +19,40 @@ def run_episodes(
     generator: torch.Generator,
     seed: int | None = None,
 ) -> tuple[list[np.ndarray], list[bool]]:
-    """Play ``episodes`` complete episodes on a vector env (SAME_STEP autoreset).
+    """Play ``episodes`` complete episodes on a ``tops.vector.VectorEnv``, one policy call per
+    step for all envs.
 
     Each env is given a fixed quota of episodes before any is played, so short episodes are not
-    over-represented (the bias of "stop after the first N episodes to finish"). Returns the raw
-    per-step rewards of each episode and whether it ended by termination.
+    over-represented (the bias of "stop after the first N episodes to finish"); an env that has
+    met its quota stops stepping. Returns the raw per-step rewards of each episode and whether it
+    ended by termination.
     """
     n = envs.num_envs
     quota = np.full(n, episodes // n)
     quota[: episodes % n] += 1
-    raw, _ = envs.reset(seed=seed)
-    rewards: list[list[float]] = [[] for _ in range(n)]
+    raw = envs.reset(seed=seed)
+    act = policy.numpy_actor(deterministic)
+    noise, step = None, 0
+    active = quota > 0
+    rewards = np.zeros((n, 1024))
+    length = np.zeros(n, np.int64)
     out_rewards: list[np.ndarray] = []
     out_term: list[bool] = []
     done_count = np.zeros(n, np.int64)
-    while (done_count < quota).any():
-        x = torch.from_numpy(normalizer(encode_obs(raw, obs_spec)))
-        with torch.no_grad():
-            a = policy.mode(x) if deterministic else policy.sample(x, generator)
-        raw, r, term, trunc, _ = envs.step(decode_actions(a.numpy(), act_spec))
-        for i in range(n):
-            if done_count[i] >= quota[i]:
-                continue
-            rewards[i].append(float(r[i]))
-            if term[i] or trunc[i]:
-                out_rewards.append(np.asarray(rewards[i]))
-                out_term.append(bool(term[i]))
-                rewards[i] = []
-                done_count[i] += 1
+    while active.any():
+        if not deterministic and step % 256 == 0:  # draw the noise of 256 steps at a time
+            noise = policy.draw_noise(256, n, generator)
+        a = act(normalizer(encode_obs(raw, obs_spec)), None if noise is None else noise[step % 256])
+        step += 1
+        raw, r, term, trunc, _ = envs.step(decode_actions(a, act_spec), active)
+        if length.max() >= rewards.shape[1]:
+            rewards = np.concatenate([rewards, np.zeros_like(rewards)], 1)
+        rewards[active, length[active]] = r[active]
+        length[active] += 1
+        for i in np.flatnonzero(active & (term | trunc)):
+            out_rewards.append(rewards[i, : length[i]].copy())
+            out_term.append(bool(term[i]))
+            length[i] = 0
+            done_count[i] += 1
+            active[i] = done_count[i] < quota[i]
     return out_rewards, out_term

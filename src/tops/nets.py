@@ -9,7 +9,9 @@ for the MLP it does nothing.
 from __future__ import annotations
 
 import math
+from typing import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -139,6 +141,40 @@ def build_net(
     if kind == "mlp":
         return MLP(in_dim, out_dim, hidden=hidden, output_gain=output_gain, generator=generator)
     raise ValueError(f"unknown network kind {kind!r}; accepted: {', '.join(NET_KINDS)}")
+
+
+def numpy_forward(net: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
+    """The network's forward pass in NumPy, on views of its current weights (no copy, no autograd).
+
+    For the one-row batches of the sampling loop a torch call costs more than its arithmetic;
+    the views follow in-place optimiser steps and ``load_state_dict``, but take a fresh function
+    after anything that replaces a parameter tensor.
+    """
+    if isinstance(net, TwoLayerReLU):
+        theta, b = net.theta.detach().numpy(), net.b.numpy()
+        w, c = (theta[:, :-1], theta[:, -1]) if net.input_bias else (theta, None)
+
+        def forward(x: np.ndarray) -> np.ndarray:
+            h = x @ w.T
+            if c is not None:
+                h += c
+            return np.maximum(h, 0.0, out=h) @ b
+
+        return forward
+    if isinstance(net, MLP):
+        linears = [m for m in net.body if isinstance(m, nn.Linear)]
+        layers = [(lin.weight.detach().numpy().T, lin.bias.detach().numpy()) for lin in linears]
+
+        def forward(x: np.ndarray) -> np.ndarray:
+            for w, c in layers[:-1]:
+                x = x @ w
+                x += c
+                np.tanh(x, out=x)
+            w, c = layers[-1]
+            return x @ w + c
+
+        return forward
+    raise TypeError(f"no NumPy forward pass for {type(net).__name__}")
 
 
 def project_all(module: nn.Module) -> None:

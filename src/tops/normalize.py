@@ -14,24 +14,35 @@ class RunningNormalizer:
         self.mean = np.zeros(dim, np.float64)
         self.var = np.ones(dim, np.float64)
         self.count = 1e-4
+        self._scale: np.ndarray | None = None  # 1 / std, recomputed after an update
 
     def update(self, x: np.ndarray) -> None:
         if not self.enabled:
             return
         x = np.asarray(x, np.float64).reshape(-1, self.dim)
-        b_mean, b_var, b_count = x.mean(0), x.var(0), x.shape[0]
-        delta = b_mean - self.mean
+        b_count = x.shape[0]
         total = self.count + b_count
-        self.mean = self.mean + delta * b_count / total
-        m2 = self.var * self.count + b_var * b_count + delta**2 * self.count * b_count / total
+        if b_count == 1:  # the one-env sampling loop: skip the batch moments
+            delta = x[0] - self.mean
+            m2 = self.var * self.count + delta * delta * (self.count / total)
+        else:
+            b_mean = x.mean(0)
+            delta = b_mean - self.mean
+            b_var = ((x - b_mean) ** 2).mean(0)
+            m2 = self.var * self.count + b_var * b_count + delta * delta * (self.count * b_count / total)
+        self.mean = self.mean + delta * (b_count / total)
         self.var = m2 / total
         self.count = total
+        self._scale = None
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Normalised float32 copy of ``x`` (always a new array, also when disabled)."""
         if not self.enabled:
-            return x
-        out = (x - self.mean) / np.sqrt(self.var + 1e-8)
-        return np.clip(out, -self.clip, self.clip).astype(np.float32)
+            return np.array(x, np.float32)
+        if self._scale is None:
+            self._scale = 1.0 / np.sqrt(self.var + 1e-8)
+        out = ((x - self.mean) * self._scale).astype(np.float32)
+        return np.clip(out, -self.clip, self.clip, out=out)
 
     def state_dict(self) -> dict:
         return {
@@ -46,3 +57,4 @@ class RunningNormalizer:
         self.mean = d["mean"].numpy().astype(np.float64).copy()
         self.var = d["var"].numpy().astype(np.float64).copy()
         self.count, self.clip, self.enabled = float(d["count"]), float(d["clip"]), bool(d["enabled"])
+        self._scale = None

@@ -2,18 +2,21 @@
 
 Both take encoded observations (float tensors ``(B, obs_dim)``) and share one small interface:
 ``sample``, ``mode``, ``log_prob``, ``snapshot`` (the distribution's parameters, detached),
-``kl(snapshot, obs)`` (mean ``KL(old || new)``) and ``entropy``. Distributions are written out by
+``kl(snapshot, obs)`` (mean ``KL(old || new)``), ``entropy`` and ``numpy_actor`` (the same
+sampling rule in NumPy for the sampling loop, drawing from the same torch generator). Distributions are written out by
 hand rather than through ``torch.distributions`` to avoid argument validation in the hot loop.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
+import numpy as np
 import torch
 from torch import nn
 
-from .nets import build_net
+from .nets import build_net, numpy_forward
 
 LOG_2PI = math.log(2 * math.pi)
 
@@ -62,6 +65,29 @@ class EnergyPolicy(nn.Module):
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         return self.logits(obs).argmax(-1)
 
+    def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None) -> np.ndarray:
+        """Uniforms for ``steps`` calls of ``numpy_actor`` on ``batch`` states, drawn at once."""
+        return torch.rand((steps, batch), generator=generator, dtype=torch.float64).numpy()
+
+    def numpy_actor(self, deterministic: bool) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
+        """``act(obs (B, obs_dim) float32, noise (B,)) -> actions (B,)``: the argmax, or the
+        inverse-CDF draw of ``pi(.|s)`` at the uniforms of ``draw_noise``."""
+        f, alpha, eye = numpy_forward(self.f), self.alpha.numpy(), self.eye.numpy()
+        shape_a = (self.n_actions, self.n_actions)
+
+        def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+            b = obs.shape[0]
+            x = np.concatenate(
+                [np.broadcast_to(obs[:, None, :], (b, self.n_actions, self.obs_dim)),
+                 np.broadcast_to(eye, (b, *shape_a))], -1)
+            logits = alpha * f(x)[..., 0]
+            if deterministic:
+                return logits.argmax(-1)
+            cdf = np.cumsum(np.exp(logits - logits.max(-1, keepdims=True)), -1)
+            return np.minimum((cdf < (noise * cdf[:, -1])[:, None]).sum(-1), self.n_actions - 1)
+
+        return act
+
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return self.log_probs(obs).gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
 
@@ -101,6 +127,23 @@ class GaussianPolicy(nn.Module):
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         return self.mean(obs)
+
+    def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None) -> np.ndarray:
+        """Standard normals for ``steps`` calls of ``numpy_actor``, drawn at once."""
+        return torch.randn((steps, batch, self.action_dim), generator=generator).numpy()
+
+    def numpy_actor(self, deterministic: bool) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
+        """``act(obs (B, obs_dim) float32, noise (B, action_dim)) -> actions``: the mean, or
+        ``mean + noise * std`` at the normals of ``draw_noise``."""
+        f, log_std = numpy_forward(self.mean), self.log_std.detach().numpy()
+
+        def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
+            mu = f(obs)
+            if deterministic:
+                return mu
+            return mu + noise * np.exp(log_std)
+
+        return act
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         mu = self.mean(obs)

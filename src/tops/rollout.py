@@ -1,27 +1,34 @@
-"""Building envs and sampling transitions from a Gymnasium vector env.
+"""Building envs and sampling transitions from a vector of them.
 
-The vector env runs in Gymnasium's ``SAME_STEP`` autoreset mode: the step that ends an episode
-returns the first observation of the next one and puts the true last observation in
-``info["final_obs"]``. Every step is therefore a real transition, and its successor state is the
-final observation when the episode ended there (so a truncated episode is bootstrapped from where
-it really stopped, and no "reset step" with a meaningless reward ever enters a batch).
+The envs run in ``SAME_STEP`` autoreset mode (``tops.vector``): the step that ends an episode
+returns the first observation of the next one along with the true last observation. Every step is
+therefore a real transition, and its successor state is the final observation when the episode
+ended there (so a truncated episode is bootstrapped from where it really stopped, and no "reset
+step" with a meaningless reward ever enters a batch).
+
+The loop is written for throughput: actions come from the policy's NumPy twin (no per-step
+torch call or tensor bookkeeping), observations go straight into preallocated buffers, and the
+batch becomes tensors once, at the end.
 """
 
 from __future__ import annotations
 
 import difflib
+import math
 from typing import Callable
 
 import gymnasium as gym
 import numpy as np
 import torch
-from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
 from .batch import Batch
 from .normalize import RunningNormalizer
 from .spaces import SpaceSpec, decode_actions, encode_obs
+from .vector import VectorEnv
 
 EnvSpec = str | Callable[[], gym.Env]
+NORM_EVERY = 32  # steps between updates of the observation statistics (exact again after collect)
+NORM_WARMUP = 1000  # ... but every step until they rest on this many observations
 
 
 class ActionNoise(gym.ActionWrapper):
@@ -82,8 +89,8 @@ def check_env_id(env_id: str) -> None:
     raise ValueError(f"unknown env id {env_id!r}{hint} (any id in gymnasium.registry is accepted)")
 
 
-def make_vector_env(factory: Callable[[], gym.Env], n: int) -> SyncVectorEnv:
-    return SyncVectorEnv([factory] * n, autoreset_mode=AutoresetMode.SAME_STEP)
+def make_vector_env(factory: Callable[[], gym.Env], n: int) -> VectorEnv:
+    return VectorEnv(factory, n)
 
 
 class Sampler:
@@ -92,7 +99,10 @@ class Sampler:
     ``segment_length`` cuts each env's stream: after that many steps without an episode end, the
     env is restarted and the cut transition is marked in ``ends`` (bootstrapped like a truncation).
     Observations are normalised with the running statistics as they arrive (what the policy saw is
-    what is stored). Rewards are stored raw and checked to be finite.
+    what is stored); the statistics take in new observations every step for the first
+    ``NORM_WARMUP`` observations, then every ``NORM_EVERY`` steps and at the end of each call, so after ``collect`` they cover every observation seen, while the
+    per-step cost stays that of one subtraction and one scaling. Rewards are stored raw and
+    checked to be finite.
     """
 
     def __init__(
@@ -108,7 +118,7 @@ class Sampler:
         self.envs = make_vector_env(factory, n_envs)
         self.n_envs, self.obs_spec, self.act_spec = n_envs, obs_spec, act_spec
         self.norm, self.segment_length = normalizer, segment_length
-        raw, _ = self.envs.reset(seed=seed)
+        raw = self.envs.reset(seed=seed)
         self.norm.update(encode_obs(raw, obs_spec))
         self.current = self.norm(encode_obs(raw, obs_spec))
         self.seg_steps = np.zeros(n_envs, np.int64)
@@ -120,46 +130,52 @@ class Sampler:
 
     def collect(self, policy, n_steps: int, generator: torch.Generator) -> Batch:
         e, od = self.n_envs, self.obs_spec.dim
-        disc = self.act_spec.discrete
+        obs_spec, act_spec, norm, envs = self.obs_spec, self.act_spec, self.norm, self.envs
+        disc = act_spec.discrete
+        act = policy.numpy_actor(deterministic=False)
+        noise = policy.draw_noise(n_steps, e, generator)
+        pending, k = np.empty((NORM_EVERY, e, od), np.float32), 0  # raw obs awaiting norm.update
         obs_buf = np.empty((n_steps, e, od), np.float32)
         next_buf = np.empty((n_steps, e, od), np.float32)
-        act_buf = np.empty((n_steps, e) if disc else (n_steps, e, self.act_spec.dim), np.int64 if disc else np.float32)
+        act_buf = np.empty((n_steps, e) if disc else (n_steps, e, act_spec.dim), np.int64 if disc else np.float32)
         rew_buf = np.empty((n_steps, e), np.float64)
         term_buf = np.empty((n_steps, e), bool)
         end_buf = np.empty((n_steps, e), bool)
         start_buf = np.empty((n_steps, e), bool)
         for t in range(n_steps):
             obs = self.current
-            with torch.no_grad():
-                a = policy.sample(torch.from_numpy(obs), generator).numpy()
-            raw_next, r, term, trunc, info = self.envs.step(decode_actions(a, self.act_spec))
+            a = act(obs, noise[t])
+            raw_next, r, term, trunc, final = envs.step(decode_actions(a, act_spec))
             self.total_steps += e
-            r = np.asarray(r, np.float64)
-            if not np.isfinite(r).all():
+            if not math.isfinite(r.sum()):
                 i = int(np.flatnonzero(~np.isfinite(r))[0])
                 raise ValueError(
                     f"env {i} returned a non-finite reward {r[i]!r} at environment step "
                     f"{self.total_steps - e + i + 1}; rewards must be finite numbers"
                 )
             done = term | trunc
-            self.seg_steps += 1
-            cut = ~done & (self.seg_steps >= self.segment_length) if self.segment_length else np.zeros(e, bool)
-            next_enc = encode_obs(raw_next, self.obs_spec)
-            self.norm.update(next_enc)
-            cur = self.norm(next_enc)
-            succ = cur.copy()
-            if done.any():
-                for i in np.flatnonzero(done):
-                    succ[i] = self.norm(encode_obs(np.asarray(info["final_obs"][i])[None], self.obs_spec))[0]
-            if cut.any():
-                raw_reset, _ = self.envs.reset(options={"reset_mask": cut})
-                reset_enc = encode_obs(raw_reset, self.obs_spec)
-                cur[cut] = self.norm(reset_enc)[cut]
-            obs_buf[t], next_buf[t], act_buf[t] = obs, succ, a
-            rew_buf[t], term_buf[t], end_buf[t], start_buf[t] = r, term, done | cut, self.fresh
-            self._track(r, done | cut, term)
-            self.seg_steps[done | cut] = 0
-            self.fresh = done | cut
+            next_enc = encode_obs(raw_next, obs_spec)
+            pending[k] = next_enc
+            k += 1
+            if k == NORM_EVERY or t == n_steps - 1 or norm.count < NORM_WARMUP:
+                norm.update(pending[:k])
+                k = 0
+            cur = norm(next_enc)
+            next_buf[t] = cur
+            if envs.any_done:
+                next_buf[t, done] = norm(encode_obs(final[done], obs_spec))
+            ends = done
+            if self.segment_length:
+                self.seg_steps += 1
+                cut = ~done & (self.seg_steps >= self.segment_length)
+                for i in np.flatnonzero(cut):
+                    cur[i] = norm(encode_obs(envs.reset_one(i)[None], obs_spec))[0]
+                ends = done | cut
+                self.seg_steps[ends] = 0
+            obs_buf[t], act_buf[t] = obs, a
+            rew_buf[t], term_buf[t], end_buf[t], start_buf[t] = r, term, ends, self.fresh
+            self._track(r, ends, term)
+            self.fresh = ends
             self.current = cur
         flat = lambda x: torch.from_numpy(x.reshape(n_steps * e, *x.shape[2:]))  # noqa: E731
         return Batch(
@@ -176,10 +192,11 @@ class Sampler:
     def _track(self, r: np.ndarray, done: np.ndarray, term: np.ndarray) -> None:
         self.ep_return += r
         self.ep_length += 1
-        for i in np.flatnonzero(done):
-            self.finished.append((float(self.ep_return[i]), int(self.ep_length[i]), bool(term[i])))
-        self.ep_return[done] = 0.0
-        self.ep_length[done] = 0
+        if done.any():
+            for i in np.flatnonzero(done):
+                self.finished.append((float(self.ep_return[i]), int(self.ep_length[i]), bool(term[i])))
+            self.ep_return[done] = 0.0
+            self.ep_length[done] = 0
 
     def pop_finished(self) -> list[tuple[float, int, bool]]:
         out, self.finished = self.finished, []

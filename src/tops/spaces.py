@@ -9,6 +9,7 @@ be rebuilt without its env.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from gymnasium import spaces
@@ -30,6 +31,13 @@ class SpaceSpec:
     @property
     def discrete(self) -> bool:
         return self.kind == "discrete"
+
+    @cached_property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """``(low, high)`` as float32 arrays of the flattened space (Box only)."""
+        if self.low is None:
+            return None
+        return np.asarray(self.low, np.float32), np.asarray(self.high, np.float32)
 
     def to_dict(self) -> dict:
         return {
@@ -93,5 +101,8 @@ def decode_actions(actions: np.ndarray, spec: SpaceSpec) -> np.ndarray:
     """Policy actions -> what the env's ``step`` takes (Box actions clipped to the bounds)."""
     if spec.discrete:
         return actions.astype(np.int64) + spec.start
-    a = np.clip(actions, spec.low, spec.high) if spec.low is not None else actions
-    return a.reshape((-1, *spec.shape)).astype(np.float32)
+    bounds = spec.bounds
+    a = actions.astype(np.float32)
+    if bounds is not None:
+        np.minimum(np.maximum(a, bounds[0], out=a), bounds[1], out=a)
+    return a.reshape((-1, *spec.shape))
