@@ -15,9 +15,11 @@ termination.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
+from . import fast
 from .batch import Batch
 from .nets import build_net
 
@@ -143,7 +145,13 @@ class VCritic(nn.Module):
         super().__init__()
         self.net = build_net(in_dim=obs_dim, out_dim=1, generator=generator, **net_kwargs)
         self.cfg = cfg
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
+        self.kernel = None
+        if fast.enabled and fast.supported(self.net):  # same loss, clipping and Adam, in NumPy
+            self.flat = fast.FlatParams(list(self.net.parameters()))
+            self.kernel = fast.NumpyNet(self.net, self.flat.views, self.flat.grad_views)
+            self.opt = fast.NumpyAdam(self.flat, cfg.critic_lr)
+        else:
+            self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
         self._adv: torch.Tensor | None = None
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:
@@ -177,6 +185,22 @@ class VCritic(nn.Module):
         with torch.no_grad():
             returns = adv + self.v(batch.obs)
         self._adv = adv
+        if self.kernel is None:
+            return self._fit_torch(batch, returns, generator)
+        obs, returns = batch.obs.numpy(), returns.numpy()
+        losses = []
+        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
+            idx = idx.numpy()
+            v, cache = self.kernel.forward(obs[idx])
+            err = v[:, 0] - returns[idx]  # loss 0.5 * mean(err^2)
+            self.kernel.backward(cache, (err / err.shape[0])[:, None])
+            self.flat.clip_grad(self.cfg.max_grad_norm)
+            self.opt.step()
+            self.kernel.project()
+            losses.append(0.5 * float(err @ err) / err.shape[0])
+        return float(np.mean(losses)) if losses else float("nan")
+
+    def _fit_torch(self, batch: Batch, returns: torch.Tensor, generator) -> float:
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             loss = 0.5 * (self.v(batch.obs[idx]) - returns[idx]).pow(2).mean()

@@ -9,11 +9,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
+from .. import fast
 from ..critics import minibatches
 from ..nets import project_all
+from ..policies import GaussianPolicy
 from .common import policy_stats
 
 
@@ -60,11 +63,20 @@ class EnergyPPO:
 
 
 class SurrogatePPO:
-    """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``)."""
+    """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``).
+
+    For the Gaussian policy the minibatch loop runs as a NumPy kernel (``tops.fast``): the same
+    loss, gradient, clipping and Adam step, without per-operation torch dispatch."""
 
     def __init__(self, policy, cfg, generator):
         self.cfg, self.gen = cfg, generator
-        self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
+        self.kernel = None
+        if fast.enabled and isinstance(policy, GaussianPolicy) and fast.supported(policy.mean):
+            self.flat = fast.FlatParams([*policy.mean.parameters(), policy.log_std])
+            self.kernel = fast.NumpyNet(policy.mean, self.flat.views[:-1], self.flat.grad_views[:-1])
+            self.opt = fast.NumpyAdam(self.flat, cfg.actor_lr, eps=1e-5)
+        else:
+            self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
 
     def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
         cfg, obs, actions = self.cfg, batch.obs, batch.actions
@@ -73,6 +85,9 @@ class SurrogatePPO:
         old = policy.snapshot(obs)
         with torch.no_grad():
             old_logp = policy.log_prob(obs, actions)
+        if self.kernel is not None:
+            epochs = self._gaussian_numpy(batch, adv, old, old_logp)
+            return policy_stats(policy, old, obs) | {"actor_epochs_run": epochs}
         stopped = False
         for epoch in range(cfg.actor_epochs):
             for idx in minibatches(len(batch), cfg.actor_minibatch, 1, self.gen):
@@ -104,3 +119,47 @@ class SurrogatePPO:
             if stopped:
                 break
         return policy_stats(policy, old, obs) | {"actor_epochs_run": epoch + 1}
+
+    def _gaussian_numpy(self, batch, adv, old, old_logp) -> int:
+        """The loop above for ``GaussianPolicy``, with the gradients written out:
+        ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
+        cfg, net, flat = self.cfg, self.kernel, self.flat
+        obs, actions = batch.obs.numpy(), batch.actions.numpy()
+        adv, old_logp = adv.numpy().astype(np.float32), old_logp.numpy()
+        mu0, var0 = old[0].numpy(), np.exp(2 * old[1].numpy())
+        log_std, g_log_std = flat.views[-1], flat.grad_views[-1]
+        lo, hi = 1 - cfg.clip_range, 1 + cfg.clip_range
+        for epoch in range(1, cfg.actor_epochs + 1):
+            for idx in minibatches(len(batch), cfg.actor_minibatch, 1, self.gen):
+                idx = idx.numpy()
+                a = adv[idx]
+                if cfg.normalize_advantage and a.size > 1:
+                    a = (a - a.mean()) / (a.std(ddof=1) + 1e-8)
+                mu, cache = net.forward(obs[idx])
+                inv_std = np.exp(-log_std)
+                z = (actions[idx] - mu) * inv_std
+                log_ratio = (-0.5 * z * z - log_std).sum(1) - (old_logp[idx] + 0.5 * fast.LOG_2PI * z.shape[1])
+                ratio = np.exp(log_ratio)
+                n = a.shape[0]
+                if cfg.ppo_loss == "clip":
+                    # min(r a, clip(r) a): the gradient flows through whichever is smaller
+                    # (on a tie, inside the clip range, both branches carry the same gradient)
+                    g_ratio = np.where(ratio * a <= np.clip(ratio, lo, hi) * a, -a / n, 0.0)
+                    g_mu_kl = g_ls_kl = 0.0
+                else:  # Eq. 3: d/d mu and d/d log_std of beta * mean KL(old || new)
+                    var1 = np.exp(2 * log_std)
+                    diff = mu0[idx] - mu
+                    g_mu_kl = -(cfg.ppo_beta / n) * diff / var1
+                    g_ls_kl = (cfg.ppo_beta / n) * (1.0 - (var0 + diff * diff) / var1).sum(0)
+                    g_ratio = -a / n
+                g_logp = (g_ratio * ratio)[:, None]
+                net.backward(cache, (g_logp * z * inv_std + g_mu_kl).astype(np.float32))
+                g_log_std[:] = (g_logp * (z * z - 1.0)).sum(0) + g_ls_kl - cfg.ent_coef
+                flat.clip_grad(cfg.max_grad_norm)
+                self.opt.step()
+                net.project()
+                if cfg.target_kl is not None:
+                    approx_kl = float(((ratio - 1) - log_ratio).mean())
+                    if approx_kl > 1.5 * cfg.target_kl:
+                        return epoch
+        return cfg.actor_epochs
