@@ -23,6 +23,7 @@ from .objective import episode_metrics
 from .normalize import RunningNormalizer
 from .policies import EnergyPolicy, GaussianPolicy
 from .rollout import EnvSpec, Sampler, env_factory, make_vector_env
+from .vector import EnvpoolVectorEnv
 from .spaces import SpaceSpec, decode_actions, describe, encode_obs
 
 FORMAT = "tops-agent"
@@ -95,19 +96,20 @@ class Agent:
         self._eval_envs = None
 
     # --- training ---------------------------------------------------------------------
-    def _factory(self) -> Callable[[], gym.Env]:
+    def _vector_env(self, n: int):
+        """``n`` envs side by side, on the configured backend."""
         if self.env is None:
             raise RuntimeError(
                 "this agent has no env (it was loaded from a model saved with a callable env): "
                 "pass env= to tops.load to train or evaluate it"
             )
-        return env_factory(self.env, self.cfg.env_kwargs, self.cfg.action_noise)
+        return make_vector_env(self.env, self.cfg, n)
 
     @property
     def sampler(self) -> Sampler:
         if self._sampler is None:
             self._sampler = Sampler(
-                self._factory(), self.cfg.n_envs, self.obs_spec, self.act_spec, self.normalizer,
+                self._vector_env(self.cfg.n_envs), self.obs_spec, self.act_spec, self.normalizer,
                 self.cfg.segment_length, seed=self.cfg.seed + 1000 * self.iterations,
             )
         return self._sampler
@@ -167,7 +169,7 @@ class Agent:
             raise ValueError(f"episodes must be a positive integer, got {episodes!r}")
         n = min(episodes, MAX_EVAL_ENVS)
         if self._eval_envs is None or self._eval_envs.num_envs != n:
-            self._eval_envs = make_vector_env(self._factory(), n)
+            self._eval_envs = self._vector_env(n)
             if seed is None:  # a new set of eval envs starts from a seed of its own
                 seed = self.cfg.seed + 10_000 + n
         # evaluation only reads the normaliser: frozen by construction (no update call here)
@@ -259,6 +261,15 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
 
 def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec, int | None]:
     """Observation and action specs, and the episode length limit if the env declares one."""
+    if cfg.env_backend == "envpool":
+        if not isinstance(env, str):
+            raise ValueError("env_backend='envpool' takes a task id (str), not a callable")
+        pool = EnvpoolVectorEnv(env, 1, cfg.env_kwargs)
+        try:
+            horizon = getattr(pool.pool.spec.config, "max_episode_steps", None)
+            return describe(pool.observation_space, "observation"), describe(pool.action_space, "action"), horizon
+        finally:
+            pool.close()
     e = env_factory(env, cfg.env_kwargs)()
     try:
         horizon = e.spec.max_episode_steps if e.spec is not None else None

@@ -4,13 +4,15 @@ Every contender runs in a fresh subprocess (one torch thread) so peak RSS is its
 alternate the contenders so machine noise hits them alike; medians and ratios are printed.
 
 Contenders (``CONTENDERS``):
-  env-random      the raw env rate: random actions, same env and vector settings (the limit)
+  env-random      the raw env rate: random actions (drawn before timing), same env (the limit)
   eval            ``Agent.evaluate`` of an untrained tops-ppo (batched over eval envs)
   tops-ppo-sb3    tops-ppo at SB3 PPO's default settings (2048 x 1 env, 10 epochs, minibatch 64,
                   64x64 tanh MLPs, GAE critic, clipped surrogate, no KL stop, no obs normalisation)
   sb3-ppo         Stable-Baselines3 PPO with its defaults (the ``bench`` extra)
   tops-ppo        tops-ppo with its own defaults
   tops-npg        tops-npg with its own defaults
+  sweep-1w        a local ``tops sweep`` of 4 tops-ppo runs with 1 worker: total training steps/s
+  sweep-2w        the same sweep with 2 workers (the scaling is sweep-2w / sweep-1w)
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ import subprocess
 import sys
 import time
 
-CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg")
+CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w")
+SWEEP_RUNS = 4
 
 SB3_IDENTICAL = dict(
     net="mlp", hidden=(64, 64), critic="v", ppo_loss="clip", n_envs=1, n_steps=2048, actor_epochs=10,
@@ -45,12 +48,27 @@ def _child(name: str, env: str, steps: int) -> dict:
         e = gym.make(env)
         e.reset(seed=0)
         e.action_space.seed(0)
+        actions = [e.action_space.sample() for _ in range(steps)]  # drawn before the clock starts
         t0 = time.perf_counter()
-        for _ in range(steps):
-            _, _, term, trunc, _ = e.step(e.action_space.sample())
+        for a in actions:
+            _, _, term, trunc, _ = e.step(a)
             if term or trunc:
                 e.reset()
         dt = time.perf_counter() - t0
+    elif name.startswith("sweep-"):
+        import tempfile
+
+        from tops.sweep import run_sweep
+
+        spec = {"name": "bench", "algos": ["tops-ppo"], "envs": [env], "seeds": SWEEP_RUNS, "steps": steps,
+                "eval_interval": steps, "eval_episodes": 1, "final_eval_episodes": 1}
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            res = run_sweep(spec, d, workers=int(name[6]), report=lambda _: None)
+            dt = time.perf_counter() - t0
+        if any(r["status"] != "done" for r in res):
+            raise RuntimeError(f"a benchmark sweep run failed: {res}")
+        steps *= SWEEP_RUNS
     elif name == "sb3-ppo":
         from stable_baselines3 import PPO
 
@@ -79,7 +97,7 @@ def _child(name: str, env: str, steps: int) -> dict:
             agent.learn(steps)
             dt = time.perf_counter() - t0
             steps = agent.num_timesteps - warm
-    rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    rss_mb = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024
     return {"name": name, "steps": steps, "seconds": dt, "sps": steps / dt, "rss_mb": rss_mb,
             "numpy": np.__version__}
 
@@ -114,4 +132,6 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         x_env = med[c] / med["env-random"] if "env-random" in med else float("nan")
         x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med else float("nan")
         report(f"{c:>13s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
+    if "sweep-1w" in med and "sweep-2w" in med:
+        report(f"sweep scaling, 2 workers / 1 worker: {med['sweep-2w'] / med['sweep-1w']:.2f}x")
     return {"env": env, "steps": steps, "rounds": rounds, "median_sps": med, "peak_rss_mb": rss, "raw": results}

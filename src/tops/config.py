@@ -27,7 +27,8 @@ class Config:
 
     # --- sampling -------------------------------------------------------------------------
     n_envs: int | None = None
-    """Parallel training envs (Gymnasium SyncVectorEnv). Default: 8 (Discrete actions), 1 (Box)."""
+    """Parallel training envs, stepped side by side in one process. Default: 8 (Discrete
+    actions), 1 (Box)."""
     n_steps: int | None = None
     """Steps per env per iteration; batch size T = n_envs * n_steps. Default: 256 / 2048."""
     segment_length: int | None = None
@@ -42,7 +43,10 @@ class Config:
     obs_clip: float = 10.0
     """Clip normalised observations to [-obs_clip, obs_clip]."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
-    """Keyword arguments passed to ``gymnasium.make`` when ``env`` is an id."""
+    """Keyword arguments passed to ``gymnasium.make`` (or ``envpool.make``) when ``env`` is an id."""
+    env_backend: str = "gymnasium"
+    """"gymnasium": ``gymnasium.make`` envs (or the user's callable); "envpool": the same task
+    ids from envpool's C++ implementations (the ``envpool`` extra; ids only), faster on MuJoCo."""
 
     # --- networks -------------------------------------------------------------------------
     net: str = "overparam"
@@ -146,6 +150,7 @@ CHOICES = {
     "critic": ("q", "v"),
     "td_target": ("sample", "expected"),
     "ppo_loss": ("regression", "clip", "kl"),
+    "env_backend": ("gymnasium", "envpool"),
 }
 
 

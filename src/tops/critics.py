@@ -172,13 +172,14 @@ class VCritic(nn.Module):
             v, v_next = self.v(batch.obs), self.v(batch.next_obs)
         delta = (1.0 - gamma) * r_aug + gamma * (1.0 - batch.terminated) * v_next - v
         n, e = batch.n_steps, batch.n_envs
-        delta, cont = delta.view(n, e), (1.0 - batch.ends).view(n, e)
-        adv = torch.zeros_like(delta)
-        running = torch.zeros(e)
-        for t in range(n - 1, -1, -1):
-            running = delta[t] + gamma * lam * cont[t] * running
+        delta = delta.view(n, e).numpy()
+        decay = (gamma * lam * (1.0 - batch.ends)).view(n, e).numpy()
+        adv = np.empty_like(delta)
+        running = np.zeros(e, delta.dtype)
+        for t in range(n - 1, -1, -1):  # NumPy: a torch call per step would cost more than the sum
+            running = delta[t] + decay[t] * running
             adv[t] = running
-        return adv.reshape(-1)
+        return torch.from_numpy(adv.reshape(-1))
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
         adv = self.gae(batch, r_aug)

@@ -24,7 +24,7 @@ import torch
 from .batch import Batch
 from .normalize import RunningNormalizer
 from .spaces import SpaceSpec, decode_actions, encode_obs
-from .vector import VectorEnv
+from .vector import EnvpoolVectorEnv, VectorEnv
 
 EnvSpec = str | Callable[[], gym.Env]
 NORM_EVERY = 32  # steps between updates of the observation statistics (exact again after collect)
@@ -89,8 +89,13 @@ def check_env_id(env_id: str) -> None:
     raise ValueError(f"unknown env id {env_id!r}{hint} (any id in gymnasium.registry is accepted)")
 
 
-def make_vector_env(factory: Callable[[], gym.Env], n: int) -> VectorEnv:
-    return VectorEnv(factory, n)
+def make_vector_env(env: EnvSpec, cfg, n: int) -> VectorEnv | EnvpoolVectorEnv:
+    """``n`` envs of ``env`` on ``cfg.env_backend``, with ``cfg``'s kwargs and action noise."""
+    if cfg.env_backend == "envpool":
+        if not isinstance(env, str):
+            raise ValueError("env_backend='envpool' takes a task id (str), not a callable")
+        return EnvpoolVectorEnv(env, n, cfg.env_kwargs, cfg.action_noise)
+    return VectorEnv(env_factory(env, cfg.env_kwargs, cfg.action_noise), n)
 
 
 class Sampler:
@@ -107,15 +112,14 @@ class Sampler:
 
     def __init__(
         self,
-        factory: Callable[[], gym.Env],
-        n_envs: int,
+        envs: VectorEnv | EnvpoolVectorEnv,
         obs_spec: SpaceSpec,
         act_spec: SpaceSpec,
         normalizer: RunningNormalizer,
         segment_length: int | None,
         seed: int,
     ):
-        self.envs = make_vector_env(factory, n_envs)
+        self.envs, n_envs = envs, envs.num_envs
         self.n_envs, self.obs_spec, self.act_spec = n_envs, obs_spec, act_spec
         self.norm, self.segment_length = normalizer, segment_length
         raw = self.envs.reset(seed=seed)

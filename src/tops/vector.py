@@ -10,6 +10,7 @@ episode's first observation, so every step is a real transition.
 
 from __future__ import annotations
 
+import warnings
 from typing import Callable
 
 import gymnasium as gym
@@ -67,3 +68,83 @@ class VectorEnv:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+def envpool_ids() -> list[str]:
+    """Task ids the installed envpool provides (``ValueError`` when it is not installed)."""
+    try:
+        import envpool
+    except ImportError as exc:
+        raise ValueError("env_backend='envpool' needs envpool: pip install 'tops[envpool]'") from exc
+    return list(envpool.list_all_envs())
+
+
+class EnvpoolVectorEnv:
+    """The ``VectorEnv`` interface on an envpool pool: the same tasks reimplemented in C++ and
+    stepped without Python per env (about 1.5x the Gymnasium rate on Hopper-v5 with one env).
+
+    envpool resets a finished env on the *next* step (returning a reward-0 "reset step"); here a
+    finished env is reset explicitly in the step that ended it, which gives the SAME_STEP
+    semantics of ``VectorEnv``. Its envs are seeded when the pool is built, so ``reset(seed=s)``
+    rebuilds the pool (env ``i`` gets seed ``s + i``). ``action_noise`` is added here, from a
+    generator seeded alike, since envpool envs cannot be wrapped.
+    """
+
+    def __init__(self, env_id: str, n: int, env_kwargs: dict, action_noise: float = 0.0):
+        if env_id not in envpool_ids():
+            raise ValueError(
+                f"envpool has no task {env_id!r}; env_backend='envpool' accepts: {', '.join(envpool_ids())}"
+            )
+        self.env_id, self.num_envs, self.env_kwargs = env_id, n, dict(env_kwargs)
+        self.noise = float(action_noise)
+        self.pool = self._make(0)
+        with warnings.catch_warnings():  # envpool's float64 Box bounds trip Gymnasium's precision warning
+            warnings.simplefilter("ignore", UserWarning)
+            self.observation_space, self.action_space = self.pool.observation_space, self.pool.action_space
+        self.obs = np.zeros((n, *self.observation_space.shape), self.observation_space.dtype)
+        self.rewards = np.zeros(n, np.float64)
+        self.terminated = np.zeros(n, bool)
+        self.truncated = np.zeros(n, bool)
+        self.final_obs = np.zeros_like(self.obs)
+        self.any_done = False
+        self.ids = np.arange(n)
+        self.rng = np.random.default_rng(0)
+
+    def _make(self, seed: int):
+        import envpool
+
+        return envpool.make(self.env_id, env_type="gymnasium", num_envs=self.num_envs, seed=seed, **self.env_kwargs)
+
+    def reset(self, seed: int | None = None) -> np.ndarray:
+        if seed is not None:
+            self.pool.close()
+            self.pool = self._make(seed)
+            self.rng = np.random.default_rng(seed)
+        self.obs[:], _ = self.pool.reset()
+        return self.obs.copy()
+
+    def reset_one(self, i: int) -> np.ndarray:
+        o, _ = self.pool.reset(np.array([i]))
+        self.obs[i] = o[0]
+        return self.obs[i]
+
+    def step(self, actions, active: np.ndarray | None = None):
+        ids = self.ids if active is None else np.flatnonzero(active)
+        a = np.asarray(actions) if active is None else np.asarray(actions)[ids]
+        if self.noise:  # MVPI's protocol, as ActionNoise does for Gymnasium envs
+            low, high = self.action_space.low, self.action_space.high
+            a = np.clip(a + self.rng.normal(0.0, self.noise, a.shape), low, high)
+        o, r, te, tr, _ = self.pool.step(a) if active is None else self.pool.step(a, ids)
+        self.rewards[ids], self.terminated[ids], self.truncated[ids] = r, te, tr
+        done = te | tr
+        self.any_done = bool(done.any())
+        if self.any_done:
+            o = np.array(o)
+            ended = ids[done]
+            self.final_obs[ended] = o[done]
+            o[done], _ = self.pool.reset(ended)
+        self.obs[ids] = o
+        return self.obs, self.rewards, self.terminated, self.truncated, self.final_obs
+
+    def close(self) -> None:
+        self.pool.close()

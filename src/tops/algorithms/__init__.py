@@ -15,7 +15,7 @@ from .tops import TOPS
 from .varac import VARAC
 
 COMMON = frozenset({
-    "n_envs", "n_steps", "segment_length", "action_noise", "normalize_obs", "obs_clip", "env_kwargs",
+    "n_envs", "n_steps", "segment_length", "action_noise", "normalize_obs", "obs_clip", "env_kwargs", "env_backend",
     "net", "width", "hidden", "radius", "log_std_init", "eval_episodes", "eval_deterministic",
 })
 CRITIC = frozenset({"critic", "critic_lr", "critic_epochs", "critic_minibatch", "td_target",
