@@ -8,7 +8,6 @@ import tempfile
 from pathlib import Path
 from typing import Any, Callable
 
-import gymnasium as gym
 import numpy as np
 import torch
 

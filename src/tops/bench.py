@@ -13,6 +13,10 @@ Contenders (``CONTENDERS``):
   tops-npg        tops-npg with its own defaults
   sweep-1w        a local ``tops sweep`` of 4 tops-ppo runs with 1 worker: total training steps/s
   sweep-2w        the same sweep with 2 workers (the scaling is sweep-2w / sweep-1w)
+  envpool-random  the raw rate of envpool's implementation of the task (1 env, random actions)
+  tops-ppo-envpool / tops-npg-envpool   the defaults on ``env_backend="envpool"``
+
+The envpool contenders are skipped when envpool is not installed or lacks the task.
 """
 
 from __future__ import annotations
@@ -23,7 +27,9 @@ import subprocess
 import sys
 import time
 
-CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w")
+CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
+              "envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
+ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
 SWEEP_RUNS = 4
 
 SB3_IDENTICAL = dict(
@@ -55,6 +61,17 @@ def _child(name: str, env: str, steps: int) -> dict:
             if term or trunc:
                 e.reset()
         dt = time.perf_counter() - t0
+    elif name == "envpool-random":
+        from tops.vector import EnvpoolVectorEnv
+
+        e = EnvpoolVectorEnv(env, 1, {})
+        e.reset(seed=0)
+        e.action_space.seed(0)
+        actions = [e.action_space.sample()[None] for _ in range(steps)]
+        t0 = time.perf_counter()
+        for a in actions:
+            e.step(a)  # resets a finished env itself
+        dt = time.perf_counter() - t0
     elif name.startswith("sweep-"):
         import tempfile
 
@@ -81,7 +98,10 @@ def _child(name: str, env: str, steps: int) -> dict:
         import tops
 
         settings = SB3_IDENTICAL if name == "tops-ppo-sb3" else {}
-        algo = "tops-ppo" if name in ("tops-ppo-sb3", "eval") else name
+        base = name.removesuffix("-envpool")
+        if base != name:
+            settings = {"env_backend": "envpool"}
+        algo = "tops-ppo" if name in ("tops-ppo-sb3", "eval") else base
         agent = tops.make(algo, env, lam=1.0, seed=0, **settings)
         if name == "eval":
             agent.evaluate(2)
@@ -112,6 +132,16 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         except ImportError:
             report("stable-baselines3 not installed (pip install 'tops[bench]'): skipping sb3-ppo")
             contenders = [c for c in contenders if c != "sb3-ppo"]
+    if any(c in ENVPOOL for c in contenders):
+        from .vector import envpool_ids
+
+        try:
+            missing = env not in envpool_ids() and f"envpool has no task {env}"
+        except ValueError as exc:
+            missing = str(exc)
+        if missing:
+            report(f"{missing}: skipping the envpool contenders")
+            contenders = [c for c in contenders if c not in ENVPOOL]
     results: dict[str, list[dict]] = {c: [] for c in contenders}
     for r in range(rounds):
         for c in contenders:

@@ -10,6 +10,7 @@ episode's first observation, so every step is a real transition.
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from typing import Callable
 
@@ -79,6 +80,14 @@ def envpool_ids() -> list[str]:
     return list(envpool.list_all_envs())
 
 
+@contextlib.contextmanager
+def _quiet():
+    """envpool builds its spaces lazily from float64 bounds, which trips Gymnasium's warning."""
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*precision lowered by casting", category=UserWarning)
+        yield
+
+
 class EnvpoolVectorEnv:
     """The ``VectorEnv`` interface on an envpool pool: the same tasks reimplemented in C++ and
     stepped without Python per env (about 1.5x the Gymnasium rate on Hopper-v5 with one env).
@@ -98,8 +107,7 @@ class EnvpoolVectorEnv:
         self.env_id, self.num_envs, self.env_kwargs = env_id, n, dict(env_kwargs)
         self.noise = float(action_noise)
         self.pool = self._make(0)
-        with warnings.catch_warnings():  # envpool's float64 Box bounds trip Gymnasium's precision warning
-            warnings.simplefilter("ignore", UserWarning)
+        with _quiet():
             self.observation_space, self.action_space = self.pool.observation_space, self.pool.action_space
         self.obs = np.zeros((n, *self.observation_space.shape), self.observation_space.dtype)
         self.rewards = np.zeros(n, np.float64)
@@ -120,7 +128,8 @@ class EnvpoolVectorEnv:
             self.pool.close()
             self.pool = self._make(seed)
             self.rng = np.random.default_rng(seed)
-        self.obs[:], _ = self.pool.reset()
+        with _quiet():
+            self.obs[:], _ = self.pool.reset()
         return self.obs.copy()
 
     def reset_one(self, i: int) -> np.ndarray:
