@@ -125,3 +125,15 @@ def test_non_finite_reward_names_the_step():
     agent = tops.make("tops-npg", count_env(reward=float("nan")), n_envs=1, n_steps=4)
     with pytest.raises(ValueError, match="non-finite reward.*step 1"):
         collect(agent, 4)
+
+
+def test_training_episodes_are_tracked_across_batches():
+    # reward t + 1 per step, truncation at 3: every episode returns 1 + 2 + 3 = 6
+    agent = tops.make("tops-npg", count_env(max_steps=3), normalize_obs=False, n_envs=2, n_steps=4)
+    collect(agent, 4)  # 2 episodes per env end at t = 3; one step of the next carries over
+    first = agent.sampler.pop_finished()
+    assert first == [(6.0, 3, False)] * 2
+    collect(agent, 4)  # the carried-over episodes end at the 2nd step of this batch
+    assert agent.sampler.pop_finished() == [(6.0, 3, False)] * 2
+    agent.learn(8)
+    assert agent.last_stats["train_return_mean"] == 6.0 and agent.last_stats["train_episodes"] >= 2

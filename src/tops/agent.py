@@ -126,10 +126,17 @@ class Agent:
             batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
             self.num_timesteps += len(batch)
             self.iterations += 1
-            self.last_stats = self.algorithm.update(batch)
+            self.last_stats = self.algorithm.update(batch) | self._training_episodes()
             if callback is not None and callback(self) is False:
                 break
         return self
+
+    def _training_episodes(self) -> dict[str, float]:
+        """Mean return and count of the training episodes that ended in the last batch."""
+        done = self.sampler.pop_finished()
+        if not done:
+            return {}
+        return {"train_return_mean": float(np.mean([d[0] for d in done])), "train_episodes": len(done)}
 
     # --- acting -----------------------------------------------------------------------
     def _encode(self, obs) -> tuple[torch.Tensor, bool]:

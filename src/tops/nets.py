@@ -154,11 +154,13 @@ def numpy_forward(net: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
         theta, b = net.theta.detach().numpy(), net.b.numpy()
         w, c = (theta[:, :-1], theta[:, -1]) if net.input_bias else (theta, None)
 
+        wt = w.T
+
         def forward(x: np.ndarray) -> np.ndarray:
-            h = x @ w.T
+            h = np.dot(x, wt)  # np.dot: less call overhead than @ on one-row batches
             if c is not None:
                 h += c
-            return np.maximum(h, 0.0, out=h) @ b
+            return np.dot(np.maximum(h, 0.0, out=h), b)
 
         return forward
     if isinstance(net, MLP):
@@ -167,11 +169,13 @@ def numpy_forward(net: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
 
         def forward(x: np.ndarray) -> np.ndarray:
             for w, c in layers[:-1]:
-                x = x @ w
+                x = np.dot(x, w)
                 x += c
                 np.tanh(x, out=x)
             w, c = layers[-1]
-            return x @ w + c
+            x = np.dot(x, w)
+            x += c
+            return x
 
         return forward
     raise TypeError(f"no NumPy forward pass for {type(net).__name__}")

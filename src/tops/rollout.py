@@ -145,19 +145,14 @@ class Sampler:
         rew_buf = np.empty((n_steps, e), np.float64)
         term_buf = np.empty((n_steps, e), bool)
         end_buf = np.empty((n_steps, e), bool)
-        start_buf = np.empty((n_steps, e), bool)
+        first = self.fresh  # which envs start this batch with a fresh episode
         for t in range(n_steps):
             obs = self.current
             a = act(obs, noise[t])
             raw_next, r, term, trunc, final = envs.step(decode_actions(a, act_spec))
-            self.total_steps += e
-            if not math.isfinite(r.sum()):
-                i = int(np.flatnonzero(~np.isfinite(r))[0])
-                raise ValueError(
-                    f"env {i} returned a non-finite reward {r[i]!r} at environment step "
-                    f"{self.total_steps - e + i + 1}; rewards must be finite numbers"
-                )
-            done = term | trunc
+            if not math.isfinite(r.sum()):  # before the observation statistics see this step
+                self._bad_reward(r, t)
+            rew_buf[t], term_buf[t] = r, term
             next_enc = encode_obs(raw_next, obs_spec)
             pending[k] = next_enc
             k += 1
@@ -166,21 +161,22 @@ class Sampler:
                 k = 0
             cur = norm(next_enc)
             next_buf[t] = cur
+            ends = term | trunc
             if envs.any_done:
-                next_buf[t, done] = norm(encode_obs(final[done], obs_spec))
-            ends = done
+                next_buf[t, ends] = norm(encode_obs(final[ends], obs_spec))
             if self.segment_length:
                 self.seg_steps += 1
-                cut = ~done & (self.seg_steps >= self.segment_length)
+                cut = ~ends & (self.seg_steps >= self.segment_length)
                 for i in np.flatnonzero(cut):
                     cur[i] = norm(encode_obs(envs.reset_one(i)[None], obs_spec))[0]
-                ends = done | cut
+                ends = ends | cut
                 self.seg_steps[ends] = 0
-            obs_buf[t], act_buf[t] = obs, a
-            rew_buf[t], term_buf[t], end_buf[t], start_buf[t] = r, term, ends, self.fresh
-            self._track(r, ends, term)
-            self.fresh = ends
+            obs_buf[t], act_buf[t], end_buf[t] = obs, a, ends
             self.current = cur
+        self.total_steps += n_steps * e
+        self._track(rew_buf, end_buf, term_buf)
+        self.fresh = end_buf[-1].copy()
+        start_buf = np.concatenate([first[None], end_buf[:-1]])  # a start follows every cut
         flat = lambda x: torch.from_numpy(x.reshape(n_steps * e, *x.shape[2:]))  # noqa: E731
         return Batch(
             obs=flat(obs_buf),
@@ -193,14 +189,25 @@ class Sampler:
             starts=flat(start_buf),
         )
 
-    def _track(self, r: np.ndarray, done: np.ndarray, term: np.ndarray) -> None:
-        self.ep_return += r
-        self.ep_length += 1
-        if done.any():
-            for i in np.flatnonzero(done):
-                self.finished.append((float(self.ep_return[i]), int(self.ep_length[i]), bool(term[i])))
-            self.ep_return[done] = 0.0
-            self.ep_length[done] = 0
+    def _bad_reward(self, r: np.ndarray, t: int) -> None:
+        i = int(np.flatnonzero(~np.isfinite(r))[0])
+        raise ValueError(
+            f"env {i} returned a non-finite reward {r[i]!r} at environment step "
+            f"{self.total_steps + t * self.n_envs + i + 1}; rewards must be finite numbers"
+        )
+
+    def _track(self, rew: np.ndarray, ends: np.ndarray, term: np.ndarray) -> None:
+        """Returns and lengths of the episodes that ended in this batch (cuts included), per env
+        in order; episodes running across batches carry over."""
+        csum = np.cumsum(rew, 0)
+        for i in range(self.n_envs):
+            start = 0
+            for j in np.flatnonzero(ends[:, i]):
+                ret = self.ep_return[i] + csum[j, i] - (csum[start - 1, i] if start else 0.0)
+                self.finished.append((float(ret), int(self.ep_length[i] + j + 1 - start), bool(term[j, i])))
+                self.ep_return[i], self.ep_length[i], start = 0.0, 0, j + 1
+            self.ep_return[i] += csum[-1, i] - (csum[start - 1, i] if start else 0.0)
+            self.ep_length[i] += len(rew) - start
 
     def pop_finished(self) -> list[tuple[float, int, bool]]:
         out, self.finished = self.finished, []

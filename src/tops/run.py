@@ -28,7 +28,7 @@ from . import __version__
 from .agent import Agent, agent_from_payload, make, read_model
 from .objective import METRIC_NAMES
 
-TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy")
+TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "train_return_mean", "train_episodes")
 HEADER = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
 KEEP_CHECKPOINTS = 2
 
