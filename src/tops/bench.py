@@ -39,10 +39,24 @@ SB3_IDENTICAL = dict(
 )
 
 
-def _child(name: str, env: str, steps: int) -> dict:
-    """Runs inside the subprocess: warm up, then time ``steps`` environment steps."""
+def _peak_rss_mb(children: bool) -> float:
+    """Peak resident memory of this process (``VmHWM``: ``ru_maxrss`` would carry over the
+    parent's peak through fork and exec), and of its finished children when asked."""
     import resource
 
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    try:
+        with open("/proc/self/status") as f:
+            peak = next(int(line.split()[1]) for line in f if line.startswith("VmHWM")) / 1024
+    except (OSError, StopIteration):
+        pass
+    if children:
+        peak = max(peak, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024)
+    return peak
+
+
+def _child(name: str, env: str, steps: int) -> dict:
+    """Runs inside the subprocess: warm up, then time ``steps`` environment steps."""
     import numpy as np
     import torch
 
@@ -117,7 +131,7 @@ def _child(name: str, env: str, steps: int) -> dict:
             agent.learn(steps)
             dt = time.perf_counter() - t0
             steps = agent.num_timesteps - warm
-    rss_mb = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024
+    rss_mb = _peak_rss_mb(children=name.startswith("sweep-"))
     return {"name": name, "steps": steps, "seconds": dt, "sps": steps / dt, "rss_mb": rss_mb,
             "numpy": np.__version__}
 
@@ -153,15 +167,15 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
                 raise RuntimeError(f"benchmark of {c} failed:\n{out.stderr[-2000:]}")
             res = json.loads(out.stdout.strip().splitlines()[-1])
             results[c].append(res)
-            report(f"round {r + 1}/{rounds} {c:>13s}: {res['sps']:8.0f} steps/s, peak RSS {res['rss_mb']:.0f} MB")
+            report(f"round {r + 1}/{rounds} {c:>16s}: {res['sps']:8.0f} steps/s, peak RSS {res['rss_mb']:.0f} MB")
     med = {c: statistics.median(x["sps"] for x in v) for c, v in results.items()}
     rss = {c: max(x["rss_mb"] for x in v) for c, v in results.items()}
     report(f"\n{env}, {steps} steps per measurement, {rounds} rounds (medians):")
-    report(f"{'contender':>13s} {'steps/s':>9s} {'x env':>7s} {'x sb3':>7s} {'peak RSS MB':>12s}")
+    report(f"{'contender':>16s} {'steps/s':>9s} {'x env':>7s} {'x sb3':>7s} {'peak RSS MB':>12s}")
     for c in contenders:
         x_env = med[c] / med["env-random"] if "env-random" in med else float("nan")
         x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med else float("nan")
-        report(f"{c:>13s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
+        report(f"{c:>16s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
     if "sweep-1w" in med and "sweep-2w" in med:
         report(f"sweep scaling, 2 workers / 1 worker: {med['sweep-2w'] / med['sweep-1w']:.2f}x")
     return {"env": env, "steps": steps, "rounds": rounds, "median_sps": med, "peak_rss_mb": rss, "raw": results}
