@@ -16,9 +16,9 @@ import argparse
 import time
 
 import gymnasium as gym
-import torch
 
 import tops
+from tops.threads import one_thread
 from tops.bench import SB3_IDENTICAL
 
 CLOCK = {"env": 0.0}
@@ -83,7 +83,7 @@ def main() -> None:
     p.add_argument("--eval-interval", type=int, default=10_000)
     p.add_argument("--eval-episodes", type=int, default=20)
     a = p.parse_args()
-    torch.set_num_threads(1)
+    one_thread()
     rows = {name: profile(name, a.env, a.steps, a.eval_interval, a.eval_episodes) for name in a.algos}
     keys = list(next(iter(rows.values())))
     print(f"{a.env}: microseconds per training step ({tops.__version__})")

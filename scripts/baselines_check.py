@@ -21,9 +21,9 @@ GAMMA = 0.9
 
 def one(args):
     algo, lam, inst, steps = args
-    import torch
+    from tops.threads import one_thread
 
-    torch.set_num_threads(1)
+    one_thread()
     import tops
     from tops import tabular, verify
 

@@ -21,9 +21,9 @@ CONFIGS = [("tops-ppo", "v"), ("tops-ppo", "q"), ("tops-npg", "v"), ("tops-npg",
 
 def one(args) -> str:
     algo, critic, seed, steps, out = args
-    import torch
+    from tops.threads import one_thread
 
-    torch.set_num_threads(1)
+    one_thread()
     from tops.run import resume, train
 
     run_dir = Path(out) / f"{algo}_{critic}_s{seed}"

@@ -36,6 +36,10 @@ def test_numpy_backward_is_autograd(net):
     x = torch.randn(7, 5, generator=torch.Generator().manual_seed(2))
     out, cache = kernel.forward(x.numpy())
     np.testing.assert_allclose(out, net(x).detach().numpy(), rtol=1e-5, atol=1e-6)
+    parts = kernel.forward_concat(x[:, :3].numpy(), [x[:, 3:].numpy(), 2 * x[:, 3:].numpy()])
+    np.testing.assert_allclose(parts[0], out, rtol=1e-5, atol=1e-6)
+    x2 = torch.cat([x[:, :3], 2 * x[:, 3:]], 1)
+    np.testing.assert_allclose(parts[1], net(x2).detach().numpy(), rtol=1e-5, atol=1e-6)
     g_out = np.random.default_rng(3).standard_normal(out.shape).astype(np.float32)
     kernel.backward(cache, g_out)
     (net(x) * torch.from_numpy(g_out)).sum().backward()
@@ -139,3 +143,30 @@ def test_kernel_agent_checkpoint_continues_identically(tmp_path):
     np.testing.assert_array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))
     b2 = copy.deepcopy(b.critic.opt.state_dict())
     assert torch.equal(b2["m"], torch.from_numpy(a.critic.opt.m))
+
+
+@pytest.mark.parametrize("discrete", [False, True], ids=["box", "discrete"])
+@pytest.mark.parametrize("td_target", ["expected", "sample"])
+@pytest.mark.parametrize("moments", [False, True], ids=["q", "varac-moments"])
+def test_td_kernel_matches_the_torch_loop(discrete, td_target, moments, monkeypatch):
+    from tops.critics import MomentCritic, QCritic
+    from tops.policies import EnergyPolicy
+
+    cfg = Config(algo="tops-npg", critic_lr=3e-3, critic_epochs=2, critic_minibatch=64, td_target=td_target,
+                 critic_action_samples=3, gamma=0.9)
+    nk = dict(kind="overparam", width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
+    spec = SpaceSpec("discrete", 3) if discrete else SpaceSpec("box", 2, (2,))
+    batch = _batch()
+    if discrete:
+        batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(7))
+        policy = EnergyPolicy(4, 3, nk, torch.Generator().manual_seed(3))
+    else:
+        policy = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(3))
+    cls = MomentCritic if moments else QCritic
+    ca, cb = _both_paths(lambda: cls(4, spec, nk, cfg, torch.Generator().manual_seed(0)), monkeypatch)
+    assert (ca.first if moments else ca).kernel is not None and (cb.first if moments else cb).kernel is None
+    la = ca.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
+    lb = cb.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
+    assert la == pytest.approx(lb, rel=1e-4)
+    for x, y in zip(ca.parameters(), cb.parameters()):
+        torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)

@@ -1,6 +1,6 @@
 """Throughput benchmark: tops against the raw environment rate and Stable-Baselines3 PPO.
 
-Every contender runs in a fresh subprocess (one torch thread) so peak RSS is its own; rounds
+Every contender runs in a fresh subprocess (one torch and one BLAS thread) so peak RSS is its own; rounds
 alternate the contenders so machine noise hits them alike; medians and ratios are printed.
 
 Contenders (``CONTENDERS``):
@@ -58,9 +58,10 @@ def _peak_rss_mb(children: bool) -> float:
 def _child(name: str, env: str, steps: int) -> dict:
     """Runs inside the subprocess: warm up, then time ``steps`` environment steps."""
     import numpy as np
-    import torch
 
-    torch.set_num_threads(1)
+    from tops.threads import one_thread
+
+    one_thread()
     warm = 2048
     if name == "env-random":
         import gymnasium as gym

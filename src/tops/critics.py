@@ -46,7 +46,30 @@ class QCritic(nn.Module):
         self.net = build_net(in_dim=obs_dim + action_spec.dim, out_dim=1, generator=generator, **net_kwargs)
         self.register_buffer("eye", torch.eye(action_spec.dim) if self.discrete else torch.zeros(0))
         self.cfg = cfg
-        self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
+        self.kernel = None
+        if fast.enabled and fast.supported(self.net):  # the TD fit as a NumPy kernel (tops.fast)
+            self.flat = fast.FlatParams(list(self.net.parameters()))
+            self.kernel = fast.NumpyNet(self.net, self.flat.views, self.flat.grad_views)
+            self.opt = fast.NumpyAdam(self.flat, cfg.critic_lr)
+        else:
+            self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
+
+    def arrays(self, *tensors: torch.Tensor):
+        """The tensors as the TD fit's target functions take them: NumPy views with the kernel."""
+        return tuple(t.numpy() for t in tensors) if self.kernel is not None else tensors
+
+    def _np_inputs(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        act = self.eye.numpy()[actions] if self.discrete else actions
+        return np.concatenate([obs, act], -1)
+
+    def _np_q(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        return self.kernel.forward(self._np_inputs(obs, actions))[0][:, 0]
+
+    def _np_q_all(self, obs: np.ndarray) -> np.ndarray:
+        b, a = obs.shape[0], self.n_actions
+        x = np.concatenate([np.broadcast_to(obs[:, None], (b, a, self.obs_dim)),
+                            np.broadcast_to(self.eye.numpy(), (b, a, a))], -1)
+        return self.kernel.forward(x.reshape(b * a, -1))[0].reshape(b, a)
 
     def _act_input(self, actions: torch.Tensor) -> torch.Tensor:
         return self.eye[actions.long()] if self.discrete else actions
@@ -92,8 +115,16 @@ class QCritic(nn.Module):
         return float((self.next_value(now, batch.obs, idx) - self.next_value(before, batch.obs, idx)).mean())
 
     def next_value(self, nxt, next_obs: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-        """``Q(s', a')`` or ``E_{a'~pi} Q(s', a')`` on the rows ``idx``, no gradient."""
+        """``Q(s', a')`` or ``E_{a'~pi} Q(s', a')`` on the rows ``idx``, no gradient (NumPy in,
+        NumPy out: the kernel's path)."""
         kind, data = nxt
+        if isinstance(next_obs, np.ndarray):
+            if kind == "sample":
+                return self._np_q(next_obs, data.numpy()[idx])
+            if kind == "probs":
+                return (data.numpy()[idx] * self._np_q_all(next_obs)).sum(-1)
+            qs = self.kernel.forward_concat(next_obs, [a.numpy()[idx] for a in data])
+            return np.mean(qs, 0)[:, 0]
         with torch.no_grad():
             if kind == "sample":
                 return self.q(next_obs, data[idx])
@@ -104,6 +135,8 @@ class QCritic(nn.Module):
     def td_fit(self, batch: Batch, target_fn, generator: torch.Generator) -> float:
         """Semi-gradient TD: regress ``Q(s, a)`` on ``target_fn(idx)``, re-evaluated with the
         current weights at every minibatch."""
+        if self.kernel is not None:
+            return self._td_fit_numpy(batch, target_fn, generator)
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             target = target_fn(idx)
@@ -115,13 +148,27 @@ class QCritic(nn.Module):
             losses.append(loss.detach())
         return float(torch.stack(losses).mean()) if losses else float("nan")
 
+    def _td_fit_numpy(self, batch: Batch, target_fn, generator) -> float:
+        x = self._np_inputs(batch.obs.numpy(), batch.actions.numpy())
+        losses = []
+        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
+            idx = idx.numpy()
+            target = target_fn(idx)
+            q, cache = self.kernel.forward(x[idx])
+            err = (q[:, 0] - target).astype(np.float32)  # loss 0.5 * mean(err^2)
+            self.kernel.backward(cache, (err / err.shape[0])[:, None])
+            self.opt.step()
+            self.kernel.project()
+            losses.append(0.5 * float(err @ err) / err.shape[0])
+        return float(np.mean(losses)) if losses else float("nan")
+
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
         """Eq. 13: target ``(1-gamma) r~ + gamma Q(s', a')``, no bootstrap after a termination."""
         gamma, nxt = self.cfg.gamma, self.next_actions(batch, policy, generator)
-        alive = 1.0 - batch.terminated
+        r_aug, alive, next_obs = self.arrays(r_aug, 1.0 - batch.terminated, batch.next_obs)
 
         def target(idx):
-            v_next = self.next_value(nxt, batch.next_obs[idx], idx)
+            v_next = self.next_value(nxt, next_obs[idx], idx)
             return (1.0 - gamma) * r_aug[idx] + gamma * alive[idx] * v_next
 
         return self.td_fit(batch, target, generator)
@@ -242,14 +289,14 @@ class MomentCritic(nn.Module):
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
         g = self.cfg.gamma
         nxt = self.first.next_actions(batch, policy, generator)
-        alive = 1.0 - batch.terminated
+        rewards, alive, next_obs = self.first.arrays(rewards, 1.0 - batch.terminated, batch.next_obs)
 
         def first_target(idx):
-            q_next = self.first.next_value(nxt, batch.next_obs[idx], idx)
+            q_next = self.first.next_value(nxt, next_obs[idx], idx)
             return (1 - g) * rewards[idx] + g * alive[idx] * q_next
 
         def second_target(idx):
-            nobs = batch.next_obs[idx]
+            nobs = next_obs[idx]
             q_next = self.first.next_value(nxt, nobs, idx)
             m_next = self.second.next_value(nxt, nobs, idx)
             r = rewards[idx]

@@ -130,6 +130,26 @@ class NumpyNet:
             hs.append(np.tanh(z, out=z))
         return hs[-1] @ w[-2].T + w[-1], hs
 
+    def forward_concat(self, a: np.ndarray, bs: list[np.ndarray]) -> list[np.ndarray]:
+        """``forward(concat(a, b))`` for each ``b``, computing ``a``'s share of the first layer once
+        (a critic's state part, shared by several action draws)."""
+        w0 = self.w[0]
+        da = a.shape[1]
+        base = np.dot(a, w0[:, :da].T)
+        if self.relu:
+            if self.bias:
+                base += w0[:, -1]
+            wb = w0[:, da : w0.shape[1] - int(self.bias)].T
+            return [np.dot(np.maximum(base + np.dot(b, wb), 0.0), self.b) for b in bs]
+        base += self.w[1]
+        wb, out = w0[:, da:].T, []
+        for b in bs:
+            h = np.tanh(base + np.dot(b, wb))
+            for i in range(2, len(self.w) - 2, 2):
+                h = np.tanh(np.dot(h, self.w[i].T) + self.w[i + 1])
+            out.append(np.dot(h, self.w[-2].T) + self.w[-1])
+        return out
+
     def backward(self, cache, g_out: np.ndarray) -> None:
         """Write ``d loss / d params`` for ``g_out = d loss / d output`` (rows summed)."""
         if self.relu:

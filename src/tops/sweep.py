@@ -138,9 +138,9 @@ def run_status(run_dir: Path) -> str:
 
 def run_one(run: dict, sweep_dir: str) -> dict:
     """Run (or resume) one run in its own directory; never raises: failures are recorded."""
-    import torch
+    from .threads import one_thread
 
-    torch.set_num_threads(1)
+    one_thread()
     from . import run as R
 
     spec = RunSpec(**run)

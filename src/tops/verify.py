@@ -47,11 +47,10 @@ def run_instance(
     settings: dict | None = None,
 ) -> InstanceResult:
     """Train ``algo`` on random MDP number ``instance`` and record its exact gap per iteration."""
-    import torch
-
     import tops
+    from tops.threads import one_thread
 
-    torch.set_num_threads(1)
+    one_thread()
     P, R, mu0 = tabular.random_mdp(n_states, n_actions, rng=instance, reward=reward)
     j_star, _ = tabular.optimum(P, R, mu0, gamma, lam)
     agent = tops.make(algo, tabular.make_env_fn(P, R, mu0, gamma), lam=lam, gamma=gamma, seed=seed,
