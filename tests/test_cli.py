@@ -3,6 +3,7 @@
 import csv
 import json
 
+import pytest
 from typer.testing import CliRunner
 
 from tops.cli import app
@@ -157,3 +158,20 @@ def test_bench_prints_medians_and_ratios():
     assert "x env" in res.output and "peak RSS" in res.output
     res = runner.invoke(app, ["bench", "--contender", "sb4"])
     assert res.exit_code == 2 and "unknown contender" in res.output
+    res = runner.invoke(app, ["bench", "--n-envs", "0"])
+    assert res.exit_code == 2 and "n_envs must be a positive integer" in res.output
+
+
+def test_bench_vector_settings_and_envpool_contenders(tmp_path):
+    pytest.importorskip("envpool")
+    out = tmp_path / "bench.json"
+    res = runner.invoke(app, ["bench", "--env", "CartPole-v1", "--steps", "1024", "--rounds", "1", "--n-envs", "4",
+                              "--contender", "envpool-random", "--contender", "tops-ppo-envpool",
+                              "--contender", "sweep-1w", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    assert data["n_envs"] == 4 and set(data["median_sps"]) == {"envpool-random", "tops-ppo-envpool", "sweep-1w"}
+    assert all(v > 0 for v in data["median_sps"].values())
+    res = runner.invoke(app, ["bench", "--env", "tops/RiskChain-v0", "--steps", "256", "--rounds", "1",
+                              "--contender", "envpool-random"])
+    assert res.exit_code == 0 and "skipping the envpool contenders" in res.output

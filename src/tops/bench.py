@@ -27,6 +27,8 @@ import subprocess
 import sys
 import time
 
+import numpy as np
+
 CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
               "envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
 ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
@@ -55,45 +57,43 @@ def _peak_rss_mb(children: bool) -> float:
     return peak
 
 
-def _child(name: str, env: str, steps: int) -> dict:
-    """Runs inside the subprocess: warm up, then time ``steps`` environment steps."""
-    import numpy as np
+def _random_rate(vec, steps: int) -> tuple[int, float]:
+    """Step ``vec`` with random actions drawn before the clock starts: the env's own rate."""
+    vec.reset(seed=0)
+    vec.action_space.seed(0)
+    n = vec.num_envs
+    actions = [np.stack([vec.action_space.sample() for _ in range(n)]) for _ in range(-(-steps // n))]
+    t0 = time.perf_counter()
+    for a in actions:
+        vec.step(a)  # a finished env is reset inside the step
+    return len(actions) * n, time.perf_counter() - t0
 
+
+def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
+    """Runs inside the subprocess: warm up, then time ``steps`` environment steps. ``n_envs``
+    (with ``n_steps = 2048 / n_envs``) applies to the raw rates and to tops' own defaults."""
     from tops.threads import one_thread
 
     one_thread()
     warm = 2048
+    own = {} if n_envs is None else {"n_envs": n_envs, "n_steps": max(1, 2048 // n_envs)}
     if name == "env-random":
         import gymnasium as gym
 
-        e = gym.make(env)
-        e.reset(seed=0)
-        e.action_space.seed(0)
-        actions = [e.action_space.sample() for _ in range(steps)]  # drawn before the clock starts
-        t0 = time.perf_counter()
-        for a in actions:
-            _, _, term, trunc, _ = e.step(a)
-            if term or trunc:
-                e.reset()
-        dt = time.perf_counter() - t0
+        from tops.vector import VectorEnv
+
+        steps, dt = _random_rate(VectorEnv(lambda: gym.make(env), n_envs or 1), steps)
     elif name == "envpool-random":
         from tops.vector import EnvpoolVectorEnv
 
-        e = EnvpoolVectorEnv(env, 1, {})
-        e.reset(seed=0)
-        e.action_space.seed(0)
-        actions = [e.action_space.sample()[None] for _ in range(steps)]
-        t0 = time.perf_counter()
-        for a in actions:
-            e.step(a)  # resets a finished env itself
-        dt = time.perf_counter() - t0
+        steps, dt = _random_rate(EnvpoolVectorEnv(env, n_envs or 1, {}), steps)
     elif name.startswith("sweep-"):
         import tempfile
 
         from tops.sweep import run_sweep
 
         spec = {"name": "bench", "algos": ["tops-ppo"], "envs": [env], "seeds": SWEEP_RUNS, "steps": steps,
-                "eval_interval": steps, "eval_episodes": 1, "final_eval_episodes": 1}
+                "eval_interval": steps, "eval_episodes": 1, "final_eval_episodes": 1, "settings": own}
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             res = run_sweep(spec, d, workers=int(name[6]), report=lambda _: None)
@@ -112,10 +112,10 @@ def _child(name: str, env: str, steps: int) -> dict:
     else:
         import tops
 
-        settings = SB3_IDENTICAL if name == "tops-ppo-sb3" else {}
+        settings = SB3_IDENTICAL if name == "tops-ppo-sb3" else {} if name == "eval" else own
         base = name.removesuffix("-envpool")
         if base != name:
-            settings = {"env_backend": "envpool"}
+            settings = {**own, "env_backend": "envpool"}
         algo = "tops-ppo" if name in ("tops-ppo-sb3", "eval") else base
         agent = tops.make(algo, env, lam=1.0, seed=0, **settings)
         if name == "eval":
@@ -137,7 +137,10 @@ def _child(name: str, env: str, steps: int) -> dict:
             "numpy": np.__version__}
 
 
-def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders=CONTENDERS, report=print) -> dict:
+def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders=CONTENDERS, report=print,
+        n_envs: int | None = None) -> dict:
+    if n_envs is not None and (not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1):
+        raise ValueError(f"n_envs must be a positive integer or None, got {n_envs!r}")
     unknown = [c for c in contenders if c not in CONTENDERS]
     if unknown:
         raise ValueError(f"unknown contender(s) {unknown}; accepted: {', '.join(CONTENDERS)}")
@@ -161,7 +164,7 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
     for r in range(rounds):
         for c in contenders:
             out = subprocess.run(
-                [sys.executable, "-c", f"import json, tops.bench as b; print(json.dumps(b._child({c!r}, {env!r}, {steps})))"],
+                [sys.executable, "-c", f"import json, tops.bench as b; print(json.dumps(b._child({c!r}, {env!r}, {steps}, {n_envs!r})))"],
                 capture_output=True, text=True,
             )
             if out.returncode != 0:
@@ -171,7 +174,8 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
             report(f"round {r + 1}/{rounds} {c:>16s}: {res['sps']:8.0f} steps/s, peak RSS {res['rss_mb']:.0f} MB")
     med = {c: statistics.median(x["sps"] for x in v) for c, v in results.items()}
     rss = {c: max(x["rss_mb"] for x in v) for c, v in results.items()}
-    report(f"\n{env}, {steps} steps per measurement, {rounds} rounds (medians):")
+    vec = f", {n_envs} envs per process" if n_envs else ""
+    report(f"\n{env}, {steps} steps per measurement{vec}, {rounds} rounds (medians):")
     report(f"{'contender':>16s} {'steps/s':>9s} {'x env':>7s} {'x sb3':>7s} {'peak RSS MB':>12s}")
     for c in contenders:
         x_env = med[c] / med["env-random"] if "env-random" in med else float("nan")
@@ -179,4 +183,4 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         report(f"{c:>16s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
     if "sweep-1w" in med and "sweep-2w" in med:
         report(f"sweep scaling, 2 workers / 1 worker: {med['sweep-2w'] / med['sweep-1w']:.2f}x")
-    return {"env": env, "steps": steps, "rounds": rounds, "median_sps": med, "peak_rss_mb": rss, "raw": results}
+    return {"env": env, "steps": steps, "rounds": rounds, "n_envs": n_envs, "median_sps": med, "peak_rss_mb": rss, "raw": results}

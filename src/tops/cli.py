@@ -208,13 +208,16 @@ def bench(
     steps: int = typer.Option(20_480, help="Timed environment steps per measurement."),
     rounds: int = typer.Option(3, help="Rounds; contenders alternate within each."),
     contender: list[str] = typer.Option(list(), help="Subset of contenders (repeatable); default all."),
+    n_envs: Optional[int] = typer.Option(
+        None, help="Envs per process for the raw rates and tops' defaults (n_steps = 2048 / n_envs); "
+        "SB3-identical settings keep 1."),
     out: Optional[Path] = typer.Option(None, help="Also write the raw results as JSON here."),
 ) -> None:
     """Training throughput of tops against the raw env rate and SB3 PPO, side by side."""
     from .bench import CONTENDERS, run
 
     try:
-        res = run(env, steps, rounds, contender or CONTENDERS, report=typer.echo)
+        res = run(env, steps, rounds, contender or CONTENDERS, report=typer.echo, n_envs=n_envs)
     except (ValueError, RuntimeError) as exc:
         _fail(exc)
     if out is not None:
