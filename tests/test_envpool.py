@@ -57,3 +57,17 @@ def test_envpool_refuses_what_it_cannot_run():
         tops.make("tops-ppo", "NoSuchEnv-v0", env_backend="envpool")
     with pytest.raises(ValueError, match="env_backend must be one of"):
         tops.make("tops-ppo", "CartPole-v1", env_backend="jax")
+
+
+def test_tops_train_on_envpool(tmp_path):
+    from typer.testing import CliRunner
+
+    from tops.cli import app
+
+    res = CliRunner().invoke(app, [
+        "train", "--algo", "tops-npg", "--env", "CartPole-v1", "--steps", "2048", "--eval-interval", "2048",
+        "--eval-episodes", "2", "--final-eval-episodes", "2", "--set", "env_backend=envpool", "--quiet",
+        "--out", str(tmp_path / "run"),
+    ])
+    assert res.exit_code == 0, res.output
+    assert tops.run.load_run(tmp_path / "run").cfg.env_backend == "envpool"
