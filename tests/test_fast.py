@@ -109,7 +109,7 @@ def test_surrogate_kernel_matches_the_torch_loop(net, loss, ent, target_kl, monk
         return pol, SurrogatePPO(pol, cfg, torch.Generator().manual_seed(1))
 
     (pa, fa), (pb, fb) = _both_paths(build, monkeypatch)
-    assert fa.kernel is not None and fb.kernel is None
+    assert fa.fast is not None and fb.fast is None
     sa, sb = fa.update(pa, batch, adv), fb.update(pb, batch, adv)
     assert sa["actor_epochs_run"] == sb["actor_epochs_run"]
     for (name, x), y in zip(pa.named_parameters(), pb.parameters()):
@@ -164,7 +164,7 @@ def test_td_kernel_matches_the_torch_loop(discrete, td_target, moments, monkeypa
         policy = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(3))
     cls = MomentCritic if moments else QCritic
     ca, cb = _both_paths(lambda: cls(4, spec, nk, cfg, torch.Generator().manual_seed(0)), monkeypatch)
-    assert (ca.first if moments else ca).kernel is not None and (cb.first if moments else cb).kernel is None
+    assert (ca.first if moments else ca).fast is not None and (cb.first if moments else cb).fast is None
     la = ca.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
     lb = cb.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
     assert la == pytest.approx(lb, rel=1e-4)

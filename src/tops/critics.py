@@ -46,30 +46,25 @@ class QCritic(nn.Module):
         self.net = build_net(in_dim=obs_dim + action_spec.dim, out_dim=1, generator=generator, **net_kwargs)
         self.register_buffer("eye", torch.eye(action_spec.dim) if self.discrete else torch.zeros(0))
         self.cfg = cfg
-        self.kernel = None
-        if fast.enabled and fast.supported(self.net):  # the TD fit as a NumPy kernel (tops.fast)
-            self.flat = fast.FlatParams(list(self.net.parameters()))
-            self.kernel = fast.NumpyNet(self.net, self.flat.views, self.flat.grad_views)
-            self.opt = fast.NumpyAdam(self.flat, cfg.critic_lr)
-        else:
-            self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
+        self.fast = fast.trainer(self.net, cfg.critic_lr)  # the TD fit as a NumPy kernel
+        self.opt = self.fast.opt if self.fast else torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
 
     def arrays(self, *tensors: torch.Tensor):
         """The tensors as the TD fit's target functions take them: NumPy views with the kernel."""
-        return tuple(t.numpy() for t in tensors) if self.kernel is not None else tensors
+        return tuple(t.numpy() for t in tensors) if self.fast is not None else tensors
 
     def _np_inputs(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
         act = self.eye.numpy()[actions] if self.discrete else actions
         return np.concatenate([obs, act], -1)
 
     def _np_q(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        return self.kernel.forward(self._np_inputs(obs, actions))[0][:, 0]
+        return self.fast.net.forward(self._np_inputs(obs, actions))[0][:, 0]
 
     def _np_q_all(self, obs: np.ndarray) -> np.ndarray:
         b, a = obs.shape[0], self.n_actions
         x = np.concatenate([np.broadcast_to(obs[:, None], (b, a, self.obs_dim)),
                             np.broadcast_to(self.eye.numpy(), (b, a, a))], -1)
-        return self.kernel.forward(x.reshape(b * a, -1))[0].reshape(b, a)
+        return self.fast.net.forward(x.reshape(b * a, -1))[0].reshape(b, a)
 
     def _act_input(self, actions: torch.Tensor) -> torch.Tensor:
         return self.eye[actions.long()] if self.discrete else actions
@@ -123,7 +118,7 @@ class QCritic(nn.Module):
                 return self._np_q(next_obs, data.numpy()[idx])
             if kind == "probs":
                 return (data.numpy()[idx] * self._np_q_all(next_obs)).sum(-1)
-            qs = self.kernel.forward_concat(next_obs, [a.numpy()[idx] for a in data])
+            qs = self.fast.net.forward_concat(next_obs, [a.numpy()[idx] for a in data])
             return np.mean(qs, 0)[:, 0]
         with torch.no_grad():
             if kind == "sample":
@@ -135,7 +130,7 @@ class QCritic(nn.Module):
     def td_fit(self, batch: Batch, target_fn, generator: torch.Generator) -> float:
         """Semi-gradient TD: regress ``Q(s, a)`` on ``target_fn(idx)``, re-evaluated with the
         current weights at every minibatch."""
-        if self.kernel is not None:
+        if self.fast is not None:
             return self._td_fit_numpy(batch, target_fn, generator)
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
@@ -153,13 +148,7 @@ class QCritic(nn.Module):
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             idx = idx.numpy()
-            target = target_fn(idx)
-            q, cache = self.kernel.forward(x[idx])
-            err = (q[:, 0] - target).astype(np.float32)  # loss 0.5 * mean(err^2)
-            self.kernel.backward(cache, (err / err.shape[0])[:, None])
-            self.opt.step()
-            self.kernel.project()
-            losses.append(0.5 * float(err @ err) / err.shape[0])
+            losses.append(self.fast.regress(x[idx], target_fn(idx)))
         return float(np.mean(losses)) if losses else float("nan")
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
@@ -192,13 +181,8 @@ class VCritic(nn.Module):
         super().__init__()
         self.net = build_net(in_dim=obs_dim, out_dim=1, generator=generator, **net_kwargs)
         self.cfg = cfg
-        self.kernel = None
-        if fast.enabled and fast.supported(self.net):  # same loss, clipping and Adam, in NumPy
-            self.flat = fast.FlatParams(list(self.net.parameters()))
-            self.kernel = fast.NumpyNet(self.net, self.flat.views, self.flat.grad_views)
-            self.opt = fast.NumpyAdam(self.flat, cfg.critic_lr)
-        else:
-            self.opt = torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
+        self.fast = fast.trainer(self.net, cfg.critic_lr)  # same loss, clipping and Adam, in NumPy
+        self.opt = self.fast.opt if self.fast else torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
         self._adv: torch.Tensor | None = None
 
     def v(self, obs: torch.Tensor) -> torch.Tensor:
@@ -233,19 +217,13 @@ class VCritic(nn.Module):
         with torch.no_grad():
             returns = adv + self.v(batch.obs)
         self._adv = adv
-        if self.kernel is None:
+        if self.fast is None:
             return self._fit_torch(batch, returns, generator)
         obs, returns = batch.obs.numpy(), returns.numpy()
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             idx = idx.numpy()
-            v, cache = self.kernel.forward(obs[idx])
-            err = v[:, 0] - returns[idx]  # loss 0.5 * mean(err^2)
-            self.kernel.backward(cache, (err / err.shape[0])[:, None])
-            self.flat.clip_grad(self.cfg.max_grad_norm)
-            self.opt.step()
-            self.kernel.project()
-            losses.append(0.5 * float(err @ err) / err.shape[0])
+            losses.append(self.fast.regress(obs[idx], returns[idx], self.cfg.max_grad_norm))
         return float(np.mean(losses)) if losses else float("nan")
 
     def _fit_torch(self, batch: Batch, returns: torch.Tensor, generator) -> float:

@@ -180,3 +180,29 @@ class NumpyNet:
         norm = float(np.sqrt((delta * delta).sum()))
         if norm > self.net.radius:
             theta[:] = self.theta_init + delta * (self.net.radius / norm)
+
+
+class Trainer:
+    """What a kernelised update needs for ``net`` (plus ``extra`` parameters after its own, such
+    as a policy's log-std): the shared flat buffer, the NumPy network and its Adam."""
+
+    def __init__(self, net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()):
+        n_own = len(list(net.parameters()))
+        self.flat = FlatParams([*net.parameters(), *extra])
+        self.net = NumpyNet(net, self.flat.views[:n_own], self.flat.grad_views[:n_own])
+        self.opt = NumpyAdam(self.flat, lr, eps=eps)
+
+    def regress(self, x: np.ndarray, target: np.ndarray, max_norm: float | None = None) -> float:
+        """One step on ``0.5 * mean((net(x) - target)^2)`` (one output); returns the loss."""
+        out, cache = self.net.forward(x)
+        err = (out[:, 0] - target).astype(np.float32)
+        self.net.backward(cache, (err / err.shape[0])[:, None])
+        self.flat.clip_grad(max_norm)
+        self.opt.step()
+        self.net.project()
+        return 0.5 * float(err @ err) / err.shape[0]
+
+
+def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer | None:
+    """A ``Trainer`` for ``net``, or None when the kernels are off or the network is not supported."""
+    return Trainer(net, lr, eps, extra) if enabled and supported(net) else None

@@ -70,13 +70,9 @@ class SurrogatePPO:
 
     def __init__(self, policy, cfg, generator):
         self.cfg, self.gen = cfg, generator
-        self.kernel = None
-        if fast.enabled and isinstance(policy, GaussianPolicy) and fast.supported(policy.mean):
-            self.flat = fast.FlatParams([*policy.mean.parameters(), policy.log_std])
-            self.kernel = fast.NumpyNet(policy.mean, self.flat.views[:-1], self.flat.grad_views[:-1])
-            self.opt = fast.NumpyAdam(self.flat, cfg.actor_lr, eps=1e-5)
-        else:
-            self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
+        gaussian = isinstance(policy, GaussianPolicy)
+        self.fast = fast.trainer(policy.mean, cfg.actor_lr, 1e-5, (policy.log_std,)) if gaussian else None
+        self.opt = self.fast.opt if self.fast else torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
 
     def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
         cfg, obs, actions = self.cfg, batch.obs, batch.actions
@@ -85,7 +81,7 @@ class SurrogatePPO:
         old = policy.snapshot(obs)
         with torch.no_grad():
             old_logp = policy.log_prob(obs, actions)
-        if self.kernel is not None:
+        if self.fast is not None:
             epochs = self._gaussian_numpy(batch, adv, old, old_logp)
             return policy_stats(policy, old, obs) | {"actor_epochs_run": epochs}
         stopped = False
@@ -123,7 +119,7 @@ class SurrogatePPO:
     def _gaussian_numpy(self, batch, adv, old, old_logp) -> int:
         """The loop above for ``GaussianPolicy``, with the gradients written out:
         ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
-        cfg, net, flat = self.cfg, self.kernel, self.flat
+        cfg, net, flat = self.cfg, self.fast.net, self.fast.flat
         obs, actions = batch.obs.numpy(), batch.actions.numpy()
         adv, old_logp = adv.numpy().astype(np.float32), old_logp.numpy()
         mu0, var0 = old[0].numpy(), np.exp(2 * old[1].numpy())
