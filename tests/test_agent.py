@@ -155,3 +155,21 @@ def test_refused_learn_and_load_inputs(tmp_path):
     agent.save(tmp_path / "m.pt")
     with pytest.raises(RuntimeError, match="pass env="):
         tops.load(tmp_path / "m.pt").learn(10)
+
+
+def test_format_1_models_load_without_optimiser_state_and_unknown_versions_are_refused(tmp_path):
+    agent = tops.make("tops-ppo", "Pendulum-v1", n_steps=64, seed=0).learn(64)
+    path = agent.save(tmp_path / "m.pt")
+    payload = torch.load(path, weights_only=True)
+    payload["format_version"] = 1  # what the previous release wrote: torch.optim states
+    payload["state"]["optimizers"] = {"actor": {"state": {}, "param_groups": []}}
+    torch.save(payload, tmp_path / "old.pt")
+    with pytest.warns(UserWarning, match="format 1"):
+        old = tops.load(tmp_path / "old.pt")
+    obs = np.zeros((3, 3), np.float32)
+    np.testing.assert_array_equal(old.act(obs, deterministic=True), agent.act(obs, deterministic=True))
+    assert old.actor.opt.t == 0 and agent.actor.opt.t > 0
+    payload["format_version"] = 99
+    torch.save(payload, tmp_path / "new.pt")
+    with pytest.raises(ValueError, match="format version 99; this tops reads versions 1, 2"):
+        tops.load(tmp_path / "new.pt")

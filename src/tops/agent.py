@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import os
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any, Callable
 
@@ -26,7 +27,8 @@ from .vector import EnvpoolVectorEnv
 from .spaces import SpaceSpec, decode_actions, describe, encode_obs
 
 FORMAT = "tops-agent"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: NumPy-kernel optimiser states (tops.fast); 1 is read without them
+READABLE_VERSIONS = (1, 2)
 MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
 
 
@@ -342,11 +344,18 @@ def read_model(path: str | os.PathLike) -> dict:
         raise ValueError(f"cannot read tops model {path}: {exc}") from exc
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ValueError(f"{path} is not a tops model file")
-    if payload.get("format_version") != FORMAT_VERSION:
+    if payload.get("format_version") not in READABLE_VERSIONS:
         raise ValueError(
             f"{path} has model format version {payload.get('format_version')}; this tops reads "
-            f"version {FORMAT_VERSION}"
+            f"versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
+    if payload["format_version"] == 1:
+        warnings.warn(
+            f"{path} was written by an older tops (format 1): weights, statistics, counters and "
+            "RNG states are restored, the optimisers' moment estimates restart",
+            stacklevel=2,
+        )
+        payload["state"]["optimizers"] = {}
     return payload
 
 
