@@ -17,8 +17,10 @@ import time
 
 import gymnasium as gym
 
+import torch
+from threadpoolctl import threadpool_limits
+
 import tops
-from tops.threads import one_thread
 from tops.bench import SB3_IDENTICAL
 
 CLOCK = {"env": 0.0}
@@ -83,7 +85,8 @@ def main() -> None:
     p.add_argument("--eval-interval", type=int, default=10_000)
     p.add_argument("--eval-episodes", type=int, default=20)
     a = p.parse_args()
-    one_thread()
+    torch.set_num_threads(1)  # as tops.threads.one_thread, which older versions lack
+    threadpool_limits(1)
     rows = {name: profile(name, a.env, a.steps, a.eval_interval, a.eval_episodes) for name in a.algos}
     keys = list(next(iter(rows.values())))
     print(f"{a.env}: microseconds per training step ({tops.__version__})")
