@@ -1,4 +1,5 @@
-"""NumPy training kernels for the hot minibatch loops of PPO and the V critic.
+"""NumPy training kernels for the hot minibatch loops: the PPO surrogate of the Gaussian policy,
+the V critic's regression and the Q critics' TD fits (TOPS, MVPI and VARAC's moment critics).
 
 A minibatch step of a 64x64 network on 64 rows is a few dozen tiny array operations. Through
 torch autograd and ``torch.optim`` each one pays several microseconds of dispatch, and one
@@ -20,7 +21,6 @@ import torch
 from torch import nn
 
 from .nets import MLP, TwoLayerReLU
-
 
 LOG_2PI = math.log(2 * math.pi)
 enabled = True  # read when an actor or critic is built; False keeps every loop in torch
