@@ -27,8 +27,6 @@ from .spaces import SpaceSpec, decode_actions, encode_obs
 from .vector import EnvpoolVectorEnv, VectorEnv
 
 EnvSpec = str | Callable[[], gym.Env]
-NORM_EVERY = 32  # steps between updates of the observation statistics (exact again after collect)
-NORM_WARMUP = 1000  # ... but every step until they rest on this many observations
 
 
 class ActionNoise(gym.ActionWrapper):
@@ -103,11 +101,8 @@ class Sampler:
 
     ``segment_length`` cuts each env's stream: after that many steps without an episode end, the
     env is restarted and the cut transition is marked in ``ends`` (bootstrapped like a truncation).
-    Observations are normalised with the running statistics as they arrive (what the policy saw is
-    what is stored); the statistics take in new observations every step for the first
-    ``NORM_WARMUP`` observations, then every ``NORM_EVERY`` steps and at the end of each call, so after ``collect`` they cover every observation seen, while the
-    per-step cost stays that of one subtraction and one scaling. Rewards are stored raw and
-    checked to be finite.
+    Observations are normalised with the running statistics as they arrive, updated every step
+    (what the policy saw is what is stored). Rewards are stored raw and checked to be finite.
     """
 
     def __init__(
@@ -138,7 +133,6 @@ class Sampler:
         disc = act_spec.discrete
         act = policy.numpy_actor(deterministic=False)
         noise = policy.draw_noise(n_steps, e, generator)
-        pending, k = np.empty((NORM_EVERY, e, od), np.float32), 0  # raw obs awaiting norm.update
         obs_buf = np.empty((n_steps, e, od), np.float32)
         next_buf = np.empty((n_steps, e, od), np.float32)
         act_buf = np.empty((n_steps, e) if disc else (n_steps, e, act_spec.dim), np.int64 if disc else np.float32)
@@ -154,11 +148,7 @@ class Sampler:
                 self._bad_reward(r, t)
             rew_buf[t], term_buf[t] = r, term
             next_enc = encode_obs(raw_next, obs_spec)
-            pending[k] = next_enc
-            k += 1
-            if k == NORM_EVERY or t == n_steps - 1 or norm.count < NORM_WARMUP:
-                norm.update(pending[:k])
-                k = 0
+            norm.update(next_enc)
             cur = norm(next_enc)
             next_buf[t] = cur
             ends = term | trunc
