@@ -1,7 +1,5 @@
 """The NumPy training kernels (tops.fast) against torch autograd and torch.optim.Adam."""
 
-import copy
-
 import numpy as np
 import pytest
 import torch
@@ -132,7 +130,7 @@ def test_v_critic_kernel_matches_the_torch_loop(net, monkeypatch):
         torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
 
 
-def test_kernel_agent_checkpoint_continues_identically(tmp_path):
+def test_kernel_optimiser_state_survives_save_and_load(tmp_path):
     kw = dict(critic="v", n_steps=64, actor_minibatch=16, critic_minibatch=16, actor_epochs=2, critic_epochs=2)
     a = tops.make("tops-ppo", "Pendulum-v1", seed=3, **kw)
     a.learn(128)
@@ -141,8 +139,8 @@ def test_kernel_agent_checkpoint_continues_identically(tmp_path):
     assert b.actor.opt.t == a.actor.opt.t > 0
     obs = np.random.default_rng(0).standard_normal((5, 3)).astype(np.float32)
     np.testing.assert_array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))
-    b2 = copy.deepcopy(b.critic.opt.state_dict())
-    assert torch.equal(b2["m"], torch.from_numpy(a.critic.opt.m))
+    assert np.array_equal(b.critic.opt.m, a.critic.opt.m) and np.array_equal(b.critic.opt.v, a.critic.opt.v)
+    assert b.critic.opt.m.any()
 
 
 @pytest.mark.parametrize("discrete", [False, True], ids=["box", "discrete"])
