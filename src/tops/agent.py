@@ -270,8 +270,6 @@ def atomic_torch_save(obj: Any, path: Path) -> None:
 def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec, int | None]:
     """Observation and action specs, and the episode length limit if the env declares one."""
     if cfg.env_backend == "envpool":
-        if not isinstance(env, str):
-            raise ValueError("env_backend='envpool' takes a task id (str), not a callable")
         pool = EnvpoolVectorEnv(env, 1, cfg.env_kwargs)
         try:
             horizon = getattr(pool.pool.spec.config, "max_episode_steps", None)

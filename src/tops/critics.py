@@ -21,7 +21,7 @@ from torch import nn
 
 from . import fast
 from .batch import Batch
-from .nets import build_net
+from .nets import build_net, joint_inputs_np
 
 
 def minibatches(n: int, size: int, epochs: int, generator: torch.Generator):
@@ -62,9 +62,8 @@ class QCritic(nn.Module):
 
     def _np_q_all(self, obs: np.ndarray) -> np.ndarray:
         b, a = obs.shape[0], self.n_actions
-        x = np.concatenate([np.broadcast_to(obs[:, None], (b, a, self.obs_dim)),
-                            np.broadcast_to(self.eye.numpy(), (b, a, a))], -1)
-        return self.fast.net.forward(x.reshape(b * a, -1))[0].reshape(b, a)
+        x = joint_inputs_np(obs, self.eye.numpy()).reshape(b * a, -1)
+        return self.fast.net.forward(x)[0].reshape(b, a)
 
     def _act_input(self, actions: torch.Tensor) -> torch.Tensor:
         return self.eye[actions.long()] if self.discrete else actions

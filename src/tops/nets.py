@@ -143,6 +143,13 @@ def build_net(
     raise ValueError(f"unknown network kind {kind!r}; accepted: {', '.join(NET_KINDS)}")
 
 
+def joint_inputs_np(obs: np.ndarray, eye: np.ndarray) -> np.ndarray:
+    """``(B, d)`` states -> ``(B, A, d + A)``: every one-hot action (rows of ``eye``) beside its state."""
+    b, a = obs.shape[0], eye.shape[0]
+    return np.concatenate([np.broadcast_to(obs[:, None, :], (b, a, obs.shape[1])),
+                           np.broadcast_to(eye, (b, a, a))], -1)
+
+
 def numpy_forward(net: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
     """The network's forward pass in NumPy, on views of its current weights (no copy, no autograd).
 

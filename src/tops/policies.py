@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .nets import build_net, numpy_forward
+from .nets import build_net, joint_inputs_np, numpy_forward
 
 LOG_2PI = math.log(2 * math.pi)
 
@@ -73,14 +73,9 @@ class EnergyPolicy(nn.Module):
         """``act(obs (B, obs_dim) float32, noise (B,)) -> actions (B,)``: the argmax, or the
         inverse-CDF draw of ``pi(.|s)`` at the uniforms of ``draw_noise``."""
         f, alpha, eye = numpy_forward(self.f), self.alpha.numpy(), self.eye.numpy()
-        shape_a = (self.n_actions, self.n_actions)
 
         def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-            b = obs.shape[0]
-            x = np.concatenate(
-                [np.broadcast_to(obs[:, None, :], (b, self.n_actions, self.obs_dim)),
-                 np.broadcast_to(eye, (b, *shape_a))], -1)
-            logits = alpha * f(x)[..., 0]
+            logits = alpha * f(joint_inputs_np(obs, eye))[..., 0]
             if deterministic:
                 return logits.argmax(-1)
             cdf = np.cumsum(np.exp(logits - logits.max(-1, keepdims=True)), -1)

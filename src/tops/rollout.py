@@ -90,8 +90,6 @@ def check_env_id(env_id: str) -> None:
 def make_vector_env(env: EnvSpec, cfg, n: int) -> VectorEnv | EnvpoolVectorEnv:
     """``n`` envs of ``env`` on ``cfg.env_backend``, with ``cfg``'s kwargs and action noise."""
     if cfg.env_backend == "envpool":
-        if not isinstance(env, str):
-            raise ValueError("env_backend='envpool' takes a task id (str), not a callable")
         return EnvpoolVectorEnv(env, n, cfg.env_kwargs, cfg.action_noise)
     return VectorEnv(env_factory(env, cfg.env_kwargs, cfg.action_noise), n)
 

@@ -100,10 +100,11 @@ class EnvpoolVectorEnv:
     """
 
     def __init__(self, env_id: str, n: int, env_kwargs: dict, action_noise: float = 0.0):
-        if env_id not in envpool_ids():
-            raise ValueError(
-                f"envpool has no task {env_id!r}; env_backend='envpool' accepts: {', '.join(envpool_ids())}"
-            )
+        if not isinstance(env_id, str):
+            raise ValueError("env_backend='envpool' takes a task id (str), not a callable")
+        ids = envpool_ids()
+        if env_id not in ids:
+            raise ValueError(f"envpool has no task {env_id!r}; env_backend='envpool' accepts: {', '.join(ids)}")
         self.env_id, self.num_envs, self.env_kwargs = env_id, n, dict(env_kwargs)
         self.noise = float(action_noise)
         self.pool = self._make(0)
