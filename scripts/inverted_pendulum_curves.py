@@ -36,9 +36,11 @@ def one(args) -> str:
 
 
 def read(run_dir: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    from tops.plot import metric_values
+
     with open(run_dir / "evaluations.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["kind"] == "periodic"]
-    return np.array([int(r["step"]) for r in rows]), np.array([float(r[metric]) for r in rows])
+    return np.array([int(r["step"]) for r in rows]), metric_values(rows, metric, run_dir)
 
 
 def plot(out: Path, seeds: int) -> None:
@@ -50,7 +52,8 @@ def plot(out: Path, seeds: int) -> None:
     from tops.plot import mean_band
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for ax, metric, label in zip(axes, ["return_mean", "j_lambda"], ["episodic return", "J_lambda of per-step reward"]):
+    # j_lambda_sigma, not j_lambda_pooled: every living step pays 1, so the pooled one is 1 for every policy
+    for ax, metric, label in zip(axes, ["return_mean", "j_lambda_sigma"], ["episodic return", "J_lambda under sigma_pi"]):
         for algo, critic in CONFIGS:
             curves = [read(out / f"{algo}_{critic}_s{s}", metric) for s in range(seeds)]
             mean_band(ax, curves, f"{algo}, {critic.upper()} critic")

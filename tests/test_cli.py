@@ -175,3 +175,36 @@ def test_bench_vector_settings_and_envpool_contenders(tmp_path):
     res = runner.invoke(app, ["bench", "--env", "tops/RiskChain-v0", "--steps", "256", "--rounds", "1",
                               "--contender", "envpool-random"])
     assert res.exit_code == 0 and "skipping the envpool contenders" in res.output
+
+
+def _periodic_steps(run):
+    return [int(r["step"]) for r in _rows(run) if r["kind"] == "periodic"]
+
+
+def test_evaluations_fall_at_the_first_batch_boundary_after_each_multiple(tmp_path):
+    from tops import run as R
+
+    run = tmp_path / "run"
+    # batches of 300 steps (1 env x 300), eval_interval 1000, 3000 steps. Boundaries: 300, 600, ...
+    #   1000 -> first boundary at or after it: ceil(1000 / 300) = 4 batches = 1200
+    #   2000 -> ceil(2000 / 300) = 7 batches = 2100
+    #   3000 -> 10 batches = 3000 (a multiple of 300 itself, and the end of training)
+    R.train("tops-npg", "tops/RiskChain-v0", 3000, run, gamma=0.9, n_envs=1, n_steps=300, eval_interval=1000,
+            eval_episodes=1, final_eval_episodes=0, progress=False)
+    assert _periodic_steps(run) == [0, 1200, 2100, 3000]
+    # a run killed after its evaluation at 2100 resumes onto the same steps, with no row twice
+    (run / "model.pt").unlink()
+    R.checkpoint_files(run)[-1].unlink()  # ckpt at 3000; the one at 2100 is left
+    R.resume(run, progress=False)
+    assert _periodic_steps(run) == [0, 1200, 2100, 3000]
+
+
+def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
+    from tops import run as R
+
+    run = tmp_path / "run"
+    # batches of 300, eval_interval 100, 700 steps: the first batch passes 100, 200 and 300 and
+    # is evaluated once at 300; 400..600 -> 600; then 700 (end of training) -> 900, once
+    R.train("tops-npg", "tops/RiskChain-v0", 700, run, gamma=0.9, n_envs=1, n_steps=300, eval_interval=100,
+            eval_episodes=1, final_eval_episodes=0, progress=False)
+    assert _periodic_steps(run) == [0, 300, 600, 900]

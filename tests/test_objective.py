@@ -76,15 +76,21 @@ def test_cvar_does_not_round_up_float_noise():
 
 
 def test_episode_metrics_equal_returns():
-    m = episode_metrics([[1.0, 2.0], [3.0]], [True, False], lam=0.5)
+    m = episode_metrics([[1.0, 2.0], [3.0]], [True, False], lam=0.5, gamma=0.5)
     assert set(m) == set(METRIC_NAMES) and tuple(m) == METRIC_NAMES
+    # sigma, gamma = 0.5: the terminated episode puts 0.5 on 1, 0.25 on 2, 0.25 (absorbed) on 0;
+    # the truncated one-step episode puts 1 on 3. Mixed half and half:
+    # mean 0.25 + 0.25 + 1.5 = 2, E[R^2] = 0.25 + 0.5 + 4.5 = 5.25, var 1.25
     expected = {
         "return_mean": 3.0,  # returns [3, 3]
         "return_var": 0.0,
         "return_std": 0.0,
         "reward_mean": 2.0,  # pooled [1, 2, 3]
         "reward_var": 2.0 / 3.0,
-        "j_lambda": 2.0 - 0.5 * 2.0 / 3.0,
+        "j_lambda_pooled": 2.0 - 0.5 * 2.0 / 3.0,
+        "reward_mean_sigma": 2.0,
+        "reward_var_sigma": 1.25,
+        "j_lambda_sigma": 2.0 - 0.5 * 1.25,
         "mean_variance": 3.0,
         "sharpe": 0.0,  # zero spread
         "cvar_10": 3.0,
@@ -98,16 +104,25 @@ def test_episode_metrics_equal_returns():
 
 def test_episode_metrics_hand_computation():
     rewards = [np.array([1.0, 1.0]), np.array([0.0, 2.0, 2.0]), np.array([-1.0])]
-    m = episode_metrics(rewards, np.array([False, False, True]), lam=1.0)
+    m = episode_metrics(rewards, np.array([False, False, True]), lam=1.0, gamma=0.5)
     # returns [2, 4, -1]: mean 5/3, var ((1/3)^2 + (7/3)^2 + (8/3)^2) / 3 = 38/9
     # pooled [1, 1, 0, 2, 2, -1]: mean 5/6, E[r^2] 11/6, var 11/6 - 25/36 = 41/36
+    # sigma, gamma = 0.5, each episode 1/3 of the mass:
+    #   [1, 1] truncated: all its mass on 1
+    #   [0, 2, 2] truncated: weights 0.5, 0.25, 0.125 renormalised to 4/7, 2/7, 1/7
+    #   [-1] terminated: 0.5 on -1, 0.5 absorbed on 0
+    # mean (1 + 3/7 * 2 - 0.5) / 3 = 19/42; E[R^2] = (1 + 3/7 * 4 + 0.5) / 3 = 15/14
+    # var 15/14 - (19/42)^2 = 1529/1764
     expected = {
         "return_mean": 5.0 / 3.0,
         "return_var": 38.0 / 9.0,
         "return_std": math.sqrt(38.0) / 3.0,
         "reward_mean": 5.0 / 6.0,
         "reward_var": 41.0 / 36.0,
-        "j_lambda": 5.0 / 6.0 - 41.0 / 36.0,
+        "j_lambda_pooled": 5.0 / 6.0 - 41.0 / 36.0,
+        "reward_mean_sigma": 19.0 / 42.0,
+        "reward_var_sigma": 1529.0 / 1764.0,
+        "j_lambda_sigma": 19.0 / 42.0 - 1529.0 / 1764.0,
         "mean_variance": 5.0 / 3.0 - 38.0 / 9.0,
         "sharpe": 5.0 / math.sqrt(38.0),
         "cvar_10": -1.0,
@@ -121,8 +136,59 @@ def test_episode_metrics_hand_computation():
 
 
 def test_episode_metrics_sharpe_ignores_rounding_spread():
-    m = episode_metrics([[0.1, 0.2], [0.3]], [False, False], lam=1.0)
+    m = episode_metrics([[0.1, 0.2], [0.3]], [False, False], lam=1.0, gamma=0.9)
     assert m["sharpe"] == 0.0
+
+
+def test_sigma_terminated_episode_adds_the_absorbing_mass():
+    # gamma = 0.5, [1, 1] terminated: weights 0.5, 0.25 on reward 1 and gamma^2 = 0.25 on 0
+    m = episode_metrics([[1.0, 1.0]], [True], lam=1.0, gamma=0.5)
+    assert m["reward_mean_sigma"] == pytest.approx(0.75, abs=1e-12)
+    assert m["reward_var_sigma"] == pytest.approx(0.75 - 0.75**2, abs=1e-12)  # 0.1875
+    assert m["j_lambda_sigma"] == pytest.approx(0.75 - 0.1875, abs=1e-12)
+    assert m["j_lambda_pooled"] == 1.0  # the pooled steps never see the absorbing state
+
+
+def test_sigma_truncated_episode_is_renormalised():
+    # the same [1, 1] cut by the time limit: its tail is taken to look like its steps
+    m = episode_metrics([[1.0, 1.0]], [False], lam=1.0, gamma=0.5)
+    assert m["reward_mean_sigma"] == pytest.approx(1.0, abs=1e-12)
+    assert m["reward_var_sigma"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_sigma_discounts_later_steps():
+    # gamma = 0.5, [4, 0] truncated: weights 0.5, 0.25 -> 2/3 on 4, 1/3 on 0 (pooled: 1/2 each)
+    m = episode_metrics([[4.0, 0.0]], [False], lam=0.0, gamma=0.5)
+    assert m["reward_mean_sigma"] == pytest.approx(8.0 / 3.0, abs=1e-12)
+    assert m["reward_var_sigma"] == pytest.approx(16.0 * 2.0 / 3.0 - 64.0 / 9.0, abs=1e-12)  # 32/9
+    assert m["j_lambda_sigma"] == pytest.approx(8.0 / 3.0, abs=1e-12)  # lam = 0
+    assert m["reward_mean"] == 2.0
+    # gamma = 0: sigma is the start distribution, so only first steps count: rewards 3 and 1
+    m = episode_metrics([[3.0, 5.0], [1.0]], [False, True], lam=1.0, gamma=0.0)
+    assert m["reward_mean_sigma"] == pytest.approx(2.0, abs=1e-12)
+    assert m["reward_var_sigma"] == pytest.approx(1.0, abs=1e-12)
+
+
+def test_sigma_ranks_inverted_pendulum_episodes_by_survival():
+    # every living step pays 1, a fall terminates. Terminated after L steps, the absorbed mass is
+    # p = gamma^L: sigma mean 1 - p, var p (1 - p), J at lam = 1: (1 - p)^2, rising with L.
+    gamma = 0.9
+    values = []
+    for length in (5, 10, 50):
+        m = episode_metrics([np.ones(length)], [True], lam=1.0, gamma=gamma)
+        p = gamma**length
+        assert m["j_lambda_pooled"] == 1.0  # the same for every policy
+        assert m["reward_mean_sigma"] == pytest.approx(1 - p, abs=1e-12)
+        assert m["j_lambda_sigma"] == pytest.approx((1 - p) ** 2, abs=1e-12)
+        values.append(m["j_lambda_sigma"])
+    assert values[0] < values[1] < values[2]
+    survived = episode_metrics([np.ones(1000)], [False], lam=1.0, gamma=gamma)
+    assert survived["j_lambda_sigma"] == pytest.approx(1.0, abs=1e-12) and survived["j_lambda_pooled"] == 1.0
+    # a set of episodes: the mixture of the falls at 5 and 10 (half each)
+    both = episode_metrics([np.ones(5), np.ones(10)], [True, True], lam=1.0, gamma=gamma)
+    mean = 1 - (gamma**5 + gamma**10) / 2
+    assert both["reward_mean_sigma"] == pytest.approx(mean, abs=1e-12)
+    assert both["reward_var_sigma"] == pytest.approx(mean * (1 - mean), abs=1e-12)  # a 0/1 reward
 
 
 @pytest.mark.parametrize(
@@ -138,13 +204,16 @@ def test_episode_metrics_sharpe_ignores_rounding_spread():
         (lambda: cvar([1.0, 2.0], 0.0), "alpha"),
         (lambda: cvar([1.0, 2.0], 1.5), "alpha"),
         (lambda: cvar([], 0.1), "empty"),
-        (lambda: episode_metrics([], [], 1.0), "empty"),
-        (lambda: episode_metrics([[1.0]], [True, False], 1.0), "one flag per episode"),
-        (lambda: episode_metrics([[[1.0]]], [True], 1.0), "1-D"),
-        (lambda: episode_metrics([[]], [True], 1.0), "no steps"),
-        (lambda: episode_metrics([[1.0]], ["yes"], 1.0), "booleans"),
-        (lambda: episode_metrics([[1.0]], [2], 1.0), "booleans"),
-        (lambda: episode_metrics([[1.0]], [True], -2.0), "lam"),
+        (lambda: episode_metrics([], [], 1.0, 0.9), "empty"),
+        (lambda: episode_metrics([[1.0]], [True, False], 1.0, 0.9), "one flag per episode"),
+        (lambda: episode_metrics([[[1.0]]], [True], 1.0, 0.9), "1-D"),
+        (lambda: episode_metrics([[]], [True], 1.0, 0.9), "no steps"),
+        (lambda: episode_metrics([[1.0]], ["yes"], 1.0, 0.9), "booleans"),
+        (lambda: episode_metrics([[1.0]], [2], 1.0, 0.9), "booleans"),
+        (lambda: episode_metrics([[1.0]], [True], -2.0, 0.9), "lam"),
+        (lambda: episode_metrics([[1.0]], [True], 1.0, 1.0), r"gamma must be a number in \[0, 1\)"),
+        (lambda: episode_metrics([[1.0]], [True], 1.0, -0.1), "gamma"),
+        (lambda: episode_metrics([[1.0]], [True], 1.0, "x"), "gamma"),
     ],
 )
 def test_bad_input_raises(call, message):

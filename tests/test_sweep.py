@@ -150,3 +150,35 @@ def test_sweep_from_flags(tmp_path):
     assert len(list(tmp_path.glob("runs/*/model.pt"))) == 2
     res = CliRunner().invoke(app, ["sweep", "--out", str(tmp_path)])
     assert res.exit_code == 2 and "--algo" in res.output
+
+
+OLD_HEADER = ["step", "kind", "return_mean", "return_var", "return_std", "reward_mean", "reward_var", "j_lambda",
+              "mean_variance", "sharpe", "cvar_10", "episode_length", "failure_rate", "episodes"]
+
+
+def _old_sweep(d: Path) -> Path:
+    """A sweep written before ``j_lambda`` was split in two: two seeds of one algorithm."""
+    runs = [{"name": f"old_s{s}", "algo": "tops-npg", "env": "tops/RiskChain-v0", "grid_point": {}} for s in (0, 1)]
+    (d / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
+    for s, r in enumerate(runs):
+        run = d / "runs" / r["name"]
+        run.mkdir(parents=True)
+        lines = [",".join(OLD_HEADER)]
+        for step, kind in ((0, "periodic"), (2048, "periodic"), (2048, "final")):
+            lines.append(f"{step},{kind},{1 + s + step / 2048},0.5,0.7,0.1,0.2,0.3,0.4,1.0,0.9,10,0.0,3")
+        (run / "evaluations.csv").write_text("\n".join(lines) + "\n")
+    return d
+
+
+def test_plot_reads_old_runs_for_the_metrics_they_have(tmp_path):
+    from tops.plot import final_table, plot_sweep
+
+    d = _old_sweep(tmp_path)
+    assert plot_sweep(d, "return_mean").stat().st_size > 10_000
+    md, csv_path = final_table(d)
+    text = md.read_text()
+    # seeds' final return_mean: 2 and 3 -> mean 2.5; j_lambda_sigma is absent and named as left out
+    assert "| 2.5 [" in text and "| j_lambda_sigma |" not in text
+    assert "Left out, missing from runs written by an older tops: j_lambda_sigma" in text
+    with pytest.raises(ValueError, match=r"old_s0 has no 'j_lambda_sigma' column.*it has: return_mean.*j_lambda,"):
+        plot_sweep(d, "j_lambda_sigma")

@@ -21,7 +21,10 @@ METRIC_NAMES: tuple[str, ...] = (
     "return_std",
     "reward_mean",
     "reward_var",
-    "j_lambda",
+    "j_lambda_pooled",
+    "reward_mean_sigma",
+    "reward_var_sigma",
+    "j_lambda_sigma",
     "mean_variance",
     "sharpe",
     "cvar_10",
@@ -60,8 +63,13 @@ def _check_lam(lam: Any) -> float:
 def estimate_y(rewards: Any) -> float:
     """Estimate the dual variable ``y`` as the batch mean of per-step rewards (Eq. 10).
 
-    The maximiser of Eq. 8 over ``y`` is ``E[R]``; a batch of transitions sampled from
-    ``sigma_pi`` gives an unbiased estimate, whatever the batch's episode structure.
+    The maximiser of Eq. 8 over ``y`` is ``E_sigma[R]``. The batch mean estimates it without
+    bias only when the batch's transitions are draws from ``sigma_pi``, e.g. when episodes
+    restart from the start distribution at rate ``1 - gamma`` per step (what
+    ``tops.tabular.TabularMDPEnv`` does). On tasks that terminate (InvertedPendulum, Hopper,
+    Walker2d) the batch holds living steps only, so its mean is the mean reward over living
+    steps, not ``E_sigma[R]`` under the absorbing view the critics use (the absorbing state's
+    reward-0 mass is missing from the batch). The estimate follows Eq. 10 as the paper writes it.
     """
     return float(np.mean(_as_float_array(rewards, "rewards")))
 
@@ -105,6 +113,17 @@ def cvar(returns: Any, alpha: float = 0.1) -> float:
     return float(np.sort(arr)[:k].mean())
 
 
+def _check_gamma(gamma: Any) -> float:
+    """Return ``gamma`` as a float, accepting only discount factors in [0, 1)."""
+    try:
+        value = float(gamma)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"gamma must be a number in [0, 1), got {gamma!r}") from exc
+    if not 0 <= value < 1:  # gamma = 1 has no normalised occupancy (infinite horizon)
+        raise ValueError(f"gamma must be a number in [0, 1), got {gamma!r}")
+    return value
+
+
 def _check_episodes(
     episode_rewards: Sequence[Any], terminated: Sequence[bool]
 ) -> tuple[list[np.ndarray], np.ndarray]:
@@ -135,26 +154,73 @@ def _check_episodes(
     return episodes, flags.astype(bool)
 
 
+def sigma_weights(length: int, terminated: bool, gamma: float) -> tuple[np.ndarray, float]:
+    """Weights of one episode's ``length`` steps under ``sigma_pi`` (paper §2), and the mass
+    left on the absorbing state.
+
+    Step ``t`` of an episode drawn from the start distribution has occupancy weight
+    ``(1 - gamma) gamma^t``. A terminated episode puts the remaining ``gamma^length`` on the
+    absorbing state that pays 0 forever (the critics' convention: no bootstrap at
+    termination). A truncated one only hides its tail, which is taken to look like the
+    observed steps: its weights are renormalised to sum to 1 and no mass is absorbed.
+    """
+    gamma = _check_gamma(gamma)
+    weights = (1 - gamma) * gamma ** np.arange(length, dtype=float)
+    if terminated:
+        return weights, gamma**length
+    return weights / weights.sum(), 0.0
+
+
+def sigma_moments(
+    episode_rewards: Sequence[Any], terminated: Sequence[bool], gamma: float
+) -> tuple[float, float]:
+    """Mean and population variance of the per-step reward under ``sigma_pi``, estimated from
+    whole episodes.
+
+    Each episode is one draw from the start distribution, so its weighted reward distribution
+    (``sigma_weights``, total mass 1) enters the mixture with weight ``1 / n_episodes``.
+    """
+    episodes, flags = _check_episodes(episode_rewards, terminated)
+    parts = [sigma_weights(ep.size, bool(term), gamma) for ep, term in zip(episodes, flags)]
+    values = np.concatenate([np.append(ep, 0.0) for ep in episodes])  # 0.0: the absorbing reward
+    mass = np.concatenate([np.append(w, absorbed) for w, absorbed in parts]) / len(episodes)
+    mean = float(mass @ values)
+    # deviations from the mean, not E[R^2] - mean^2, which cancels badly for near-constant rewards
+    return mean, float(mass @ (values - mean) ** 2)
+
+
 def episode_metrics(
-    episode_rewards: Sequence[Any], terminated: Sequence[bool], lam: float
+    episode_rewards: Sequence[Any], terminated: Sequence[bool], lam: float, gamma: float
 ) -> dict[str, float]:
-    """Risk metrics of a set of evaluation episodes (DESIGN §5), keyed by ``METRIC_NAMES``.
+    """Risk metrics of a set of evaluation episodes, keyed by ``METRIC_NAMES``.
 
     ``episode_rewards[i]`` is the 1-D array of raw per-step rewards of episode ``i``;
     ``terminated[i]`` says whether it ended by termination (before the time limit), which
     counts as a failure. Returns are undiscounted episode sums. All variances are
-    population variances (ddof=0). ``reward_*`` pool every step of every episode, so
-    ``j_lambda`` is the empirical mean-volatility objective; ``mean_variance`` is the
-    return mean-variance ``E[G] - lam Var(G)`` (Eq. 7). ``sharpe`` is 0.0 when the returns
-    have (numerically) zero spread.
+    population variances (ddof=0).
+
+    Two estimates of the per-step reward's mean, variance and ``J_lambda = E[R] - lam Var(R)``
+    (paper §2):
+
+    * ``reward_mean``, ``reward_var``, ``j_lambda_pooled`` weigh every step of every episode
+      alike. They ignore discounting and termination: where every living step pays the same
+      (InvertedPendulum pays 1), ``j_lambda_pooled`` is that reward for every policy.
+    * ``reward_mean_sigma``, ``reward_var_sigma``, ``j_lambda_sigma`` weigh steps by the
+      discounted occupancy ``sigma_pi`` of discount ``gamma`` (``sigma_moments``), with the
+      absorbing reward-0 state after a termination: the objective TOPS optimises.
+
+    ``mean_variance`` is the return mean-variance ``E[G] - lam Var(G)`` (Eq. 7). ``sharpe``
+    is 0.0 when the returns have (numerically) zero spread.
     """
     lam = _check_lam(lam)
+    gamma = _check_gamma(gamma)
     episodes, flags = _check_episodes(episode_rewards, terminated)
     returns = np.array([ep.sum() for ep in episodes])
     pooled = np.concatenate(episodes)
     return_mean, return_var = float(returns.mean()), float(returns.var())
     return_std = math.sqrt(return_var)
     reward_mean, reward_var = float(pooled.mean()), float(pooled.var())
+    sigma_mean, sigma_var = sigma_moments(episodes, flags, gamma)
     # Returns that differ only by float rounding would give an absurd ratio.
     flat = return_std <= 1e-12 * max(1.0, abs(return_mean))
     metrics = {
@@ -163,7 +229,10 @@ def episode_metrics(
         "return_std": return_std,
         "reward_mean": reward_mean,
         "reward_var": reward_var,
-        "j_lambda": reward_mean - lam * reward_var,
+        "j_lambda_pooled": reward_mean - lam * reward_var,
+        "reward_mean_sigma": sigma_mean,
+        "reward_var_sigma": sigma_var,
+        "j_lambda_sigma": sigma_mean - lam * sigma_var,
         "mean_variance": return_mean - lam * return_var,
         "sharpe": 0.0 if flat else return_mean / return_std,
         "cvar_10": cvar(returns, 0.1),

@@ -11,13 +11,16 @@ import numpy as np
 
 from .objective import METRIC_NAMES
 
-TABLE_METRICS = ("return_mean", "return_var", "j_lambda", "cvar_10")
+TABLE_METRICS = ("return_mean", "return_var", "j_lambda_sigma", "cvar_10")
 LABELS = {
     "return_mean": "episodic return",
     "return_var": "variance of episodic return",
     "reward_mean": "mean per-step reward",
     "reward_var": "per-step reward variance",
-    "j_lambda": "J_lambda of per-step reward",
+    "j_lambda_pooled": "J_lambda, steps pooled uniformly",
+    "reward_mean_sigma": "mean per-step reward under sigma_pi",
+    "reward_var_sigma": "per-step reward variance under sigma_pi",
+    "j_lambda_sigma": "J_lambda under sigma_pi",
     "mean_variance": "E[G] - lambda Var(G)",
     "failure_rate": "failure rate",
     "cvar_10": "CVaR 10% of return",
@@ -30,6 +33,16 @@ def _read_rows(run_dir: Path) -> list[dict]:
         return []
     with open(path) as f:
         return list(csv.DictReader(f))
+
+
+def metric_values(rows: list[dict], metric: str, run_dir: Path) -> np.ndarray:
+    """``metric`` of each row as floats. Runs written by an older tops may lack a metric (before
+    ``j_lambda`` was split into ``j_lambda_pooled`` and ``j_lambda_sigma``): that is a
+    ``ValueError`` naming the run and the columns it has."""
+    if rows and metric not in rows[0]:
+        have = ", ".join(k for k in rows[0] if k not in ("step", "kind"))
+        raise ValueError(f"run {run_dir} has no {metric!r} column (written by an older tops?); it has: {have}")
+    return np.array([float(r[metric]) for r in rows])
 
 
 def _groups(sweep_dir: Path) -> dict[tuple[str, str], list[Path]]:
@@ -78,7 +91,7 @@ def plot_sweep(sweep_dir: str | Path, metric: str = "return_mean", out: str | Pa
             for d in dirs:
                 rows = [r for r in _read_rows(d) if r["kind"] == "periodic"]
                 if rows:
-                    curves.append((np.array([int(r["step"]) for r in rows]), np.array([float(r[metric]) for r in rows])))
+                    curves.append((np.array([int(r["step"]) for r in rows]), metric_values(rows, metric, d)))
             if not curves:
                 continue
             mean_band(ax, curves, f"{label} ({len(curves)} seeds)")
@@ -105,23 +118,36 @@ def bootstrap_ci(x: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int
     return float(lo), float(hi)
 
 
-def final_table(sweep_dir: str | Path) -> tuple[Path, Path]:
-    """Final performance per env and algorithm (mean over seeds, 95% bootstrap CI), as Markdown
-    and CSV. Uses each run's final evaluation, or its last periodic one if it has none."""
-    sweep_dir = Path(sweep_dir)
-    records = []
+def _final_rows(sweep_dir: Path) -> list[tuple[str, str, list[tuple[Path, dict]]]]:
+    """``(env, label, [(run dir, row)])``: each run's final evaluation, or its last periodic one."""
+    out = []
     for (env, label), dirs in sorted(_groups(sweep_dir).items()):
         finals = []
         for d in dirs:
             rows = _read_rows(d)
             if rows:
                 fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
-                finals.append(fin[-1])
-        if not finals:
-            continue
+                finals.append((d, fin[-1]))
+        if finals:
+            out.append((env, label, finals))
+    return out
+
+
+def final_table(sweep_dir: str | Path) -> tuple[Path, Path]:
+    """Final performance per env and algorithm (mean over seeds, 95% bootstrap CI), as Markdown
+    and CSV. Uses each run's final evaluation, or its last periodic one if it has none.
+
+    A ``TABLE_METRICS`` column that some run lacks (one written by an older tops) is left out of
+    the table and named under it, so ``tops plot`` still reads old sweeps."""
+    sweep_dir = Path(sweep_dir)
+    groups = _final_rows(sweep_dir)
+    rows = [r for _, _, finals in groups for _, r in finals]
+    metrics = [m for m in TABLE_METRICS if all(m in r for r in rows)]
+    records = []
+    for env, label, finals in groups:
         rec = {"env": env, "algo": label, "seeds": len(finals)}
-        for m in TABLE_METRICS:
-            x = np.array([float(r[m]) for r in finals])
+        for m in metrics:
+            x = np.array([float(r[m]) for _, r in finals])
             lo, hi = bootstrap_ci(x)
             rec |= {m: float(x.mean()), f"{m}_lo": lo, f"{m}_hi": hi}
         records.append(rec)
@@ -131,10 +157,13 @@ def final_table(sweep_dir: str | Path) -> tuple[Path, Path]:
             w = csv.DictWriter(f, fieldnames=list(records[0]))
             w.writeheader()
             w.writerows(records)
-    lines = ["| env | algo | seeds | " + " | ".join(TABLE_METRICS) + " |",
-             "|---|---|---|" + "---|" * len(TABLE_METRICS)]
+    lines = ["| env | algo | seeds | " + " | ".join(metrics) + " |", "|---|---|---|" + "---|" * len(metrics)]
     for r in records:
-        cells = [f"{r[m]:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]" for m in TABLE_METRICS]
+        cells = [f"{r[m]:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]" for m in metrics]
         lines.append(f"| {r['env']} | {r['algo']} | {r['seeds']} | " + " | ".join(cells) + " |")
-    md_path.write_text("\n".join(lines) + "\n\nMean over seeds of the final evaluation, [95% bootstrap CI].\n")
+    note = "\n\nMean over seeds of the final evaluation, [95% bootstrap CI].\n"
+    missing = [m for m in TABLE_METRICS if m not in metrics]
+    if missing:
+        note += f"Left out, missing from runs written by an older tops: {', '.join(missing)}.\n"
+    md_path.write_text("\n".join(lines) + note)
     return md_path, csv_path

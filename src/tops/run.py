@@ -82,7 +82,11 @@ def train(
     **settings: Any,
 ) -> Path:
     """Train ``algo`` on ``env`` for ``steps`` steps, evaluating every ``eval_interval`` steps and
-    checkpointing every ``checkpoint_every`` evaluations."""
+    checkpointing every ``checkpoint_every`` evaluations.
+
+    Training moves in whole batches, so the evaluation for ``k * eval_interval`` falls at the
+    first batch boundary at or after it (never twice at one step); the last one at the end of
+    training."""
     _check_positive(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
                     final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every)
     run_dir = Path(run_dir)
@@ -166,6 +170,13 @@ def _checkpoint(agent: Agent, run_dir: Path, rows: list[dict]) -> None:
         old.unlink(missing_ok=True)
 
 
+def _next_eval_step(step: int, interval: int, steps: int) -> int:
+    """The step count to train to before the next periodic evaluation: the first multiple of
+    ``interval`` after ``step``, or the end of training. Computed from the step count alone, so
+    a resumed run evaluates where an uninterrupted one would."""
+    return min((step // interval + 1) * interval, steps)
+
+
 def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: bool) -> Path:
     steps, interval = meta["steps"], meta["eval_interval"]
     _write_rows(run_dir, rows)  # rows written after the checkpoint we resumed from are dropped
@@ -192,7 +203,9 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
         _write_rows(run_dir, rows)
     periodic = sum(r["kind"] == "periodic" for r in rows)
     while agent.num_timesteps < steps:
-        agent.learn(min(interval, steps - agent.num_timesteps))
+        # learn rounds up to whole batches: this stops at the first batch boundary at or after
+        # the target, and a batch that crosses several multiples is evaluated once
+        agent.learn(_next_eval_step(agent.num_timesteps, interval, steps) - agent.num_timesteps)
         row = evaluate("periodic", meta["eval_episodes"])
         periodic += 1
         if periodic % meta.get("checkpoint_every", 1) == 0 or agent.num_timesteps >= steps:
@@ -200,7 +213,7 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
         _write_rows(run_dir, rows)
         if bar is not None:
             bar.update(agent.num_timesteps - bar.n)
-            bar.set_postfix(ret=f"{row['return_mean']:.3g}", J=f"{row['j_lambda']:.3g}")
+            bar.set_postfix(ret=f"{row['return_mean']:.3g}", J=f"{row['j_lambda_sigma']:.3g}")
     if meta["final_eval_episodes"]:
         evaluate("final", meta["final_eval_episodes"])
     agent.save(run_dir / "model.pt", extra={"rows": rows})
