@@ -67,19 +67,47 @@ def test_mvpi_inner_loop_maximises_the_augmented_objective_for_fixed_y():
     assert (best - got) / (best - start) <= 0.05
 
 
-def test_varac_second_moment_critic_matches_exact_M():
-    agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, n_envs=8, n_steps=256, critic_epochs=5)
-    for _ in range(25):  # critic only: the policy stays uniform
+def _fit_critic_only(agent, batches=25):
+    for _ in range(batches):  # critic only: the policy stays uniform
         b = agent.sampler.collect(agent.policy, 256, agent.gen)
         agent.critic.update(b, b.rewards, agent.policy, agent.gen)
+
+
+def test_varac_return_form_moment_critics_match_exact_Q_and_M():
+    agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, n_envs=8, n_steps=256, critic_epochs=5,
+                      varac_critics="return")
+    _fit_critic_only(agent)
     q1, m = tabular.second_moment_q(P, R, GAMMA, np.full((4, 3), 1 / 3))
-    obs = torch.eye(4).repeat_interleave(3, 0)
-    acts = torch.arange(3).repeat(4)
-    q_hat, m_hat = agent.critic.q_moments(obs, acts)
-    m_hat = m_hat.numpy().reshape(4, 3)
-    q_hat = q_hat.numpy().reshape(4, 3)
-    assert np.abs(m_hat - m).max() / np.abs(m).max() <= 0.05
-    assert np.abs(q_hat - q1).max() / np.abs(q1).max() <= 0.05
+    obs = np.eye(4, dtype=np.float32).repeat(3, 0)
+    q_hat, m_hat = agent.critic.q_moments(obs, np.tile(np.arange(3), 4))
+    assert np.abs(m_hat.reshape(4, 3) - m).max() / np.abs(m).max() <= 0.05
+    assert np.abs(q_hat.reshape(4, 3) - q1).max() / np.abs(q1).max() <= 0.05
+
+
+def test_varac_reward_critics_are_the_values_of_r_and_r_squared():
+    # Algorithm 4 as the TOPS paper writes it: critics of r and of r^2, both (1-gamma)-normalised
+    agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, n_envs=8, n_steps=256, critic_epochs=5)
+    _fit_critic_only(agent)
+    uniform = np.full((4, 3), 1 / 3)
+    obs = np.eye(4, dtype=np.float32)
+    for net, reward in ((agent.critic.first, R), (agent.critic.second, R**2)):
+        exact = tabular.q_values(P, reward, GAMMA, uniform)
+        assert np.abs(net.q_all(obs) - exact).max() / np.abs(exact).max() <= 0.05
+
+
+def test_varac_reward_signal_is_the_advantage_of_the_augmented_reward():
+    # r~ = (1 + 2 lam y) r - lam r^2 (Eq. 9): (1 + 2 lam y) Q - lam W is the critic of r~
+    lam = 1.5
+    agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, lam=lam, n_envs=8, n_steps=256, critic_epochs=5)
+    _fit_critic_only(agent)
+    b = agent.sampler.collect(agent.policy, 256, agent.gen)
+    y = float(b.rewards.double().mean())
+    uniform = np.full((4, 3), 1 / 3)
+    q_aug = tabular.augmented_q(P, R, MU0, GAMMA, uniform, lam, y)
+    exact = (q_aug - q_aug.mean(1, keepdims=True))[np.argmax(b.obs.numpy(), 1)]
+    got = agent.critic.signal(b, y, lam, agent.policy, agent.gen).numpy()
+    assert np.abs(got - exact).max() <= 0.05 * np.abs(q_aug).max()
+    assert np.corrcoef(got.ravel(), exact.ravel())[0, 1] >= 0.9
 
 
 @pytest.mark.parametrize("lam", [0.5, 2.0])
@@ -100,11 +128,17 @@ def test_mvp_keeps_episodes_across_batches():
     assert sum(seen) == 4  # 12 steps = 4 whole episodes
 
 
-@pytest.mark.parametrize("algo", ["varac-npg", "varac-ppo", "mvp"])
-def test_trajectory_methods_refuse_short_segments(algo):
+@pytest.mark.parametrize("algo, kw", [("varac-npg", {"varac_critics": "return"}),
+                                      ("varac-ppo", {"varac_critics": "return"}), ("mvp", {})])
+def test_trajectory_methods_refuse_short_segments(algo, kw):
     with pytest.raises(ValueError, match="whole trajectories.*segment_length=10"):
-        tops.make(algo, EPISODIC, gamma=GAMMA, segment_length=10)
-    tops.make(algo, EPISODIC, gamma=GAMMA, segment_length=40)  # a whole episode is fine
+        tops.make(algo, EPISODIC, gamma=GAMMA, segment_length=10, **kw)
+    tops.make(algo, EPISODIC, gamma=GAMMA, segment_length=40, **kw)  # a whole episode is fine
+
+
+def test_varac_as_algorithm_4_learns_from_segments():
+    # critics of r and r^2 on transitions, y the batch mean: nothing needs a whole trajectory
+    tops.make("varac-npg", EPISODIC, gamma=GAMMA, segment_length=10).learn(512)
 
 
 @pytest.mark.parametrize(
@@ -126,7 +160,8 @@ def test_every_algorithm_has_a_docstring_with_its_objective():
 def _improves(algo, lam, instance):
     P6, R6, mu6 = tabular.random_mdp(6, 3, rng=instance)
     env = tabular.make_env_fn(P6, R6, mu6, GAMMA, max_episode_steps=50, restart=False)
-    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=instance).learn(100_000)
+    kw = {"varac_critics": "return"} if algo.startswith("varac") else {}
+    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=instance, **kw).learn(100_000)
     def objective(pi):
         eg, vg = tabular.return_moments(P6, R6, mu6, GAMMA, pi)
         return eg - lam * vg

@@ -10,7 +10,7 @@ from tops.actors.ppo import SurrogatePPO
 from tops.batch import Batch
 from tops.config import Config
 from tops.critics import VCritic
-from tops.nets import MLP, TwoLayerReLU
+from tops.nets import MLP, TwoLayerReLU, build_net
 from tops.policies import GaussianPolicy
 from tops.spaces import SpaceSpec
 
@@ -85,51 +85,108 @@ def _batch(n=256, obs_dim=4, act_dim=2, seed=0):
     )
 
 
-def _both_paths(build, monkeypatch):
-    """The same object built with the NumPy kernels and with the torch loops."""
-    a = build()
-    monkeypatch.setattr(fast, "enabled", False)
-    b = build()
-    monkeypatch.setattr(fast, "enabled", True)
-    return a, b
-
-
 @pytest.mark.parametrize("net", ["mlp", "overparam"])
 @pytest.mark.parametrize("loss,ent,target_kl", [("clip", 0.0, None), ("clip", 0.01, 0.02), ("kl", 0.0, None)])
-def test_surrogate_kernel_matches_the_torch_loop(net, loss, ent, target_kl, monkeypatch):
+def test_surrogate_kernel_matches_the_torch_loop(net, loss, ent, target_kl):
+    # the reference: the generic torch loop (production for the energy policy) on a twin policy
+    from tops.actors.ppo import surrogate_epochs
+
     cfg = Config(algo="tops-ppo", net=net, width=64, radius=100.0, ppo_loss=loss, ent_coef=ent,
                  target_kl=target_kl, actor_lr=3e-3, actor_epochs=4, actor_minibatch=32, max_grad_norm=0.5)
     batch, adv = _batch(), torch.randn(256, generator=torch.Generator().manual_seed(5))
     nk = dict(kind=net, width=64, hidden=(16, 16), radius=100.0, output_gain=0.01)
-
-    def build():
-        pol = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0))
-        return pol, SurrogatePPO(pol, cfg, torch.Generator().manual_seed(1))
-
-    (pa, fa), (pb, fb) = _both_paths(build, monkeypatch)
-    assert fa.fast is not None and fb.fast is None
-    sa, sb = fa.update(pa, batch, adv), fb.update(pb, batch, adv)
-    assert sa["actor_epochs_run"] == sb["actor_epochs_run"]
+    pa = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0))
+    pb = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0))
+    start = {k: v.clone() for k, v in pa.state_dict().items()}
+    kernel = SurrogatePPO(pa, cfg, torch.Generator().manual_seed(1))
+    assert kernel.fast is not None
+    sa = kernel.update(pa, batch, adv)
+    old = pb.snapshot(batch.obs)
+    with torch.no_grad():
+        old_logp = pb.log_prob(batch.obs, batch.actions)
+    opt = torch.optim.Adam(pb.parameters(), lr=cfg.actor_lr, eps=1e-5)
+    epochs, stopped = surrogate_epochs(pb, opt, cfg, torch.Generator().manual_seed(1), batch, adv, old, old_logp)
+    assert sa["actor_epochs_run"] == epochs and sa["kl_stop"] == float(stopped)
     for (name, x), y in zip(pa.named_parameters(), pb.parameters()):
-        assert not torch.equal(x, GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0)).state_dict()[name])
+        assert not torch.equal(x, start[name])
         torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
 
 
+def _reference_regression(net, x, targets, lr, minibatch, epochs, max_norm, generator):
+    """Minibatch Adam on 0.5 * mean((net(x) - target)^2), clip, project: what the critics' kernels do."""
+    from tops.critics import minibatches
+
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    for idx in minibatches(len(x), minibatch, epochs, generator):
+        loss = 0.5 * (net(x[idx]).squeeze(-1) - targets(idx)).pow(2).mean()
+        opt.zero_grad()
+        loss.backward()
+        if max_norm is not None:
+            torch.nn.utils.clip_grad_norm_(net.parameters(), max_norm)
+        opt.step()
+        net.project()
+
+
 @pytest.mark.parametrize("net", ["mlp", "overparam"])
-def test_v_critic_kernel_matches_the_torch_loop(net, monkeypatch):
+def test_v_critic_kernel_matches_a_torch_reference(net):
     cfg = Config(algo="tops-ppo", critic="v", net=net, width=64, radius=100.0, critic_lr=3e-3,
                  critic_epochs=3, critic_minibatch=32, max_grad_norm=0.5, gae_lambda=0.95)
     nk = dict(kind=net, width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
     spec = SpaceSpec("box", 2, (2,))
     batch = _batch()
-    (ca, cb) = _both_paths(lambda: VCritic(4, spec, nk, cfg, torch.Generator().manual_seed(0)), monkeypatch)
-    la = ca.update(batch, batch.rewards, None, torch.Generator().manual_seed(1))
-    lb = cb.update(batch, batch.rewards, None, torch.Generator().manual_seed(1))
-    assert la == pytest.approx(lb, rel=1e-4)
-    for x, y in zip(ca.parameters(), cb.parameters()):
+    critic = VCritic(4, spec, nk, cfg, torch.Generator().manual_seed(0))
+    ref = build_net(in_dim=4, out_dim=1, generator=torch.Generator().manual_seed(0), **nk)
+    returns = torch.from_numpy(critic.gae(batch, batch.rewards) + critic.v(batch.obs.numpy()))
+    critic.update(batch, batch.rewards, None, torch.Generator().manual_seed(1))
+    _reference_regression(ref, batch.obs, lambda idx: returns[idx], 3e-3, 32, 3, 0.5, torch.Generator().manual_seed(1))
+    for x, y in zip(critic.net.parameters(), ref.parameters()):
         torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("discrete", [False, True], ids=["box", "discrete"])
+@pytest.mark.parametrize("td_target", ["expected", "sample"])
+def test_td_kernel_matches_a_torch_reference(discrete, td_target):
+    # semi-gradient TD: the target is re-evaluated with the current weights at every minibatch
+    from tops.critics import QCritic
+    from tops.policies import EnergyPolicy
+
+    cfg = Config(algo="tops-npg", critic_lr=3e-3, critic_epochs=2, critic_minibatch=64, td_target=td_target,
+                 critic_action_samples=3, gamma=0.9)
+    nk = dict(kind="overparam", width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
+    spec = SpaceSpec("discrete", 3) if discrete else SpaceSpec("box", 2, (2,), low=(-1.0, -2.0), high=(1.0, 2.0))
+    batch = _batch()
+    if discrete:
+        batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(7))
+        policy = EnergyPolicy(4, 3, nk, torch.Generator().manual_seed(3))
+    else:
+        policy = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(3), log_std_init=0.5)
+    critic = QCritic(4, spec, nk, cfg, torch.Generator().manual_seed(0))
+    ref = build_net(in_dim=4 + spec.dim, out_dim=1, generator=torch.Generator().manual_seed(0), **nk)
+    nxt = critic.next_actions(batch, policy, torch.Generator().manual_seed(1))
+    kind, data = nxt
+    enc = lambda a: torch.from_numpy(critic.encode_actions(np.asarray(a)))  # noqa: E731
+    if kind == "sample":
+        nexts = [torch.cat([batch.next_obs, enc(data)], -1)]
+    elif kind == "probs":
+        nexts = [torch.cat([batch.next_obs, enc(np.full(256, a))], -1) for a in range(3)]
+    else:
+        nexts = [torch.cat([batch.next_obs, enc(a)], -1) for a in data]
+
+    def target(idx):
+        with torch.no_grad():
+            qs = torch.stack([ref(x[idx]).squeeze(-1) for x in nexts])
+            v = (torch.from_numpy(data).T[:, idx] * qs).sum(0) if kind == "probs" else qs.mean(0)
+        return 0.1 * batch.rewards[idx] + 0.9 * (1 - batch.terminated[idx]) * v
+
+    x = torch.cat([batch.obs, enc(batch.actions.numpy())], -1)
+    loss = critic.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
+    assert np.isfinite(loss)
+    order = torch.Generator().manual_seed(1)
+    critic.next_actions(batch, policy, order)  # the kernel draws a' first, then shuffles
+    _reference_regression(ref, x, target, 3e-3, 64, 2, None, order)
+    assert not torch.equal(critic.net.theta, QCritic(4, spec, nk, cfg, torch.Generator().manual_seed(0)).net.theta)
+    for a, b in zip(critic.net.parameters(), ref.parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)
 def test_kernel_optimiser_state_survives_save_and_load(tmp_path):
     kw = dict(critic="v", n_steps=64, actor_minibatch=16, critic_minibatch=16, actor_epochs=2, critic_epochs=2)
     a = tops.make("tops-ppo", "Pendulum-v1", seed=3, **kw)
@@ -141,30 +198,3 @@ def test_kernel_optimiser_state_survives_save_and_load(tmp_path):
     np.testing.assert_array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))
     assert np.array_equal(b.critic.opt.m, a.critic.opt.m) and np.array_equal(b.critic.opt.v, a.critic.opt.v)
     assert b.critic.opt.m.any()
-
-
-@pytest.mark.parametrize("discrete", [False, True], ids=["box", "discrete"])
-@pytest.mark.parametrize("td_target", ["expected", "sample"])
-@pytest.mark.parametrize("moments", [False, True], ids=["q", "varac-moments"])
-def test_td_kernel_matches_the_torch_loop(discrete, td_target, moments, monkeypatch):
-    from tops.critics import MomentCritic, QCritic
-    from tops.policies import EnergyPolicy
-
-    cfg = Config(algo="tops-npg", critic_lr=3e-3, critic_epochs=2, critic_minibatch=64, td_target=td_target,
-                 critic_action_samples=3, gamma=0.9)
-    nk = dict(kind="overparam", width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
-    spec = SpaceSpec("discrete", 3) if discrete else SpaceSpec("box", 2, (2,))
-    batch = _batch()
-    if discrete:
-        batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(7))
-        policy = EnergyPolicy(4, 3, nk, torch.Generator().manual_seed(3))
-    else:
-        policy = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(3))
-    cls = MomentCritic if moments else QCritic
-    ca, cb = _both_paths(lambda: cls(4, spec, nk, cfg, torch.Generator().manual_seed(0)), monkeypatch)
-    assert (ca.first if moments else ca).fast is not None and (cb.first if moments else cb).fast is None
-    la = ca.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
-    lb = cb.update(batch, batch.rewards, policy, torch.Generator().manual_seed(1))
-    assert la == pytest.approx(lb, rel=1e-4)
-    for x, y in zip(ca.parameters(), cb.parameters()):
-        torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)

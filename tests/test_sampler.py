@@ -53,7 +53,7 @@ def _td_fixed_point(terminated: float, gamma=0.9):
     critic = QCritic(1, agent.act_spec, dict(kind="overparam", width=64, hidden=(64,), radius=None, output_gain=1.0),
                      cfg, torch.Generator().manual_seed(0))
     critic.update(b, b.rewards, agent.policy, agent.gen)
-    return float(critic.q(obs[:1], torch.zeros(1, dtype=torch.long)).detach())
+    return float(critic.q(obs[:1].numpy(), np.zeros(1, np.int64))[0])
 
 
 def test_q_critic_bootstraps_through_truncation_not_termination():
@@ -72,7 +72,7 @@ def test_gae_restarts_at_cuts_and_bootstraps_only_through_truncation():
     obs = torch.zeros(4, 1)
     b = Batch(obs=obs, actions=torch.zeros(4, dtype=torch.long), rewards=torch.ones(4), next_obs=obs,
               terminated=torch.tensor([0.0, 1.0, 0.0, 0.0]), ends=torch.tensor([0.0, 1.0, 0.0, 1.0]), n_envs=1)
-    adv = critic.gae(b, b.rewards).numpy()
+    adv = critic.gae(b, b.rewards)
     # episode 1: steps 0,1 (terminated); episode 2: steps 2,3 (cut). (1-g) = 0.5 per reward.
     np.testing.assert_allclose(adv, [0.5 + 0.5 * 0.5, 0.5, 0.5 + 0.5 * 0.5, 0.5], atol=1e-6)
 

@@ -17,7 +17,7 @@ from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from .actors.pg import EpisodicPG
 from .algorithms import REGISTRY, AlgoSpec
 from .config import Config, check_names, config_from_settings, resolve, validate
-from .critics import CRITICS, MomentCritic
+from .critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from .evaluate import run_episodes
 from .objective import episode_metrics
 from .normalize import RunningNormalizer
@@ -77,7 +77,8 @@ class Agent:
         if self.spec.critic == "config":
             self.critic = CRITICS[cfg.critic](obs_spec.dim, act_spec, net, cfg, self.gen)
         elif self.spec.critic == "moments":
-            self.critic = MomentCritic(obs_spec.dim, act_spec, net, cfg, self.gen)
+            pair = RewardMomentCritic if cfg.varac_critics == "reward" else ReturnMomentCritic
+            self.critic = pair(obs_spec.dim, act_spec, net, cfg, self.gen)
         else:
             self.critic = None
         if self.spec.actor == "npg":
@@ -123,14 +124,17 @@ class Agent:
         """
         if not isinstance(total_steps, int) or isinstance(total_steps, bool) or total_steps < 0:
             raise ValueError(f"total_steps must be a non-negative integer, got {total_steps!r}")
+        from .threads import limit_threads
+
         target = self.num_timesteps + total_steps
-        while self.num_timesteps < target:
-            batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
-            self.num_timesteps += len(batch)
-            self.iterations += 1
-            self.last_stats = self.algorithm.update(batch) | self._training_episodes()
-            if callback is not None and callback(self) is False:
-                break
+        with limit_threads():  # one thread unless the user chose otherwise (tops.threads)
+            while self.num_timesteps < target:
+                batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
+                self.num_timesteps += len(batch)
+                self.iterations += 1
+                self.last_stats = self.algorithm.update(batch) | self._training_episodes()
+                if callback is not None and callback(self) is False:
+                    break
         return self
 
     def _training_episodes(self) -> dict[str, float]:
@@ -180,12 +184,15 @@ class Agent:
             self._eval_envs = self._vector_env(n)
             if seed is None:  # a new set of eval envs starts from a seed of its own
                 seed = self.cfg.seed + 10_000 + n
+        from .threads import limit_threads
+
         # evaluation only reads the normaliser: frozen by construction (no update call here)
-        rewards, terminated = run_episodes(
-            self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
-            det, self.eval_gen, seed=seed,
-        )
-        return episode_metrics(rewards, terminated, self.cfg.lam)
+        with limit_threads():
+            rewards, terminated = run_episodes(
+                self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
+                det, self.eval_gen, seed=seed,
+            )
+        return episode_metrics(rewards, terminated, self.cfg.lam, self.cfg.gamma)
 
     # --- persistence ------------------------------------------------------------------
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:
@@ -319,7 +326,8 @@ def make(
     if cfg.normalize_obs is None:
         cfg = dataclasses.replace(cfg, normalize_obs=not obs_spec.discrete)
     validate(cfg, act_spec.discrete)
-    if spec.needs_trajectories and cfg.segment_length is not None and (
+    cfg = spec.cls.configure(cfg)
+    if spec.cls.needs_trajectories(cfg) and cfg.segment_length is not None and (
         horizon is None or cfg.segment_length < horizon
     ):
         raise ValueError(

@@ -116,11 +116,27 @@ class Config:
     """Gradient-norm clip of the PPO surrogate and the V critic."""
 
     # --- MVPI inner loop (Algorithm 3) ---------------------------------------------------
+    mvpi_inner: str | None = None
+    """How MVPI maximises ``J^y`` for a fixed ``y``. "batch": critic + actor rounds on the batch
+    that set ``y`` (Algorithm 3 as written); the Q critic evaluates each inner policy off-policy
+    (its TD target draws from the current policy) and Box actors are anchored to the sampling
+    policy (importance ratios, trust region around it). "fresh": ``y`` is held for
+    ``mvpi_inner_iters`` consecutive batches, each collected by the current policy (every step
+    counted), with one critic + actor step per batch. Default: "batch" with the Q critic,
+    "fresh" with the V critic (which can only evaluate the policy that collected its data)."""
     mvpi_inner_iters: int = 10
-    """Cap on the critic + actor rounds per batch (fixed y) of MVPI."""
-    mvpi_tol: float | None = 1e-5
-    """MVPI stops its inner loop when the critic's estimate of J^y improves by less than this
-    (None: always run ``mvpi_inner_iters`` rounds)."""
+    """Cap on the inner rounds per fixed y of MVPI (rounds on one batch, or batches)."""
+    mvpi_tol: float | None = None
+    """Inner rounds on one batch stop when the critic's estimate of the last policy step's gain
+    in ``J^y`` falls below this. Default 1e-5 for ``mvpi_inner="batch"``; "fresh" runs all
+    ``mvpi_inner_iters`` batches and refuses a tolerance."""
+
+    # --- VARAC (Algorithm 4) -------------------------------------------------------------
+    varac_critics: str = "reward"
+    """"reward": critics of the reward r and of r^2 and y the batch's mean reward (Algorithm 4 as
+    the TOPS paper writes it; algebraically TOPS with its critic split in two). "return": critics
+    of the return's moments E[G|s,a] and E[G^2|s,a], y = E[G] from the episode starts (the
+    mean-variance of the return; needs whole trajectories)."""
 
     # --- evaluation -----------------------------------------------------------------------
     eval_episodes: int = 20
@@ -151,6 +167,7 @@ CHOICES = {
     "td_target": ("sample", "expected"),
     "ppo_loss": ("regression", "clip", "kl"),
     "env_backend": ("gymnasium", "envpool"),
+    "varac_critics": ("reward", "return"),
 }
 
 
@@ -217,8 +234,10 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
         _positive("segment_length", cfg.segment_length, integer=True)
     if cfg.radius is not None:
         _positive("radius", cfg.radius)
-    if cfg.mvpi_tol is not None and (not isinstance(cfg.mvpi_tol, (int, float)) or cfg.mvpi_tol < 0):
+    if cfg.mvpi_tol is not None and (not isinstance(cfg.mvpi_tol, (int, float)) or not cfg.mvpi_tol >= 0):
         raise ValueError(f"mvpi_tol must be a number >= 0, got {cfg.mvpi_tol!r}")
+    if cfg.mvpi_inner not in (None, "batch", "fresh"):
+        raise ValueError(f"mvpi_inner must be one of batch, fresh; got {cfg.mvpi_inner!r}")
     if cfg.target_kl is not None:
         _positive("target_kl", cfg.target_kl)
     if not 0 <= cfg.gae_lambda <= 1:

@@ -1,16 +1,20 @@
 """Critics of the augmented MDP.
 
 Values are ``(1 - gamma)``-normalised as in the paper (Sec. 2), so they live on the scale of one
-reward whatever ``gamma`` is. Two variants:
+reward whatever ``gamma`` is. The variants:
 
 * ``QCritic`` (the paper's, the default): ``Q~(s, a)`` by semi-gradient TD on single transitions
   (Eq. 13); the actor's signal is the advantage ``Q(s, a) - E_{a'~pi} Q(s, a')``, an exact sum over
   actions for Discrete actions and a sample average for Box actions.
 * ``VCritic`` (the released code's): ``V~(s)`` fit to GAE(lambda) returns of ``r~`` along rollout
   segments; the signal is the GAE advantage of the taken action.
+* ``RewardMomentCritic`` (VARAC, Algorithm 4 as the TOPS paper writes it): two ``QCritic`` nets,
+  one for the reward ``r`` and one for the squared reward ``r^2``.
+* ``ReturnMomentCritic`` (VARAC's return form): ``E[G | s, a]`` and ``E[G^2 | s, a]``.
 
-Both bootstrap through truncations (``next_obs`` is the true successor) and never through a
-termination.
+All bootstrap through truncations (``next_obs`` is the true successor) and never through a
+termination. Every evaluation and fit runs on the NumPy kernels of ``tops.fast``; the actors get
+their signal as a tensor.
 """
 
 from __future__ import annotations
@@ -33,8 +37,19 @@ def minibatches(n: int, size: int, epochs: int, generator: torch.Generator):
             yield perm[i : i + size]
 
 
+def _draw(policy, obs: np.ndarray, generator) -> np.ndarray:
+    with torch.no_grad():
+        return policy.sample(torch.from_numpy(obs), generator).numpy()
+
+
 class QCritic(nn.Module):
-    """``Q~_omega(s, a)`` on the same network family as the actor (Sec. 3.2, omega update)."""
+    """``Q~_omega(s, a)`` on the same network family as the actor (Sec. 3.2, omega update).
+
+    A Box action enters the network as the action the env executes: clipped to the action
+    bounds and mapped into ``[-1, 1]`` (``encode_actions``). A Gaussian policy's raw draws can lie
+    far outside the box, where a ReLU network extrapolates linearly; fed those, ``Q~`` left the
+    range of ``r~`` by orders of magnitude, which a ``(1 - gamma)``-normalised value never can.
+    """
 
     kind = "q"
 
@@ -44,131 +59,118 @@ class QCritic(nn.Module):
         self.n_actions = action_spec.dim
         self.obs_dim = obs_dim
         self.net = build_net(in_dim=obs_dim + action_spec.dim, out_dim=1, generator=generator, **net_kwargs)
-        self.register_buffer("eye", torch.eye(action_spec.dim) if self.discrete else torch.zeros(0))
         self.cfg = cfg
-        self.fast = fast.trainer(self.net, cfg.critic_lr)  # the TD fit as a NumPy kernel
-        self.opt = self.fast.opt if self.fast else torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
+        self.eye = np.eye(action_spec.dim, dtype=np.float32) if self.discrete else None
+        self.box = None
+        if not self.discrete and action_spec.bounds is not None:
+            low, high = action_spec.bounds
+            if np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low):
+                self.box = (low, high, (high + low) / 2, (high - low) / 2)
+        self.fast = fast.trainer(self.net, cfg.critic_lr)
+        self.opt = self.fast.opt
 
-    def arrays(self, *tensors: torch.Tensor):
-        """The tensors as the TD fit's target functions take them: NumPy views with the kernel."""
-        return tuple(t.numpy() for t in tensors) if self.fast is not None else tensors
+    # --- evaluation (NumPy in, NumPy out) ---------------------------------------------
+    def encode_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Policy actions -> the critic's action input: one-hot (Discrete), or the executed action
+        (clipped to the bounds) mapped into ``[-1, 1]`` (Box; unbounded boxes pass through)."""
+        if self.discrete:
+            return self.eye[np.asarray(actions, np.int64)]
+        if self.box is None:
+            return np.asarray(actions, np.float32)
+        low, high, mid, half = self.box
+        return ((np.clip(actions, low, high) - mid) / half).astype(np.float32)
 
-    def _np_inputs(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        act = self.eye.numpy()[actions] if self.discrete else actions
-        return np.concatenate([obs, act], -1)
+    def q(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        return self.fast.net.forward(np.concatenate([obs, self.encode_actions(actions)], -1))[0][:, 0]
 
-    def _np_q(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        return self.fast.net.forward(self._np_inputs(obs, actions))[0][:, 0]
-
-    def _np_q_all(self, obs: np.ndarray) -> np.ndarray:
+    def q_all(self, obs: np.ndarray) -> np.ndarray:
+        """``Q(s, a)`` for every discrete action, ``(B, A)``."""
         b, a = obs.shape[0], self.n_actions
-        x = joint_inputs_np(obs, self.eye.numpy()).reshape(b * a, -1)
+        x = joint_inputs_np(obs, self.eye).reshape(b * a, -1)
         return self.fast.net.forward(x)[0].reshape(b, a)
 
-    def _act_input(self, actions: torch.Tensor) -> torch.Tensor:
-        return self.eye[actions.long()] if self.discrete else actions
+    def q_draws(self, obs: np.ndarray, draws: list[np.ndarray]) -> np.ndarray:
+        """``Q(s, a_k)`` for several action draws, ``(K, B)``; the state part of the first layer
+        is computed once."""
+        qs = self.fast.net.forward_concat(obs, [self.encode_actions(a) for a in draws])
+        return np.stack(qs)[..., 0]
 
-    def q(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        return self.net(torch.cat([obs, self._act_input(actions)], -1)).squeeze(-1)
-
-    def q_all(self, obs: torch.Tensor) -> torch.Tensor:
-        """``Q(s, a)`` for every discrete action, ``(B, A)``."""
-        b = obs.shape[0]
-        x = torch.cat(
-            [obs.unsqueeze(1).expand(b, self.n_actions, self.obs_dim), self.eye.expand(b, -1, -1)], -1
-        )
-        return self.net(x).squeeze(-1)
-
-    def state_value(self, obs: torch.Tensor, policy, generator, samples: int) -> torch.Tensor:
-        """``E_{a~pi(s)} Q(s, a)``: exact for Discrete, ``samples`` draws for Box."""
+    def action_snapshot(self, obs: np.ndarray, policy, generator, single_sample: bool = False):
+        """The policy's action distribution at ``obs``, frozen: ``("sample", a)`` (one draw),
+        ``("probs", pi)`` (Discrete) or ``("draws", [a_1..a_K])`` (``critic_action_samples``)."""
+        if single_sample:
+            return "sample", _draw(policy, obs, generator)
         if self.discrete:
-            return (policy.probs(obs) * self.q_all(obs)).sum(-1)
-        vals = [self.q(obs, policy.sample(obs, generator)) for _ in range(samples)]
-        return torch.stack(vals).mean(0)
+            with torch.no_grad():
+                return "probs", policy.probs(torch.from_numpy(obs)).numpy()
+        return "draws", [_draw(policy, obs, generator) for _ in range(self.cfg.critic_action_samples)]
 
-    def next_actions(self, batch: Batch, policy, generator):
-        """What the bootstrap needs at ``s'``, drawn once per update (the policy is fixed during
-        it): ``a' ~ pi(s')`` (Alg. 1 line 7) or, for ``td_target="expected"``, ``pi(.|s')`` for
-        Discrete actions / ``critic_action_samples`` draws for Box actions."""
-        return self.action_snapshot(batch.next_obs, policy, generator, self.cfg.td_target == "sample")
+    def value(self, snap, obs: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
+        """``Q(s, a)`` or ``E_{a~pi} Q(s, a)`` under a snapshot, on the snapshot's rows ``idx``."""
+        kind, data = snap
+        pick = (lambda x: x) if idx is None else (lambda x: x[idx])  # noqa: E731
+        if kind == "sample":
+            return self.q(obs, pick(data))
+        if kind == "probs":
+            return (pick(data) * self.q_all(obs)).sum(-1)
+        return self.q_draws(obs, [pick(a) for a in data]).mean(0)
 
-    def action_snapshot(self, obs: torch.Tensor, policy, generator, single_sample: bool = False):
-        """The policy's action distribution at ``obs``, frozen: probabilities or action draws."""
-        with torch.no_grad():
-            if single_sample:
-                return "sample", policy.sample(obs, generator)
-            if self.discrete:
-                return "probs", policy.probs(obs)
-            return "draws", [policy.sample(obs, generator) for _ in range(self.cfg.critic_action_samples)]
+    def state_value(self, obs: np.ndarray, policy, generator) -> np.ndarray:
+        """``E_{a~pi(s)} Q(s, a)``: exact for Discrete, ``critic_action_samples`` draws for Box."""
+        return self.value(self.action_snapshot(obs, policy, generator), obs)
 
     def improvement(self, batch: Batch, policy, before, generator) -> float:
         """``mean_s E_pi Q(s, .) - E_before Q(s, .)`` under the current critic: the estimated gain
         of the last policy step (performance-difference form, so the critic's bias cancels)."""
-        idx = torch.arange(len(batch))
-        now = self.action_snapshot(batch.obs, policy, generator)
-        return float((self.next_value(now, batch.obs, idx) - self.next_value(before, batch.obs, idx)).mean())
+        obs = batch.obs.numpy()
+        now = self.action_snapshot(obs, policy, generator)
+        return float((self.value(now, obs) - self.value(before, obs)).mean())
 
-    def next_value(self, nxt, next_obs: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
-        """``Q(s', a')`` or ``E_{a'~pi} Q(s', a')`` on the rows ``idx``, no gradient (NumPy in,
-        NumPy out: the kernel's path)."""
-        kind, data = nxt
-        if isinstance(next_obs, np.ndarray):
-            if kind == "sample":
-                return self._np_q(next_obs, data.numpy()[idx])
-            if kind == "probs":
-                return (data.numpy()[idx] * self._np_q_all(next_obs)).sum(-1)
-            qs = self.fast.net.forward_concat(next_obs, [a.numpy()[idx] for a in data])
-            return np.mean(qs, 0)[:, 0]
-        with torch.no_grad():
-            if kind == "sample":
-                return self.q(next_obs, data[idx])
-            if kind == "probs":
-                return (data[idx] * self.q_all(next_obs)).sum(-1)
-            return torch.stack([self.q(next_obs, a[idx]) for a in data]).mean(0)
+    # --- fitting ----------------------------------------------------------------------
+    def next_actions(self, batch: Batch, policy, generator):
+        """What the bootstrap needs at ``s'``, drawn once per update (the policy is fixed during
+        it): ``a' ~ pi(s')`` (Alg. 1 line 7) or, for ``td_target="expected"``, ``pi(.|s')`` for
+        Discrete actions / ``critic_action_samples`` draws for Box actions."""
+        return self.action_snapshot(batch.next_obs.numpy(), policy, generator, self.cfg.td_target == "sample")
 
     def td_fit(self, batch: Batch, target_fn, generator: torch.Generator) -> float:
         """Semi-gradient TD: regress ``Q(s, a)`` on ``target_fn(idx)``, re-evaluated with the
         current weights at every minibatch."""
-        if self.fast is not None:
-            return self._td_fit_numpy(batch, target_fn, generator)
-        losses = []
-        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
-            target = target_fn(idx)
-            loss = 0.5 * (self.q(batch.obs[idx], batch.actions[idx]) - target).pow(2).mean()
-            self.opt.zero_grad(set_to_none=True)
-            loss.backward()
-            self.opt.step()
-            self.net.project()
-            losses.append(loss.detach())
-        return float(torch.stack(losses).mean()) if losses else float("nan")
-
-    def _td_fit_numpy(self, batch: Batch, target_fn, generator) -> float:
-        x = self._np_inputs(batch.obs.numpy(), batch.actions.numpy())
+        x = np.concatenate([batch.obs.numpy(), self.encode_actions(batch.actions.numpy())], -1)
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             idx = idx.numpy()
             losses.append(self.fast.regress(x[idx], target_fn(idx)))
         return float(np.mean(losses)) if losses else float("nan")
 
-    def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
-        """Eq. 13: target ``(1-gamma) r~ + gamma Q(s', a')``, no bootstrap after a termination."""
-        gamma, nxt = self.cfg.gamma, self.next_actions(batch, policy, generator)
-        r_aug, alive, next_obs = self.arrays(r_aug, 1.0 - batch.terminated, batch.next_obs)
+    def td_target(self, batch: Batch, rewards: np.ndarray, nxt):
+        """Eq. 13's target ``(1-gamma) r + gamma Q(s', a')`` on rows ``idx``, no bootstrap after a
+        termination."""
+        gamma = self.cfg.gamma
+        alive, next_obs = 1.0 - batch.terminated.numpy(), batch.next_obs.numpy()
 
         def target(idx):
-            v_next = self.next_value(nxt, next_obs[idx], idx)
-            return (1.0 - gamma) * r_aug[idx] + gamma * alive[idx] * v_next
+            return (1.0 - gamma) * rewards[idx] + gamma * alive[idx] * self.value(nxt, next_obs[idx], idx)
 
-        return self.td_fit(batch, target, generator)
+        return target
+
+    def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
+        """Eq. 13 on the batch's transitions with reward ``r_aug``."""
+        nxt = self.next_actions(batch, policy, generator)
+        return self.td_fit(batch, self.td_target(batch, r_aug.numpy(), nxt), generator)
+
+    def advantage(self, batch: Batch, policy, generator) -> np.ndarray:
+        """``Q(s, a) - E_pi Q(s, .)``: ``(T, A)`` for Discrete actions (every action), ``(T,)`` else."""
+        obs = batch.obs.numpy()
+        if self.discrete:
+            q = self.q_all(obs)
+            with torch.no_grad():
+                pi = policy.probs(batch.obs).numpy()
+            return q - (pi * q).sum(-1, keepdims=True)
+        return self.q(obs, batch.actions.numpy()) - self.state_value(obs, policy, generator)
 
     def signal(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> torch.Tensor:
-        """Advantage for the actor: ``(T, A)`` for Discrete actions (every action), ``(T,)`` else."""
-        with torch.no_grad():
-            if self.discrete:
-                q = self.q_all(batch.obs)
-                return q - (policy.probs(batch.obs) * q).sum(-1, keepdim=True)
-            v = self.state_value(batch.obs, policy, generator, self.cfg.critic_action_samples)
-            return self.q(batch.obs, batch.actions) - v
+        return torch.from_numpy(self.advantage(batch, policy, generator).astype(np.float32))
 
 
 class VCritic(nn.Module):
@@ -180,73 +182,81 @@ class VCritic(nn.Module):
         super().__init__()
         self.net = build_net(in_dim=obs_dim, out_dim=1, generator=generator, **net_kwargs)
         self.cfg = cfg
-        self.fast = fast.trainer(self.net, cfg.critic_lr)  # same loss, clipping and Adam, in NumPy
-        self.opt = self.fast.opt if self.fast else torch.optim.Adam(self.net.parameters(), lr=cfg.critic_lr)
-        self._adv: torch.Tensor | None = None
+        self.fast = fast.trainer(self.net, cfg.critic_lr)
+        self.opt = self.fast.opt
+        self._adv: np.ndarray | None = None
 
-    def v(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.net(obs).squeeze(-1)
+    def v(self, obs: np.ndarray) -> np.ndarray:
+        return self.fast.net.forward(obs)[0][:, 0]
 
-    def action_snapshot(self, obs: torch.Tensor, policy, generator, single_sample: bool = False):
-        with torch.no_grad():
-            return float(self.v(obs).mean())
-
-    def improvement(self, batch: Batch, policy, before: float, generator) -> float:
-        """Change of the fitted ``V`` since ``before`` (a V critic cannot score a past policy)."""
-        return self.action_snapshot(batch.obs, policy, generator) - before
-
-    def gae(self, batch: Batch, r_aug: torch.Tensor) -> torch.Tensor:
+    def gae(self, batch: Batch, r_aug: torch.Tensor) -> np.ndarray:
         """GAE along each env's sequence; restarts at every cut, bootstraps from ``next_obs``."""
         gamma, lam = self.cfg.gamma, self.cfg.gae_lambda
-        with torch.no_grad():
-            v, v_next = self.v(batch.obs), self.v(batch.next_obs)
-        delta = (1.0 - gamma) * r_aug + gamma * (1.0 - batch.terminated) * v_next - v
+        v, v_next = self.v(batch.obs.numpy()), self.v(batch.next_obs.numpy())
+        delta = (1.0 - gamma) * r_aug.numpy() + gamma * (1.0 - batch.terminated.numpy()) * v_next - v
         n, e = batch.n_steps, batch.n_envs
-        delta = delta.view(n, e).numpy()
-        decay = (gamma * lam * (1.0 - batch.ends)).view(n, e).numpy()
+        delta = delta.reshape(n, e)
+        decay = (gamma * lam * (1.0 - batch.ends.numpy())).reshape(n, e)
         adv = np.empty_like(delta)
         running = np.zeros(e, delta.dtype)
-        for t in range(n - 1, -1, -1):  # NumPy: a torch call per step would cost more than the sum
+        for t in range(n - 1, -1, -1):
             running = delta[t] + decay[t] * running
             adv[t] = running
-        return torch.from_numpy(adv.reshape(-1))
+        return adv.reshape(-1)
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
+        obs = batch.obs.numpy()
         adv = self.gae(batch, r_aug)
-        with torch.no_grad():
-            returns = adv + self.v(batch.obs)
+        returns = adv + self.v(obs)
         self._adv = adv
-        if self.fast is None:
-            return self._fit_torch(batch, returns, generator)
-        obs, returns = batch.obs.numpy(), returns.numpy()
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             idx = idx.numpy()
             losses.append(self.fast.regress(obs[idx], returns[idx], self.cfg.max_grad_norm))
         return float(np.mean(losses)) if losses else float("nan")
 
-    def _fit_torch(self, batch: Batch, returns: torch.Tensor, generator) -> float:
-        losses = []
-        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
-            loss = 0.5 * (self.v(batch.obs[idx]) - returns[idx]).pow(2).mean()
-            self.opt.zero_grad(set_to_none=True)
-            loss.backward()
-            nn.utils.clip_grad_norm_(self.net.parameters(), self.cfg.max_grad_norm)
-            self.opt.step()
-            self.net.project()
-            losses.append(loss.detach())
-        return float(torch.stack(losses).mean()) if losses else float("nan")
-
     def signal(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> torch.Tensor:
         """GAE advantages of the taken actions, computed before this batch's critic fit."""
-        if self._adv is None:
-            self._adv = self.gae(batch, r_aug)
-        adv, self._adv = self._adv, None
-        return adv
+        adv = self.gae(batch, r_aug) if self._adv is None else self._adv
+        self._adv = None
+        return torch.from_numpy(adv.astype(np.float32))
 
 
-class MomentCritic(nn.Module):
-    """First and second moments of the return for VARAC (Algorithm 4), each a ``QCritic`` net.
+class RewardMomentCritic(nn.Module):
+    """VARAC's two critics as Algorithm 4 of the TOPS paper writes them: ``Q`` of the reward ``r``
+    and ``W`` of the squared reward ``r^2``, each a ``QCritic`` fit by Eq. 13.
+
+    With ``y`` the batch's mean reward (Alg. 4, line 5) the actor's signal is the advantage of
+    ``(1 + 2 lam y) Q - lam W``. Since ``r~ = (1 + 2 lam y) r - lam r^2`` (Eq. 9) is linear in
+    ``(r, r^2)`` and the critics are ``(1 - gamma)``-normalised alike, that combination is the value
+    of ``r~`` itself: the algorithm as written is TOPS with the critic split in two.
+    """
+
+    kind = "reward-moments"
+
+    def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
+        super().__init__()
+        self.cfg = cfg
+        self.first = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+        self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+
+    def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
+        nxt = self.first.next_actions(batch, policy, generator)  # one a' for both critics
+        r = rewards.numpy().astype(np.float64)
+        loss_q = self.first.td_fit(batch, self.first.td_target(batch, r, nxt), generator)
+        loss_w = self.second.td_fit(batch, self.second.td_target(batch, r * r, nxt), generator)
+        return loss_q + loss_w
+
+    def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
+        state = generator.get_state()  # the same baseline draws for both critics
+        a_q = self.first.advantage(batch, policy, generator)
+        generator.set_state(state)
+        a_w = self.second.advantage(batch, policy, generator)
+        return torch.from_numpy(((1 + 2 * lam * y) * a_q - lam * a_w).astype(np.float32))
+
+
+class ReturnMomentCritic(nn.Module):
+    """First and second moments of the return for VARAC's return form, each a ``QCritic`` net.
 
     ``Q(s,a) = E[G | s,a]`` and ``M(s,a) = E[G^2 | s,a]`` obey
     ``Q = r + gamma Q(s',a')`` and ``M = r^2 + 2 gamma r Q(s',a') + gamma^2 M(s',a')``; both are
@@ -254,7 +264,7 @@ class MomentCritic(nn.Module):
     the scale of one reward (``q_moments`` undoes it).
     """
 
-    kind = "moments"
+    kind = "return-moments"
 
     def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
         super().__init__()
@@ -266,59 +276,59 @@ class MomentCritic(nn.Module):
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
         g = self.cfg.gamma
         nxt = self.first.next_actions(batch, policy, generator)
-        rewards, alive, next_obs = self.first.arrays(rewards, 1.0 - batch.terminated, batch.next_obs)
-
-        def first_target(idx):
-            q_next = self.first.next_value(nxt, next_obs[idx], idx)
-            return (1 - g) * rewards[idx] + g * alive[idx] * q_next
+        r = rewards.numpy().astype(np.float64)
+        alive, next_obs = 1.0 - batch.terminated.numpy(), batch.next_obs.numpy()
 
         def second_target(idx):
             nobs = next_obs[idx]
-            q_next = self.first.next_value(nxt, nobs, idx)
-            m_next = self.second.next_value(nxt, nobs, idx)
-            r = rewards[idx]
-            return (1 - g) ** 2 * r**2 + alive[idx] * (2 * g * (1 - g) * r * q_next + g**2 * m_next)
+            q_next = self.first.value(nxt, nobs, idx)
+            m_next = self.second.value(nxt, nobs, idx)
+            return (1 - g) ** 2 * r[idx] ** 2 + alive[idx] * (2 * g * (1 - g) * r[idx] * q_next + g**2 * m_next)
 
-        loss_q = self.first.td_fit(batch, first_target, generator)
+        loss_q = self.first.td_fit(batch, self.first.td_target(batch, r, nxt), generator)
         loss_m = self.second.td_fit(batch, second_target, generator)
         return loss_q + loss_m
 
-    def q_moments(self, obs: torch.Tensor, actions: torch.Tensor | None = None):
+    def q_moments(self, obs: np.ndarray, actions: np.ndarray | None = None):
         """Un-normalised ``(Q, M)`` at ``(obs, actions)``, or for every discrete action."""
         g = self.cfg.gamma
-        with torch.no_grad():
-            if actions is None:
-                q, m = self.first.q_all(obs), self.second.q_all(obs)
-            else:
-                q, m = self.first.q(obs, actions), self.second.q(obs, actions)
+        if actions is None:
+            q, m = self.first.q_all(obs), self.second.q_all(obs)
+        else:
+            q, m = self.first.q(obs, actions), self.second.q(obs, actions)
         return q / (1 - g), m / (1 - g) ** 2
 
     def start_value(self, batch: Batch, policy, generator) -> float | None:
         """``E[G]`` estimated as ``E_pi Q(s0, .)`` over the episode starts in the batch."""
         if batch.starts is None or not bool(batch.starts.any()):
             return None
-        obs = batch.obs[batch.starts]
-        with torch.no_grad():
-            v = self.first.state_value(obs, policy, generator, self.cfg.critic_action_samples)
-        return float(v.mean()) / (1 - self.cfg.gamma)
+        obs = batch.obs[batch.starts].numpy()
+        return float(self.first.state_value(obs, policy, generator).mean()) / (1 - self.cfg.gamma)
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
-        """Advantage of ``(1 + 2 lam y) Q - lam M`` (the gradient of ``E[G] - lam Var(G)`` with
-        ``y = E[G]``), scaled by ``(1-gamma)`` back to one reward's scale."""
-        g = self.cfg.gamma
+        """Advantage of ``(1 + 2 lam y) Q - lam M`` with ``y = E[G]``, scaled by ``(1-gamma)`` back
+        to one reward's scale.
+
+        By the likelihood-ratio form, ``grad E[G^2] = E[sum_t grad log pi_t (2 gamma^t C_t Q_t +
+        gamma^{2t} M_t)]`` with ``C_t`` the discounted reward collected before ``t``; this signal
+        keeps ``M`` and drops the cross term ``2 gamma^t C_t Q_t``, so it is the exact gradient of
+        ``E[G] - lam Var(G)`` only at ``t = 0`` (VARAC's own approximation)."""
+        g, obs = self.cfg.gamma, batch.obs.numpy()
         if self.discrete:
-            q, m = self.q_moments(batch.obs)
+            q, m = self.q_moments(obs)
             s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
-            return s - (policy.probs(batch.obs).detach() * s).sum(-1, keepdim=True)
-        q, m = self.q_moments(batch.obs, batch.actions)
-        s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
-        base = []
-        with torch.no_grad():
+            with torch.no_grad():
+                pi = policy.probs(batch.obs).numpy()
+            adv = s - (pi * s).sum(-1, keepdims=True)
+        else:
+            q, m = self.q_moments(obs, batch.actions.numpy())
+            s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
+            base = []
             for _ in range(self.cfg.critic_action_samples):
-                a = policy.sample(batch.obs, generator)
-                qa, ma = self.q_moments(batch.obs, a)
+                qa, ma = self.q_moments(obs, _draw(policy, obs, generator))
                 base.append(((1 + 2 * lam * y) * qa - lam * ma) * (1 - g))
-        return s - torch.stack(base).mean(0)
+            adv = s - np.mean(base, 0)
+        return torch.from_numpy(adv.astype(np.float32))
 
 
 CRITICS = {"q": QCritic, "v": VCritic}

@@ -8,8 +8,9 @@ out in NumPy costs a fraction of that. The kernels run on the *same* parameter m
 torch modules (the parameters are re-pointed into one flat buffer, which the NumPy views share),
 so saving, loading, the NPG actors and everything else keep using the torch modules unchanged.
 
-Every gradient here is the exact gradient of the torch loss it replaces; ``tests/test_fast.py``
-compares them with autograd, and the optimiser with ``torch.optim.Adam``.
+These kernels are the only production path of those loops (so an agent's numerics and its
+checkpoint format never depend on a switch); ``tests/test_fast.py`` holds torch reference losses
+and checks the kernels' gradients against autograd and the optimiser against ``torch.optim.Adam``.
 """
 
 from __future__ import annotations
@@ -23,11 +24,6 @@ from torch import nn
 from .nets import MLP, TwoLayerReLU
 
 LOG_2PI = math.log(2 * math.pi)
-enabled = True  # read when an actor or critic is built; False keeps every loop in torch
-
-
-def supported(net: nn.Module) -> bool:
-    return isinstance(net, (MLP, TwoLayerReLU))
 
 
 class FlatParams:
@@ -203,6 +199,8 @@ class Trainer:
         return 0.5 * float(err @ err) / err.shape[0]
 
 
-def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer | None:
-    """A ``Trainer`` for ``net``, or None when the kernels are off or the network is not supported."""
-    return Trainer(net, lr, eps, extra) if enabled and supported(net) else None
+def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer:
+    """A ``Trainer`` for ``net`` (any network ``tops.nets.build_net`` makes)."""
+    if not isinstance(net, (MLP, TwoLayerReLU)):
+        raise TypeError(f"no NumPy training kernel for {type(net).__name__}; tops.nets builds MLP and TwoLayerReLU")
+    return Trainer(net, lr, eps, extra)

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import torch
 
@@ -55,3 +56,22 @@ def conjugate_gradient(
 def policy_stats(policy, old, obs: torch.Tensor) -> dict[str, float]:
     with torch.no_grad():
         return {"kl": float(policy.kl(old, obs)), "entropy": float(policy.entropy(obs).mean())}
+
+
+@dataclass
+class Anchor:
+    """The policy that collected a batch, frozen: MVPI's inner rounds on that batch take their
+    probability ratios and their trust region from it rather than from the previous round."""
+
+    snapshot: Any  # the distribution's parameters at the batch's states (``policy.snapshot``)
+    logp: torch.Tensor  # log-probabilities of the batch's actions
+    limit: float  # the trust region: the largest mean KL(anchor || pi) over the batch's states
+
+    def kl(self, policy, obs: torch.Tensor) -> float:
+        with torch.no_grad():
+            return float(policy.kl(self.snapshot, obs))
+
+
+def anchor_of(policy, batch, limit: float) -> Anchor:
+    with torch.no_grad():
+        return Anchor(policy.snapshot(batch.obs), policy.log_prob(batch.obs, batch.actions), float(limit))

@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 
 from ..nets import project_all
-from .common import add_to_params, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
+from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
 
 
 class EnergyNPG:
@@ -32,7 +32,10 @@ class EnergyNPG:
         self.cfg = cfg
         self.params = [p for p in policy.parameters() if p.requires_grad]
 
-    def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
+    def anchor(self, policy, batch) -> None:
+        return None  # every-action advantages: exact under the current policy, no ratio to correct
+
+    def update(self, policy, batch, adv: torch.Tensor, anchor: None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs
         alpha = float(policy.alpha)
         old = policy.snapshot(obs)
@@ -64,22 +67,57 @@ class EnergyNPG:
 
 
 class GaussianNPG:
-    """Natural gradient with a KL-sized step (Eq. 2, step ``sqrt(2 max_kl / s'Fs)``)."""
+    """Natural gradient with a KL-sized step (Eq. 2, step ``sqrt(2 max_kl / s'Fs)``).
+
+    With an ``anchor`` (MVPI's inner rounds on one batch) the surrogate is importance-weighted to
+    the sampling policy, ``mean(pi / pi_anchor * A)``, and the trust region is centred there: the
+    step is halved (up to ``BACKTRACK`` times) until ``KL(anchor || pi_new) <= max_kl`` and the
+    surrogate improves, else not taken. Repeated rounds then solve the trust-region problem of one
+    NPG step more exactly instead of walking away from the data."""
+
+    BACKTRACK = 10
 
     def __init__(self, policy, cfg):
         self.cfg = cfg
         self.params = [p for p in policy.parameters() if p.requires_grad]
 
-    def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
+    def anchor(self, policy, batch) -> Anchor:
+        return anchor_of(policy, batch, self.cfg.npg_max_kl)
+
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs
         old = policy.snapshot(obs)
-        surrogate = (adv * policy.log_prob(obs, batch.actions)).mean()
+        if anchor is None:
+            surrogate = (adv * policy.log_prob(obs, batch.actions)).mean()
+        else:
+            surrogate = (adv * torch.exp(policy.log_prob(obs, batch.actions) - anchor.logp)).mean()
         g = flat_grad(surrogate, self.params)
         fvp = fisher_vector_product(policy, old, obs, self.params)
         damped = lambda v: fvp(v) + cfg.cg_damping * v  # noqa: E731
         s = conjugate_gradient(damped, g, cfg.cg_iters)
         shs = float(s @ damped(s))
-        if shs > 0 and torch.isfinite(s).all():
-            add_to_params(self.params, (2.0 * cfg.npg_max_kl / shs) ** 0.5 * s)
+        if not (shs > 0 and torch.isfinite(s).all()):
+            return policy_stats(policy, old, obs) | {"step_fraction": 0.0}
+        step = (2.0 * cfg.npg_max_kl / shs) ** 0.5 * s
+        if anchor is None:
+            add_to_params(self.params, step)
             project_all(policy)
-        return policy_stats(policy, old, obs)
+            return policy_stats(policy, old, obs) | {"step_fraction": 1.0}
+        return self._backtrack(policy, batch, adv, anchor, step, float(surrogate.detach()), old)
+
+    def _backtrack(self, policy, batch, adv, anchor: Anchor, step, surrogate0: float, old) -> dict[str, float]:
+        obs = batch.obs
+        start = [p.detach().clone() for p in self.params]
+        fraction = 1.0
+        for _ in range(self.BACKTRACK):
+            add_to_params(self.params, fraction * step)
+            project_all(policy)
+            with torch.no_grad():
+                gain = float((adv * torch.exp(policy.log_prob(obs, batch.actions) - anchor.logp)).mean()) - surrogate0
+            if anchor.kl(policy, obs) <= anchor.limit and gain > 0:
+                return policy_stats(policy, old, obs) | {"step_fraction": fraction}
+            with torch.no_grad():
+                for p, p0 in zip(self.params, start):
+                    p.copy_(p0)
+            fraction *= 0.5
+        return policy_stats(policy, old, obs) | {"step_fraction": 0.0}

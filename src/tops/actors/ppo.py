@@ -17,7 +17,7 @@ from .. import fast
 from ..critics import minibatches
 from ..nets import project_all
 from ..policies import GaussianPolicy
-from .common import policy_stats
+from .common import Anchor, anchor_of, policy_stats
 
 
 class EnergyPPO:
@@ -34,7 +34,10 @@ class EnergyPPO:
         self.cfg, self.gen = cfg, generator
         self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr)
 
-    def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
+    def anchor(self, policy, batch) -> None:
+        return None  # every-action advantages: exact under the current policy, no ratio to correct
+
+    def update(self, policy, batch, adv: torch.Tensor, anchor: None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs
         old = policy.snapshot(obs)
         alpha = float(policy.alpha)
@@ -66,58 +69,42 @@ class SurrogatePPO:
     """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``).
 
     For the Gaussian policy the minibatch loop runs as a NumPy kernel (``tops.fast``): the same
-    loss, gradient, clipping and Adam step, without per-operation torch dispatch."""
+    loss, gradient, clipping and Adam step, without per-operation torch dispatch; the energy policy
+    runs the same loop in torch (``surrogate_epochs``). As in Stable-Baselines3, the ``target_kl``
+    stop is checked on each minibatch before its optimiser step.
+
+    With an ``anchor`` (MVPI's inner rounds) the ratios, the clip, the KL penalty and the
+    ``target_kl`` stop are measured from the policy that collected the batch, not from the policy
+    at the start of this call: each round is then more epochs of one PPO update, importance-weighted
+    to the sampling policy."""
 
     def __init__(self, policy, cfg, generator):
         self.cfg, self.gen = cfg, generator
-        gaussian = isinstance(policy, GaussianPolicy)
-        self.fast = fast.trainer(policy.mean, cfg.actor_lr, 1e-5, (policy.log_std,)) if gaussian else None
-        self.opt = self.fast.opt if self.fast else torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
+        if isinstance(policy, GaussianPolicy):
+            self.fast = fast.trainer(policy.mean, cfg.actor_lr, 1e-5, (policy.log_std,))
+            self.opt = self.fast.opt
+        else:
+            self.fast = None
+            self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
 
-    def update(self, policy, batch, adv: torch.Tensor) -> dict[str, float]:
-        cfg, obs, actions = self.cfg, batch.obs, batch.actions
+    def anchor(self, policy, batch) -> Anchor:
+        return anchor_of(policy, batch, 1.5 * self.cfg.target_kl)
+
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
+        obs, actions = batch.obs, batch.actions
         if adv.dim() == 2:  # every-action advantages: the surrogate needs the taken action's
             adv = adv.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
-        old = policy.snapshot(obs)
-        with torch.no_grad():
-            old_logp = policy.log_prob(obs, actions)
+        if anchor is None:
+            anchor = anchor_of(policy, batch, float("inf"))
         if self.fast is not None:
-            epochs = self._gaussian_numpy(batch, adv, old, old_logp)
-            return policy_stats(policy, old, obs) | {"actor_epochs_run": epochs}
-        stopped = False
-        for epoch in range(cfg.actor_epochs):
-            for idx in minibatches(len(batch), cfg.actor_minibatch, 1, self.gen):
-                a = adv[idx]
-                if cfg.normalize_advantage and a.numel() > 1:
-                    a = (a - a.mean()) / (a.std() + 1e-8)
-                logp = policy.log_prob(obs[idx], actions[idx])
-                ratio = torch.exp(logp - old_logp[idx])
-                if cfg.ppo_loss == "clip":
-                    clipped = torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
-                    loss = -torch.min(ratio * a, clipped * a).mean()
-                else:  # Eq. 3
-                    sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1])
-                    loss = -(ratio * a).mean() + cfg.ppo_beta * policy.kl(sub, obs[idx])
-                if cfg.ent_coef:
-                    loss = loss - cfg.ent_coef * policy.entropy(obs[idx]).mean()
-                self.opt.zero_grad(set_to_none=True)
-                loss.backward()
-                nn.utils.clip_grad_norm_(policy.parameters(), cfg.max_grad_norm)
-                self.opt.step()
-                project_all(policy)
-                if cfg.target_kl is not None:
-                    with torch.no_grad():
-                        log_ratio = logp.detach() - old_logp[idx]
-                        approx_kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
-                    if approx_kl > 1.5 * cfg.target_kl:
-                        stopped = True
-                        break
-            if stopped:
-                break
-        return policy_stats(policy, old, obs) | {"actor_epochs_run": epoch + 1}
+            epochs, stopped = self._gaussian_numpy(batch, adv, anchor.snapshot, anchor.logp)
+        else:
+            epochs, stopped = surrogate_epochs(policy, self.opt, self.cfg, self.gen, batch, adv, anchor.snapshot,
+                                               anchor.logp)
+        return policy_stats(policy, anchor.snapshot, obs) | {"actor_epochs_run": epochs, "kl_stop": float(stopped)}
 
-    def _gaussian_numpy(self, batch, adv, old, old_logp) -> int:
-        """The loop above for ``GaussianPolicy``, with the gradients written out:
+    def _gaussian_numpy(self, batch, adv, old, old_logp) -> tuple[int, bool]:
+        """``surrogate_epochs`` for ``GaussianPolicy``, with the gradients written out:
         ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
         cfg, net, flat = self.cfg, self.fast.net, self.fast.flat
         obs, actions = batch.obs.numpy(), batch.actions.numpy()
@@ -136,6 +123,8 @@ class SurrogatePPO:
                 z = (actions[idx] - mu) * inv_std
                 log_ratio = (-0.5 * z * z - log_std).sum(1) - (old_logp[idx] + 0.5 * fast.LOG_2PI * z.shape[1])
                 ratio = np.exp(log_ratio)
+                if cfg.target_kl is not None and float(((ratio - 1) - log_ratio).mean()) > 1.5 * cfg.target_kl:
+                    return epoch, True
                 n = a.shape[0]
                 if cfg.ppo_loss == "clip":
                     # min(r a, clip(r) a): the gradient flows through whichever is smaller
@@ -154,8 +143,37 @@ class SurrogatePPO:
                 flat.clip_grad(cfg.max_grad_norm)
                 self.opt.step()
                 net.project()
-                if cfg.target_kl is not None:
-                    approx_kl = float(((ratio - 1) - log_ratio).mean())
-                    if approx_kl > 1.5 * cfg.target_kl:
-                        return epoch
-        return cfg.actor_epochs
+        return cfg.actor_epochs, False
+
+
+def surrogate_epochs(policy, opt, cfg, generator, batch, adv, old, old_logp) -> tuple[int, bool]:
+    """``actor_epochs`` passes of minibatch Adam steps on the clipped (or KL-penalised, Eq. 3)
+    surrogate with ratios to ``old_logp``; returns the epochs run and whether ``target_kl``
+    stopped them (checked before a minibatch's step, as in Stable-Baselines3)."""
+    obs, actions = batch.obs, batch.actions
+    for epoch in range(1, cfg.actor_epochs + 1):
+        for idx in minibatches(len(batch), cfg.actor_minibatch, 1, generator):
+            a = adv[idx]
+            if cfg.normalize_advantage and a.numel() > 1:
+                a = (a - a.mean()) / (a.std() + 1e-8)
+            log_ratio = policy.log_prob(obs[idx], actions[idx]) - old_logp[idx]
+            if cfg.target_kl is not None:
+                with torch.no_grad():
+                    approx_kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
+                if approx_kl > 1.5 * cfg.target_kl:
+                    return epoch, True
+            ratio = torch.exp(log_ratio)
+            if cfg.ppo_loss == "clip":
+                clipped = torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
+                loss = -torch.min(ratio * a, clipped * a).mean()
+            else:  # Eq. 3
+                sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1])
+                loss = -(ratio * a).mean() + cfg.ppo_beta * policy.kl(sub, obs[idx])
+            if cfg.ent_coef:
+                loss = loss - cfg.ent_coef * policy.entropy(obs[idx]).mean()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            nn.utils.clip_grad_norm_(policy.parameters(), cfg.max_grad_norm)
+            opt.step()
+            project_all(policy)
+    return cfg.actor_epochs, False

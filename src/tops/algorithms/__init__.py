@@ -21,11 +21,11 @@ COMMON = frozenset({
 CRITIC = frozenset({"critic", "critic_lr", "critic_epochs", "critic_minibatch", "td_target",
                     "critic_action_samples", "gae_lambda", "max_grad_norm"})
 MOMENT_CRITIC = frozenset({"critic_lr", "critic_epochs", "critic_minibatch", "td_target",
-                           "critic_action_samples"})
+                           "critic_action_samples", "varac_critics"})
 NPG = frozenset({"npg_step", "npg_max_kl", "cg_iters", "cg_damping"})
 PPO = frozenset({"ppo_loss", "ppo_beta", "actor_lr", "actor_epochs", "actor_minibatch", "clip_range",
                  "target_kl", "normalize_advantage", "ent_coef", "max_grad_norm"})
-MVPI_LOOP = frozenset({"mvpi_inner_iters", "mvpi_tol"})
+MVPI_LOOP = frozenset({"mvpi_inner", "mvpi_inner_iters", "mvpi_tol"})
 EPISODIC_PG = frozenset({"actor_lr", "ent_coef", "max_grad_norm"})
 
 
@@ -40,7 +40,6 @@ class AlgoSpec:
     critic: str | None = "config"  # "config": cfg.critic; "moments": VARAC's pair; None: no critic
     fixed: dict[str, Any] = field(default_factory=dict)
     defaults: dict[str, Any] = field(default_factory=dict)
-    needs_trajectories: bool = False
     summary: str = ""
     paper: str = ""
 
@@ -70,10 +69,9 @@ for actor, group, eq in (("npg", NPG, "Eq. 11"), ("ppo", PPO, "Eq. 12")):
                       summary=f"MVPI, J_lambda with policy iteration per fixed y, {actor.upper()} actor",
                       paper=_MVPI))
     register(AlgoSpec(f"varac-{actor}", VARAC, actor, COMMON | MOMENT_CRITIC | group, critic="moments",
-                      needs_trajectories=True,
-                      summary=f"VARAC, E[G] - lam Var(G) with Q and M critics, {actor.upper()} actor",
+                      summary=f"VARAC, critics of r and r^2 (or of G and G^2), {actor.upper()} actor",
                       paper=_VARAC))
-register(AlgoSpec("mvp", MVP, "pg", COMMON | EPISODIC_PG, critic=None, needs_trajectories=True,
+register(AlgoSpec("mvp", MVP, "pg", COMMON | EPISODIC_PG, critic=None,
                   defaults={"n_envs": 16, "n_steps": 32, "actor_lr": 7e-4, "ent_coef": 0.01},
                   summary="MVP, E[G] - lam Var(G) by block coordinate ascent on whole episodes",
                   paper=_MVP))

@@ -16,6 +16,14 @@ class MVP:
     It needs whole trajectories (``segment_length`` is refused).
     """
 
+    @classmethod
+    def configure(cls, cfg):
+        return cfg
+
+    @classmethod
+    def needs_trajectories(cls, cfg) -> bool:
+        return True
+
     def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
         self.policy, self.actor, self.cfg, self.gen = policy, actor, cfg, generator
         self.y = 0.0

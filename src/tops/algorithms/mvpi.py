@@ -1,35 +1,102 @@
-"""MVPI (Zhang et al. 2021), Algorithm 3: for each batch's fixed y, policy iteration to convergence."""
+"""MVPI (Zhang et al. 2021), Algorithm 3: for each fixed y, maximise the augmented objective."""
 
 from __future__ import annotations
 
+import dataclasses
+
+import torch
+
 from ..objective import augmented_reward
 from .tops import TOPS
+
+DEFAULT_TOL = 1e-5
 
 
 class MVPI(TOPS):
     """Mean-Variance Policy Iteration, on-policy, with the same pieces as TOPS (Algorithm 3).
 
-    Objective: the same ``J_lambda`` as TOPS. It differs from TOPS only in the inner loop: with
-    ``y`` fixed from the batch (Eq. 10) it repeats the critic update (Eq. 13) and the actor step
-    (Eq. 11 / 12) on that batch until the critic's estimate of the augmented objective ``J^y``
-    improves by less than ``mvpi_tol`` (the gain of the last policy step, scored by the refitted
-    critic) or ``mvpi_inner_iters`` rounds have run. No environment
-    steps are taken in the inner loop, and none are counted there.
+    Objective: the same ``J_lambda`` as TOPS. It differs from TOPS only in what happens for a fixed
+    ``y`` (Eq. 10): TOPS takes one critic update and one actor step, MVPI keeps improving the
+    policy on the augmented MDP (Eq. 9) before ``y`` moves. Two honest ways for an on-policy method
+    (``mvpi_inner``):
+
+    * "batch" (Algorithm 3 as written): repeat critic update (Eq. 13) + actor step (Eq. 11 / 12) on
+      the batch that set ``y``, until the refitted critic scores the last step's gain below
+      ``mvpi_tol`` or ``mvpi_inner_iters`` rounds ran. The Q critic evaluates each inner policy
+      from the fixed transitions (its bootstrap draws come from the current policy). Actors that
+      learn from the taken action (Box) are anchored to the sampling policy: ratios, clip and KL
+      from it, and a trust region around it (``npg_max_kl``; ``1.5 target_kl`` for PPO) that the
+      whole inner loop respects: a round that leaves it is undone and ends the loop.
+    * "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected by the
+      current policy, with one critic + actor step per batch (any critic).
+
+    Only real environment steps are counted; the "batch" rounds take none.
     """
 
+    @classmethod
+    def configure(cls, cfg):
+        inner = cfg.mvpi_inner or ("batch" if cfg.critic == "q" else "fresh")
+        if inner == "batch" and cfg.critic != "q":
+            raise ValueError(
+                f"mvpi_inner='batch' re-uses one batch for every inner round, which needs a critic that "
+                f"can evaluate the updated policy from it (critic='q'); critic={cfg.critic!r} only evaluates "
+                f"the policy that collected the data: use mvpi_inner='fresh' or critic='q'"
+            )
+        if inner == "fresh" and cfg.mvpi_tol is not None:
+            raise ValueError("mvpi_tol applies to mvpi_inner='batch' only; 'fresh' runs mvpi_inner_iters batches")
+        if inner == "batch" and cfg.ppo_loss in ("clip", "kl") and cfg.algo.endswith("ppo") and cfg.target_kl is None:
+            raise ValueError(
+                "mvpi-ppo's inner rounds re-use one batch and are held within 1.5 x target_kl of the "
+                "policy that collected it; target_kl=None would leave them unbounded: set target_kl"
+            )
+        tol = DEFAULT_TOL if inner == "batch" and cfg.mvpi_tol is None else cfg.mvpi_tol
+        return dataclasses.replace(cfg, mvpi_inner=inner, mvpi_tol=tol)
+
+    def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
+        super().__init__(policy, critic, actor, cfg, generator)
+        self.rounds_left = 0  # "fresh": batches left at the current y
+
     def update(self, batch) -> dict[str, float]:
-        cfg = self.cfg
+        if self.cfg.mvpi_inner == "fresh":
+            return self._fresh(batch)
+        return self._on_batch(batch)
+
+    def _fresh(self, batch) -> dict[str, float]:
+        if self.rounds_left == 0:
+            self.y = self.estimate_y(batch)  # Eq. 10, then fixed for mvpi_inner_iters batches
+            self.rounds_left = self.cfg.mvpi_inner_iters
+        self.rounds_left -= 1
+        return self.step(batch, self.y) | {"inner_rounds_left": float(self.rounds_left)}
+
+    def _on_batch(self, batch) -> dict[str, float]:
+        cfg, policy = self.cfg, self.policy
         self.y = self.estimate_y(batch)  # Eq. 10, fixed for the whole inner loop
         r_aug = augmented_reward(batch.rewards, self.y, cfg.lam)  # Eq. 9
-        before = None
-        gain = float("nan")
+        anchor = self.actor.anchor(policy, batch)
+        obs = batch.obs.numpy()
+        before, gain, stats = None, float("nan"), {}
         for inner in range(1, cfg.mvpi_inner_iters + 1):
-            critic_loss = self.critic.update(batch, r_aug, self.policy, self.gen)  # Eq. 13
+            critic_loss = self.critic.update(batch, r_aug, policy, self.gen)  # Eq. 13
             if before is not None:
-                gain = self.critic.improvement(batch, self.policy, before, self.gen)
-                if cfg.mvpi_tol is not None and gain < cfg.mvpi_tol:
+                gain = self.critic.improvement(batch, policy, before, self.gen)
+                if gain < cfg.mvpi_tol:
                     break  # J^y stopped improving: the inner maximisation has converged
-            before = self.critic.action_snapshot(batch.obs, self.policy, self.gen)
-            signal = self.critic.signal(batch, r_aug, self.policy, self.gen)
-            stats = self.actor.update(self.policy, batch, signal)  # Eq. 11 / Eq. 12
-        return {"y": self.y, "critic_loss": critic_loss, "inner_iterations": inner, "last_gain": gain, **stats}
+            before = self.critic.action_snapshot(obs, policy, self.gen)
+            signal = self.critic.signal(batch, r_aug, policy, self.gen)
+            saved = {k: v.clone() for k, v in policy.state_dict().items()}
+            stats = self.actor.update(policy, batch, signal, anchor)  # Eq. 11 / Eq. 12
+            if anchor is not None and anchor.kl(policy, batch.obs) > anchor.limit:
+                policy.load_state_dict(saved)  # this round left the trust region: undo it, stop
+                break
+            if stats.get("kl_stop") or stats.get("step_fraction", 1.0) == 0.0:
+                break  # the actor reached the trust region's edge
+        kl = anchor.kl(policy, batch.obs) if anchor is not None else float("nan")
+        return {"y": self.y, "critic_loss": critic_loss, **stats, "inner_iterations": inner, "last_gain": gain,
+                "kl_to_sampling": kl}
+
+    def state_dict(self) -> dict:
+        return {"y": self.y, "rounds_left": self.rounds_left}
+
+    def load_state_dict(self, d: dict) -> None:
+        self.y = float(d["y"])
+        self.rounds_left = int(d.get("rounds_left", 0))

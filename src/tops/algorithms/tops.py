@@ -16,6 +16,16 @@ class TOPS:
     update of ``Q~`` by TD (Eq. 13) and one NPG (Eq. 11) or PPO (Eq. 12) actor step.
     """
 
+    @classmethod
+    def configure(cls, cfg):
+        """Fill and check the settings this algorithm alone interprets (returns the Config)."""
+        return cfg
+
+    @classmethod
+    def needs_trajectories(cls, cfg) -> bool:
+        """Whether the algorithm needs whole episodes (``segment_length`` must not cut them)."""
+        return False
+
     def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
         self.policy, self.critic, self.actor = policy, critic, actor
         self.cfg, self.gen = cfg, generator
@@ -26,11 +36,15 @@ class TOPS:
 
     def update(self, batch) -> dict[str, float]:
         self.y = self.estimate_y(batch)
-        r_aug = augmented_reward(batch.rewards, self.y, self.cfg.lam)  # Eq. 9
+        return self.step(batch, self.y)
+
+    def step(self, batch, y: float) -> dict[str, float]:
+        """One critic update and one actor step on the augmented MDP of ``y``."""
+        r_aug = augmented_reward(batch.rewards, y, self.cfg.lam)  # Eq. 9
         critic_loss = self.critic.update(batch, r_aug, self.policy, self.gen)  # Eq. 13
         signal = self.critic.signal(batch, r_aug, self.policy, self.gen)
         stats = self.actor.update(self.policy, batch, signal)  # Eq. 11 / Eq. 12
-        return {"y": self.y, "critic_loss": critic_loss, **stats}
+        return {"y": y, "critic_loss": critic_loss, **stats}
 
     def state_dict(self) -> dict:
         return {"y": self.y}

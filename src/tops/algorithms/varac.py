@@ -1,4 +1,4 @@
-"""VARAC: variance-constrained actor-critic on the return (Algorithm 4; Zhong et al.)."""
+"""VARAC: variance-constrained actor-critic (Algorithm 4; Zhong et al.)."""
 
 from __future__ import annotations
 
@@ -6,22 +6,34 @@ from .tops import TOPS
 
 
 class VARAC(TOPS):
-    """Mean-variance of the return ``E[G] - lambda Var(G)`` with two critics (Algorithm 4).
+    """Two critics and one actor step per batch (Algorithm 4), in one of two forms
+    (``varac_critics``):
 
-    Critics ``Q`` (first moment of ``G``) and ``M`` (second moment) learnt by TD on the batch's
-    transitions; ``y`` estimates ``E[G]`` as ``E_pi Q(s0, .)`` over the episode starts in the batch;
-    the actor (NPG or PPO, as for TOPS) follows the advantage of ``(1 + 2 lambda y) Q - lambda M``.
-
-    It needs whole trajectories: ``G`` is a property of an episode from its start state, so its
-    streams must not be cut into segments shorter than an episode (``segment_length`` is refused)
-    and episodes must start from the env's initial distribution.
+    * "reward" (the default, Algorithm 4 as the TOPS paper writes it): critics ``Q`` of the reward
+      and ``W`` of the squared reward, both by Eq. 13 on transitions; ``y`` is the batch's mean
+      reward (line 5) and the actor follows the advantage of ``(1 + 2 lambda y) Q - lambda W``.
+      Objective: ``J_lambda``, like TOPS; since ``r~ = (1 + 2 lambda y) r - lambda r^2``, it is TOPS
+      with the critic of ``r~`` split into the critics of ``r`` and ``r^2``. Learns from
+      transitions.
+    * "return": the mean-variance of the return ``E[G] - lambda Var(G)``: critics
+      ``Q = E[G | s, a]`` and ``M = E[G^2 | s, a]`` by TD, ``y = E[G]`` as ``E_pi Q(s0, .)`` over the
+      batch's episode starts, signal ``(1 + 2 lambda y) Q - lambda M`` (exact only at ``t = 0``: see
+      ``ReturnMomentCritic.signal``). It needs whole trajectories: ``G`` is a property of an episode
+      from its start, so ``segment_length`` must not cut episodes.
     """
 
+    @classmethod
+    def needs_trajectories(cls, cfg) -> bool:
+        return cfg.varac_critics == "return"
+
     def update(self, batch) -> dict[str, float]:
+        if self.cfg.varac_critics == "reward":
+            self.y = self.estimate_y(batch)  # Alg. 4, line 5
         critic_loss = self.critic.update(batch, batch.rewards, self.policy, self.gen)
-        y = self.critic.start_value(batch, self.policy, self.gen)
-        if y is not None:
-            self.y = y
+        if self.cfg.varac_critics == "return":
+            y = self.critic.start_value(batch, self.policy, self.gen)
+            if y is not None:
+                self.y = y
         signal = self.critic.signal(batch, self.y, self.cfg.lam, self.policy, self.gen)
         stats = self.actor.update(self.policy, batch, signal)
         return {"y": self.y, "critic_loss": critic_loss, **stats}
