@@ -183,3 +183,37 @@ def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
 
     gaps = np.array([verify.run_instance("mvpi-npg", lam, 5000 + i, seed=i).final_gap for i in range(10)])
     assert np.mean(gaps <= 0.05) >= 0.9, gaps
+
+
+@pytest.mark.parametrize("algo, limit", [("mvpi-npg", 1e-2), ("mvpi-ppo", 1.5 * 0.01)])
+def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo, limit):
+    # Box actions: every inner round on the batch is anchored to the policy that collected it
+    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, n_steps=1024, seed=0)
+    kls, rounds = [], []
+
+    def record(a):
+        kls.append(a.last_stats["kl_to_sampling"])
+        rounds.append(a.last_stats["inner_iterations"])
+
+    agent.learn(8 * 1024, callback=record)
+    assert max(kls) <= limit * (1 + 1e-6), kls
+    if algo == "mvpi-npg":  # PPO's first round usually ends at the edge (its target_kl stop)
+        assert max(rounds) > 1, rounds  # the loop did take several rounds on one batch
+
+
+def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
+    agent = tops.make("mvpi-ppo", "InvertedPendulum-v5", critic="v", mvpi_inner_iters=3, n_steps=256, seed=0)
+    assert agent.cfg.mvpi_inner == "fresh"
+    ys = []
+    agent.learn(7 * 256, callback=lambda a: ys.append(a.algorithm.y))
+    assert ys[0] == ys[1] == ys[2] != ys[3] == ys[4] == ys[5] != ys[6]
+
+
+@pytest.mark.parametrize("settings, match", [
+    ({"critic": "v", "mvpi_inner": "batch"}, "critic='q'"),
+    ({"critic": "v", "mvpi_tol": 1e-3}, "mvpi_tol applies to mvpi_inner='batch'"),
+    ({"target_kl": None}, "set target_kl"),
+])
+def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):
+    with pytest.raises(ValueError, match=match):
+        tops.make("mvpi-ppo", "InvertedPendulum-v5", **settings)

@@ -58,3 +58,48 @@ def test_inverted_pendulum(algo, critic):
         if best >= 900:
             break
     assert best >= 900, best
+
+
+# NoisyGainEnv (tests/helpers.py): one state, reward a (1 + eps); at lam = 2 and gamma = 0.9 the
+# per-step J_lambda is maximised by the executed action 1 / (2 lam) = 0.25, the 50-step return's
+# E[G] - lam Var(G) by S1 / (2 lam S2) = 0.473 (derived in the env's docstring).
+GAIN_LAM, GAIN_GAMMA = 2.0, 0.9
+_S1 = sum(GAIN_GAMMA**t for t in range(50))
+_S2 = sum(GAIN_GAMMA ** (2 * t) for t in range(50))
+GAIN_OPTIMUM = {"per-step": 1 / (2 * GAIN_LAM), "return": _S1 / (2 * GAIN_LAM * _S2)}
+
+
+def _gain_check(algo, objective, steps, **settings):
+    from helpers import NoisyGainEnv, noisy_gain_objectives
+
+    a_star = GAIN_OPTIMUM[objective]
+    best = {"per-step": a_star - GAIN_LAM * a_star**2,
+            "return": _S1 * a_star - GAIN_LAM * _S2 * a_star**2}[objective]
+    agent = tops.make(algo, NoisyGainEnv, lam=GAIN_LAM, gamma=GAIN_GAMMA, seed=0, **settings)
+    pick = 0 if objective == "per-step" else 1
+    start = noisy_gain_objectives(agent, GAIN_LAM, GAIN_GAMMA)[pick]
+    agent.learn(steps)
+    got = noisy_gain_objectives(agent, GAIN_LAM, GAIN_GAMMA)[pick]
+    mean = float(agent.act(np.zeros((1, 1), np.float32), deterministic=True)[0, 0])
+    assert abs(mean - a_star) <= 0.06, (mean, a_star)
+    assert (best - got) / (best - start) <= 0.05, (got, best, start)
+
+
+@pytest.mark.parametrize("algo, objective, settings", [
+    ("tops-npg", "per-step", {}),
+    ("varac-npg", "return", {"varac_critics": "return"}),
+])
+def test_noisy_gain_risk_averse_optimum(algo, objective, settings):
+    _gain_check(algo, objective, 100_000 if objective == "per-step" else 200_000, **settings)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo, objective, settings", [
+    ("tops-ppo", "per-step", {}), ("mvpi-npg", "per-step", {}), ("mvpi-ppo", "per-step", {}),
+    ("mvpi-ppo", "per-step", {"critic": "v"}), ("varac-npg", "per-step", {}), ("varac-ppo", "per-step", {}),
+    ("varac-ppo", "return", {"varac_critics": "return"}),
+    pytest.param("mvp", "return", {}, marks=pytest.mark.xfail(
+        strict=True, reason="MVP's spread barely shrinks in 200k steps (see docs/algorithms.md)")),
+])
+def test_noisy_gain_risk_averse_optimum_every_algorithm(algo, objective, settings):
+    _gain_check(algo, objective, 200_000, **settings)

@@ -137,3 +137,16 @@ def test_training_episodes_are_tracked_across_batches():
     assert agent.sampler.pop_finished() == [(6.0, 3, False)] * 2
     agent.learn(8)
     assert agent.last_stats["train_return_mean"] == 6.0 and agent.last_stats["train_episodes"] >= 2
+
+
+def test_batch_carries_each_transitions_clock_and_discounted_past_across_batches():
+    # CountEnv pays t + 1 at step t and terminates after 3 steps; 2-step batches split episodes
+    g = 0.5
+    agent = tops.make("tops-npg", count_env(terminate_at=3), normalize_obs=False, n_envs=1, n_steps=2, gamma=g)
+    clocks, pasts = [], []
+    for _ in range(3):
+        b = collect(agent, 2)
+        clocks += b.clock.tolist()
+        pasts += b.past_return.tolist()
+    assert clocks == [0, 1, 2, 0, 1, 2]
+    np.testing.assert_allclose(pasts, [0.0, 1.0, 1.0 + g * 2, 0.0, 1.0, 1.0 + g * 2])

@@ -112,7 +112,7 @@ class Agent:
         if self._sampler is None:
             self._sampler = Sampler(
                 self._vector_env(self.cfg.n_envs), self.obs_spec, self.act_spec, self.normalizer,
-                self.cfg.segment_length, seed=self.cfg.seed + 1000 * self.iterations,
+                self.cfg.segment_length, seed=self.cfg.seed + 1000 * self.iterations, gamma=self.cfg.gamma,
             )
         return self._sampler
 

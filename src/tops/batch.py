@@ -27,6 +27,10 @@ class Batch:
     ends: torch.Tensor
     n_envs: int
     starts: torch.Tensor | None = None
+    clock: torch.Tensor | None = None
+    """Time step ``t`` of each transition since its episode's start (carried across batches)."""
+    past_return: torch.Tensor | None = None
+    """``sum_{k<t} gamma^k r_k``: the discounted reward of the episode before each transition."""
 
     def __len__(self) -> int:
         return self.rewards.shape[0]

@@ -306,27 +306,35 @@ class ReturnMomentCritic(nn.Module):
         return float(self.first.state_value(obs, policy, generator).mean()) / (1 - self.cfg.gamma)
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
-        """Advantage of ``(1 + 2 lam y) Q - lam M`` with ``y = E[G]``, scaled by ``(1-gamma)`` back
-        to one reward's scale.
+        """The per-step policy-gradient signal of ``E[G] - lam Var(G)`` (Eq. 7) with ``y = E[G]``,
+        as an advantage, scaled by ``(1-gamma)`` back to one reward's scale.
 
-        By the likelihood-ratio form, ``grad E[G^2] = E[sum_t grad log pi_t (2 gamma^t C_t Q_t +
-        gamma^{2t} M_t)]`` with ``C_t`` the discounted reward collected before ``t``; this signal
-        keeps ``M`` and drops the cross term ``2 gamma^t C_t Q_t``, so it is the exact gradient of
-        ``E[G] - lam Var(G)`` only at ``t = 0`` (VARAC's own approximation)."""
+        ``grad E[G^2] = E[sum_t grad log pi_t (2 gamma^t C_t Q_t + gamma^{2t} M_t)]`` with ``C_t``
+        the discounted reward collected before ``t`` (``G = C_t + gamma^t G_t``), so step ``t``'s
+        signal is ``gamma^t [(1 + 2 lam (y - C_t)) Q_t - lam gamma^t M_t]``. Both ``gamma^t`` matter
+        here, unlike in a risk-neutral actor-critic that drops the state weight: a step late in the
+        episode adds ``gamma^t`` to the mean but only ``gamma^(2t)`` to the variance, so without the
+        weight late steps pull towards the risk-neutral policy. Without ``C_t`` and ``gamma^t`` the
+        signal ``(1 + 2 lam y) Q - lam M`` is exact only at ``t = 0``; applied at every step it
+        maximises a different objective (on a one-state task, the per-step ``J_lambda``)."""
         g, obs = self.cfg.gamma, batch.obs.numpy()
+        c = batch.past_return.numpy()
+        decay = g ** batch.clock.numpy().astype(np.float64)
         if self.discrete:
-            q, m = self.q_moments(obs)
-            s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
+            c, decay = c[:, None], decay[:, None]
+
+        def score(q, m):
+            return decay * ((1 + 2 * lam * (y - c)) * q - lam * decay * m) * (1 - g)
+
+        if self.discrete:
+            s = score(*self.q_moments(obs))
             with torch.no_grad():
                 pi = policy.probs(batch.obs).numpy()
             adv = s - (pi * s).sum(-1, keepdims=True)
         else:
-            q, m = self.q_moments(obs, batch.actions.numpy())
-            s = ((1 + 2 * lam * y) * q - lam * m) * (1 - g)
-            base = []
-            for _ in range(self.cfg.critic_action_samples):
-                qa, ma = self.q_moments(obs, _draw(policy, obs, generator))
-                base.append(((1 + 2 * lam * y) * qa - lam * ma) * (1 - g))
+            s = score(*self.q_moments(obs, batch.actions.numpy()))
+            base = [score(*self.q_moments(obs, _draw(policy, obs, generator)))
+                    for _ in range(self.cfg.critic_action_samples)]
             adv = s - np.mean(base, 0)
         return torch.from_numpy(adv.astype(np.float32))
 

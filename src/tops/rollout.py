@@ -111,10 +111,11 @@ class Sampler:
         normalizer: RunningNormalizer,
         segment_length: int | None,
         seed: int,
+        gamma: float = 0.99,
     ):
         self.envs, n_envs = envs, envs.num_envs
         self.n_envs, self.obs_spec, self.act_spec = n_envs, obs_spec, act_spec
-        self.norm, self.segment_length = normalizer, segment_length
+        self.norm, self.segment_length, self.gamma = normalizer, segment_length, gamma
         raw = self.envs.reset(seed=seed)
         self.norm.update(encode_obs(raw, obs_spec))
         self.current = self.norm(encode_obs(raw, obs_spec))
@@ -122,6 +123,7 @@ class Sampler:
         self.fresh = np.ones(n_envs, bool)  # current obs is the first of an episode
         self.ep_return = np.zeros(n_envs)
         self.ep_length = np.zeros(n_envs, np.int64)
+        self.ep_discounted = np.zeros(n_envs)  # sum_k gamma^k r_k of the open episode so far
         self.finished: list[tuple[float, int, bool]] = []  # (return, length, terminated)
         self.total_steps = 0
 
@@ -162,7 +164,7 @@ class Sampler:
             obs_buf[t], act_buf[t], end_buf[t] = obs, a, ends
             self.current = cur
         self.total_steps += n_steps * e
-        self._track(rew_buf, end_buf, term_buf)
+        clock, past = self._track(rew_buf, end_buf, term_buf)
         self.fresh = end_buf[-1].copy()
         start_buf = np.concatenate([first[None], end_buf[:-1]])  # a start follows every cut
         flat = lambda x: torch.from_numpy(x.reshape(n_steps * e, *x.shape[2:]))  # noqa: E731
@@ -175,6 +177,8 @@ class Sampler:
             ends=flat(end_buf).float(),
             n_envs=e,
             starts=flat(start_buf),
+            clock=flat(clock),
+            past_return=flat(past),
         )
 
     def _bad_reward(self, r: np.ndarray, t: int) -> None:
@@ -184,18 +188,33 @@ class Sampler:
             f"{self.total_steps + t * self.n_envs + i + 1}; rewards must be finite numbers"
         )
 
-    def _track(self, rew: np.ndarray, ends: np.ndarray, term: np.ndarray) -> None:
+    def _track(self, rew: np.ndarray, ends: np.ndarray, term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Returns and lengths of the episodes that ended in this batch (cuts included), per env
-        in order; episodes running across batches carry over."""
+        in order; episodes running across batches carry over. Also returns, per transition, its
+        time ``t`` since the episode's start and the discounted reward ``sum_{k<t} gamma^k r_k``
+        collected before it (what a return-variance gradient needs)."""
         csum = np.cumsum(rew, 0)
+        clock = np.empty(rew.shape, np.int64)
+        past = np.empty(rew.shape, np.float64)
+        g = self.gamma
         for i in range(self.n_envs):
             start = 0
-            for j in np.flatnonzero(ends[:, i]):
-                ret = self.ep_return[i] + csum[j, i] - (csum[start - 1, i] if start else 0.0)
-                self.finished.append((float(ret), int(self.ep_length[i] + j + 1 - start), bool(term[j, i])))
-                self.ep_return[i], self.ep_length[i], start = 0.0, 0, j + 1
-            self.ep_return[i] += csum[-1, i] - (csum[start - 1, i] if start else 0.0)
-            self.ep_length[i] += len(rew) - start
+            for stop in [*(np.flatnonzero(ends[:, i]) + 1), len(rew)]:
+                if stop == start:
+                    continue
+                t = self.ep_length[i] + np.arange(stop - start)
+                disc = np.cumsum(g**t * rew[start:stop, i])
+                clock[start:stop, i] = t
+                past[start:stop, i] = self.ep_discounted[i] + np.concatenate([[0.0], disc[:-1]])
+                ret = self.ep_return[i] + csum[stop - 1, i] - (csum[start - 1, i] if start else 0.0)
+                if ends[stop - 1, i]:
+                    self.finished.append((float(ret), int(t[-1] + 1), bool(term[stop - 1, i])))
+                    self.ep_return[i], self.ep_length[i], self.ep_discounted[i] = 0.0, 0, 0.0
+                else:
+                    self.ep_return[i], self.ep_length[i] = ret, t[-1] + 1
+                    self.ep_discounted[i] += disc[-1]
+                start = stop
+        return clock, past
 
     def pop_finished(self) -> list[tuple[float, int, bool]]:
         out, self.finished = self.finished, []
