@@ -1,6 +1,7 @@
 """The critics: what a Box action looks like to Q~, and that Q~ stays on the scale of r~."""
 
 import numpy as np
+import pytest
 import torch
 
 import tops
@@ -40,3 +41,15 @@ def test_q_critic_stays_within_the_range_of_the_augmented_reward_on_a_box_task()
         highs.append(q.max() - max(r_aug.max(), 0.0))
     span = 2.0  # r~ = 2y with y = 1 here; TD's transients stay well inside half of it
     assert max(highs) <= 0.5 * span and min(lows) >= -0.5 * span, (lows, highs)
+
+
+def test_projection_binds_and_holds_when_the_radius_is_small():
+    # at the defaults (radius 100, ||theta_init|| ~ 16 at m = 256) the ball never binds; at 0.05
+    # every step of the actor and the critic must end on or inside it
+    from tops.nets import TwoLayerReLU
+
+    agent = tops.make("tops-ppo", "InvertedPendulum-v5", radius=0.05, n_steps=512, seed=0).learn(2048)
+    nets = [m for m in [*agent.policy.modules(), *agent.critic.modules()] if isinstance(m, TwoLayerReLU)]
+    assert len(nets) == 2
+    for net in nets:
+        assert net.distance_from_init() == pytest.approx(0.05, rel=1e-3)
