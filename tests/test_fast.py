@@ -198,3 +198,17 @@ def test_kernel_optimiser_state_survives_save_and_load(tmp_path):
     np.testing.assert_array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))
     assert np.array_equal(b.critic.opt.m, a.critic.opt.m) and np.array_equal(b.critic.opt.v, a.critic.opt.v)
     assert b.critic.opt.m.any()
+
+
+def test_a_torch_adam_state_from_older_files_loads_with_a_warning(tmp_path):
+    # older tops could switch a critic to torch.optim.Adam; its state must not break loading
+    a = tops.make("tops-ppo", "Pendulum-v1", critic="v", n_steps=64, actor_minibatch=16, critic_minibatch=16)
+    a.learn(64)
+    state = a.state()
+    state["optimizers"]["critic"] = torch.optim.Adam(a.critic.net.parameters()).state_dict()
+    b = tops.make("tops-ppo", "Pendulum-v1", critic="v", n_steps=64, actor_minibatch=16, critic_minibatch=16)
+    with pytest.warns(UserWarning, match="critic optimiser state in this file has another format"):
+        b.load_state(state)
+    assert b.actor.opt.t == a.actor.opt.t > 0 and b.critic.opt.t == 0
+    obs = np.random.default_rng(0).standard_normal((4, 3)).astype(np.float32)
+    np.testing.assert_array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))

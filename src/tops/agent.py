@@ -227,7 +227,12 @@ class Agent:
             self.critic.load_state_dict(st["critic"])
         for k, o in self._optimizers().items():
             if k in st.get("optimizers", {}):
-                o.load_state_dict(st["optimizers"][k])
+                try:
+                    o.load_state_dict(st["optimizers"][k])
+                except ValueError:  # written by the torch loops older tops could switch to
+                    warnings.warn(f"the {k} optimiser state in this file has another format; its "
+                                  "moment estimates restart (weights and everything else are restored)",
+                                  stacklevel=3)
         self.normalizer.load_state_dict(st["normalizer"])
         self.algorithm.load_state_dict(st["algorithm"])
         self.num_timesteps, self.iterations = int(st["num_timesteps"]), int(st["iterations"])
