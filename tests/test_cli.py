@@ -208,3 +208,15 @@ def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
     R.train("tops-npg", "tops/RiskChain-v0", 700, run, gamma=0.9, n_envs=1, n_steps=300, eval_interval=100,
             eval_episodes=1, final_eval_episodes=0, progress=False)
     assert _periodic_steps(run) == [0, 300, 600, 900]
+
+
+def test_bench_contention_runs_alone_and_reports_the_ratio(tmp_path):
+    out = tmp_path / "bench.json"
+    res = runner.invoke(app, ["bench", "--contender", "contention", "--rounds", "1", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "3 tops-ppo processes on" in res.output and "of the rate alone" in res.output
+    raw = json.loads(out.read_text())["raw"]["contention"][0]
+    assert raw["processes"] == 3 and raw["steps"] == 8192
+    assert raw["threads"] == [1]  # every worker, alone and side by side, trained on one thread
+    assert raw["ratio"] == pytest.approx(raw["sps"] / raw["alone_sps"])
+    assert 0 < raw["ratio"] <= 1.5  # side by side is not faster than alone (slack for noise)

@@ -15,8 +15,14 @@ Contenders (``CONTENDERS``):
   sweep-2w        the same sweep with 2 workers (the scaling is sweep-2w / sweep-1w)
   envpool-random  the raw rate of envpool's implementation of the task (1 env, random actions)
   tops-ppo-envpool / tops-npg-envpool   the defaults on ``env_backend="envpool"``
+  contention      3 processes side by side, each training tops-ppo on a small tabular MDP
+                  (``random_mdp(6, 3, rng=0)``, gamma 0.9, 8192 steps) with tops' thread limits
+                  (``tops.threads``): per-process steps/s, and its ratio to the same run alone
+  contention-unlimited   the same without tops' limits (``TOPS_NUM_THREADS=0``): default-sized
+                  torch and BLAS pools in every process
 
-The envpool contenders are skipped when envpool is not installed or lacks the task.
+The envpool contenders are skipped when envpool is not installed or lacks the task. The
+contention contenders ignore ``env``, ``steps`` and ``n_envs``: their workload is fixed.
 """
 
 from __future__ import annotations
@@ -30,9 +36,12 @@ import time
 import numpy as np
 
 CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
-              "envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
+              "envpool-random", "tops-ppo-envpool", "tops-npg-envpool", "contention", "contention-unlimited")
 ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
+CONTENTION = ("contention", "contention-unlimited")
 SWEEP_RUNS = 4
+CONTENTION_PROCESSES = 3  # more than this 2-core machine's cores: the case that oversubscribes
+CONTENTION_STEPS = 8192
 
 SB3_IDENTICAL = dict(
     net="mlp", hidden=(64, 64), critic="v", ppo_loss="clip", n_envs=1, n_steps=2048, actor_epochs=10,
@@ -69,11 +78,86 @@ def _random_rate(vec, steps: int) -> tuple[int, float]:
     return len(actions) * n, time.perf_counter() - t0
 
 
+def _contention_worker() -> None:
+    """One process of a contention measurement: build and warm up, say ``ready``, wait for the
+    go line on stdin (so every process times the same stretch of wall time), then time
+    ``CONTENTION_STEPS`` steps of tops-ppo and print the result as JSON."""
+    import torch
+
+    import tops
+    from tops import tabular
+
+    P, R, mu0 = tabular.random_mdp(6, 3, rng=0)
+    agent = tops.make("tops-ppo", tabular.make_env_fn(P, R, mu0, 0.9), gamma=0.9, lam=1.0, seed=0)
+    threads: list[int] = []  # torch's thread count inside learn: what the limits made of it
+    agent.learn(2048, callback=lambda a: threads.append(torch.get_num_threads()))
+    print("ready", flush=True)
+    sys.stdin.readline()
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    agent.learn(CONTENTION_STEPS)
+    dt, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    steps = agent.num_timesteps - 2048
+    out = {"sps": steps / dt, "seconds": dt, "cpu_seconds": cpu, "threads": threads[-1],
+           "rss_mb": _peak_rss_mb(children=False)}
+    print(json.dumps(out), flush=True)
+
+
+def _side_by_side(processes: int, limited: bool) -> list[dict]:
+    """Run ``processes`` contention workers at once; their results."""
+    import os
+
+    from tops.threads import ENV_VAR, USER_VARS
+
+    # the figure is about tops' own limits: none of the user's thread settings may leak in
+    env = {k: v for k, v in os.environ.items() if k not in (ENV_VAR, *USER_VARS)}
+    if not limited:
+        env[ENV_VAR] = "0"
+    cmd = [sys.executable, "-c", "import tops.bench as b; b._contention_worker()"]
+    procs = [subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+             for _ in range(processes)]
+    try:
+        for p in procs:
+            if p.stdout.readline().strip() != "ready":
+                raise RuntimeError("a contention worker failed before its timed run")
+        for p in procs:
+            p.stdin.write("go\n")
+            p.stdin.flush()
+        out = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+    if any(p.returncode != 0 for p in procs):
+        raise RuntimeError("a contention worker failed")
+    return out
+
+
+def _contention(name: str) -> dict:
+    """Per-process steps/s of ``CONTENTION_PROCESSES`` workers side by side and of one alone.
+
+    ``cpu_ratio`` is CPU seconds per process side by side over alone: near 1, the processes did
+    the same work as alone and only waited for a core (other load on the machine counts too).
+    ``threads`` is torch's thread count inside ``learn`` in every worker."""
+    import os
+
+    limited = name == "contention"
+    alone = _side_by_side(1, limited)[0]
+    together = _side_by_side(CONTENTION_PROCESSES, limited)
+    sps = statistics.median(r["sps"] for r in together)
+    return {"name": name, "steps": CONTENTION_STEPS, "seconds": statistics.median(r["seconds"] for r in together),
+            "sps": sps, "alone_sps": alone["sps"], "ratio": sps / alone["sps"], "processes": CONTENTION_PROCESSES,
+            "cpu_ratio": statistics.median(r["cpu_seconds"] for r in together) / alone["cpu_seconds"],
+            "threads": sorted({r["threads"] for r in [alone, *together]}),
+            "cores": os.cpu_count(), "rss_mb": max(r["rss_mb"] for r in [alone, *together]), "numpy": np.__version__}
+
+
 def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
     """Runs inside the subprocess: warm up, then time ``steps`` environment steps. ``n_envs``
     (with ``n_steps = 2048 / n_envs``) applies to the raw rates and to tops' own defaults."""
     from tops.threads import one_thread
 
+    if name in CONTENTION:  # before one_thread: the workers must not inherit its limits
+        return _contention(name)
     one_thread()
     warm = 2048
     own = {} if n_envs is None else {"n_envs": n_envs, "n_steps": max(1, 2048 // n_envs)}
@@ -171,16 +255,26 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
                 raise RuntimeError(f"benchmark of {c} failed:\n{out.stderr[-2000:]}")
             res = json.loads(out.stdout.strip().splitlines()[-1])
             results[c].append(res)
-            report(f"round {r + 1}/{rounds} {c:>16s}: {res['sps']:8.0f} steps/s, peak RSS {res['rss_mb']:.0f} MB")
+            side = f" per process of {res['processes']} ({res['ratio']:.2f}x alone)" if c in CONTENTION else ""
+            report(f"round {r + 1}/{rounds} {c:>16s}: {res['sps']:8.0f} steps/s{side}, peak RSS {res['rss_mb']:.0f} MB")
     med = {c: statistics.median(x["sps"] for x in v) for c, v in results.items()}
     rss = {c: max(x["rss_mb"] for x in v) for c, v in results.items()}
     vec = f", {n_envs} envs per process" if n_envs else ""
     report(f"\n{env}, {steps} steps per measurement{vec}, {rounds} rounds (medians):")
     report(f"{'contender':>16s} {'steps/s':>9s} {'x env':>7s} {'x sb3':>7s} {'peak RSS MB':>12s}")
     for c in contenders:
-        x_env = med[c] / med["env-random"] if "env-random" in med else float("nan")
-        x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med else float("nan")
+        other_task = c in CONTENTION  # a tabular MDP, not env: no ratio to env-random or sb3-ppo
+        x_env = med[c] / med["env-random"] if "env-random" in med and not other_task else float("nan")
+        x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med and not other_task else float("nan")
         report(f"{c:>16s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
     if "sweep-1w" in med and "sweep-2w" in med:
         report(f"sweep scaling, 2 workers / 1 worker: {med['sweep-2w'] / med['sweep-1w']:.2f}x")
+    for c in (c for c in contenders if c in CONTENTION):
+        last = results[c][-1]
+        alone = statistics.median(x["alone_sps"] for x in results[c])
+        ratio = statistics.median(x["ratio"] for x in results[c])
+        cpu = statistics.median(x["cpu_ratio"] for x in results[c])
+        report(f"{c}: {last['processes']} tops-ppo processes on {last['cores']} cores (tabular MDP): "
+               f"{med[c]:.0f} steps/s each, {alone:.0f} alone: {ratio:.2f}x of the rate alone "
+               f"(CPU time per process {cpu:.2f}x)")
     return {"env": env, "steps": steps, "rounds": rounds, "n_envs": n_envs, "median_sps": med, "peak_rss_mb": rss, "raw": results}
