@@ -48,9 +48,12 @@ def test_random_mdp_family_lam3_follows_exact_iteration(algo):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algo, critic", [("tops-ppo", "v"), ("tops-npg", "v")])
-def test_inverted_pendulum(algo, critic):
-    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, action_noise=0.1, critic=critic, seed=0)
+@pytest.mark.parametrize("algo, critic, seed", [
+    ("tops-ppo", "v", 0), ("tops-npg", "v", 0), ("tops-ppo", "q", 0), ("tops-npg", "q", 0),
+    *[(algo, "q", seed) for algo in ("mvpi-npg", "mvpi-ppo") for seed in range(3)],
+])
+def test_inverted_pendulum(algo, critic, seed):
+    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, action_noise=0.1, critic=critic, seed=seed)
     best = 0.0
     while agent.num_timesteps < 200_000:
         agent.learn(10_000)

@@ -26,7 +26,8 @@ class MVPI(TOPS):
       from the fixed transitions (its bootstrap draws come from the current policy). Actors that
       learn from the taken action (Box) are anchored to the sampling policy: ratios, clip and KL
       from it, and a trust region around it (``npg_max_kl``; ``1.5 target_kl`` for PPO) that the
-      whole inner loop respects: a round that leaves it is undone and ends the loop.
+      whole inner loop respects: a round that leaves it is pulled back along its step until it is
+      inside, and ends the loop.
     * "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected by the
       current policy, with one critic + actor step per batch (any critic).
 
@@ -86,13 +87,25 @@ class MVPI(TOPS):
             saved = {k: v.clone() for k, v in policy.state_dict().items()}
             stats = self.actor.update(policy, batch, signal, anchor)  # Eq. 11 / Eq. 12
             if anchor is not None and anchor.kl(policy, batch.obs) > anchor.limit:
-                policy.load_state_dict(saved)  # this round left the trust region: undo it, stop
+                self._pull_back(saved, anchor, batch)  # this round left the trust region
                 break
             if stats.get("kl_stop") or stats.get("step_fraction", 1.0) == 0.0:
                 break  # the actor reached the trust region's edge
         kl = anchor.kl(policy, batch.obs) if anchor is not None else float("nan")
         return {"y": self.y, "critic_loss": critic_loss, **stats, "inner_iterations": inner, "last_gain": gain,
                 "kl_to_sampling": kl}
+
+    def _pull_back(self, saved: dict, anchor, batch, halvings: int = 10) -> None:
+        """Move the policy back along this round's step, halving it until it is inside the trust
+        region again (the round's start if no fraction is)."""
+        policy = self.policy
+        end = {k: v.clone() for k, v in policy.state_dict().items()}
+        for k in range(1, halvings + 1):
+            frac = 0.5**k
+            policy.load_state_dict({n: saved[n] + frac * (end[n] - saved[n]) for n in saved})
+            if anchor.kl(policy, batch.obs) <= anchor.limit:
+                return
+        policy.load_state_dict(saved)
 
     def state_dict(self) -> dict:
         return {"y": self.y, "rounds_left": self.rounds_left}
