@@ -220,3 +220,4 @@ def test_bench_contention_runs_alone_and_reports_the_ratio(tmp_path):
     assert raw["threads"] == [1]  # every worker, alone and side by side, trained on one thread
     assert raw["ratio"] == pytest.approx(raw["sps"] / raw["alone_sps"])
     assert 0 < raw["ratio"] <= 1.5  # side by side is not faster than alone (slack for noise)
+    assert 0 < raw["share"] <= 1.5

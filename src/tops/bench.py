@@ -20,6 +20,8 @@ Contenders (``CONTENDERS``):
                   (``tops.threads``): per-process steps/s, and its ratio to the same run alone
   contention-unlimited   the same without tops' limits (``TOPS_NUM_THREADS=0``): default-sized
                   torch and BLAS pools in every process
+                  (both also time a single-threaded pure-Python loop the same way: the share of
+                  the cores any process got, which other load on the machine lowers)
 
 The envpool contenders are skipped when envpool is not installed or lacks the task. The
 contention contenders ignore ``env``, ``steps`` and ``n_envs``: their workload is fixed.
@@ -42,6 +44,7 @@ CONTENTION = ("contention", "contention-unlimited")
 SWEEP_RUNS = 4
 CONTENTION_PROCESSES = 3  # more than this 2-core machine's cores: the case that oversubscribes
 CONTENTION_STEPS = 8192
+SPIN_ITERATIONS = 20_000_000  # about a second alone
 
 SB3_IDENTICAL = dict(
     net="mlp", hidden=(64, 64), critic="v", ppo_loss="clip", n_envs=1, n_steps=2048, actor_epochs=10,
@@ -78,6 +81,21 @@ def _random_rate(vec, steps: int) -> tuple[int, float]:
     return len(actions) * n, time.perf_counter() - t0
 
 
+def _spin_worker() -> None:
+    """The yardstick of a contention measurement: a single-threaded pure-Python loop, so its
+    ratio side by side is the share of a core this machine gives a process at that moment
+    (``cores / processes`` on an idle one; less when other work runs on it)."""
+    print("ready", flush=True)
+    sys.stdin.readline()
+    t0, cpu0 = time.perf_counter(), time.process_time()
+    x = 0
+    for i in range(SPIN_ITERATIONS):
+        x += i
+    dt, cpu = time.perf_counter() - t0, time.process_time() - cpu0
+    print(json.dumps({"sps": SPIN_ITERATIONS / dt, "seconds": dt, "cpu_seconds": cpu, "threads": 1,
+                      "rss_mb": _peak_rss_mb(children=False)}), flush=True)
+
+
 def _contention_worker() -> None:
     """One process of a contention measurement: build and warm up, say ``ready``, wait for the
     go line on stdin (so every process times the same stretch of wall time), then time
@@ -102,8 +120,8 @@ def _contention_worker() -> None:
     print(json.dumps(out), flush=True)
 
 
-def _side_by_side(processes: int, limited: bool) -> list[dict]:
-    """Run ``processes`` contention workers at once; their results."""
+def _side_by_side(processes: int, limited: bool, worker: str = "_contention_worker") -> list[dict]:
+    """Run ``processes`` workers (``_contention_worker`` or ``_spin_worker``) at once; their results."""
     import os
 
     from tops.threads import ENV_VAR, USER_VARS
@@ -112,7 +130,7 @@ def _side_by_side(processes: int, limited: bool) -> list[dict]:
     env = {k: v for k, v in os.environ.items() if k not in (ENV_VAR, *USER_VARS)}
     if not limited:
         env[ENV_VAR] = "0"
-    cmd = [sys.executable, "-c", "import tops.bench as b; b._contention_worker()"]
+    cmd = [sys.executable, "-c", f"import tops.bench as b; b.{worker}()"]
     procs = [subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
              for _ in range(processes)]
     try:
@@ -137,17 +155,20 @@ def _contention(name: str) -> dict:
 
     ``cpu_ratio`` is CPU seconds per process side by side over alone: near 1, the processes did
     the same work as alone and only waited for a core (other load on the machine counts too).
-    ``threads`` is torch's thread count inside ``learn`` in every worker."""
+    ``threads`` is torch's thread count inside ``learn`` in every worker. ``share`` is the same
+    ratio for ``_spin_worker``, measured right after: what any single-threaded process got."""
     import os
 
     limited = name == "contention"
     alone = _side_by_side(1, limited)[0]
     together = _side_by_side(CONTENTION_PROCESSES, limited)
+    spin_alone = _side_by_side(1, limited, "_spin_worker")[0]["sps"]
+    spin_together = statistics.median(r["sps"] for r in _side_by_side(CONTENTION_PROCESSES, limited, "_spin_worker"))
     sps = statistics.median(r["sps"] for r in together)
     return {"name": name, "steps": CONTENTION_STEPS, "seconds": statistics.median(r["seconds"] for r in together),
             "sps": sps, "alone_sps": alone["sps"], "ratio": sps / alone["sps"], "processes": CONTENTION_PROCESSES,
             "cpu_ratio": statistics.median(r["cpu_seconds"] for r in together) / alone["cpu_seconds"],
-            "threads": sorted({r["threads"] for r in [alone, *together]}),
+            "threads": sorted({r["threads"] for r in [alone, *together]}), "share": spin_together / spin_alone,
             "cores": os.cpu_count(), "rss_mb": max(r["rss_mb"] for r in [alone, *together]), "numpy": np.__version__}
 
 
@@ -274,7 +295,9 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         alone = statistics.median(x["alone_sps"] for x in results[c])
         ratio = statistics.median(x["ratio"] for x in results[c])
         cpu = statistics.median(x["cpu_ratio"] for x in results[c])
+        share = statistics.median(x["share"] for x in results[c])
         report(f"{c}: {last['processes']} tops-ppo processes on {last['cores']} cores (tabular MDP): "
                f"{med[c]:.0f} steps/s each, {alone:.0f} alone: {ratio:.2f}x of the rate alone "
-               f"(CPU time per process {cpu:.2f}x)")
+               f"(CPU time per process {cpu:.2f}x; a single-threaded loop got {share:.2f}x, "
+               f"{min(1, last['cores'] / last['processes']):.2f}x on an idle machine)")
     return {"env": env, "steps": steps, "rounds": rounds, "n_envs": n_envs, "median_sps": med, "peak_rss_mb": rss, "raw": results}
