@@ -219,3 +219,48 @@ def test_sigma_ranks_inverted_pendulum_episodes_by_survival():
 def test_bad_input_raises(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+def test_discounted_y_is_E_sigma_R_under_the_absorbing_view():
+    from tops.objective import estimate_y_discounted
+
+    # one episode paying 1 for 3 steps, then terminating, gamma = 0.5:
+    # E_sigma[R] = (1 - g)(1 + g + g^2) = 0.875 (the absorbing state pays 0 afterwards)
+    assert estimate_y_discounted([1, 1, 1], [0, 1, 2], [0, 0, 1], 0.5) == pytest.approx(0.875)
+    # the same episode cut by a time limit instead: every observed step pays 1, so E = 1
+    assert estimate_y_discounted([1, 1, 1], [0, 1, 2], [0, 0, 0], 0.5) == pytest.approx(1.0)
+    # two such terminated episodes in one batch: the same ratio
+    assert estimate_y_discounted([1] * 6, [0, 1, 2] * 2, [0, 0, 1] * 2, 0.5) == pytest.approx(0.875)
+    with pytest.raises(ValueError, match="one entry per transition"):
+        estimate_y_discounted([1, 1], [0], [0, 0], 0.5)
+
+
+def test_discounted_y_matches_the_evaluation_metric_on_the_same_episodes():
+    # the training-side estimate and j_lambda_sigma's mean use one convention
+    from tops.objective import estimate_y_discounted
+
+    rng = np.random.default_rng(0)
+    eps = [rng.normal(size=n) for n in (40, 200, 1000)]
+    term = [True, True, False]
+    g = 0.9
+    m = episode_metrics(eps, term, 1.0, g)
+    y = estimate_y_discounted(np.concatenate(eps), np.concatenate([np.arange(len(e)) for e in eps]),
+                              np.concatenate([np.eye(len(e))[-1] * t for e, t in zip(eps, term)]), g)
+    assert y == pytest.approx(m["reward_mean_sigma"], rel=1e-6)
+
+
+def test_y_estimate_discounted_reaches_the_algorithm():
+    import tops
+
+    from helpers import count_env
+
+    # reward 1 per step, termination after 3 steps, gamma 0.5: y = 0.875 (living-step mean: 1)
+    agent = tops.make("tops-npg", count_env(terminate_at=3, reward=1.0), gamma=0.5, n_envs=1, n_steps=6,
+                      y_estimate="discounted")
+    agent.learn(6)
+    assert agent.algorithm.y == pytest.approx(0.875)
+    agent = tops.make("tops-npg", count_env(terminate_at=3, reward=1.0), gamma=0.5, n_envs=1, n_steps=6)
+    agent.learn(6)
+    assert agent.algorithm.y == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="does not apply to npg"):
+        tops.make("npg", count_env(terminate_at=3), y_estimate="discounted")

@@ -81,6 +81,13 @@ class Config:
     gae_lambda: float = 0.95
     """GAE lambda of the "v" critic."""
 
+    y_estimate: str = "batch"
+    """Estimate of the dual variable y = E_sigma[R]. "batch": the batch's mean reward (Eq. 10),
+    unbiased when transitions are draws from sigma_pi (geometric restarts); on tasks that
+    terminate it is the mean over living steps. "discounted": steps weighted by gamma^t since
+    their episode's start, with the absorbing reward-0 mass after terminations: the convention of
+    the critics' targets and of ``j_lambda_sigma``, for episodic tasks."""
+
     # --- actor ----------------------------------------------------------------------------
     npg_step: float = 5.0  # = DEFAULT_NPG_STEP, also the exact iteration's default
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
@@ -168,6 +175,7 @@ CHOICES = {
     "ppo_loss": ("regression", "clip", "kl"),
     "env_backend": ("gymnasium", "envpool"),
     "varac_critics": ("reward", "return"),
+    "y_estimate": ("batch", "discounted"),
 }
 
 

@@ -74,6 +74,28 @@ def estimate_y(rewards: Any) -> float:
     return float(np.mean(_as_float_array(rewards, "rewards")))
 
 
+def estimate_y_discounted(rewards: Any, clock: Any, terminated: Any, gamma: float) -> float:
+    """``E_sigma[R]`` under the absorbing view, from a batch of episodic transitions.
+
+    A ratio estimate: step ``t`` of an episode weighs ``gamma^t``, and every termination after
+    step ``t`` adds the absorbing state's mass ``gamma^(t+1) / (1 - gamma)`` at reward 0. Over whole
+    episodes the weights of one episode sum to ``1 / (1 - gamma)`` (a time limit far beyond the
+    horizon ``1 / (1 - gamma)`` drops only a negligible tail), so this is the batch's estimate of
+    what ``j_lambda_sigma`` measures in evaluation, under the convention the critics' targets use.
+    For envs whose truncations are geometric restarts (they already are the discount) use the
+    plain batch mean (``estimate_y``) instead.
+    """
+    r = _as_float_array(rewards, "rewards")
+    t = _as_float_array(clock, "clock")
+    term = _as_float_array(terminated, "terminated")
+    if not r.shape == t.shape == term.shape:
+        raise ValueError(f"rewards, clock and terminated must have one entry per transition, got "
+                         f"{r.shape}, {t.shape}, {term.shape}")
+    w = gamma**t
+    absorbing = float((term * gamma ** (t + 1)).sum()) / (1.0 - gamma)
+    return float((w * r).sum() / (w.sum() + absorbing))
+
+
 def augmented_reward(r: Any, y: Any, lam: float) -> Any:
     """Augmented reward ``r - lam r^2 + 2 lam r y`` of the augmented MDP (Eq. 9).
 

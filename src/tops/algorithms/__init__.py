@@ -21,10 +21,11 @@ COMMON = frozenset({
 CRITIC = frozenset({"critic", "critic_lr", "critic_epochs", "critic_minibatch", "td_target",
                     "critic_action_samples", "gae_lambda", "max_grad_norm"})
 MOMENT_CRITIC = frozenset({"critic_lr", "critic_epochs", "critic_minibatch", "td_target",
-                           "critic_action_samples", "varac_critics"})
+                           "critic_action_samples", "varac_critics", "y_estimate"})
 NPG = frozenset({"npg_step", "npg_max_kl", "cg_iters", "cg_damping"})
 PPO = frozenset({"ppo_loss", "ppo_beta", "actor_lr", "actor_epochs", "actor_minibatch", "clip_range",
                  "target_kl", "normalize_advantage", "ent_coef", "max_grad_norm"})
+Y_ESTIMATE = frozenset({"y_estimate"})  # risk-averse only: at lam = 0, y multiplies nothing
 MVPI_LOOP = frozenset({"mvpi_inner", "mvpi_inner_iters", "mvpi_tol"})
 EPISODIC_PG = frozenset({"actor_lr", "ent_coef", "max_grad_norm"})
 
@@ -61,11 +62,11 @@ _VARAC = "Zhong et al., variance-constrained actor-critic (the paper's Alg. 4)"
 _MVP = "Xie et al., A Block Coordinate Ascent Algorithm for Mean-Variance Optimization, NeurIPS 2018"
 
 for actor, group, eq in (("npg", NPG, "Eq. 11"), ("ppo", PPO, "Eq. 12")):
-    register(AlgoSpec(f"tops-{actor}", TOPS, actor, COMMON | CRITIC | group,
+    register(AlgoSpec(f"tops-{actor}", TOPS, actor, COMMON | CRITIC | Y_ESTIMATE | group,
                       summary=f"TOPS, J_lambda of per-step reward, neural {actor.upper()} ({eq})", paper=_TOPS))
     register(AlgoSpec(actor, TOPS, actor, COMMON | CRITIC | group, fixed={"lam": 0.0},
                       summary=f"risk-neutral {actor.upper()} (tops-{actor} with lam = 0)", paper=_TOPS))
-    register(AlgoSpec(f"mvpi-{actor}", MVPI, actor, COMMON | CRITIC | group | MVPI_LOOP,
+    register(AlgoSpec(f"mvpi-{actor}", MVPI, actor, COMMON | CRITIC | Y_ESTIMATE | group | MVPI_LOOP,
                       summary=f"MVPI, J_lambda with policy iteration per fixed y, {actor.upper()} actor",
                       paper=_MVPI))
     register(AlgoSpec(f"varac-{actor}", VARAC, actor, COMMON | MOMENT_CRITIC | group, critic="moments",

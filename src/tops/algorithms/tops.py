@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from ..objective import augmented_reward, estimate_y
+from ..objective import augmented_reward, estimate_y, estimate_y_discounted
 
 
 class TOPS:
@@ -32,6 +32,8 @@ class TOPS:
         self.y = 0.0
 
     def estimate_y(self, batch) -> float:
+        if self.cfg.y_estimate == "discounted":
+            return estimate_y_discounted(batch.rewards, batch.clock, batch.terminated, self.cfg.gamma)
         return estimate_y(batch.rewards)  # Eq. 10
 
     def update(self, batch) -> dict[str, float]:

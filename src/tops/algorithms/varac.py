@@ -23,6 +23,13 @@ class VARAC(TOPS):
     """
 
     @classmethod
+    def configure(cls, cfg):
+        if cfg.varac_critics == "return" and cfg.y_estimate != "batch":
+            raise ValueError("y_estimate applies to varac_critics='reward'; the return form's y is E[G] "
+                             "from the episode starts")
+        return cfg
+
+    @classmethod
     def needs_trajectories(cls, cfg) -> bool:
         return cfg.varac_critics == "return"
 
