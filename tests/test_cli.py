@@ -210,6 +210,17 @@ def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
     assert _periodic_steps(run) == [0, 300, 600, 900]
 
 
+def test_contention_workers_train_side_by_side_on_one_thread():
+    from tops.bench import CONTENTION_STEPS, _side_by_side
+
+    out = _side_by_side(2, limited=True)
+    assert len(out) == 2
+    for r in out:
+        assert r["threads"] == 1  # torch's thread count inside learn, under tops' limits
+        assert r["sps"] == pytest.approx(CONTENTION_STEPS / r["seconds"])
+
+
+@pytest.mark.slow
 def test_bench_contention_runs_alone_and_reports_the_ratio(tmp_path):
     out = tmp_path / "bench.json"
     res = runner.invoke(app, ["bench", "--contender", "contention", "--rounds", "1", "--out", str(out)])
