@@ -222,7 +222,18 @@ class VCritic(nn.Module):
         return torch.from_numpy(adv.astype(np.float32))
 
 
-class RewardMomentCritic(nn.Module):
+class CriticPair(nn.Module):
+    """Two ``QCritic`` networks on the same inputs: VARAC's ``first`` and ``second`` critic."""
+
+    def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
+        super().__init__()
+        self.cfg = cfg
+        self.discrete = action_spec.discrete
+        self.first = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+        self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+
+
+class RewardMomentCritic(CriticPair):
     """VARAC's two critics as Algorithm 4 of the TOPS paper writes them: ``Q`` of the reward ``r``
     and ``W`` of the squared reward ``r^2``, each a ``QCritic`` fit by Eq. 13.
 
@@ -233,12 +244,6 @@ class RewardMomentCritic(nn.Module):
     """
 
     kind = "reward-moments"
-
-    def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
-        super().__init__()
-        self.cfg = cfg
-        self.first = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
-        self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
 
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
         nxt = self.first.next_actions(batch, policy, generator)  # one a' for both critics
@@ -255,7 +260,7 @@ class RewardMomentCritic(nn.Module):
         return torch.from_numpy(((1 + 2 * lam * y) * a_q - lam * a_w).astype(np.float32))
 
 
-class ReturnMomentCritic(nn.Module):
+class ReturnMomentCritic(CriticPair):
     """First and second moments of the return for VARAC's return form, each a ``QCritic`` net.
 
     ``Q(s,a) = E[G | s,a]`` and ``M(s,a) = E[G^2 | s,a]`` obey
@@ -265,13 +270,6 @@ class ReturnMomentCritic(nn.Module):
     """
 
     kind = "return-moments"
-
-    def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
-        super().__init__()
-        self.cfg = cfg
-        self.first = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
-        self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
-        self.discrete = action_spec.discrete
 
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
         g = self.cfg.gamma

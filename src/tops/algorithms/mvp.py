@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import torch
 
+from .tops import Algorithm
 
-class MVP:
+
+class MVP(Algorithm):
     """Block coordinate ascent on ``E[G] - lambda Var(G)`` from whole episodes (Xie et al. 2018).
 
     With the Fenchel dual ``Var(G) = min_y ...``, each block sets ``y = E[G] + 1/(2 lambda)`` from
@@ -15,10 +17,6 @@ class MVP:
     and used when they finish, so every environment step counts. No critic.
     It needs whole trajectories (``segment_length`` is refused).
     """
-
-    @classmethod
-    def configure(cls, cfg):
-        return cfg
 
     @classmethod
     def needs_trajectories(cls, cfg) -> bool:

@@ -7,14 +7,8 @@ import torch
 from ..objective import augmented_reward, estimate_y, estimate_y_discounted
 
 
-class TOPS:
-    """Transition-based vOlatility-controlled Policy Search (Algorithm 1).
-
-    Objective: ``J_lambda(pi) = E[R] - lambda Var(R)`` of the per-step reward ``R`` under the
-    occupancy ``sigma_pi``, in its Fenchel form (Eq. 8). Per batch of transitions (any mix of
-    segments or restarts): ``y = mean(r)`` (Eq. 10), augmented reward ``r~`` (Eq. 9), one critic
-    update of ``Q~`` by TD (Eq. 13) and one NPG (Eq. 11) or PPO (Eq. 12) actor step.
-    """
+class Algorithm:
+    """What every registered algorithm class offers the agent besides ``update``."""
 
     @classmethod
     def configure(cls, cfg):
@@ -25,6 +19,16 @@ class TOPS:
     def needs_trajectories(cls, cfg) -> bool:
         """Whether the algorithm needs whole episodes (``segment_length`` must not cut them)."""
         return False
+
+
+class TOPS(Algorithm):
+    """Transition-based vOlatility-controlled Policy Search (Algorithm 1).
+
+    Objective: ``J_lambda(pi) = E[R] - lambda Var(R)`` of the per-step reward ``R`` under the
+    occupancy ``sigma_pi``, in its Fenchel form (Eq. 8). Per batch of transitions (any mix of
+    segments or restarts): ``y = mean(r)`` (Eq. 10), augmented reward ``r~`` (Eq. 9), one critic
+    update of ``Q~`` by TD (Eq. 13) and one NPG (Eq. 11) or PPO (Eq. 12) actor step.
+    """
 
     def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
         self.policy, self.critic, self.actor = policy, critic, actor
