@@ -15,7 +15,7 @@ normalised discounted occupancy ``sigma(s, a) = (1 - gamma) sum_t gamma^t Pr(s_t
 ``G = sum_t gamma^t r_t``.
 
 Everything is solved as a linear system, never iterated to a tolerance, so these are the
-reference numbers against which the learning code is checked (DESIGN §1).
+reference numbers against which the learning code is checked.
 """
 
 from __future__ import annotations
@@ -227,7 +227,7 @@ def second_moment_q(P: Any, R: Any, gamma: float, pi: Any) -> tuple[np.ndarray, 
 
     ``Q1(s, a) = E[G | s, a]`` and ``M(s, a) = E[G^2 | s, a]``, where ``M`` solves the linear
     system ``M = R^2 + 2 gamma R (P V1) + gamma^2 P (sum_a' pi M)`` with
-    ``V1(s') = sum_a' pi(a'|s') Q1(s', a')`` (the VARAC critics of DESIGN §4).
+    ``V1(s') = sum_a' pi(a'|s') Q1(s', a')`` (the moments behind VARAC's return form).
     """
     P = _check_transitions(P)
     R = _check_reward(R, P.shape[:2])
@@ -385,7 +385,7 @@ def optimum(
     """Global maximum ``(J_star, pi_star)`` of ``J_lambda`` over all policies.
 
     For fixed ``y``, ``J^y`` (Eq. 8) is linear in ``sigma``, so the maximum is attained at a
-    deterministic policy (DESIGN §1); ``pi_star`` is returned one-hot, shape (S, A).
+    deterministic policy; ``pi_star`` is returned one-hot, shape (S, A).
 
     ``method``: ``"enumerate"`` evaluates all ``A**S`` deterministic policies (exact);
     ``"ygrid"`` solves the augmented MDP exactly for ``grid`` values of ``y`` spanning
@@ -536,7 +536,7 @@ def random_mdp(
 
 
 def risk_chain(gamma: float = 0.9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The RiskChain MDP of the MVPI code (DESIGN §6) as ``(P, R, mu0)``.
+    """The RiskChain MDP of the MVPI paper's code as ``(P, R, mu0)``.
 
     States s0..s3, actions a0, a1. From s0, a0 leads to s1 or s2 with probability 1/2 each
     and a1 leads to s3, both paying 0; leaving s1 pays +1, leaving s2 or s3 pays -1, and

@@ -1,7 +1,8 @@
 # The paper's experiment (Sec. 5, App. C) on Gymnasium -v5 MuJoCo tasks:
 # six envs, all algorithms, lam = 1, 1e6 steps, evaluation every 1e4 steps on 20 episodes
 # (100 at the end), 10 seeds, N(0, 0.1^2) action noise, the released code's tuned settings
-# (DESIGN section 7; they were tuned for its V~/GAE critic, so the critic-based algorithms use it).
+# (the released TOPS code's per-task values; they were tuned for its V~/GAE critic, so the critic-based
+# algorithms use it).
 name: paper
 algos: [tops-npg, tops-ppo, mvpi-npg, mvpi-ppo, varac-npg, varac-ppo, mvp, npg, ppo]
 envs: [HalfCheetah-v5, Hopper-v5, Swimmer-v5, Walker2d-v5, InvertedPendulum-v5, InvertedDoublePendulum-v5]
