@@ -77,7 +77,7 @@ class TwoLayerReLU(nn.Module):
             self.theta.copy_(self.theta_init + delta * (self.radius / norm))
 
     def distance_from_init(self) -> float:
-        return float((self.theta - self.theta_init).norm())
+        return float((self.theta.detach() - self.theta_init).norm())
 
 
 class MLP(nn.Module):
