@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import tempfile
 import warnings
 from pathlib import Path
 from typing import Any, Callable
@@ -21,6 +20,7 @@ from .critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from .evaluate import run_episodes
 from .objective import episode_metrics
 from .normalize import RunningNormalizer
+from .persist import atomic_torch_save
 from .policies import EnergyPolicy, GaussianPolicy
 from .rollout import EnvSpec, Sampler, env_factory, make_vector_env
 from .vector import EnvpoolVectorEnv
@@ -262,21 +262,6 @@ class Agent:
         for v in (self._sampler.envs if self._sampler else None, self._eval_envs):
             if v is not None:
                 v.close()
-
-
-def atomic_torch_save(obj: Any, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec, int | None]:

@@ -32,8 +32,28 @@ def _fail(exc: Exception) -> None:
     raise typer.Exit(2)
 
 
+RUN_OPTIONS = ("algo", "env", "lam", "steps", "seed", "eval_interval", "eval_episodes", "final_eval_episodes",
+               "checkpoint_every", "tensorboard")
+
+
+def _given(ctx: typer.Context, name: str) -> bool:
+    """Whether the user typed ``--name`` (a default is not a request)."""
+    source = ctx.get_parameter_source(name)  # compared by name: typer may carry its own click
+    return source is not None and source.name not in ("DEFAULT", "DEFAULT_MAP")
+
+
+def _resume(ctx: typer.Context, resume: Path, settings: dict, quiet: bool) -> Path:
+    from .run import check_unchanged
+    from .run import resume as run_resume
+
+    given = {k: ctx.params[k] for k in RUN_OPTIONS if _given(ctx, k)} | settings
+    check_unchanged(resume, given)
+    return run_resume(resume, progress=not quiet, steps=given.get("steps"), report=typer.echo)
+
+
 @app.command()
 def train(
+    ctx: typer.Context,
     algo: str = typer.Option("tops-npg", help="Registered algorithm (see `tops algorithms`)."),
     env: str = typer.Option("CartPole-v1", help="Gymnasium env id."),
     lam: Optional[float] = typer.Option(None, help="Risk aversion lambda (default 1; npg/ppo fix 0)."),
@@ -46,18 +66,19 @@ def train(
     set_: list[str] = typer.Option([], "--set", help="Any config field, KEY=VALUE (repeatable)."),
     checkpoint_every: int = typer.Option(1, help="Checkpoint every this many evaluations."),
     tensorboard: bool = typer.Option(False, help="Also write TensorBoard events (needs tops[tensorboard])."),
-    resume: Optional[Path] = typer.Option(None, help="Continue the run in this directory (other options are ignored)."),
+    resume: Optional[Path] = typer.Option(
+        None, help="Continue the run in this directory. Options that would change the run are refused; "
+        "a larger --steps continues to that budget."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     """Train one agent and write a run directory: config.json, evaluations.csv, checkpoints, model.pt."""
     from .run import default_run_dir
-    from .run import resume as run_resume
     from .run import train as run_train
 
     if resume is not None:
         try:
-            path = run_resume(resume, progress=not quiet)
-        except (ValueError, FileNotFoundError) as exc:
+            path = _resume(ctx, resume, parse_settings(set_), quiet)
+        except (ValueError, OSError) as exc:
             _fail(exc)
         typer.echo(f"run directory: {path}")
         return

@@ -27,10 +27,13 @@ from typing import Any
 from . import __version__
 from .agent import Agent, agent_from_payload, make, read_model
 from .objective import METRIC_NAMES
+from .persist import atomic_write_text, run_lock
 
 TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "train_return_mean", "train_episodes")
 HEADER = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
 KEEP_CHECKPOINTS = 2
+RUN_DEFAULTS = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=100, checkpoint_every=1,
+                    tensorboard=False)
 
 
 def git_commit() -> str | None:
@@ -41,15 +44,6 @@ def git_commit() -> str | None:
         return out.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         return None
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def default_run_dir(algo: str, env: str, lam: float, seed: int) -> Path:
@@ -72,13 +66,14 @@ def train(
     *,
     lam: float | None = None,
     seed: int = 0,
-    eval_interval: int = 10_000,
-    eval_episodes: int = 20,
-    final_eval_episodes: int = 100,
-    checkpoint_every: int = 1,
-    tensorboard: bool = False,
+    eval_interval: int = RUN_DEFAULTS["eval_interval"],
+    eval_episodes: int = RUN_DEFAULTS["eval_episodes"],
+    final_eval_episodes: int = RUN_DEFAULTS["final_eval_episodes"],
+    checkpoint_every: int = RUN_DEFAULTS["checkpoint_every"],
+    tensorboard: bool = RUN_DEFAULTS["tensorboard"],
     progress: bool = True,
     command: list[str] | None = None,
+    fingerprint: str | None = None,
     **settings: Any,
 ) -> Path:
     """Train ``algo`` on ``env`` for ``steps`` steps, evaluating every ``eval_interval`` steps and
@@ -86,54 +81,158 @@ def train(
 
     Training moves in whole batches, so the evaluation for ``k * eval_interval`` falls at the
     first batch boundary at or after it (never twice at one step); the last one at the end of
-    training."""
+    training. The run directory is locked for the whole run: a second writer is refused
+    (``tops.persist.RunBusy``). ``fingerprint`` is stored in config.json (sweeps use it to
+    recognise their runs)."""
     _check_positive(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
                     final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every)
     run_dir = Path(run_dir)
+    _refuse_existing(run_dir)
+    agent = make(algo, env, lam=lam, seed=seed, **settings)  # refuses bad settings before any file is made
+    try:
+        with run_lock(run_dir):
+            return _train(agent, env, run_dir, dict(steps=steps, eval_interval=eval_interval,
+                          eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
+                          checkpoint_every=checkpoint_every, tensorboard=bool(tensorboard)),
+                          command, progress, fingerprint)
+    finally:
+        agent.close()
+
+
+def _refuse_existing(run_dir: Path) -> None:
+    if run_dir.exists() and not run_dir.is_dir():
+        raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
     if (run_dir / "config.json").exists():
         raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
-    agent = make(algo, env, lam=lam, seed=seed, **settings)
-    run_dir.mkdir(parents=True, exist_ok=True)
+
+
+def _train(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
+           progress: bool, fingerprint: str | None = None) -> Path:
+    """``train`` once the run directory's lock is held."""
+    _refuse_existing(run_dir)  # again under the lock: another writer may have started meanwhile
     meta = {
         "tops_version": __version__,
         "git_commit": git_commit(),
         "command": command if command is not None else sys.argv,
         "env": env if isinstance(env, str) else repr(env),
-        "steps": steps,
-        "eval_interval": eval_interval,
-        "eval_episodes": eval_episodes,
-        "final_eval_episodes": final_eval_episodes,
-        "checkpoint_every": checkpoint_every,
-        "tensorboard": bool(tensorboard),
+        "env_is_id": isinstance(env, str),
+        **run_args,
         "config": agent.cfg.to_dict(),
     }
+    if fingerprint is not None:
+        meta["fingerprint"] = fingerprint
     atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
     return _loop(agent, run_dir, meta, rows=[], progress=progress)
 
 
-def resume(run_dir: str | os.PathLike, env: Any = None, progress: bool = True) -> Path:
-    """Continue a run from its newest readable checkpoint (``env``: for runs whose env was a
-    callable; runs on a Gymnasium id rebuild it from the config)."""
-    run_dir = Path(run_dir)
-    meta_path = run_dir / "config.json"
-    if not meta_path.exists():
+RESUMABLE_CHANGES = ("steps",)  # the only option a resume may change: a larger budget
+
+
+def read_meta(run_dir: Path) -> dict:
+    """``RUN_DIR/config.json``; ``ValueError`` naming the file if it is missing or damaged."""
+    path = run_dir / "config.json"
+    if not path.exists():
         raise ValueError(f"{run_dir} is not a run directory (no config.json)")
-    meta = json.loads(meta_path.read_text())
+    try:
+        meta = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path} is damaged ({exc}); the run cannot be resumed from it") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict) or "steps" not in meta:
+        raise ValueError(f"{path} is not a tops run config (no 'config' or 'steps' key)")
+    return meta
+
+
+def resume(run_dir: str | os.PathLike, env: Any = None, progress: bool = True, steps: int | None = None,
+           report=None) -> Path:
+    """Continue a run from its newest readable checkpoint.
+
+    ``env``: the env of a run whose env was a callable (runs on a Gymnasium id rebuild it from
+    the config). ``steps``: a larger budget to continue to (a finished run continues from its
+    final state). ``report`` (default: stderr) hears what resume decided."""
+    run_dir = Path(run_dir)
+    read_meta(run_dir)
+    with run_lock(run_dir):
+        return _resume(run_dir, env, progress, steps, report)
+
+
+def _say(report, text: str) -> None:
+    (report or (lambda t: print(t, file=sys.stderr)))(text)
+
+
+def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, report=None) -> Path:
+    """``resume`` once the run directory's lock is held."""
+    meta = read_meta(run_dir)
+    if env is None and not meta.get("env_is_id", not str(meta["env"]).startswith("<")):
+        raise ValueError(
+            f"{run_dir} was trained on an env-building callable ({meta['env']}), which a run directory "
+            f"cannot rebuild; resume it from Python: tops.run.resume({str(run_dir)!r}, env=<the same callable>)"
+        )
+    env = env if env is not None else meta["env"]
+    if steps is not None and steps != meta["steps"]:
+        _extend(run_dir, meta, steps, report)
     if (run_dir / "model.pt").exists():
+        _rebuild_rows(run_dir)
         return run_dir  # finished
     found = latest_checkpoint(run_dir)
     if found is None:  # killed before the first checkpoint: start over with the same settings
+        _say(report, f"warning: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
         cfg = dict(meta["config"])
         algo, lam, seed = cfg.pop("algo"), cfg.pop("lam"), cfg.pop("seed")
         from .algorithms import REGISTRY
 
         settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
-        agent = make(algo, env if env is not None else meta["env"], lam=None if REGISTRY[algo].fixed else lam,
+        agent = make(algo, env, lam=None if REGISTRY[algo].fixed else lam,
                      seed=seed, gamma=cfg["gamma"], **settings)
         return _loop(agent, run_dir, meta, rows=[], progress=progress)
     payload, _ = found
-    agent = agent_from_payload(payload, env if env is not None else meta["env"])
+    agent = agent_from_payload(payload, env)
     return _loop(agent, run_dir, meta, rows=list(payload["extra"]["rows"]), progress=progress)
+
+
+def _extend(run_dir: Path, meta: dict, steps: int, report) -> None:
+    """Raise the run's budget to ``steps``; a finished run is reopened at its last checkpoint
+    (written at the end of training, so nothing is retrained)."""
+    _check_positive(steps=steps)
+    if steps < meta["steps"]:
+        raise ValueError(f"--steps {steps} is below the run's budget of {meta['steps']} steps "
+                         f"({run_dir / 'config.json'}); a resume can only continue to a larger budget")
+    _say(report, f"continuing {run_dir} to {steps} steps (its budget was {meta['steps']})")
+    meta["steps"] = steps
+    atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
+    (run_dir / "model.pt").unlink(missing_ok=True)  # config.json now says the run is unfinished
+
+
+def check_unchanged(run_dir: str | os.PathLike, given: dict[str, Any]) -> None:
+    """Refuse options that would change a run being resumed (its config.json decides them)."""
+    meta = read_meta(Path(run_dir))
+    stored = {**meta["config"], **{k: v for k, v in meta.items() if k != "config"}}
+    changed = []
+    for key, value in given.items():
+        have = stored.get(key, "<not set>")
+        if key in RESUMABLE_CHANGES or _same(value, have):
+            continue
+        changed.append(f"{key}={value!r} (the run has {have!r})")
+    if changed:
+        raise ValueError(f"--resume continues {run_dir} as {Path(run_dir) / 'config.json'} configures it; "
+                         f"refused: {'; '.join(changed)}. Only a larger --steps may be given")
+
+
+def _same(a: Any, b: Any) -> bool:
+    norm = lambda x: json.loads(json.dumps(list(x) if isinstance(x, tuple) else x))  # noqa: E731
+    try:
+        return norm(a) == norm(b)
+    except (TypeError, ValueError):
+        return a == b
+
+
+def _rebuild_rows(run_dir: Path) -> None:
+    """A finished run's evaluations.csv, rewritten from the rows saved in model.pt when it lacks
+    some (a crash between the two writes, or a deleted file)."""
+    rows = read_model(run_dir / "model.pt")["extra"].get("rows", [])
+    from .plot import _read_rows
+
+    if len(_read_rows(run_dir)) != len(rows):
+        _write_rows(run_dir, rows)
 
 
 def checkpoint_files(run_dir: Path) -> list[Path]:
@@ -216,8 +315,8 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
             bar.set_postfix(ret=f"{row['return_mean']:.3g}", J=f"{row['j_lambda_sigma']:.3g}")
     if meta["final_eval_episodes"]:
         evaluate("final", meta["final_eval_episodes"])
+    _write_rows(run_dir, rows)  # before model.pt: model.pt marks a run complete, rows included
     agent.save(run_dir / "model.pt", extra={"rows": rows})
-    _write_rows(run_dir, rows)
     if bar is not None:
         bar.close()
     if writer is not None:

@@ -27,9 +27,11 @@ that raises leaves ``error.txt`` with its traceback and never stops the others.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import os
+import re
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -57,6 +59,7 @@ class RunSpec:
     settings: dict[str, Any] = field(default_factory=dict)
     run_args: dict[str, Any] = field(default_factory=dict)
     grid_point: dict[str, Any] = field(default_factory=dict)
+    fingerprint: str = ""
 
 
 PRESETS = Path(__file__).parent / "presets"
@@ -78,8 +81,30 @@ def load_sweep(path: str | os.PathLike) -> dict:
     return spec
 
 
-def _fmt(v: Any) -> str:
-    return f"{v:g}" if isinstance(v, float) else str(v)
+def _slug(text: str, limit: int = 48) -> str:
+    """``text`` reduced to characters that are safe in a file name (no separators, no dots at
+    the start): a run name is read by people, the hash beside it makes it unique."""
+    return re.sub(r"[^A-Za-z0-9_=+-]+", "-", text).strip("-")[:limit]
+
+
+def fingerprint(algo: str, env: str, seed: int, steps: int, settings: dict, run_args: dict) -> str:
+    """A short hash of everything that shapes a run: two runs share it only if they are the same."""
+    blob = json.dumps([algo, env, seed, steps, settings, run_args], sort_keys=True, default=repr)
+    return hashlib.sha256(blob.encode()).hexdigest()[:10]
+
+
+def run_name(algo: str, env: str, point: dict, seed: int, digest: str) -> str:
+    tag = "_".join(f"{k}{json.dumps(v, sort_keys=True)}" for k, v in point.items())
+    return "__".join(_slug(x) for x in (algo, env, tag, f"s{seed}", digest) if x and _slug(x))
+
+
+def run_path(sweep_dir: str | os.PathLike, name: str) -> Path:
+    """``SWEEP_DIR/runs/<name>``, refused unless it resolves to a direct child of ``runs``."""
+    runs = (Path(sweep_dir) / "runs").resolve()
+    path = (runs / name).resolve()
+    if path.parent != runs or name in ("", ".", ".."):
+        raise ValueError(f"run name {name!r} would leave {runs}; run names are plain file names")
+    return path
 
 
 def expand(spec: dict) -> list[RunSpec]:
@@ -119,11 +144,25 @@ def expand(spec: dict) -> list[RunSpec]:
                     **(spec.get("pair_settings") or {}).get(algo, {}).get(env, {}), **point}
         if REGISTRY[algo].fixed.get("lam") is not None:
             settings.pop("lam", None)
-        tag = "_".join(f"{k}{_fmt(v)}" for k, v in point.items())
-        name = "__".join(x for x in (algo, env.replace("/", "_"), tag, f"s{seed}") if x)
-        runs.append(RunSpec(name, algo, env, int(seed), int(spec["steps"]), settings,
-                            {k: spec[k] for k in RUN_KEYS if k in spec}, point))
+        run_args = {k: spec[k] for k in RUN_KEYS if k in spec}
+        digest = fingerprint(algo, env, seed, spec["steps"], settings, run_args)
+        runs.append(RunSpec(run_name(algo, env, point, seed, digest), algo, env, int(seed), int(spec["steps"]),
+                            settings, run_args, point, digest))
+    _refuse_duplicates(runs)
     return runs
+
+
+def _refuse_duplicates(runs: list[RunSpec]) -> None:
+    """Two identical runs would share one directory (and one result): a sweep lists each once."""
+    seen: dict[str, RunSpec] = {}
+    dupes = []
+    for r in runs:
+        if r.fingerprint in seen:
+            dupes.append(r.name)
+        seen.setdefault(r.fingerprint, r)
+    if dupes:
+        raise ValueError(f"the sweep lists the same run more than once: {', '.join(sorted(set(dupes)))} "
+                         "(repeated seeds or grid values?); every run must differ in algo, env, seed or settings")
 
 
 def run_status(run_dir: Path) -> str:
@@ -137,30 +176,59 @@ def run_status(run_dir: Path) -> str:
 
 
 def run_one(run: dict, sweep_dir: str) -> dict:
-    """Run (or resume) one run in its own directory; never raises: failures are recorded."""
+    """Run (or resume) one run in its own directory; never raises: failures are recorded, and a
+    run that another process holds is skipped (status "busy")."""
     from .threads import one_thread
 
     one_thread()
-    from . import run as R
+    from .persist import RunBusy, run_lock
 
     spec = RunSpec(**run)
-    run_dir = Path(sweep_dir) / "runs" / spec.name
     t0 = time.perf_counter()
+    status = "failed"
     try:
-        (run_dir / "error.txt").unlink(missing_ok=True)
-        if (run_dir / "config.json").exists():
-            R.resume(run_dir, progress=False)
-        else:
-            settings = dict(spec.settings)
-            lam = settings.pop("lam", None)
-            R.train(spec.algo, spec.env, spec.steps, run_dir, lam=lam, seed=spec.seed, progress=False,
-                    command=["tops", "sweep"], **spec.run_args, **settings)
-        status = "done"
-    except Exception:  # noqa: BLE001 - a failing run must not stop its sweep
-        run_dir.mkdir(parents=True, exist_ok=True)
-        (run_dir / "error.txt").write_text(traceback.format_exc())
-        status = "failed"
+        run_dir = run_path(sweep_dir, spec.name)
+        with run_lock(run_dir):
+            try:
+                (run_dir / "error.txt").unlink(missing_ok=True)
+                _train_or_resume(spec, run_dir)
+                status = "done"
+            except Exception:  # noqa: BLE001 - a failing run must not stop its sweep
+                _record_failure(run_dir, traceback.format_exc())
+    except RunBusy:
+        status = "busy"
+    except Exception:  # noqa: BLE001 - e.g. a run directory that cannot be made
+        pass
     return {"name": spec.name, "status": status, "seconds": time.perf_counter() - t0, "steps": spec.steps}
+
+
+def _record_failure(run_dir: Path, text: str) -> None:
+    from .persist import atomic_write_text
+
+    atomic_write_text(run_dir / "error.txt", text)
+
+
+def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
+    """Train a new run or resume this sweep's own run; a directory holding a run of other
+    settings (same name, other fingerprint) is refused, never mixed into the sweep."""
+    from . import run as R
+
+    if (run_dir / "config.json").exists():
+        have = R.read_meta(run_dir).get("fingerprint")
+        if have != spec.fingerprint:
+            raise ValueError(f"{run_dir} holds a run of other settings (fingerprint {have}, this sweep's run "
+                             f"is {spec.fingerprint}); move it away or use another sweep directory")
+        R._resume(run_dir, None, progress=False)
+        return
+    settings = dict(spec.settings)
+    lam = settings.pop("lam", None)
+    agent = R.make(spec.algo, spec.env, lam=lam, seed=spec.seed, **settings)
+    try:
+        R._check_positive(steps=spec.steps, **spec.run_args)
+        args = {**R.RUN_DEFAULTS, **spec.run_args, "steps": spec.steps}
+        R._train(agent, spec.env, run_dir, args, ["tops", "sweep"], progress=False, fingerprint=spec.fingerprint)
+    finally:
+        agent.close()
 
 
 def run_sweep(
@@ -179,7 +247,7 @@ def run_sweep(
     runs = expand(spec)
     sweep_dir = Path(sweep_dir)
     (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
-    from .run import atomic_write_text
+    from .persist import atomic_write_text
 
     atomic_write_text(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
     todo = [r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"]
@@ -192,9 +260,11 @@ def run_sweep(
         results.append(res)
         steps_done += res["steps"] if res["status"] == "done" else 0
         failed = sum(r["status"] == "failed" for r in results)
+        busy = sum(r["status"] == "busy" for r in results)
         running = min(workers, len(todo) - len(results))
-        report(f"[{len(results)}/{len(todo)}] {res['name']}: {res['status']} ({res['seconds']:.0f} s) | "
-               f"done {len(results) - failed}, running {running}, failed {failed}, "
+        status = "skipped: another process is running it" if res["status"] == "busy" else res["status"]
+        report(f"[{len(results)}/{len(todo)}] {res['name']}: {status} ({res['seconds']:.0f} s) | "
+               f"done {len(results) - failed - busy}, running {running}, failed {failed}, skipped {busy}, "
                f"{steps_done / max(time.perf_counter() - t0, 1e-9):.0f} steps/s")
 
     payloads = [asdict(r) for r in todo]
@@ -246,7 +316,7 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     """Per algorithm and env, the grid point with the best mean ``metric`` over seeds (each run's
     final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
     from .objective import METRIC_NAMES
-    from .run import atomic_write_text
+    from .persist import atomic_write_text
 
     if metric not in METRIC_NAMES:
         raise ValueError(f"unknown metric {metric!r}; accepted: {', '.join(METRIC_NAMES)}")

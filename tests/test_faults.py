@@ -1,0 +1,222 @@
+"""Faults and bad input: hostile run names, concurrent writers, kills, damaged files, NaN,
+and inputs that must give one ``error:`` line (never a traceback)."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from tops import run as R
+from tops.cli import app
+from tops.sweep import expand, run_sweep
+
+runner = CliRunner()
+TINY = dict(gamma=0.9, n_envs=2, n_steps=128, eval_interval=256, eval_episodes=2, final_eval_episodes=2,
+            progress=False)
+ENV = "tops/RiskChain-v0"
+SPEC = {"algos": ["tops-npg"], "envs": [ENV], "seeds": 1, "steps": 256, "eval_interval": 256,
+        "eval_episodes": 2, "final_eval_episodes": 2, "settings": {"gamma": 0.9, "n_envs": 2, "n_steps": 128}}
+
+
+def tiny_run(path: Path, steps: int = 512, **kw) -> Path:
+    return R.train("tops-npg", ENV, steps, path, **{**TINY, **kw})
+
+
+def rows_of(run: Path) -> list[dict]:
+    return list(csv.DictReader(open(run / "evaluations.csv")))
+
+
+def cli(*args: str):
+    res = runner.invoke(app, list(args))
+    return res, res.output
+
+
+def assert_one_error_line(res, *words: str) -> None:
+    assert res.exit_code == 2, res.output
+    assert res.exception is None or isinstance(res.exception, SystemExit), res.exception
+    lines = [ln for ln in res.output.splitlines() if ln.strip()]
+    errors = [ln for ln in lines if ln.startswith("error:")]
+    assert len(errors) == 1 and "Traceback" not in res.output, res.output
+    for w in words:
+        assert w in errors[0], errors[0]
+
+
+# --- 1. run names ---------------------------------------------------------------------------
+def test_grid_values_cannot_write_outside_the_sweep(tmp_path):
+    spec = {**SPEC, "grid": {"env_kwargs": [{"render_mode": "/../../../../ESCAPED_RUN"}]}}
+    runs = expand(spec)
+    assert all("/" not in r.name and not r.name.startswith(".") for r in runs)
+    run_sweep(spec, tmp_path / "sw", report=lambda s: None)
+    made = {p.resolve() for p in tmp_path.rglob("*")}
+    assert all(str(p).startswith(str((tmp_path / "sw").resolve())) for p in made)
+    assert not list(tmp_path.rglob("ESCAPED_RUN"))
+
+
+def test_run_path_refuses_names_that_leave_runs(tmp_path):
+    from tops.sweep import run_path
+
+    for bad in ("../x", "..", "a/../../b", "/etc/x"):
+        with pytest.raises(ValueError, match="would leave"):
+            run_path(tmp_path, bad)
+
+
+def test_duplicate_runs_are_refused_by_name():
+    with pytest.raises(ValueError, match="same run more than once.*s0"):
+        expand({**SPEC, "seeds": [0, 0]})
+
+
+def test_grid_values_that_print_alike_get_their_own_runs():
+    runs = expand({**SPEC, "grid": {"critic_lr": [1e-3, 1.0000001e-3]}})
+    assert len({r.name for r in runs}) == 2
+
+
+# --- 3. two writers -------------------------------------------------------------------------
+def test_a_second_writer_of_a_run_directory_is_refused(tmp_path):
+    from tops.persist import RunBusy, run_lock
+
+    run = tmp_path / "run"
+    with run_lock(run):
+        with pytest.raises(RunBusy, match="in use by another process"):
+            tiny_run(run)
+        res, out = cli("train", "--env", ENV, "--steps", "256", "--out", str(run), "--quiet")
+        assert_one_error_line(res, "in use by another process")
+    assert not (run / "config.json").exists()
+
+
+def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
+    from tops.persist import run_lock
+
+    out, said = tmp_path / "sw", []
+    name = expand(SPEC)[0].name
+    with run_lock(out / "runs" / name):
+        res = run_sweep(SPEC, out, report=said.append)
+    assert res[0]["status"] == "busy" and not (out / "runs" / name / "error.txt").exists()
+    assert "another process" in said[-1]
+
+
+def test_atomic_writes_use_unique_temp_names(tmp_path, monkeypatch):
+    import tempfile
+
+    from tops.persist import atomic_write_text
+
+    names = []
+    real = tempfile.mkstemp
+    monkeypatch.setattr(tempfile, "mkstemp", lambda **kw: names.append(real(**kw)) or names[-1])
+    atomic_write_text(tmp_path / "a.txt", "1")
+    atomic_write_text(tmp_path / "a.txt", "2")
+    assert names[0][1] != names[1][1] and (tmp_path / "a.txt").read_text() == "2"
+    assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
+
+
+def test_a_failed_write_leaves_the_old_file_and_no_temp(tmp_path):
+    from tops.persist import atomic_write
+
+    (tmp_path / "a").write_text("old")
+
+    def boom(f):
+        f.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError):
+        atomic_write(tmp_path / "a", boom)
+    assert (tmp_path / "a").read_text() == "old" and len(list(tmp_path.iterdir())) == 1
+
+
+# --- 4. finishing and resuming ----------------------------------------------------------------
+def test_the_final_row_is_written_before_model_pt(tmp_path, monkeypatch):
+    from tops.agent import Agent
+
+    seen = []
+    real = Agent.save
+
+    def save(self, path, extra=None):
+        if Path(path).name == "model.pt":
+            seen.append([r["kind"] for r in rows_of(Path(path).parent)])
+        return real(self, path, extra)
+
+    monkeypatch.setattr(Agent, "save", save)
+    tiny_run(tmp_path / "run")
+    assert seen and seen[0][-1] == "final"
+
+
+def test_a_finished_runs_csv_is_rebuilt_from_model_pt(tmp_path):
+    run = tiny_run(tmp_path / "run")
+    want = rows_of(run)
+    (run / "evaluations.csv").write_text("step,kind\n")
+    R.resume(run, progress=False)
+    assert rows_of(run) == want
+
+
+def test_resume_refuses_options_that_change_the_run(tmp_path):
+    run = tiny_run(tmp_path / "run", steps=256)
+    for opts, word in ((["--set", "lam=3"], "lam=3"), (["--algo", "tops-ppo"], "algo='tops-ppo'"),
+                       (["--seed", "4"], "seed=4"), (["--steps", "128"], "below the run's budget")):
+        res, _ = cli("train", "--resume", str(run), "--quiet", *opts)
+        assert_one_error_line(res, word)
+
+
+def test_resume_with_a_larger_budget_continues_and_says_so(tmp_path):
+    run = tiny_run(tmp_path / "run", steps=256)
+    res, out = cli("train", "--resume", str(run), "--steps", "512", "--quiet")
+    assert res.exit_code == 0, out
+    assert "continuing" in out and "512" in out
+    steps = [int(r["step"]) for r in rows_of(run)]
+    assert steps[-1] == 512 and [r["kind"] for r in rows_of(run)].count("final") == 1
+    assert json.loads((run / "config.json").read_text())["steps"] == 512
+
+
+def test_resume_without_a_checkpoint_says_it_starts_over(tmp_path):
+    run = tiny_run(tmp_path / "run", steps=256)
+    (run / "model.pt").unlink()
+    for f in R.checkpoint_files(run):
+        f.unlink()
+    said = []
+    R.resume(run, progress=False, report=said.append)
+    assert any("starting over from step 0" in s for s in said)
+
+
+def test_a_sweep_rerun_with_other_settings_never_mixes_runs(tmp_path):
+    out = tmp_path / "sw"
+    run_sweep(SPEC, out, report=lambda s: None)
+    changed = {**SPEC, "settings": {**SPEC["settings"], "critic_lr": 1e-2}}
+    said = []
+    res = run_sweep(changed, out, report=said.append)
+    assert [r["status"] for r in res] == ["done"]  # a new run, not "already done"
+    meta = json.loads((out / "sweep.json").read_text())
+    run = out / "runs" / meta["runs"][0]["name"]
+    assert json.loads((run / "config.json").read_text())["config"]["critic_lr"] == 1e-2
+
+
+def test_a_run_directory_of_other_settings_is_refused_by_a_sweep(tmp_path):
+    out = tmp_path / "sw"
+    run_sweep(SPEC, out, report=lambda s: None)
+    name = expand(SPEC)[0].name
+    meta_path = out / "runs" / name / "config.json"
+    meta = json.loads(meta_path.read_text())
+    meta["fingerprint"] = "something-else"
+    meta_path.write_text(json.dumps(meta))
+    (out / "runs" / name / "model.pt").unlink()
+    res = run_sweep(SPEC, out, report=lambda s: None)
+    assert res[0]["status"] == "failed"
+    assert "other settings" in (out / "runs" / name / "error.txt").read_text()
+
+
+def test_a_truncated_config_json_is_named(tmp_path):
+    run = tiny_run(tmp_path / "run", steps=256)
+    (run / "config.json").write_text('{"tops_version": "0.1')
+    res, _ = cli("train", "--resume", str(run), "--quiet")
+    assert_one_error_line(res, "config.json", "damaged")
+
+
+def test_a_run_on_a_callable_env_says_how_to_resume_and_resumes_from_python(tmp_path):
+    from helpers import count_env
+
+    env = count_env(terminate_at=5)
+    run = R.train("tops-npg", env, 512, tmp_path / "run", **TINY)
+    (run / "model.pt").unlink()
+    res, _ = cli("train", "--resume", str(run), "--quiet")
+    assert_one_error_line(res, "callable", "tops.run.resume(")
+    R.resume(run, env=env, progress=False)
+    assert (run / "model.pt").exists() and rows_of(run)[-1]["kind"] == "final"
