@@ -162,6 +162,7 @@ def test_format_1_models_load_without_optimiser_state_and_unknown_versions_are_r
     path = agent.save(tmp_path / "m.pt")
     payload = torch.load(path, weights_only=True)
     payload["format_version"] = 1  # what the previous release wrote: torch.optim states
+    del payload["sha256"]  # nor did it write a content hash
     payload["state"]["optimizers"] = {"actor": {"state": {}, "param_groups": []}}
     torch.save(payload, tmp_path / "old.pt")
     with pytest.warns(UserWarning, match="format 1"):

@@ -220,3 +220,142 @@ def test_a_run_on_a_callable_env_says_how_to_resume_and_resumes_from_python(tmp_
     assert_one_error_line(res, "callable", "tops.run.resume(")
     R.resume(run, env=env, progress=False)
     assert (run / "model.pt").exists() and rows_of(run)[-1]["kind"] == "final"
+
+
+# --- 2. NaN and bad types never reach the weights ----------------------------------------------
+class BadObsEnv:
+    """A Box env whose observation turns into ``value`` at step ``at``."""
+
+    def __init__(self, value=float("nan"), at=3, reward=1.0):
+        import gymnasium as gym
+        import numpy as np
+
+        class Env(gym.Env):
+            observation_space = gym.spaces.Box(-np.inf, np.inf, (2,), np.float32)
+            action_space = gym.spaces.Box(-1.0, 1.0, (1,), np.float32)
+
+            def reset(self, *, seed=None, options=None):
+                super().reset(seed=seed)
+                self.t = 0
+                return np.zeros(2, np.float32), {}
+
+            def step(self, action):
+                self.t += 1
+                obs = np.full(2, value if self.t == at else 0.0, np.float32)
+                return obs, reward if self.t == at else 0.0, self.t >= 20, False, {}
+
+        self.cls = Env
+
+    def __call__(self):
+        return self.cls()
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_non_finite_observations_stop_the_run_naming_env_and_step(value):
+    import tops
+
+    agent = tops.make("tops-npg", BadObsEnv(value, at=3), n_steps=64)
+    with pytest.raises(ValueError, match=r"env 0 returned a non-finite observation .* at environment step 3;"):
+        agent.learn(64)
+
+
+def test_a_reward_beyond_float32_is_named_with_its_step():
+    import tops
+
+    agent = tops.make("tops-npg", BadObsEnv(0.0, at=5, reward=1e200), n_steps=64)
+    with pytest.raises(ValueError, match=r"env 0 returned a reward beyond float32's range, 1e\+200 at environment step 5;"):
+        agent.learn(64)
+
+
+@pytest.mark.parametrize("algo, key, value, word", [
+    ("tops-ppo", "ent_coef", float("nan"), "finite"),
+    ("tops-ppo", "ent_coef", -5, ">= 0"),
+    ("tops-npg", "log_std_init", float("nan"), "finite"),
+    ("tops-npg", "action_noise", float("nan"), "finite"),
+    ("mvpi-npg", "mvpi_tol", float("nan"), "finite"),
+    ("tops-npg", "critic_lr", float("inf"), "finite"),
+    ("tops-npg", "eval_deterministic", "abc", "true or false"),
+    ("tops-npg", "normalize_obs", "no", "true or false"),
+    ("tops-npg", "gae_lambda", "x", "finite number"),
+    ("tops-npg", "env_kwargs", "abc", "mapping"),
+    ("tops-npg", "width", 2.5, "integer"),
+])
+def test_settings_are_checked_by_their_declared_type(algo, key, value, word):
+    import tops
+    from helpers import count_env
+
+    with pytest.raises(ValueError, match=f"{key} must be .*{word}"):
+        tops.make(algo, count_env(continuous=True, max_steps=10), **{key: value})
+
+
+def _poison(monkeypatch, algo: str = "tops-npg", after: int = 1):
+    """Make ``algo``'s update write NaN into the policy from its ``after``-th call on."""
+    import torch
+
+    from tops.algorithms import REGISTRY
+
+    cls, calls = REGISTRY[algo].cls, [0]
+    real = cls.update
+
+    def update(self, batch):
+        out = real(self, batch)
+        calls[0] += 1
+        if calls[0] >= after:
+            with torch.no_grad():
+                next(self.policy.parameters()).fill_(float("nan"))
+        return out
+
+    monkeypatch.setattr(cls, "update", update)
+
+
+def test_non_finite_weights_stop_the_run_naming_the_iteration(tmp_path, monkeypatch):
+    _poison(monkeypatch, after=2)
+    with pytest.raises(ValueError, match="diverged after iteration 2 .*non-finite weights in policy"):
+        tiny_run(tmp_path / "run", steps=1024)
+    assert not (tmp_path / "run" / "model.pt").exists()
+    for f in R.checkpoint_files(tmp_path / "run"):  # every checkpoint left is finite
+        R.agent_from_payload(R.read_model(f))._check_finite("on load")
+
+
+def test_a_non_finite_model_is_never_saved(tmp_path):
+    import torch
+
+    import tops
+
+    agent = tops.make("tops-npg", ENV, gamma=0.9)
+    with torch.no_grad():
+        next(agent.policy.parameters())[0] = float("inf")
+    with pytest.raises(ValueError, match="non-finite weights"):
+        agent.save(tmp_path / "m.pt")
+    assert not list(tmp_path.iterdir())
+
+
+def test_flipped_tensor_bytes_inside_an_intact_zip_are_caught(tmp_path):
+    import zipfile
+
+    import torch
+
+    import tops
+
+    agent = tops.make("tops-npg", ENV, gamma=0.9)
+    path = agent.save(tmp_path / "m.pt")
+    raw = bytearray(path.read_bytes())
+    w = next(agent.policy.parameters()).detach().numpy().tobytes()
+    at = raw.find(w[:64])
+    assert at > 0
+    raw[at + 5] ^= 0xFF
+    path.write_bytes(bytes(raw))
+    assert zipfile.is_zipfile(path) and torch.load(path, weights_only=True)  # the zip still reads
+    with pytest.raises(ValueError, match="damaged: its contents do not match"):
+        tops.load(path)
+
+
+def test_a_damaged_checkpoint_never_suggests_weights_only_false(tmp_path, capsys):
+    run = tiny_run(tmp_path / "run")
+    (run / "model.pt").unlink()
+    files = R.checkpoint_files(run)
+    files[-1].write_bytes(b"garbage")
+    R.latest_checkpoint(run)
+    err = capsys.readouterr().err
+    assert files[-1].name in err and "weights_only" not in err and "trusted" not in err
+

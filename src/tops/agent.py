@@ -15,7 +15,7 @@ from . import __version__
 from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from .actors.pg import EpisodicPG
 from .algorithms import REGISTRY, AlgoSpec
-from .config import Config, check_names, config_from_settings, resolve, validate
+from .config import Config, check_names, check_types, config_from_settings, resolve, validate
 from .critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from .evaluate import run_episodes
 from .objective import episode_metrics
@@ -133,9 +133,25 @@ class Agent:
                 self.num_timesteps += len(batch)
                 self.iterations += 1
                 self.last_stats = self.algorithm.update(batch) | self._training_episodes()
+                self._check_finite(f"after iteration {self.iterations} (step {self.num_timesteps})")
                 if callback is not None and callback(self) is False:
                     break
         return self
+
+    def non_finite(self) -> list[str]:
+        """Names of the weights (policy, critic) that hold NaN or inf."""
+        nets = {"policy": self.policy, **({"critic": self.critic} if self.critic is not None else {})}
+        return [f"{n}.{k}" for n, m in nets.items() for k, p in m.state_dict().items()
+                if p.is_floating_point() and not bool(torch.isfinite(p).all())]
+
+    def _check_finite(self, when: str) -> None:
+        bad = self.non_finite()
+        if bad:
+            raise ValueError(
+                f"training diverged {when}: non-finite weights in {', '.join(bad[:4])}"
+                f"{' ...' if len(bad) > 4 else ''}; nothing was saved from this state (lower the learning "
+                f"rates or step sizes, or check the env's rewards and observations)"
+            )
 
     def _training_episodes(self) -> dict[str, float]:
         """Mean return and count of the training episodes that ended in the last batch."""
@@ -242,8 +258,9 @@ class Agent:
 
     def save(self, path: str | os.PathLike, extra: dict | None = None) -> Path:
         """Write the model (config, spaces, full state) atomically; ``extra`` is stored beside it
-        (a run's evaluation history)."""
+        (a run's evaluation history). A model with non-finite weights is refused, never written."""
         path = Path(path)
+        self._check_finite(f"by step {self.num_timesteps}")
         payload = {
             "format": FORMAT,
             "format_version": FORMAT_VERSION,
@@ -255,6 +272,7 @@ class Agent:
             "state": self.state(),
             "extra": extra or {},
         }
+        payload["sha256"] = content_hash(payload)
         atomic_torch_save(payload, path)
         return path
 
@@ -311,6 +329,7 @@ def make(
         )
     settings = {**spec.defaults, **settings}
     cfg = config_from_settings(algo=algo, lam=lam, gamma=gamma, seed=seed, **settings)
+    check_types(cfg)  # before the env is built from env_kwargs
     obs_spec, act_spec, horizon = _spaces_of(env, cfg)
     cfg = resolve(cfg, act_spec.discrete)
     if cfg.normalize_obs is None:
@@ -328,6 +347,50 @@ def make(
     return Agent(cfg, obs_spec, act_spec, env)
 
 
+def content_hash(payload: dict) -> str:
+    """SHA-256 of a payload's contents (tensor bytes, dtypes, shapes, every key and value), so a
+    file whose tensor data changed under an intact zip is caught on load."""
+    import hashlib
+
+    h = hashlib.sha256()
+
+    def feed(obj: Any) -> None:
+        if isinstance(obj, dict):
+            h.update(b"{%d" % len(obj))
+            for k in sorted(obj, key=repr):
+                h.update(repr(k).encode())
+                feed(obj[k])
+        elif isinstance(obj, (list, tuple)):  # torch.load may give either: hashed alike
+            h.update(b"[%d" % len(obj))
+            for v in obj:
+                feed(v)
+        elif isinstance(obj, torch.Tensor):
+            t = obj.detach().cpu().contiguous()
+            h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+        elif isinstance(obj, np.generic):  # NumPy scalars may come back as Python numbers
+            feed(obj.item())
+        elif isinstance(obj, float):  # np.float64 is a float, with a repr of its own
+            h.update(repr(float(obj)).encode())
+        else:
+            h.update(repr(obj).encode())
+
+    feed({k: v for k, v in payload.items() if k != "sha256"})
+    return h.hexdigest()
+
+
+def _load_error(exc: Exception) -> str:
+    """What went wrong, without torch's advice to load with ``weights_only=False`` (which would
+    let a crafted file run code)."""
+    import pickle
+
+    if isinstance(exc, pickle.UnpicklingError):
+        detail = str(exc).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0]
+        detail = " ".join(detail.split()) if "WeightsUnpickler error:" in str(exc) else "not a torch zip file"
+        return f"damaged, or it holds objects other than tensors and plain data ({detail})"
+    return " ".join(str(exc).splitlines()[:1]) or type(exc).__name__
+
+
 def read_model(path: str | os.PathLike) -> dict:
     """The payload of a model or checkpoint file, read with ``weights_only=True`` (a model file
     can never run code); ``ValueError`` naming the file if it is damaged or not a tops model."""
@@ -337,7 +400,7 @@ def read_model(path: str | os.PathLike) -> dict:
     except FileNotFoundError:
         raise
     except Exception as exc:  # truncated, corrupted or code-carrying files
-        raise ValueError(f"cannot read tops model {path}: {exc}") from exc
+        raise ValueError(f"cannot read tops model {path}: {_load_error(exc)}") from exc
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise ValueError(f"{path} is not a tops model file")
     if payload.get("format_version") not in READABLE_VERSIONS:
@@ -345,6 +408,8 @@ def read_model(path: str | os.PathLike) -> dict:
             f"{path} has model format version {payload.get('format_version')}; this tops reads "
             f"versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
+    if "sha256" in payload and payload["sha256"] != content_hash(payload):
+        raise ValueError(f"{path} is damaged: its contents do not match the hash saved with them")
     if payload["format_version"] == 1:
         warnings.warn(
             f"{path} was written by an older tops (format 1): weights, statistics, counters and "

@@ -213,6 +213,35 @@ def resolve(cfg: Config, discrete_actions: bool) -> Config:
     return dataclasses.replace(cfg, **filled)
 
 
+_DESCRIBE = {"bool": "true or false", "int": "an integer", "float": "a finite number", "str": "a string",
+             "dict": "a mapping", "tuple": "a list of integers"}
+
+
+def _kind(annotation: str) -> tuple[str, bool]:
+    """``"float | None"`` -> ``("float", True)``: the checks follow the field's declared type."""
+    parts = [p.strip() for p in annotation.split("|")]
+    return next(p for p in parts if p != "None").split("[")[0], "None" in parts
+
+
+def _type_ok(kind: str, v: Any) -> bool:
+    if kind == "bool":  # a string such as "no" is truthy: only a real bool says what was meant
+        return isinstance(v, bool)
+    if kind == "int":
+        return isinstance(v, int) and not isinstance(v, bool)
+    if kind == "float":  # NaN or inf in a setting would reach the weights silently
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return isinstance(v, {"str": str, "dict": dict, "tuple": (tuple, list)}[kind])
+
+
+def check_types(cfg: Config) -> None:
+    """Refuse any field whose value is not of its declared type (floats must be finite)."""
+    for f in dataclasses.fields(cfg):
+        kind, optional = _kind(f.type)
+        v = getattr(cfg, f.name)
+        if not (v is None and optional) and not _type_ok(kind, v):
+            raise ValueError(f"{f.name} must be {_DESCRIBE[kind]}{' or null' if optional else ''}, got {v!r}")
+
+
 def _positive(name: str, value, integer: bool = False) -> None:
     ok = isinstance(value, int) and not isinstance(value, bool) if integer else isinstance(value, (int, float))
     if not ok or not value > 0 or (not integer and not math.isfinite(value)):
@@ -222,6 +251,7 @@ def _positive(name: str, value, integer: bool = False) -> None:
 
 def validate(cfg: Config, discrete_actions: bool) -> None:
     """Raise ``ValueError`` on any out-of-range or inconsistent setting."""
+    check_types(cfg)
     if not isinstance(cfg.lam, (int, float)) or not math.isfinite(cfg.lam) or cfg.lam < 0:
         raise ValueError(f"lam must be a finite number >= 0 (0 is risk-neutral), got {cfg.lam!r}")
     if not isinstance(cfg.gamma, (int, float)) or not 0 < cfg.gamma < 1:
@@ -250,8 +280,9 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
         _positive("target_kl", cfg.target_kl)
     if not 0 <= cfg.gae_lambda <= 1:
         raise ValueError(f"gae_lambda must be in [0, 1], got {cfg.gae_lambda!r}")
-    if not isinstance(cfg.action_noise, (int, float)) or cfg.action_noise < 0:
-        raise ValueError(f"action_noise must be >= 0, got {cfg.action_noise!r}")
+    for name in ("action_noise", "ent_coef"):
+        if getattr(cfg, name) < 0:
+            raise ValueError(f"{name} must be a finite number >= 0, got {getattr(cfg, name)!r}")
     if cfg.action_noise and discrete_actions:
         raise ValueError("action_noise applies to Box action spaces only; this env's actions are Discrete")
     if cfg.ppo_loss == "regression" and not discrete_actions:

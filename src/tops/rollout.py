@@ -26,6 +26,8 @@ from .normalize import RunningNormalizer
 from .spaces import SpaceSpec, decode_actions, encode_obs
 from .vector import EnvpoolVectorEnv, VectorEnv
 
+F32_MAX = float(np.finfo(np.float32).max)  # the batch stores rewards as float32
+
 EnvSpec = str | Callable[[], gym.Env]
 
 
@@ -144,16 +146,21 @@ class Sampler:
             obs = self.current
             a = act(obs, noise[t])
             raw_next, r, term, trunc, final = envs.step(decode_actions(a, act_spec))
-            if not math.isfinite(r.sum()):  # before the observation statistics see this step
+            if not math.isfinite(r.sum()) or np.abs(r).max() > F32_MAX:  # before the statistics see it
                 self._bad_reward(r, t)
             rew_buf[t], term_buf[t] = r, term
             next_enc = encode_obs(raw_next, obs_spec)
+            if not np.isfinite(next_enc).all():
+                self._bad_obs(next_enc, t)
             norm.update(next_enc)
             cur = norm(next_enc)
             next_buf[t] = cur
             ends = term | trunc
             if envs.any_done:
-                next_buf[t, ends] = norm(encode_obs(final[ends], obs_spec))
+                last = encode_obs(final[ends], obs_spec)
+                if not np.isfinite(last).all():
+                    self._bad_obs(np.where(ends[:, None], encode_obs(final, obs_spec), 0.0), t)
+                next_buf[t, ends] = norm(last)
             if self.segment_length:
                 self.seg_steps += 1
                 cut = ~ends & (self.seg_steps >= self.segment_length)
@@ -181,11 +188,23 @@ class Sampler:
             past_return=flat(past),
         )
 
+    def _step_of(self, t: int, i: int) -> int:
+        return self.total_steps + t * self.n_envs + i + 1
+
     def _bad_reward(self, r: np.ndarray, t: int) -> None:
-        i = int(np.flatnonzero(~np.isfinite(r))[0])
+        # a reward beyond float32's range would become inf in the batch (stored as float32)
+        i = int(np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))[0])
+        kind = "a non-finite reward" if not math.isfinite(r[i]) else "a reward beyond float32's range,"
         raise ValueError(
-            f"env {i} returned a non-finite reward {r[i]!r} at environment step "
-            f"{self.total_steps + t * self.n_envs + i + 1}; rewards must be finite numbers"
+            f"env {i} returned {kind} {float(r[i])!r} at environment step {self._step_of(t, i)}; rewards must "
+            f"be finite numbers with |r| <= {F32_MAX:.3g}"
+        )
+
+    def _bad_obs(self, obs: np.ndarray, t: int) -> None:
+        i = int(np.flatnonzero(~np.isfinite(np.asarray(obs, np.float64).reshape(len(obs), -1)).all(1))[0])
+        raise ValueError(
+            f"env {i} returned a non-finite observation {np.asarray(obs[i]).tolist()!r} at environment "
+            f"step {self._step_of(t, i)}; observations must be finite numbers"
         )
 
     def _track(self, rew: np.ndarray, ends: np.ndarray, term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
