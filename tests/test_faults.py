@@ -44,8 +44,10 @@ def assert_one_error_line(res, *words: str) -> None:
 
 
 # --- 1. run names ---------------------------------------------------------------------------
-def test_grid_values_cannot_write_outside_the_sweep(tmp_path):
-    spec = {**SPEC, "grid": {"env_kwargs": [{"render_mode": "/../../../../ESCAPED_RUN"}]}}
+@pytest.mark.parametrize("axis", [{"env_kwargs": [{"render_mode": "/../../../../ESCAPED_RUN"}]},
+                                  {"critic": ["/../../../../ESCAPED_RUN"]}])
+def test_grid_values_cannot_write_outside_the_sweep(tmp_path, axis):
+    spec = {**SPEC, "grid": axis}
     runs = expand(spec)
     assert all("/" not in r.name and not r.name.startswith(".") for r in runs)
     run_sweep(spec, tmp_path / "sw", report=lambda s: None)
@@ -184,6 +186,7 @@ def test_a_sweep_rerun_with_other_settings_never_mixes_runs(tmp_path):
     said = []
     res = run_sweep(changed, out, report=said.append)
     assert [r["status"] for r in res] == ["done"]  # a new run, not "already done"
+    assert "1 run directory" in said[1] and "not part of this sweep" in said[1]
     meta = json.loads((out / "sweep.json").read_text())
     run = out / "runs" / meta["runs"][0]["name"]
     assert json.loads((run / "config.json").read_text())["config"]["critic_lr"] == 1e-2
@@ -359,3 +362,181 @@ def test_a_damaged_checkpoint_never_suggests_weights_only_false(tmp_path, capsys
     err = capsys.readouterr().err
     assert files[-1].name in err and "weights_only" not in err and "trusted" not in err
 
+
+# --- 5. errors a user can act on ------------------------------------------------------------------
+TRAIN = ("train", "--env", ENV, "--steps", "256", "--eval-interval", "256", "--eval-episodes", "2",
+         "--final-eval-episodes", "2", "--set", "gamma=0.9", "--set", "n_steps=128", "--quiet")
+
+
+@pytest.mark.parametrize("setting, key, want", [("lam=3", "lam", 3), ("seed=5", "seed", 5)])
+def test_set_lam_and_seed_mean_the_options(tmp_path, setting, key, want):
+    res, out = cli(*TRAIN, "--out", str(tmp_path / "r"), "--set", setting)
+    assert res.exit_code == 0, out
+    assert json.loads((tmp_path / "r" / "config.json").read_text())["config"][key] == want
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--set", "gae_lambda=x"], ["gae_lambda", "finite number"]),
+    (["--set", "env_kwargs=abc"], ["env_kwargs", "mapping"]),
+    (["--set", "lam=3", "--lam", "2"], ["--lam"]),
+    (["--set", "nokeyvalue"], ["KEY=VALUE"]),
+])
+def test_bad_train_settings_give_one_error_line(tmp_path, extra, words):
+    res, _ = cli(*TRAIN, "--out", str(tmp_path / "r"), *extra)
+    assert_one_error_line(res, *words)
+
+
+def test_out_pointing_at_a_file_is_one_error_line(tmp_path):
+    (tmp_path / "f").write_text("x")
+    res, _ = cli(*TRAIN, "--out", str(tmp_path / "f"))
+    assert_one_error_line(res, str(tmp_path / "f"), "is a file")
+    res, _ = cli(*TRAIN, "--out", str(tmp_path / "f" / "sub"))
+    assert_one_error_line(res, "sub")
+
+
+def test_an_unwritable_output_directory_is_one_error_line(tmp_path, monkeypatch):
+    import os
+
+    import tops.persist as P
+
+    def deny(path, *a, **kw):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(P.os, "open", deny)
+    res, _ = cli(*TRAIN, "--out", str(tmp_path / "r"))
+    assert_one_error_line(res, "Permission denied", str(tmp_path / "r"))
+    monkeypatch.setattr(P.os, "open", os.open)
+
+
+def write_sweep(tmp_path, text: str) -> str:
+    (tmp_path / "s.yaml").write_text(text)
+    return str(tmp_path / "s.yaml")
+
+
+BASE = f"envs: [{ENV}]\nsteps: 256\n"
+
+
+@pytest.mark.parametrize("text, words", [
+    ("algos: [tops-npg\nenvs: [x]\n", ["s.yaml", "not valid YAML", "line"]),
+    ("algos: tops-npg\n" + BASE, ["algos must be a non-empty list", "'tops-npg'"]),
+    (f"algos: [tops-npg]\nenvs: [{ENV}]\nsteps: abc\n", ["steps must be an integer", "'abc'"]),
+    ("algos: [tops-npg]\n" + BASE + "grid: {critic_lr: []}\n", ["grid axis critic_lr", "non-empty"]),
+    ("algos: [tops-npg]\n" + BASE + "grid: {critic_lr: [1.0e-3, abc]}\n", ["critic_lr must be a finite number"]),
+    ("algos: [tops-npg]\n" + BASE + "seeds: [0, x]\n", ["seeds must be"]),
+    ("algos: [tops-npg]\n" + BASE + "settings: [1, 2]\n", ["settings must be a mapping"]),
+    ("algos: [tops-npg]\n" + BASE + "env_settings: {a: 1}\n", ["env_settings must be a mapping of mappings"]),
+])
+def test_bad_sweep_files_give_one_error_line_naming_file_and_key(tmp_path, text, words):
+    res, _ = cli("sweep", write_sweep(tmp_path, text), "--out", str(tmp_path / "o"))
+    assert_one_error_line(res, "s.yaml", *words)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("grid, words", [("critic_lr=1e-3,abc", ["critic_lr must be a finite number", "'abc'"]),
+                                         ("critic_lr=", ["grid axis critic_lr", "non-empty"])])
+def test_bad_grid_flags_give_one_error_line(tmp_path, grid, words):
+    res, _ = cli("sweep", "--algo", "tops-npg", "--env", ENV, "--steps", "256", "--grid", grid,
+                 "--out", str(tmp_path / "o"))
+    assert_one_error_line(res, "--grid", *words)
+
+
+# --- 6. figures and selection never hide failures --------------------------------------------------
+def fake_sweep(tmp_path, scores: dict[str, float | None], failed=()) -> Path:
+    """A sweep directory written by hand: one run per grid point ``critic_lr=name``; ``None`` is a
+    run whose CSV has a header only."""
+    out = tmp_path / "sw"
+    runs = []
+    for i, (name, score) in enumerate(scores.items()):
+        run = out / "runs" / name
+        run.mkdir(parents=True)
+        (run / "config.json").write_text("{}")
+        with open(run / "evaluations.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=R.HEADER)
+            w.writeheader()
+            if score is not None:
+                for step, kind in ((0, "periodic"), (100, "periodic"), (100, "final")):
+                    w.writerow({h: score for h in R.HEADER} | {"step": step, "kind": kind, "y": ""})
+        if name in failed:
+            (run / "error.txt").write_text("Traceback ...")
+        runs.append({"name": name, "algo": "tops-npg", "env": "CartPole-v1", "grid_point": {"critic_lr": i}})
+    (out / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
+    return out
+
+
+def test_plot_warns_and_lists_the_runs_it_leaves_out(tmp_path):
+    out = fake_sweep(tmp_path, {"good": 1.0, "empty": None, "broken": None}, failed=("broken",))
+    (out / "runs" / "broken" / "evaluations.csv").unlink()
+    res = runner.invoke(app, ["plot", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "warning: 2 run(s) left out" in res.output
+    assert "broken (failed, see error.txt)" in res.output and "empty (no evaluations yet)" in res.output
+    assert "empty (no evaluations yet)" in (out / "final_table.md").read_text()
+
+
+def test_select_never_picks_a_nan_score(tmp_path):
+    from tops.sweep import select_best
+
+    out = fake_sweep(tmp_path, {"a": float("nan"), "b": 0.5})
+    sel = select_best(out, "return_mean")
+    assert sel["tops-npg"]["CartPole-v1"]["settings"] == {"critic_lr": 1}
+    out2 = fake_sweep(tmp_path / "2", {"a": float("nan")})
+    assert select_best(out2, "return_mean") == {}
+
+
+def test_plot_takes_any_logged_metric(tmp_path):
+    out = fake_sweep(tmp_path, {"a": 1.0})
+    res = runner.invoke(app, ["plot", str(out), "--metric", "y", "--metric", "critic_loss"])
+    assert res.exit_code == 0, res.output
+    assert (out / "y.png").exists()
+    res = runner.invoke(app, ["plot", str(out), "--metric", "yy"])
+    assert_one_error_line(res, "unknown metric 'yy'", "any logged metric", "critic_loss")
+
+
+class FakeRay:
+    """Enough of Ray's API for ``_run_ray``: tasks run at once; ``fail`` names runs whose task
+    raises on ``get`` (as one that exhausted its retries does)."""
+
+    def __init__(self, fail):
+        self.fail, self.shut, self.inited, self.tasks = set(fail), False, False, {}
+
+    def is_initialized(self):
+        return self.inited
+
+    def init(self, **kw):
+        self.inited = True
+
+    def shutdown(self):
+        self.shut = True
+
+    def remote(self, **kw):
+        tasks = self.tasks
+
+        def wrap(fn):
+            class Task:
+                @staticmethod
+                def remote(payload, sweep_dir):
+                    tasks[payload["name"]] = payload
+                    return payload["name"]  # refs are hashable, as Ray's are
+            return Task
+        return wrap
+
+    def wait(self, refs, num_returns=1):
+        return refs[:num_returns], refs[num_returns:]
+
+    def get(self, ref):
+        if ref in self.fail:
+            raise RuntimeError("WorkerCrashedError: the worker died 4 times")
+        return {"name": ref, "status": "done", "seconds": 0.0, "steps": self.tasks[ref]["steps"]}
+
+
+def test_a_ray_task_that_exhausts_its_retries_fails_its_run_alone(tmp_path, monkeypatch):
+    import sys
+
+    spec = {**SPEC, "seeds": 3}
+    names = [r.name for r in expand(spec)]
+    fake = FakeRay(fail=[names[1]])
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    res = run_sweep(spec, tmp_path / "sw", backend="ray", report=lambda s: None)
+    assert [r["status"] for r in res] == ["done", "failed", "done"]
+    assert "WorkerCrashedError" in (tmp_path / "sw" / "runs" / names[1] / "error.txt").read_text()
+    assert fake.shut

@@ -12,19 +12,36 @@ import typer
 app = typer.Typer(add_completion=False, no_args_is_help=True, help="Risk-averse RL with TOPS and its baselines.")
 
 
-def parse_settings(pairs: list[str]) -> dict:
-    """``["width=512", "critic=v"]`` -> ``{"width": 512, "critic": "v"}`` (values parsed as JSON
-    when they can be, else kept as strings)."""
+def parse_value(v: str):
+    """A command-line value: JSON when it parses (numbers, true/false, lists, mappings), else the
+    string itself (the config's type check then names what the setting accepts)."""
+    try:
+        return json.loads(v)
+    except json.JSONDecodeError:
+        return v
+
+
+def parse_settings(pairs: list[str], option: str = "--set") -> dict:
+    """``["width=512", "critic=v"]`` -> ``{"width": 512, "critic": "v"}``."""
     out = {}
     for p in pairs:
-        if "=" not in p:
-            raise typer.BadParameter(f"--set takes KEY=VALUE, got {p!r}")
-        k, v = p.split("=", 1)
-        try:
-            out[k] = json.loads(v)
-        except json.JSONDecodeError:
-            out[k] = v
+        k, eq, v = p.partition("=")
+        if not eq or not k:
+            raise ValueError(f"{option} takes KEY=VALUE, got {p!r}")
+        out[k] = parse_value(v)
     return out
+
+
+def parse_grid(pairs: list[str]) -> dict:
+    """``["critic_lr=1e-3,1e-4"]`` -> ``{"critic_lr": [0.001, 0.0001]}`` (an empty axis stays empty:
+    the sweep refuses it)."""
+    axes = {}
+    for p in pairs:
+        k, eq, vals = p.partition("=")
+        if not eq or not k:
+            raise ValueError(f"--grid takes KEY=V1,V2,..., got {p!r}")
+        axes[k] = [parse_value(v) for v in vals.split(",")] if vals else []
+    return axes
 
 
 def _fail(exc: Exception) -> None:
@@ -84,15 +101,32 @@ def train(
         return
     try:
         settings = parse_settings(set_)
+        named = _named_in_settings(ctx, settings)
+        lam, seed = named.get("lam", lam), named.get("seed", seed)
+        eval_episodes = named.get("eval_episodes", eval_episodes)
         run_dir = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed)
         path = run_train(
             algo, env, steps, run_dir, lam=lam, seed=seed, eval_interval=eval_interval,
             eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
             checkpoint_every=checkpoint_every, tensorboard=tensorboard, progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
         )
-    except ValueError as exc:
+    except (ValueError, OSError) as exc:
         _fail(exc)
     typer.echo(f"run directory: {path}")
+
+
+def _named_in_settings(ctx: typer.Context, settings: dict) -> dict:
+    """Settings that ``tops train`` also takes as options (``--set lam=3`` means ``--lam 3``),
+    moved out of ``settings``; giving one both ways is refused."""
+    named = {}
+    for key in ("algo", "lam", "seed", "eval_episodes"):
+        if key not in settings:
+            continue
+        if key == "algo" or _given(ctx, key):
+            raise ValueError(f"--set {key}=... repeats --{key.replace('_', '-')}; give it once, as "
+                             f"--{key.replace('_', '-')}")
+        named[key] = settings.pop(key)
+    return named
 
 
 @app.command()
@@ -174,20 +208,22 @@ def sweep(
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
     CONFIG is a YAML file or a preset name (paper, paper-small)."""
-    from .sweep import load_sweep, run_sweep, select_best, selected_spec
+    from .sweep import expand, load_sweep, run_sweep, select_best, selected_spec
 
     try:
         if config is not None:
             spec = load_sweep(config)
         elif algo and env:
-            axes = {}
-            for g in grid:
-                k, _, vals = g.partition("=")
-                axes[k] = [json.loads(v) if v.strip() else v for v in vals.split(",")] if vals else []
+            axes = parse_grid(grid)
             spec = {"algos": algo, "envs": env, "seeds": seeds, "steps": steps,
                     "settings": parse_settings(set_), "grid": axes}
         else:
             raise ValueError("give a sweep file or preset, or at least one --algo and one --env")
+        source = f"sweep file {config}" if config is not None else "the sweep given by --algo/--env/--grid/--set"
+        try:
+            expand(spec)
+        except ValueError as exc:
+            raise ValueError(f"{source}: {exc}") from None
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo)
         if select:
             selection = select_best(out, select, minimize)
@@ -198,7 +234,7 @@ def sweep(
             if final_seeds:
                 results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
                                      backend=backend, address=address, report=typer.echo)
-    except (ValueError, FileNotFoundError) as exc:
+    except (ValueError, OSError) as exc:
         _fail(exc)
     failed = [r["name"] for r in results if r["status"] == "failed"]
     if failed:
@@ -212,15 +248,19 @@ def plot(
     metric: list[str] = typer.Option(["return_mean"], help="Logged metric(s) to draw (repeatable)."),
 ) -> None:
     """Draw the paper's figure layout for a sweep and write its final-performance table."""
-    from .plot import final_table, plot_sweep
+    from .plot import final_table, left_out, plot_sweep
 
     try:
         for m in metric:
             typer.echo(f"figure: {plot_sweep(sweep_dir, m)}")
         md, csv_path = final_table(sweep_dir)
-    except (ValueError, FileNotFoundError) as exc:
+        skipped = left_out(sweep_dir)
+    except (ValueError, OSError) as exc:
         _fail(exc)
     typer.echo(f"table: {md}, {csv_path}")
+    if skipped:
+        typer.secho(f"warning: {len(skipped)} run(s) left out of the figures and table: {', '.join(skipped)}",
+                    fg=typer.colors.YELLOW, err=True)
 
 
 @app.command()

@@ -17,7 +17,7 @@ import fcntl
 import os
 import tempfile
 from pathlib import Path
-from typing import Any, Callable, Iterator, BinaryIO
+from typing import Any, BinaryIO, Callable, Iterator
 
 LOCK_NAME = ".lock"
 

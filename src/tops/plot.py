@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from .objective import METRIC_NAMES
+from .persist import atomic_write_text
+
 
 TABLE_METRICS = ("return_mean", "return_var", "j_lambda_sigma", "cvar_10")
 LABELS = {
@@ -42,12 +44,24 @@ def metric_values(rows: list[dict], metric: str, run_dir: Path) -> np.ndarray:
     if rows and metric not in rows[0]:
         have = ", ".join(k for k in rows[0] if k not in ("step", "kind"))
         raise ValueError(f"run {run_dir} has no {metric!r} column (written by an older tops?); it has: {have}")
-    return np.array([float(r[metric]) for r in rows])
+    # training-side columns are empty where no training had happened yet (step 0)
+    return np.array([float(r[metric]) if r[metric] not in ("", None) else np.nan for r in rows])
+
+
+def read_sweep_json(sweep_dir: Path) -> dict:
+    """``SWEEP_DIR/sweep.json``; ``ValueError`` naming the file if it is missing or damaged."""
+    path = Path(sweep_dir) / "sweep.json"
+    if not path.exists():
+        raise ValueError(f"{sweep_dir} is not a sweep directory (no sweep.json)")
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path} is damaged ({exc})") from None
 
 
 def _groups(sweep_dir: Path) -> dict[tuple[str, str], list[Path]]:
     """``(env, label) -> run dirs`` (one per seed); the label is the algorithm plus its grid point."""
-    meta = json.loads((sweep_dir / "sweep.json").read_text())
+    meta = read_sweep_json(sweep_dir)
     groups: dict[tuple[str, str], list[Path]] = defaultdict(list)
     for r in meta["runs"]:
         point = ", ".join(f"{k}={v}" for k, v in r["grid_point"].items())
@@ -56,9 +70,31 @@ def _groups(sweep_dir: Path) -> dict[tuple[str, str], list[Path]]:
     return groups
 
 
-def _check_metric(metric: str) -> None:
-    if metric not in METRIC_NAMES:
-        raise ValueError(f"unknown metric {metric!r}; accepted: {', '.join(METRIC_NAMES)}")
+def logged_metrics() -> tuple[str, ...]:
+    """Every column of evaluations.csv that holds a number: the evaluation metrics and the
+    training-side figures (``y``, ``critic_loss``, ...)."""
+    from .run import HEADER
+
+    return tuple(h for h in HEADER if h not in ("step", "kind"))
+
+
+def check_metric(metric: str) -> None:
+    if metric not in logged_metrics():
+        raise ValueError(f"unknown metric {metric!r}; accepted (any logged metric): {', '.join(logged_metrics())}")
+
+
+def left_out(sweep_dir: str | Path) -> list[str]:
+    """The runs of a sweep that figures and tables cannot use, each with why."""
+    sweep_dir = Path(sweep_dir)
+    out = []
+    for dirs in _groups(sweep_dir).values():
+        for d in dirs:
+            if _read_rows(d):
+                continue
+            why = ("failed, see error.txt" if (d / "error.txt").exists() else
+                   "no evaluations yet" if (d / "config.json").exists() else "not run")
+            out.append(f"{d.name} ({why})")
+    return sorted(out)
 
 
 def mean_band(ax, curves: list[tuple[np.ndarray, np.ndarray]], label: str) -> None:
@@ -78,7 +114,7 @@ def plot_sweep(sweep_dir: str | Path, metric: str = "return_mean", out: str | Pa
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    _check_metric(metric)
+    check_metric(metric)
     sweep_dir = Path(sweep_dir)
     groups = _groups(sweep_dir)
     envs = sorted({e for e, _ in groups})
@@ -153,10 +189,11 @@ def final_table(sweep_dir: str | Path) -> tuple[Path, Path]:
         records.append(rec)
     csv_path, md_path = sweep_dir / "final_table.csv", sweep_dir / "final_table.md"
     if records:
-        with open(csv_path, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(records[0]))
-            w.writeheader()
-            w.writerows(records)
+        buf = io.StringIO()
+        w = csv.DictWriter(buf, fieldnames=list(records[0]))
+        w.writeheader()
+        w.writerows(records)
+        atomic_write_text(csv_path, buf.getvalue())
     lines = ["| env | algo | seeds | " + " | ".join(metrics) + " |", "|---|---|---|" + "---|" * len(metrics)]
     for r in records:
         cells = [f"{r[m]:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]" for m in metrics]
@@ -165,5 +202,8 @@ def final_table(sweep_dir: str | Path) -> tuple[Path, Path]:
     missing = [m for m in TABLE_METRICS if m not in metrics]
     if missing:
         note += f"Left out, missing from runs written by an older tops: {', '.join(missing)}.\n"
-    md_path.write_text("\n".join(lines) + note)
+    skipped = left_out(sweep_dir)
+    if skipped:
+        note += f"Runs left out (no evaluations): {', '.join(skipped)}.\n"
+    atomic_write_text(md_path, "\n".join(lines) + note)
     return md_path, csv_path

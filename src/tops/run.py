@@ -5,11 +5,13 @@
     RUN_DIR/checkpoints/       full-state checkpoints (the newest two), written atomically
     RUN_DIR/model.pt           the final model
     RUN_DIR/tensorboard/       TensorBoard events (optional, ``tensorboard=True``)
+    RUN_DIR/.lock              held (``fcntl.flock``) by the one process training the run
 
 A run killed at any moment resumes from its newest readable checkpoint (``resume``): the
 evaluation rows are restored from the checkpoint itself, so none are lost or duplicated, and
 evaluation envs are seeded by evaluation index, so a resumed run evaluates as an uninterrupted
-one would. Environment episodes in progress at the checkpoint are restarted.
+one would. Environment episodes in progress at the checkpoint are restarted. The final row is
+written before model.pt, so model.pt marks a complete run.
 """
 
 from __future__ import annotations

@@ -21,8 +21,11 @@ Later blocks override earlier ones: settings < env_settings < actor_env_settings
 < pair_settings < grid point.
 
 Layout: ``SWEEP_DIR/sweep.json`` (the expanded sweep) and ``SWEEP_DIR/runs/<run name>/`` per run.
-Re-running a sweep skips finished runs, resumes unfinished ones and retries failed ones; a run
-that raises leaves ``error.txt`` with its traceback and never stops the others.
+A run name is a file-name-safe slug plus a hash of the run's full settings (``fingerprint``, also
+stored in its config.json), so names never collide or leave ``runs/``, and a run directory of
+other settings is never resumed as this sweep's. Re-running a sweep skips finished runs, resumes
+unfinished ones and retries failed ones; a run that raises leaves ``error.txt`` with its
+traceback and never stops the others; a run another process holds (its lock) is skipped.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 import os
 import re
 import time
@@ -74,8 +78,13 @@ def load_sweep(path: str | os.PathLike) -> dict:
     if not Path(path).exists():
         names = ", ".join(sorted(p.stem for p in PRESETS.glob("*.yaml")))
         raise ValueError(f"no sweep file {path} (presets: {names})")
-    with open(path) as f:
-        spec = yaml.safe_load(f)
+    try:
+        with open(path) as f:
+            spec = yaml.safe_load(f)
+    except yaml.YAMLError as exc:  # one line: where the file stops being YAML
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise ValueError(f"{path} is not valid YAML{where}: {getattr(exc, 'problem', None) or exc}") from None
     if not isinstance(spec, dict):
         raise ValueError(f"{path}: a sweep file is a YAML mapping with keys {', '.join(sorted(SWEEP_KEYS))}")
     return spec
@@ -107,18 +116,60 @@ def run_path(sweep_dir: str | os.PathLike, name: str) -> Path:
     return path
 
 
-def expand(spec: dict) -> list[RunSpec]:
-    """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
-    from .algorithms import REGISTRY
-    from .config import check_names
-    from .rollout import check_env_id
+def _is_int(v: Any, minimum: int) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= minimum
 
+
+def _mapping(spec: dict, key: str, depth: int) -> None:
+    """``spec[key]`` is a mapping nested ``depth`` levels deep (settings: 1, env_settings: 2, ...)."""
+    levels = [("sweep key", spec.get(key))]
+    for level in range(depth):
+        nxt = []
+        for where, v in levels:
+            if v is None and level == 0:
+                continue
+            if not isinstance(v, dict):
+                raise ValueError(f"{key} must be a mapping{' of mappings' * (depth - 1)}; {where} is {v!r}")
+            nxt += [(f"{key}.{k}", sub) for k, sub in v.items()]
+        levels = nxt
+
+
+def _check_spec(spec: dict) -> None:
+    """Types of a sweep's keys, each refused by name with what it accepts."""
     unknown = set(spec) - SWEEP_KEYS
     if unknown:
         raise ValueError(f"unknown sweep key(s) {', '.join(sorted(unknown))}; accepted: {', '.join(sorted(SWEEP_KEYS))}")
     for key in ("algos", "envs", "steps"):
         if key not in spec:
             raise ValueError(f"a sweep needs {key!r}")
+    for key in ("algos", "envs"):
+        v = spec[key]
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
+            raise ValueError(f"{key} must be a non-empty list of names, got {v!r}")
+    seeds = spec.get("seeds", 1)
+    if not (_is_int(seeds, 1) or (isinstance(seeds, list) and seeds and all(_is_int(x, 0) for x in seeds))):
+        raise ValueError(f"seeds must be a count >= 1 or a non-empty list of integers >= 0, got {seeds!r}")
+    for key in ("steps", *RUN_KEYS):
+        if key in spec and not _is_int(spec[key], 0 if key == "final_eval_episodes" else 1):
+            least = 0 if key == "final_eval_episodes" else 1
+            raise ValueError(f"{key} must be an integer >= {least}, got {spec[key]!r}")
+    if "name" in spec and not isinstance(spec["name"], str):
+        raise ValueError(f"name must be a string, got {spec['name']!r}")
+    for key, depth in (("settings", 1), ("grid", 1), ("env_settings", 2), ("algo_settings", 2),
+                       ("actor_env_settings", 3), ("pair_settings", 3)):
+        _mapping(spec, key, depth)
+    for k, axis in (spec.get("grid") or {}).items():
+        if not isinstance(axis, list) or not axis:
+            raise ValueError(f"grid axis {k} must be a non-empty list of values, got {axis!r}")
+
+
+def expand(spec: dict) -> list[RunSpec]:
+    """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
+    from .algorithms import REGISTRY
+    from .config import check_names
+    from .rollout import check_env_id
+
+    _check_spec(spec)
     algos, envs = list(spec["algos"]), list(spec["envs"])
     for a in algos:
         if a not in REGISTRY:
@@ -136,6 +187,8 @@ def expand(spec: dict) -> list[RunSpec]:
     keys = sorted(grid)
     points = [dict(zip(keys, vals)) for vals in itertools.product(*(list(grid[k]) for k in keys))] or [{}]
     runs = []
+    from .config import check_types, config_from_settings
+
     for algo, env, point, seed in itertools.product(algos, envs, points, seeds):
         actor = REGISTRY[algo].actor
         settings = {**(spec.get("settings") or {}), **(spec.get("env_settings") or {}).get(env, {}),
@@ -144,6 +197,10 @@ def expand(spec: dict) -> list[RunSpec]:
                     **(spec.get("pair_settings") or {}).get(algo, {}).get(env, {}), **point}
         if REGISTRY[algo].fixed.get("lam") is not None:
             settings.pop("lam", None)
+        try:
+            check_types(config_from_settings(algo=algo, **settings))
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"settings of {algo} on {env}{f' at grid point {point}' if point else ''}: {exc}") from None
         run_args = {k: spec[k] for k in RUN_KEYS if k in spec}
         digest = fingerprint(algo, env, seed, spec["steps"], settings, run_args)
         runs.append(RunSpec(run_name(algo, env, point, seed, digest), algo, env, int(seed), int(spec["steps"]),
@@ -252,6 +309,10 @@ def run_sweep(
     atomic_write_text(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
     todo = [r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"]
     report(f"{len(runs)} runs: {len(runs) - len(todo)} already done, {len(todo)} to run ({backend}, {workers} workers)")
+    others = sorted({p.name for p in (sweep_dir / "runs").iterdir() if p.is_dir()} - {r.name for r in runs})
+    if others:  # runs of earlier settings keep their directories; the sweep neither uses nor mixes them
+        report(f"note: {len(others)} run director{'y' if len(others) == 1 else 'ies'} under {sweep_dir / 'runs'} "
+               f"belong to other settings and are not part of this sweep")
     results: list[dict] = []
     t0, steps_done = time.perf_counter(), 0
 
@@ -291,37 +352,53 @@ def _run_ray(payloads: list[dict], sweep_dir: str, address: str | None, progress
     started = not ray.is_initialized()
     if started:
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
-    # one task per run; a task whose worker dies is retried, and run_one resumes from checkpoints
-    remote = ray.remote(num_cpus=1, max_retries=3)(run_one)
-    pending = [remote.remote(p, sweep_dir) for p in payloads]
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        for r in ready:
-            progress(ray.get(r))
-    if started:
-        ray.shutdown()
+    try:
+        # one task per run; a task whose worker dies is retried, and run_one resumes from checkpoints
+        remote = ray.remote(num_cpus=1, max_retries=3)(run_one)
+        pending = {remote.remote(p, sweep_dir): p for p in payloads}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                progress(_ray_result(ray, ref, pending.pop(ref), sweep_dir))
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _ray_result(ray, ref, payload: dict, sweep_dir: str) -> dict:
+    """A task's result; a task that failed past its retries fails its run alone, as a run that
+    raises does on the local backend."""
+    try:
+        return ray.get(ref)
+    except Exception:  # noqa: BLE001 - e.g. ray.exceptions.WorkerCrashedError
+        _record_failure(run_path(sweep_dir, payload["name"]), "the Ray task of this run failed past its retries:\n"
+                        + traceback.format_exc())
+        return {"name": payload["name"], "status": "failed", "seconds": 0.0, "steps": payload["steps"]}
 
 
 def _score(run_dir: Path, metric: str) -> float | None:
-    from .plot import _read_rows
+    """The run's final ``metric``; None if it has none or it is not finite (NaN never wins)."""
+    from .plot import _read_rows, metric_values
 
     rows = _read_rows(run_dir)
     if not rows:
         return None
     fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
-    return float(fin[-1][metric])
+    value = float(metric_values(fin[-1:], metric, run_dir)[0])
+    return value if math.isfinite(value) else None
 
 
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False) -> dict:
     """Per algorithm and env, the grid point with the best mean ``metric`` over seeds (each run's
     final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
-    from .objective import METRIC_NAMES
     from .persist import atomic_write_text
+    from .plot import check_metric
 
-    if metric not in METRIC_NAMES:
-        raise ValueError(f"unknown metric {metric!r}; accepted: {', '.join(METRIC_NAMES)}")
+    check_metric(metric)
     sweep_dir = Path(sweep_dir)
-    meta = json.loads((sweep_dir / "sweep.json").read_text())
+    from .plot import read_sweep_json
+
+    meta = read_sweep_json(sweep_dir)
     scores: dict[tuple[str, str, str], list[float]] = {}
     for r in meta["runs"]:
         s = _score(sweep_dir / "runs" / r["name"], metric)
@@ -330,6 +407,8 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     selection: dict[str, dict[str, dict]] = {}
     for (algo, env, point), vals in sorted(scores.items()):
         mean = float(np.mean(vals))
+        if not math.isfinite(mean):
+            continue
         best = selection.setdefault(algo, {}).get(env)
         if best is None or (mean < best["score"] if minimize else mean > best["score"]):
             selection[algo][env] = {"settings": json.loads(point), "score": mean, "seeds": len(vals)}
