@@ -1,8 +1,11 @@
 """Faults and bad input: hostile run names, concurrent writers, kills, damaged files, NaN,
 and inputs that must give one ``error:`` line (never a traceback)."""
 
+import contextlib
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -75,12 +78,26 @@ def test_grid_values_that_print_alike_get_their_own_runs():
 
 
 # --- 3. two writers -------------------------------------------------------------------------
-def test_a_second_writer_of_a_run_directory_is_refused(tmp_path):
-    from tops.persist import RunBusy, run_lock
+@contextlib.contextmanager
+def held_by_another_process(run: Path):
+    """A separate process holding ``run``'s lock (flock on RUN_DIR/.lock) until the block ends."""
+    run.mkdir(parents=True, exist_ok=True)
+    code = ("import fcntl, sys, time; f = open(sys.argv[1], 'a'); fcntl.flock(f, fcntl.LOCK_EX); "
+            "print('held', flush=True); sys.stdin.read()")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(run / ".lock")], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "held"
+        yield
+    finally:
+        proc.stdin.close()
+        proc.wait(10)
 
+
+def test_a_second_writer_of_a_run_directory_is_refused(tmp_path):
     run = tmp_path / "run"
-    with run_lock(run):
-        with pytest.raises(RunBusy, match="in use by another process"):
+    with held_by_another_process(run):
+        with pytest.raises(ValueError, match="in use by another process"):
             tiny_run(run)
         res, out = cli("train", "--env", ENV, "--steps", "256", "--out", str(run), "--quiet")
         assert_one_error_line(res, "in use by another process")
@@ -88,11 +105,9 @@ def test_a_second_writer_of_a_run_directory_is_refused(tmp_path):
 
 
 def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
-    from tops.persist import run_lock
-
     out, said = tmp_path / "sw", []
     name = expand(SPEC)[0].name
-    with run_lock(out / "runs" / name):
+    with held_by_another_process(out / "runs" / name):
         res = run_sweep(SPEC, out, report=said.append)
     assert res[0]["status"] == "busy" and not (out / "runs" / name / "error.txt").exists()
     assert "another process" in said[-1]
@@ -101,7 +116,7 @@ def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
 def test_atomic_writes_use_unique_temp_names(tmp_path, monkeypatch):
     import tempfile
 
-    from tops.persist import atomic_write_text
+    from tops.run import atomic_write_text  # where run directories get it from
 
     names = []
     real = tempfile.mkstemp
