@@ -488,6 +488,20 @@ def test_plot_warns_and_lists_the_runs_it_leaves_out(tmp_path):
     assert "empty (no evaluations yet)" in (out / "final_table.md").read_text()
 
 
+def test_a_crafted_sweep_json_cannot_point_outside_runs(tmp_path):
+    from tops.sweep import select_best
+
+    out = fake_sweep(tmp_path, {"a": 1.0})
+    (tmp_path / "elsewhere").mkdir()
+    meta = json.loads((out / "sweep.json").read_text())
+    meta["runs"][0]["name"] = "../../elsewhere"
+    (out / "sweep.json").write_text(json.dumps(meta))
+    res = runner.invoke(app, ["plot", str(out)])
+    assert_one_error_line(res, "would leave")
+    with pytest.raises(ValueError, match="would leave"):
+        select_best(out, "return_mean")
+
+
 def test_select_never_picks_a_nan_score(tmp_path):
     from tops.sweep import select_best
 

@@ -401,7 +401,7 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     meta = read_sweep_json(sweep_dir)
     scores: dict[tuple[str, str, str], list[float]] = {}
     for r in meta["runs"]:
-        s = _score(sweep_dir / "runs" / r["name"], metric)
+        s = _score(run_path(sweep_dir, r["name"]), metric)
         if s is not None:
             scores.setdefault((r["algo"], r["env"], json.dumps(r["grid_point"], sort_keys=True)), []).append(s)
     selection: dict[str, dict[str, dict]] = {}
