@@ -306,6 +306,25 @@ def test_settings_are_checked_by_their_declared_type(algo, key, value, word):
         tops.make(algo, count_env(continuous=True, max_steps=10), **{key: value})
 
 
+def test_every_declared_range_is_enforced():
+    import dataclasses
+
+    from tops.config import Config, resolve, validate
+
+    checked = 0
+    for f in dataclasses.fields(Config):
+        if "range" not in f.metadata:
+            continue
+        above, at_least, below, at_most = f.metadata["range"]
+        bad = above if above is not None else at_least - 1
+        bad = int(bad) if f.type.startswith("int") else float(bad)
+        cfg = dataclasses.replace(resolve(Config(), True), **{f.name: bad})
+        with pytest.raises(ValueError, match=f"^{f.name} must be"):
+            validate(cfg, True)
+        checked += 1
+    assert checked >= 25
+
+
 def _poison(monkeypatch, algo: str = "tops-npg", after: int = 1):
     """Make ``algo``'s update write NaN into the policy from its ``after``-th call on."""
     import torch

@@ -3,6 +3,8 @@
 Every field has a docstring (the string literal below it). Fields left at ``None`` get a default
 that depends on the kind of action space (as SB3's do), never on the env's identity; ``resolve``
 fills them in and ``validate`` refuses inconsistent settings with a message naming what is accepted.
+Types are checked from each field's annotation (floats must be finite, booleans real booleans) and
+ranges from its declaration (``setting(default, above=0)``), so a new field is checked by adding it.
 """
 
 from __future__ import annotations
@@ -14,33 +16,39 @@ from dataclasses import dataclass, field
 from typing import Any
 
 
+def setting(default: Any, *, above: float | None = None, at_least: float | None = None,
+            below: float | None = None, at_most: float | None = None):
+    """A ``Config`` field with its range, checked by ``validate`` (an unset bound: unbounded)."""
+    return field(default=default, metadata={"range": (above, at_least, below, at_most)})
+
+
 @dataclass
 class Config:
     algo: str = "tops-npg"
     """Registered algorithm name (``tops.ALGORITHMS``)."""
-    lam: float = 1.0
+    lam: float = setting(1.0, at_least=0)
     """Risk aversion lambda >= 0 of ``J_lambda = E[R] - lambda Var(R)``; 0 is risk-neutral."""
-    gamma: float = 0.99
+    gamma: float = setting(0.99, above=0, below=1)
     """Discount factor in (0, 1)."""
-    seed: int = 0
+    seed: int = setting(0, at_least=0)
     """Seed of networks, action sampling, minibatch order and env resets."""
 
     # --- sampling -------------------------------------------------------------------------
-    n_envs: int | None = None
+    n_envs: int | None = setting(None, above=0)
     """Parallel training envs, stepped side by side in one process. Default: 8 (Discrete
     actions), 1 (Box)."""
-    n_steps: int | None = None
+    n_steps: int | None = setting(None, above=0)
     """Steps per env per iteration; batch size T = n_envs * n_steps. Default: 256 / 2048."""
-    segment_length: int | None = None
+    segment_length: int | None = setting(None, above=0)
     """Cut every env's stream into segments of this many steps (forced restart, bootstrapped):
     transitions then come from short segments only, the paper's point. None: no cuts."""
-    action_noise: float = 0.0
+    action_noise: float = setting(0.0, at_least=0)
     """Std of Gaussian noise added to every Box action in training and evaluation envs (MVPI's
     protocol uses 0.1 on MuJoCo to make the task stochastic). Box actions only."""
     normalize_obs: bool | None = None
     """Running mean/std normalisation of Box observations (stats saved with the model, frozen in
     evaluation). Default: on for Box observations, off for Discrete (one-hot) ones."""
-    obs_clip: float = 10.0
+    obs_clip: float = setting(10.0, above=0)
     """Clip normalised observations to [-obs_clip, obs_clip]."""
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     """Keyword arguments passed to ``gymnasium.make`` (or ``envpool.make``) when ``env`` is an id."""
@@ -52,11 +60,11 @@ class Config:
     net: str = "overparam"
     """"overparam": the two-layer ReLU network of Eq. 4-5 (fixed output signs, projection);
     "mlp": a tanh MLP as in the released code."""
-    width: int = 256
+    width: int = setting(256, above=0)
     """Width m of the two-layer network (actor and critic)."""
     hidden: tuple[int, ...] = (64, 64)
     """Hidden sizes of the MLP variant."""
-    radius: float | None = 100.0
+    radius: float | None = setting(100.0, above=0)
     """Radius Upsilon of the projection ball around the initial weights (two-layer network);
     None disables the projection."""
     log_std_init: float = 0.0
@@ -66,19 +74,19 @@ class Config:
     critic: str = "q"
     """"q": Q~(s,a) by semi-gradient TD on transitions (Eq. 13, the paper); "v": V~(s) fit to
     GAE returns of r~ along rollout segments (the released code)."""
-    critic_lr: float | None = None
+    critic_lr: float | None = setting(None, above=0)
     """Adam learning rate of the critic. Default: 1e-3."""
-    critic_epochs: int = 10
+    critic_epochs: int = setting(10, above=0)
     """Passes over the batch per critic update."""
-    critic_minibatch: int = 256
+    critic_minibatch: int = setting(256, above=0)
     """Critic minibatch size."""
     td_target: str = "expected"
     """Bootstrap term of the TD target: "sample" uses Q(s', a') with a' ~ pi(s') (Algorithm 1);
     "expected" uses E_{a'~pi} Q(s', a') (exact for Discrete, ``critic_action_samples`` draws for
     Box): the same fixed point with less variance."""
-    critic_action_samples: int = 4
+    critic_action_samples: int = setting(4, above=0)
     """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
-    gae_lambda: float = 0.95
+    gae_lambda: float = setting(0.95, at_least=0, at_most=1)
     """GAE lambda of the "v" critic."""
 
     y_estimate: str = "batch"
@@ -89,37 +97,37 @@ class Config:
     the critics' targets and of ``j_lambda_sigma``, for episodic tasks."""
 
     # --- actor ----------------------------------------------------------------------------
-    npg_step: float = 5.0  # = DEFAULT_NPG_STEP, also the exact iteration's default
+    npg_step: float = setting(5.0, above=0)  # = DEFAULT_NPG_STEP, also the exact iteration's default
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
     inverse temperature grows by eta per iteration."""
-    npg_max_kl: float | None = None
+    npg_max_kl: float | None = setting(None, above=0)
     """KL size delta of each Gaussian NPG step (Box actions). Default 1e-2."""
-    cg_iters: int | None = None
+    cg_iters: int | None = setting(None, above=0)
     """Conjugate-gradient iterations of the NPG solve. Default: 20 (Discrete), 10 (Box)."""
-    cg_damping: float | None = None
+    cg_damping: float | None = setting(None, above=0)
     """Damping added to the Fisher in the NPG solve. Default: 1e-3 (Discrete), 0.1 (Box)."""
     ppo_loss: str | None = None
     """"regression": Eq. 12 (energy policy, Discrete actions; the default there); "clip": clipped
     surrogate (default for Box actions); "kl": the KL-penalised surrogate of Eq. 3."""
-    ppo_beta: float = 0.2
+    ppo_beta: float = setting(0.2, above=0)
     """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta)."""
-    actor_lr: float | None = None
+    actor_lr: float | None = setting(None, above=0)
     """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete; Eq. 12 divides it by the
     inverse temperature), 3e-4 (Box), 7e-4 (RMSprop, MVP)."""
-    actor_epochs: int = 10
+    actor_epochs: int = setting(10, above=0)
     """PPO epochs over the batch per iteration."""
-    actor_minibatch: int = 64
+    actor_minibatch: int = setting(64, above=0)
     """PPO minibatch size."""
-    clip_range: float = 0.2
+    clip_range: float = setting(0.2, above=0)
     """PPO clipping range."""
-    target_kl: float | None = 0.01
+    target_kl: float | None = setting(0.01, above=0)
     """Stop PPO epochs early when approx-KL exceeds 1.5 x this (None: never)."""
     normalize_advantage: bool = True
     """Standardise advantages per minibatch in the PPO surrogate (the policy signal only; rewards
     are never rescaled)."""
-    ent_coef: float = 0.0
+    ent_coef: float = setting(0.0, at_least=0)
     """Entropy bonus of the PPO surrogate."""
-    max_grad_norm: float = 0.5
+    max_grad_norm: float = setting(0.5, above=0)
     """Gradient-norm clip of the PPO surrogate and the V critic."""
 
     # --- MVPI inner loop (Algorithm 3) ---------------------------------------------------
@@ -131,9 +139,9 @@ class Config:
     ``mvpi_inner_iters`` consecutive batches, each collected by the current policy (every step
     counted), with one critic + actor step per batch. Default: "batch" with the Q critic,
     "fresh" with the V critic (which can only evaluate the policy that collected its data)."""
-    mvpi_inner_iters: int = 10
+    mvpi_inner_iters: int = setting(10, above=0)
     """Cap on the inner rounds per fixed y of MVPI (rounds on one batch, or batches)."""
-    mvpi_tol: float | None = None
+    mvpi_tol: float | None = setting(None, at_least=0)
     """Inner rounds on one batch stop when the critic's estimate of the last policy step's gain
     in ``J^y`` falls below this. Default 1e-5 for ``mvpi_inner="batch"``; "fresh" runs all
     ``mvpi_inner_iters`` batches and refuses a tolerance."""
@@ -146,7 +154,7 @@ class Config:
     mean-variance of the return; needs whole trajectories)."""
 
     # --- evaluation -----------------------------------------------------------------------
-    eval_episodes: int = 20
+    eval_episodes: int = setting(20, above=0)
     """Episodes of ``Agent.evaluate()`` by default."""
     eval_deterministic: bool = False
     """Evaluate with the policy's mode instead of sampled actions."""
@@ -242,47 +250,38 @@ def check_types(cfg: Config) -> None:
             raise ValueError(f"{f.name} must be {_DESCRIBE[kind]}{' or null' if optional else ''}, got {v!r}")
 
 
-def _positive(name: str, value, integer: bool = False) -> None:
-    ok = isinstance(value, int) and not isinstance(value, bool) if integer else isinstance(value, (int, float))
-    if not ok or not value > 0 or (not integer and not math.isfinite(value)):
-        kind = "a positive integer" if integer else "a positive finite number"
-        raise ValueError(f"{name} must be {kind}, got {value!r}")
+def _describe_range(kind: str, above, at_least, below, at_most) -> str:
+    number = "an integer" if kind == "int" else "a finite number"
+    if above == 0 and below is None and at_most is None:
+        return "a positive integer" if kind == "int" else "a positive finite number"
+    if below is None and at_most is None:
+        return f"{number} > {above}" if above is not None else f"{number} >= {at_least}"
+    lo = f"({above}" if above is not None else f"[{at_least}"
+    hi = f"{below})" if below is not None else f"{at_most}]"
+    return f"in the {'open ' if above is not None and below is not None else ''}interval {lo}, {hi}"
+
+
+def check_ranges(cfg: Config) -> None:
+    """Refuse any field outside the range its declaration gives (``setting(..., above=0)``)."""
+    for f in dataclasses.fields(cfg):
+        bounds, v = f.metadata.get("range"), getattr(cfg, f.name)
+        if bounds is None or v is None:
+            continue
+        above, at_least, below, at_most = bounds
+        if ((above is not None and not v > above) or (at_least is not None and not v >= at_least)
+                or (below is not None and not v < below) or (at_most is not None and not v <= at_most)):
+            raise ValueError(f"{f.name} must be {_describe_range(_kind(f.type)[0], *bounds)}, got {v!r}")
 
 
 def validate(cfg: Config, discrete_actions: bool) -> None:
     """Raise ``ValueError`` on any out-of-range or inconsistent setting."""
     check_types(cfg)
-    if not isinstance(cfg.lam, (int, float)) or not math.isfinite(cfg.lam) or cfg.lam < 0:
-        raise ValueError(f"lam must be a finite number >= 0 (0 is risk-neutral), got {cfg.lam!r}")
-    if not isinstance(cfg.gamma, (int, float)) or not 0 < cfg.gamma < 1:
-        raise ValueError(f"gamma must be in the open interval (0, 1), got {cfg.gamma!r}")
-    if not isinstance(cfg.seed, int) or isinstance(cfg.seed, bool) or cfg.seed < 0:
-        raise ValueError(f"seed must be a non-negative integer, got {cfg.seed!r}")
+    check_ranges(cfg)
     for name, choices in CHOICES.items():
         if getattr(cfg, name) not in choices:
             raise ValueError(f"{name} must be one of {', '.join(choices)}; got {getattr(cfg, name)!r}")
-    for name in ("n_envs", "n_steps", "width", "critic_epochs", "critic_minibatch", "cg_iters",
-                 "actor_epochs", "actor_minibatch", "eval_episodes", "critic_action_samples",
-                 "mvpi_inner_iters"):
-        _positive(name, getattr(cfg, name), integer=True)
-    for name in ("critic_lr", "actor_lr", "npg_step", "npg_max_kl", "cg_damping", "ppo_beta",
-                 "clip_range", "obs_clip", "max_grad_norm"):
-        _positive(name, getattr(cfg, name))
-    if cfg.segment_length is not None:
-        _positive("segment_length", cfg.segment_length, integer=True)
-    if cfg.radius is not None:
-        _positive("radius", cfg.radius)
-    if cfg.mvpi_tol is not None and (not isinstance(cfg.mvpi_tol, (int, float)) or not cfg.mvpi_tol >= 0):
-        raise ValueError(f"mvpi_tol must be a number >= 0, got {cfg.mvpi_tol!r}")
     if cfg.mvpi_inner not in (None, "batch", "fresh"):
         raise ValueError(f"mvpi_inner must be one of batch, fresh; got {cfg.mvpi_inner!r}")
-    if cfg.target_kl is not None:
-        _positive("target_kl", cfg.target_kl)
-    if not 0 <= cfg.gae_lambda <= 1:
-        raise ValueError(f"gae_lambda must be in [0, 1], got {cfg.gae_lambda!r}")
-    for name in ("action_noise", "ent_coef"):
-        if getattr(cfg, name) < 0:
-            raise ValueError(f"{name} must be a finite number >= 0, got {getattr(cfg, name)!r}")
     if cfg.action_noise and discrete_actions:
         raise ValueError("action_noise applies to Box action spaces only; this env's actions are Discrete")
     if cfg.ppo_loss == "regression" and not discrete_actions:
