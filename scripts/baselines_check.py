@@ -4,7 +4,7 @@ tests assert), printed as a table.
     python scripts/baselines_check.py --instances 10 --workers 2
 
 mvpi-npg: normalised J_lambda gap to the global optimum (restart env, transitions).
-varac-npg, varac-ppo, mvp: their own objective E[G] - lam Var(G), exact, against the uniform
+varac-npg, varac-ppo (return form), mvp: their own objective E[G] - lam Var(G), exact, against the uniform
 policy (episodic env: 50-step episodes, no random restarts, so an episode's return is G).
 """
 
@@ -32,7 +32,8 @@ def one(args):
         return algo, lam, inst, "gap", r.final_gap, r.final_gap <= 0.05
     P, R, mu0 = tabular.random_mdp(6, 3, rng=inst)
     env = tabular.make_env_fn(P, R, mu0, GAMMA, max_episode_steps=50, restart=False)
-    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=inst).learn(steps)
+    kw = {"varac_critics": "return"} if algo.startswith("varac") else {}  # the objective checked below
+    agent = tops.make(algo, env, gamma=GAMMA, lam=lam, seed=inst, **kw).learn(steps)
 
     def objective(pi):
         eg, vg = tabular.return_moments(P, R, mu0, GAMMA, pi)
