@@ -146,11 +146,11 @@ class Sampler:
             obs = self.current
             a = act(obs, noise[t])
             raw_next, r, term, trunc, final = envs.step(decode_actions(a, act_spec))
-            if not math.isfinite(r.sum()) or np.abs(r).max() > F32_MAX:  # before the statistics see it
+            if not abs(float(r.sum())) <= F32_MAX:  # NaN, inf or beyond float32; before the statistics see it
                 self._bad_reward(r, t)
             rew_buf[t], term_buf[t] = r, term
             next_enc = encode_obs(raw_next, obs_spec)
-            if not np.isfinite(next_enc).all():
+            if not math.isfinite(next_enc.sum()) and not np.isfinite(next_enc).all():  # cheap test first
                 self._bad_obs(next_enc, t)
             norm.update(next_enc)
             cur = norm(next_enc)
@@ -193,7 +193,10 @@ class Sampler:
 
     def _bad_reward(self, r: np.ndarray, t: int) -> None:
         # a reward beyond float32's range would become inf in the batch (stored as float32)
-        i = int(np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))[0])
+        bad = np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))
+        if not bad.size:  # only the sum of the envs' rewards was large: each one is fine
+            return
+        i = int(bad[0])
         kind = "a non-finite reward" if not math.isfinite(r[i]) else "a reward beyond float32's range,"
         raise ValueError(
             f"env {i} returned {kind} {float(r[i])!r} at environment step {self._step_of(t, i)}; rewards must "
