@@ -1,7 +1,7 @@
 """Hopper-v5 at equal budget: Stable-Baselines3 PPO (its defaults), tops `ppo` at SB3's settings,
-tops `ppo` with its Box defaults, and one-change ablations of those defaults.
+tops `ppo` with its Box defaults, and one-change variants of those defaults.
 
-    python scripts/hopper_defaults_check.py --seeds 3 --steps 200000 --workers 2 --out results/hopper-defaults
+    python scripts/hopper_defaults_check.py --seeds 5 --steps 200000 --workers 2 --out results/hopper-defaults
 
 Every contender is evaluated by tops' evaluation loop alike (sampled actions, 20 episodes, eval
 seed 123); one JSON line per run goes to OUT/runs.jsonl and finished runs are skipped on a re-run.
@@ -16,12 +16,13 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-VARIANTS = {
-    "defaults": {},
-    "defaults, critic=v": {"critic": "v"},
-    "defaults, net=mlp": {"net": "mlp"},
-    "defaults, target_kl=None": {"target_kl": None},
-    "defaults, net=mlp, critic=v": {"net": "mlp", "critic": "v"},
+VARIANTS = {  # one change each from the Box defaults (V/GAE critic since 2026-12-15)
+    "defaults (critic=v)": {},
+    "critic=q (the paper's critic; the Box default before)": {"critic": "q"},
+    "critic=q, target_kl=None": {"critic": "q", "target_kl": None},
+    "critic=q, net=mlp": {"critic": "q", "net": "mlp"},
+    "net=mlp": {"net": "mlp"},
+    "target_kl=None": {"target_kl": None},
 }
 
 
@@ -66,7 +67,7 @@ def run(job: tuple[str, int, int]) -> dict:
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--steps", type=int, default=200_000)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", type=Path, default=Path("results/hopper-defaults"))

@@ -188,7 +188,7 @@ def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
 @pytest.mark.parametrize("algo, limit", [("mvpi-npg", 1e-2), ("mvpi-ppo", 1.5 * 0.01)])
 def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo, limit):
     # Box actions: every inner round on the batch is anchored to the policy that collected it
-    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, n_steps=1024, seed=0)
+    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, critic="q", n_steps=1024, seed=0)
     kls, rounds = [], []
 
     def record(a):
@@ -212,7 +212,7 @@ def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
 @pytest.mark.parametrize("settings, match", [
     ({"critic": "v", "mvpi_inner": "batch"}, "critic='q'"),
     ({"critic": "v", "mvpi_tol": 1e-3}, "mvpi_tol applies to mvpi_inner='batch'"),
-    ({"target_kl": None}, "set target_kl"),
+    ({"critic": "q", "target_kl": None}, "set target_kl"),
 ])
 def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):
     with pytest.raises(ValueError, match=match):

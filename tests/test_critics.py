@@ -30,7 +30,7 @@ def test_q_critic_stays_within_the_range_of_the_augmented_reward_on_a_box_task()
     # InvertedPendulum pays 1 per living step, so r~ = 2y - ... = r - lam r^2 + 2 lam r y lies in
     # a known range; a (1-gamma)-normalised Q~ (absorbing 0 after termination) can never leave
     # [min(r~, 0), max(r~, 0)]. A wide initial policy draws most raw actions outside the box.
-    agent = tops.make("mvpi-npg", "InvertedPendulum-v5", lam=1.0, log_std_init=1.5, n_steps=1024, seed=0)
+    agent = tops.make("mvpi-npg", "InvertedPendulum-v5", lam=1.0, critic="q", log_std_init=1.5, n_steps=1024, seed=0)
     lows, highs = [], []
     for _ in range(12):
         agent.learn(1024)

@@ -187,6 +187,7 @@ def test_resume_with_a_larger_budget_continues_and_says_so(tmp_path):
 def test_resume_without_a_checkpoint_says_it_starts_over(tmp_path):
     run = tiny_run(tmp_path / "run", steps=256)
     (run / "model.pt").unlink()
+    (run / "final.json").unlink()
     for f in R.checkpoint_files(run):
         f.unlink()
     said = []
@@ -216,6 +217,7 @@ def test_a_run_directory_of_other_settings_is_refused_by_a_sweep(tmp_path):
     meta["fingerprint"] = "something-else"
     meta_path.write_text(json.dumps(meta))
     (out / "runs" / name / "model.pt").unlink()
+    (out / "runs" / name / "final.json").unlink()
     res = run_sweep(SPEC, out, report=lambda s: None)
     assert res[0]["status"] == "failed"
     assert "other settings" in (out / "runs" / name / "error.txt").read_text()
@@ -234,6 +236,7 @@ def test_a_run_on_a_callable_env_says_how_to_resume_and_resumes_from_python(tmp_
     env = count_env(terminate_at=5)
     run = R.train("tops-npg", env, 512, tmp_path / "run", **TINY)
     (run / "model.pt").unlink()
+    (run / "final.json").unlink()
     res, _ = cli("train", "--resume", str(run), "--quiet")
     assert_one_error_line(res, "callable", "tops.run.resume(")
     R.resume(run, env=env, progress=False)

@@ -182,3 +182,83 @@ def test_plot_reads_old_runs_for_the_metrics_they_have(tmp_path):
     assert "Left out, missing from runs written by an older tops: j_lambda_sigma" in text
     with pytest.raises(ValueError, match=r"old_s0 has no 'j_lambda_sigma' column.*it has: return_mean.*j_lambda,"):
         plot_sweep(d, "j_lambda_sigma")
+
+
+# --- labelled variants, scaled grids, the select block, committed results ----------------------
+STUDY = {
+    "name": "study",
+    "algos": ["tops-npg", "tops-npg-v", "npg"],
+    "variants": {"tops-npg-v": {"algo": "tops-npg", "settings": {"critic": "v"}}},
+    "envs": ["CartPole-v1"],
+    "seeds": 2,
+    "steps": 1024,
+    "eval_interval": 512,
+    "eval_episodes": 2,
+    "final_eval_episodes": 2,
+    "settings": {"lam": 1.0, "n_envs": 2, "n_steps": 256},
+    "actor_env_settings": {"npg": {"CartPole-v1": {"npg_step": 2.0}}},
+    "scale_grid": {"npg": {"npg_step": [0.5, 1.0]}},
+    "select": {"metric": "j_lambda_sigma", "seeds": 1, "steps": 512},
+}
+
+
+def test_variants_scale_grids_and_risk_neutral_scoring_expand_as_documented():
+    runs = expand(STUDY)
+    assert len(runs) == 3 * 2 * 2  # contenders x factors x seeds
+    by_label = {}
+    for r in runs:
+        by_label.setdefault(r.label, []).append(r)
+    assert set(by_label) == {"tops-npg", "tops-npg-v", "npg"}
+    assert {r.algo for r in by_label["tops-npg-v"]} == {"tops-npg"}
+    assert all(r.settings["critic"] == "v" for r in by_label["tops-npg-v"])
+    assert all("critic" not in r.settings for r in by_label["tops-npg"])
+    # factor 1 is the given per-task value; every contender gets the same points
+    assert {r.grid_point["npg_step"] for r in runs} == {1.0, 2.0}
+    # the risk-neutral algorithm trains at lam = 0 and is scored at the sweep's lam
+    assert all(r.settings["eval_lam"] == 1.0 and "lam" not in r.settings for r in by_label["npg"])
+    assert len({r.name for r in runs}) == len(runs) and all(r.label in r.name for r in runs)
+
+
+@pytest.mark.parametrize("patch, match", [
+    ({"variants": {"tops-npg-v": {"algo": "tops-sac"}}}, "unknown algorithm 'tops-sac'"),
+    ({"variants": {"tops-npg-v": {"algo": "tops-npg", "critic": "v"}}}, r"\{algo: <registered algorithm>"),
+    ({"scale_grid": {"sac": {"npg_step": [1.0]}}}, "keyed by actor family"),
+    ({"scale_grid": {"npg": {"npg_step": [0.0]}}}, "positive factors"),
+    ({"scale_grid": {"npg": {"critic_lr": [1.0]}}}, "set critic_lr in settings"),
+    ({"select": {"seeds": 2}}, "select must be a mapping with 'metric'"),
+    ({"select": {"metric": "return_mean", "seeds": 0}}, "select.seeds must be an integer >= 1"),
+])
+def test_bad_study_blocks_are_refused(patch, match):
+    with pytest.raises(ValueError, match=match):
+        expand({**STUDY, **patch})
+
+
+def test_select_block_reruns_each_contender_on_fresh_seeds_and_a_committed_result_is_skipped(tmp_path):
+    from typer.testing import CliRunner
+
+    from tops.cli import app
+    from tops.plot import final_table
+
+    cfg = tmp_path / "study.yaml"
+    cfg.write_text(yaml.safe_dump(STUDY))
+    out = tmp_path / "sw"
+    res = CliRunner().invoke(app, ["sweep", str(cfg), "--out", str(out), "--workers", "2"])
+    assert res.exit_code == 0, res.output
+    selection = json.loads((out / "selection.json").read_text())["selection"]
+    assert set(selection) == {"tops-npg", "tops-npg-v", "npg"}  # the variant is selected on its own
+    final = json.loads((out / "selected" / "sweep.json").read_text())["runs"]
+    assert sorted(r["label"] for r in final) == ["npg", "tops-npg", "tops-npg-v"]
+    assert {r["seed"] for r in final} == {2} and {r["steps"] for r in final} == {512}
+    for r in final:
+        assert r["settings"]["npg_step"] == selection[r["label"]]["CartPole-v1"]["settings"]["npg_step"]
+    # keep only what a study commits (config.json, evaluations.csv, final.json): nothing reruns
+    for run in (out / "selected" / "runs").iterdir():
+        (run / "model.pt").unlink()
+        for f in (run / "checkpoints").iterdir():
+            f.unlink()
+        assert json.loads((run / "final.json").read_text())["metrics"]["kind"] == "final"
+    again = run_sweep(json.loads((out / "selected" / "sweep.json").read_text())["spec"], out / "selected",
+                      report=lambda s: None)
+    assert again == []
+    md, _ = final_table(out / "selected")
+    assert all(f"| CartPole-v1 | {label} | 1 |" in md.read_text() for label in ("npg", "tops-npg", "tops-npg-v"))

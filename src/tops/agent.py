@@ -208,7 +208,8 @@ class Agent:
                 self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
                 det, self.eval_gen, seed=seed,
             )
-        return episode_metrics(rewards, terminated, self.cfg.lam, self.cfg.gamma)
+        lam = self.cfg.lam if self.cfg.eval_lam is None else self.cfg.eval_lam
+        return episode_metrics(rewards, terminated, lam, self.cfg.gamma)
 
     # --- persistence ------------------------------------------------------------------
     def _optimizers(self) -> dict[str, torch.optim.Optimizer]:

@@ -201,9 +201,9 @@ def sweep(
     steps: int = typer.Option(100_000, help="Without CONFIG: steps per run."),
     set_: list[str] = typer.Option([], "--set", help="Without CONFIG: setting for every run, KEY=VALUE."),
     grid: list[str] = typer.Option([], help="Without CONFIG: grid axis KEY=V1,V2,... (repeatable)."),
-    select: Optional[str] = typer.Option(None, help="After the sweep, pick each algo/env's best grid point by this metric."),
+    select: Optional[str] = typer.Option(None, help="After the sweep, pick each contender/env's best grid point by this metric (default: the sweep's select.metric)."),
     minimize: bool = typer.Option(False, help="With --select: lower is better."),
-    final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected)."),
+    final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected; default: the sweep's select.seeds)."),
 ) -> None:
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
@@ -225,6 +225,10 @@ def sweep(
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo)
+        chosen = spec.get("select") or {}
+        select = select or chosen.get("metric")
+        minimize = minimize or bool(chosen.get("minimize", False))
+        final_seeds = final_seeds or chosen.get("seeds", 0)
         if select:
             selection = select_best(out, select, minimize)
             typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")

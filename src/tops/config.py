@@ -71,9 +71,11 @@ class Config:
     """Initial log standard deviation of the Gaussian policy (Box actions)."""
 
     # --- critic ---------------------------------------------------------------------------
-    critic: str = "q"
+    critic: str | None = None
     """"q": Q~(s,a) by semi-gradient TD on transitions (Eq. 13, the paper); "v": V~(s) fit to
-    GAE returns of r~ along rollout segments (the released code)."""
+    GAE returns of r~ along rollout segments (the released code). Default: "q" (Discrete
+    actions), "v" (Box: on MuJoCo the Q~ critic's advantage, Q~(s,a) - E_pi Q~(s,.), is too noisy
+    for the actor and learns at about half SB3 PPO's return; critic="q" is the paper's critic)."""
     critic_lr: float | None = setting(None, above=0)
     """Adam learning rate of the critic. Default: 1e-3."""
     critic_epochs: int = setting(10, above=0)
@@ -158,6 +160,10 @@ class Config:
     """Episodes of ``Agent.evaluate()`` by default."""
     eval_deterministic: bool = False
     """Evaluate with the policy's mode instead of sampled actions."""
+    eval_lam: float | None = setting(None, at_least=0)
+    """lambda of the evaluation's risk metrics (``j_lambda_*``, ``mean_variance``). None: ``lam``.
+    Set it to score a risk-neutral run (``npg``, ``ppo``: lam fixed at 0) on the risk-averse
+    objective it is compared on; sweeps do so with their ``lam``."""
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -211,10 +217,10 @@ def config_from_settings(**settings: Any) -> Config:
 def resolve(cfg: Config, discrete_actions: bool) -> Config:
     """Fill the space-dependent defaults (returns a new Config)."""
     defaults = (
-        dict(n_envs=8, n_steps=256, critic_lr=1e-3, cg_iters=20, cg_damping=1e-3,
+        dict(n_envs=8, n_steps=256, critic="q", critic_lr=1e-3, cg_iters=20, cg_damping=1e-3,
              ppo_loss="regression", actor_lr=1e-2, npg_max_kl=1e-2)
         if discrete_actions
-        else dict(n_envs=1, n_steps=2048, critic_lr=1e-3, cg_iters=10, cg_damping=0.1,
+        else dict(n_envs=1, n_steps=2048, critic="v", critic_lr=1e-3, cg_iters=10, cg_damping=0.1,
                   ppo_loss="clip", actor_lr=3e-4, npg_max_kl=1e-2)
     )
     filled = {k: v for k, v in defaults.items() if getattr(cfg, k) is None}

@@ -60,14 +60,15 @@ def read_sweep_json(sweep_dir: Path) -> dict:
 
 
 def _groups(sweep_dir: Path) -> dict[tuple[str, str], list[Path]]:
-    """``(env, label) -> run dirs`` (one per seed); the label is the algorithm plus its grid point."""
+    """``(env, label) -> run dirs`` (one per seed); the label is the contender (algorithm or
+    variant) plus its grid point."""
     from .sweep import run_path  # a crafted sweep.json must not point reads outside runs/
 
     meta = read_sweep_json(sweep_dir)
     groups: dict[tuple[str, str], list[Path]] = defaultdict(list)
     for r in meta["runs"]:
         point = ", ".join(f"{k}={v}" for k, v in r["grid_point"].items())
-        label = r["algo"] + (f" ({point})" if point else "")
+        label = (r.get("label") or r["algo"]) + (f" ({point})" if point else "")
         groups[(r["env"], label)].append(run_path(sweep_dir, r["name"]))
     return groups
 

@@ -2,6 +2,9 @@
 
     RUN_DIR/config.json        resolved config, package version, git commit, exact command
     RUN_DIR/evaluations.csv    one row per evaluation (every metric + training-side figures)
+    RUN_DIR/final.json         the final evaluation's metrics: written last but one, it marks a
+                               finished run (with config.json and evaluations.csv, the run's
+                               small result, fit to commit without the weights)
     RUN_DIR/checkpoints/       full-state checkpoints (the newest two), written atomically
     RUN_DIR/model.pt           the final model
     RUN_DIR/tensorboard/       TensorBoard events (optional, ``tensorboard=True``)
@@ -11,7 +14,7 @@ A run killed at any moment resumes from its newest readable checkpoint (``resume
 evaluation rows are restored from the checkpoint itself, so none are lost or duplicated, and
 evaluation envs are seeded by evaluation index, so a resumed run evaluates as an uninterrupted
 one would. Environment episodes in progress at the checkpoint are restarted. The final row is
-written before model.pt, so model.pt marks a complete run.
+written before final.json and final.json before model.pt, so either marks a complete run.
 """
 
 from __future__ import annotations
@@ -101,6 +104,11 @@ def train(
         agent.close()
 
 
+def is_finished(run_dir: str | os.PathLike) -> bool:
+    """Whether a run directory holds a finished run (its final.json, or an older run's model.pt)."""
+    return (Path(run_dir) / "final.json").exists() or (Path(run_dir) / "model.pt").exists()
+
+
 def _refuse_existing(run_dir: Path) -> None:
     if run_dir.exists() and not run_dir.is_dir():
         raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
@@ -175,6 +183,8 @@ def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, r
     if (run_dir / "model.pt").exists():
         _rebuild_rows(run_dir)
         return run_dir  # finished
+    if is_finished(run_dir):
+        return run_dir  # finished, its weights not kept (a committed result)
     found = latest_checkpoint(run_dir)
     if found is None:  # killed before the first checkpoint: start over with the same settings
         _say(report, f"warning: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
@@ -201,7 +211,8 @@ def _extend(run_dir: Path, meta: dict, steps: int, report) -> None:
     _say(report, f"continuing {run_dir} to {steps} steps (its budget was {meta['steps']})")
     meta["steps"] = steps
     atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
-    (run_dir / "model.pt").unlink(missing_ok=True)  # config.json now says the run is unfinished
+    for marker in ("final.json", "model.pt"):  # config.json now says the run is unfinished
+        (run_dir / marker).unlink(missing_ok=True)
 
 
 def check_unchanged(run_dir: str | os.PathLike, given: dict[str, Any]) -> None:
@@ -317,7 +328,9 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
             bar.set_postfix(ret=f"{row['return_mean']:.3g}", J=f"{row['j_lambda_sigma']:.3g}")
     if meta["final_eval_episodes"]:
         evaluate("final", meta["final_eval_episodes"])
-    _write_rows(run_dir, rows)  # before model.pt: model.pt marks a run complete, rows included
+    _write_rows(run_dir, rows)  # before final.json and model.pt, which mark a run complete
+    final = {"steps": agent.num_timesteps, "seconds": time.perf_counter() - t0, "metrics": rows[-1]}
+    atomic_write_text(run_dir / "final.json", json.dumps(final, indent=2, default=float))
     agent.save(run_dir / "model.pt", extra={"rows": rows})
     if bar is not None:
         bar.close()

@@ -17,13 +17,30 @@ A sweep file (YAML) or the equivalent dict::
     actor_env_settings: {npg: {Hopper-v5: {critic_lr: 1.0e-2}}}   # every algorithm with an NPG actor
     pair_settings: {tops-npg: {Hopper-v5: {npg_max_kl: 0.05}}}    # one algorithm on one env
 
+    variants: {tops-npg-v: {algo: tops-npg, settings: {critic: v}}}  # a labelled contender
+    scale_grid: {npg: {npg_max_kl: [0.3, 1.0, 3.0]}}   # multiples of each run's own value
+    select: {metric: j_lambda_sigma, seeds: 5, steps: 300000}   # then rerun the best, fresh seeds
+
+An ``algos`` entry is a registered algorithm or a ``variants`` name: a labelled contender built
+on a registered algorithm with settings of its own (``tops-npg`` with the V critic beside
+``tops-npg`` with the Q critic); blocks keyed by algorithm accept either name, figures and
+selections keep them apart. ``scale_grid`` gives, per actor family, factors of a setting's
+value for each run (from the blocks below), so a tuning grid is centred on per-task values
+(factor 1 is the given value itself). ``select`` makes ``tops sweep`` pick each contender's and
+env's best grid point by ``metric`` and run it on ``seeds`` fresh seeds under ``SWEEP_DIR/
+selected`` (``steps`` and the evaluation keys may differ from the grid's).
+
 Later blocks override earlier ones: settings < env_settings < actor_env_settings < algo_settings
-< pair_settings < grid point.
+(by algorithm) < variant settings < algo_settings (by variant) < pair_settings < grid point.
+A risk-neutral algorithm (``npg``, ``ppo``: lam fixed at 0) takes the sweep's ``lam`` as its
+``eval_lam``, so every contender is scored on the same objective.
 
 Layout: ``SWEEP_DIR/sweep.json`` (the expanded sweep) and ``SWEEP_DIR/runs/<run name>/`` per run.
 A run name is a file-name-safe slug plus a hash of the run's full settings (``fingerprint``, also
 stored in its config.json), so names never collide or leave ``runs/``, and a run directory of
-other settings is never resumed as this sweep's. Re-running a sweep skips finished runs, resumes
+other settings is never resumed as this sweep's. A run is finished once its ``final.json`` is
+written (the small files config.json, evaluations.csv and final.json are the run's result, fit
+to commit; checkpoints and model.pt need not be kept). Re-running a sweep skips finished runs, resumes
 unfinished ones and retries failed ones; a run that raises leaves ``error.txt`` with its
 traceback and never stops the others; a run another process holds (its lock) is skipped.
 """
@@ -47,7 +64,9 @@ import numpy as np
 
 SWEEP_KEYS = {"name", "algos", "envs", "seeds", "steps", "eval_interval", "eval_episodes",
               "final_eval_episodes", "checkpoint_every", "settings", "grid", "env_settings", "algo_settings",
-              "actor_env_settings", "pair_settings"}
+              "actor_env_settings", "pair_settings", "variants", "scale_grid", "select"}
+SELECT_KEYS = {"metric", "minimize", "seeds", "steps", "eval_interval", "eval_episodes", "final_eval_episodes",
+               "checkpoint_every"}
 RUN_KEYS = ("eval_interval", "eval_episodes", "final_eval_episodes", "checkpoint_every")
 
 
@@ -64,6 +83,11 @@ class RunSpec:
     run_args: dict[str, Any] = field(default_factory=dict)
     grid_point: dict[str, Any] = field(default_factory=dict)
     fingerprint: str = ""
+    label: str = ""
+    """The contender: ``algo`` or the ``variants`` name the run belongs to."""
+
+    def __post_init__(self) -> None:
+        self.label = self.label or self.algo
 
 
 PRESETS = Path(__file__).parent / "presets"
@@ -161,50 +185,105 @@ def _check_spec(spec: dict) -> None:
     for k, axis in (spec.get("grid") or {}).items():
         if not isinstance(axis, list) or not axis:
             raise ValueError(f"grid axis {k} must be a non-empty list of values, got {axis!r}")
+    _mapping(spec, "variants", 1)
+    for name, v in (spec.get("variants") or {}).items():
+        if not isinstance(v, dict) or not isinstance(v.get("algo"), str) or set(v) - {"algo", "settings"} \
+                or not isinstance(v.get("settings", {}), dict):
+            raise ValueError(f"variant {name} must be a mapping {{algo: <registered algorithm>, settings: {{...}}}}, "
+                             f"got {v!r}")
+    _mapping(spec, "scale_grid", 2)
+    for actor, axes in (spec.get("scale_grid") or {}).items():
+        if actor not in ("npg", "ppo", "pg"):
+            raise ValueError(f"scale_grid is keyed by actor family (npg, ppo, pg), got {actor!r}")
+        for k, factors in axes.items():
+            if not isinstance(factors, list) or not factors or not all(
+                    isinstance(f, (int, float)) and not isinstance(f, bool) and math.isfinite(f) and f > 0
+                    for f in factors):
+                raise ValueError(f"scale_grid.{actor}.{k} must be a non-empty list of positive factors, got {factors!r}")
+    select = spec.get("select")
+    if select is not None:
+        if not isinstance(select, dict) or "metric" not in select or set(select) - SELECT_KEYS:
+            raise ValueError(f"select must be a mapping with 'metric' and optionally "
+                             f"{', '.join(sorted(SELECT_KEYS - {'metric'}))}; got {select!r}")
+        for key in set(select) & {"seeds", "steps", *RUN_KEYS}:
+            if not _is_int(select[key], 0 if key == "final_eval_episodes" else 1):
+                raise ValueError(f"select.{key} must be an integer >= 1, got {select[key]!r}")
+
+
+def _contenders(spec: dict, registry: dict) -> dict[str, tuple[str, dict]]:
+    """``label -> (registered algorithm, the variant's settings)`` for every ``algos`` entry."""
+    variants = spec.get("variants") or {}
+    out = {}
+    for name in spec["algos"]:
+        if name in variants:
+            algo = variants[name]["algo"]
+            if algo not in registry:
+                raise ValueError(f"variant {name} is built on unknown algorithm {algo!r}; registered: {', '.join(registry)}")
+            if name in registry:
+                raise ValueError(f"variant name {name} is a registered algorithm; give the variant a name of its own")
+            out[name] = (algo, dict(variants[name].get("settings") or {}))
+        elif name in registry:
+            out[name] = (name, {})
+        else:
+            raise ValueError(f"unknown algorithm {name!r} in the sweep; registered: {', '.join(registry)}"
+                             + (f"; variants: {', '.join(variants)}" if variants else ""))
+    return out
+
+
+def _points(spec: dict, actor: str, base: dict, where: str) -> list[dict]:
+    """The grid points of one run's settings: ``grid`` crossed with its actor's ``scale_grid``."""
+    axes = {k: list(v) for k, v in (spec.get("grid") or {}).items()}
+    for k, factors in ((spec.get("scale_grid") or {}).get(actor) or {}).items():
+        if not isinstance(base.get(k), (int, float)) or isinstance(base.get(k), bool):
+            raise ValueError(f"scale_grid.{actor}.{k} scales the value {where} gets from the sweep's blocks, "
+                             f"and it has none: set {k} in settings, env_settings or actor_env_settings")
+        axes[k] = [float(f"{base[k] * f:.6g}") for f in factors]
+    keys = sorted(axes)
+    return [dict(zip(keys, vals)) for vals in itertools.product(*(axes[k] for k in keys))] or [{}]
 
 
 def expand(spec: dict) -> list[RunSpec]:
     """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
     from .algorithms import REGISTRY
-    from .config import check_names
+    from .config import check_names, check_types, config_from_settings
     from .rollout import check_env_id
 
     _check_spec(spec)
-    algos, envs = list(spec["algos"]), list(spec["envs"])
-    for a in algos:
-        if a not in REGISTRY:
-            raise ValueError(f"unknown algorithm {a!r} in the sweep; registered: {', '.join(REGISTRY)}")
+    contenders = _contenders(spec, REGISTRY)
+    envs = list(spec["envs"])
     for e in envs:
         check_env_id(e)
     seeds = spec.get("seeds", 1)
     seeds = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
-    grid = spec.get("grid", {}) or {}
     nested = [v for by_env in ((spec.get("actor_env_settings") or {}) | (spec.get("pair_settings") or {})).values()
               for v in by_env.values()]
-    for block in [spec.get("settings", {}) or {}, grid, *(spec.get("env_settings", {}) or {}).values(),
-                  *(spec.get("algo_settings", {}) or {}).values(), *nested]:
+    for block in [spec.get("settings", {}) or {}, spec.get("grid", {}) or {}, *(spec.get("env_settings", {}) or {}).values(),
+                  *(spec.get("algo_settings", {}) or {}).values(), *nested,
+                  *((v.get("settings") or {}) for v in (spec.get("variants") or {}).values()),
+                  *(spec.get("scale_grid") or {}).values()]:
         check_names({k: v for k, v in block.items() if k not in ("lam", "gamma")})
-    keys = sorted(grid)
-    points = [dict(zip(keys, vals)) for vals in itertools.product(*(list(grid[k]) for k in keys))] or [{}]
+    by_algo, by_pair = spec.get("algo_settings") or {}, spec.get("pair_settings") or {}
     runs = []
-    from .config import check_types, config_from_settings
-
-    for algo, env, point, seed in itertools.product(algos, envs, points, seeds):
+    for (label, (algo, own)), env in itertools.product(contenders.items(), envs):
         actor = REGISTRY[algo].actor
-        settings = {**(spec.get("settings") or {}), **(spec.get("env_settings") or {}).get(env, {}),
-                    **(spec.get("actor_env_settings") or {}).get(actor, {}).get(env, {}),
-                    **(spec.get("algo_settings") or {}).get(algo, {}),
-                    **(spec.get("pair_settings") or {}).get(algo, {}).get(env, {}), **point}
-        if REGISTRY[algo].fixed.get("lam") is not None:
-            settings.pop("lam", None)
-        try:
-            check_types(config_from_settings(algo=algo, **settings))
-        except (ValueError, TypeError) as exc:
-            raise ValueError(f"settings of {algo} on {env}{f' at grid point {point}' if point else ''}: {exc}") from None
-        run_args = {k: spec[k] for k in RUN_KEYS if k in spec}
-        digest = fingerprint(algo, env, seed, spec["steps"], settings, run_args)
-        runs.append(RunSpec(run_name(algo, env, point, seed, digest), algo, env, int(seed), int(spec["steps"]),
-                            settings, run_args, point, digest))
+        base = {**(spec.get("settings") or {}), **(spec.get("env_settings") or {}).get(env, {}),
+                **(spec.get("actor_env_settings") or {}).get(actor, {}).get(env, {}),
+                **by_algo.get(algo, {}), **own, **(by_algo.get(label, {}) if label != algo else {}),
+                **by_pair.get(label, {}).get(env, {})}
+        if REGISTRY[algo].fixed.get("lam") is not None:  # scored on the sweep's objective all the same
+            lam = base.pop("lam", None)
+            if lam is not None:
+                base.setdefault("eval_lam", lam)
+        for point, seed in itertools.product(_points(spec, actor, base, f"{label} on {env}"), seeds):
+            settings = {**base, **point}
+            try:
+                check_types(config_from_settings(algo=algo, **settings))
+            except (ValueError, TypeError) as exc:
+                raise ValueError(f"settings of {label} on {env}{f' at grid point {point}' if point else ''}: {exc}") from None
+            run_args = {k: spec[k] for k in RUN_KEYS if k in spec}
+            digest = fingerprint(algo, env, seed, spec["steps"], settings, run_args)
+            runs.append(RunSpec(run_name(label, env, point, seed, digest), algo, env, int(seed), int(spec["steps"]),
+                                settings, run_args, point, digest, label))
     _refuse_duplicates(runs)
     return runs
 
@@ -223,7 +302,9 @@ def _refuse_duplicates(runs: list[RunSpec]) -> None:
 
 
 def run_status(run_dir: Path) -> str:
-    if (run_dir / "model.pt").exists():
+    from .run import is_finished
+
+    if is_finished(run_dir):
         return "done"
     if (run_dir / "error.txt").exists():
         return "failed"
@@ -389,8 +470,8 @@ def _score(run_dir: Path, metric: str) -> float | None:
 
 
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False) -> dict:
-    """Per algorithm and env, the grid point with the best mean ``metric`` over seeds (each run's
-    final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
+    """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
+    over seeds (each run's final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
     from .persist import atomic_write_text
     from .plot import check_metric
 
@@ -403,7 +484,8 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     for r in meta["runs"]:
         s = _score(run_path(sweep_dir, r["name"]), metric)
         if s is not None:
-            scores.setdefault((r["algo"], r["env"], json.dumps(r["grid_point"], sort_keys=True)), []).append(s)
+            scores.setdefault((r.get("label") or r["algo"], r["env"], json.dumps(r["grid_point"], sort_keys=True)),
+                              []).append(s)
     selection: dict[str, dict[str, dict]] = {}
     for (algo, env, point), vals in sorted(scores.items()):
         mean = float(np.mean(vals))
@@ -416,15 +498,21 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     return selection
 
 
-def selected_spec(spec: dict, selection: dict, seeds: int) -> dict:
-    """The sweep of the chosen settings on fresh seeds (after the grid's own)."""
+def selected_spec(spec: dict, selection: dict, seeds: int | None = None) -> dict:
+    """The sweep of the chosen settings on fresh seeds (after the grid's own); ``seeds``, the
+    budget and the evaluation keys come from the spec's ``select`` block where it gives them."""
+    chosen = spec.get("select") or {}
+    seeds = seeds or chosen.get("seeds")
+    if not seeds:
+        raise ValueError("how many fresh seeds? give final_seeds (--final-seeds) or select.seeds in the sweep")
     used = spec.get("seeds", 1)
     first = used if isinstance(used, int) else max(used) + 1
     pairs: dict[str, dict[str, dict]] = {}
-    for algo, by_env in selection.items():
+    for label, by_env in selection.items():
         for env, choice in by_env.items():
-            pairs.setdefault(algo, {})[env] = {**(spec.get("pair_settings") or {}).get(algo, {}).get(env, {}),
-                                               **choice["settings"]}
-    out = {k: v for k, v in spec.items() if k != "grid"}
+            pairs.setdefault(label, {})[env] = {**(spec.get("pair_settings") or {}).get(label, {}).get(env, {}),
+                                                **choice["settings"]}
+    out = {k: v for k, v in spec.items() if k not in ("grid", "scale_grid", "select")}
+    out.update({k: chosen[k] for k in ("steps", *RUN_KEYS) if k in chosen})
     out.update(seeds=list(range(first, first + seeds)), pair_settings=pairs, name=f"{spec.get('name', 'sweep')}-selected")
     return out

@@ -16,7 +16,7 @@ from .varac import VARAC
 
 COMMON = frozenset({
     "n_envs", "n_steps", "segment_length", "action_noise", "normalize_obs", "obs_clip", "env_kwargs", "env_backend",
-    "net", "width", "hidden", "radius", "log_std_init", "eval_episodes", "eval_deterministic",
+    "net", "width", "hidden", "radius", "log_std_init", "eval_episodes", "eval_deterministic", "eval_lam",
 })
 CRITIC = frozenset({"critic", "critic_lr", "critic_epochs", "critic_minibatch", "td_target",
                     "critic_action_samples", "gae_lambda", "max_grad_norm"})
