@@ -134,7 +134,11 @@ def test_presets_expand():
     assert len(paper) == 9 * 6 * 10
     assert {r.steps for r in paper} == {1_000_000}
     assert len(expand(load_sweep("paper-small"))) == 9 * 2 * 2
-    with pytest.raises(ValueError, match="presets: paper, paper-small"):
+    study = expand(load_sweep("reproduction"))
+    assert len(study) == 11 * 6 * 3 * 2  # contenders x tasks x tuning points x seeds
+    released = [r for r in study if r.label == "tops-npg-q" and r.env == "Hopper-v5" and r.grid_point["npg_max_kl"] == 0.01]
+    assert len(released) == 2 and released[0].settings["critic"] == "q"  # the released value is a grid point
+    with pytest.raises(ValueError, match="presets: paper, paper-small, reproduction"):
         load_sweep("papr")
 
 
