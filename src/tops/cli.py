@@ -250,21 +250,49 @@ def sweep(
 def plot(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory."),
     metric: list[str] = typer.Option(["return_mean"], help="Logged metric(s) to draw (repeatable)."),
+    with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable), e.g. reference runs."),
+    group: list[str] = typer.Option([], help="NAME=LABEL1,LABEL2,...: one figure per metric of these contenders only, in this order (repeatable)."),
+    aggregate: list[str] = typer.Option([], help="Metric(s) to aggregate across tasks with rliable: IQM, P(improvement), performance profile (the report extra)."),
+    pair: list[str] = typer.Option([], help="X,Y: with --aggregate, the P(X > Y) pairs to report (repeatable; default every pair)."),
+    out: Optional[Path] = typer.Option(None, help="Directory for figures and tables (default: SWEEP_DIR)."),
 ) -> None:
-    """Draw the paper's figure layout for a sweep and write its final-performance table."""
-    from .plot import final_table, left_out, plot_sweep
+    """Draw the paper's figure layout for a sweep and write its final-performance and learning tables."""
+    from .plot import final_table, learning_table, left_out, plot_sweep
 
+    dirs = [sweep_dir, *with_]
     try:
-        for m in metric:
-            typer.echo(f"figure: {plot_sweep(sweep_dir, m)}")
-        md, csv_path = final_table(sweep_dir)
-        skipped = left_out(sweep_dir)
+        groups = [parse_group(g) for g in group] or [(None, None)]
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+        where = out or sweep_dir
+        for name, labels in groups:
+            for m in metric:
+                png = where / (f"{name}_{m}.png" if name else f"{m}.png")
+                typer.echo(f"figure: {plot_sweep(dirs, m, png, labels=labels, title=name)}")
+        md, csv_path = final_table(dirs, out)
+        typer.echo(f"tables: {md}, {csv_path}, {learning_table(dirs, out)[0]}")
+        pairs = [tuple(p.split(",")) for p in pair]
+        if any(len(p) != 2 for p in pairs):
+            raise ValueError(f"--pair takes X,Y (two contender labels), got {', '.join(pair)}")
+        if aggregate:
+            from .aggregate import aggregate as rliable_aggregate
+
+            for m in aggregate:
+                typer.echo(f"aggregates: {', '.join(map(str, rliable_aggregate(dirs, m, out, pairs=pairs or None)))}")
+        skipped = left_out(dirs)
     except (ValueError, OSError) as exc:
         _fail(exc)
-    typer.echo(f"table: {md}, {csv_path}")
     if skipped:
         typer.secho(f"warning: {len(skipped)} run(s) left out of the figures and table: {', '.join(skipped)}",
                     fg=typer.colors.YELLOW, err=True)
+
+
+def parse_group(text: str) -> tuple[str, list[str]]:
+    """``"npg=tops-npg-q,npg"`` -> ``("npg", ["tops-npg-q", "npg"])``."""
+    name, sep, labels = text.partition("=")
+    if not sep or not name or not labels:
+        raise ValueError(f"--group takes NAME=LABEL1,LABEL2,..., got {text!r}")
+    return name, [x.strip() for x in labels.split(",") if x.strip()]
 
 
 @app.command()

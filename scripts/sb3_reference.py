@@ -1,0 +1,145 @@
+"""Stable-Baselines3 PPO (its defaults) at a study's budget, evaluated exactly as tops runs are.
+
+    python scripts/sb3_reference.py --out results/reproduction/sb3 --seeds 2 3 4 5 6 --steps 300000 --workers 2
+
+Each run trains SB3's PPO on the task with the study's action noise in its env, and every
+``--eval-interval`` steps (at the first rollout boundary at or after it, as tops does) plays
+``--eval-episodes`` episodes through tops' own evaluation loop and metrics (same noise wrapper,
+same per-env episode quotas, same evaluation seeds, J_lambda at ``--lam``), then
+``--final-episodes`` at the end. The output is a sweep directory (``sweep.json``, ``runs/<name>/``
+with config.json, evaluations.csv and final.json), so ``tops plot`` and the reproduction report
+read it like any sweep. Finished runs are skipped on a re-run; a killed run starts over.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+LABEL = "sb3-ppo"
+
+
+class _SB3Policy:
+    """The part of a tops policy that ``tops.evaluate.run_episodes`` uses, backed by an SB3 model."""
+
+    def __init__(self, model):
+        self.model = model
+
+    def numpy_actor(self, deterministic: bool):
+        return lambda obs, noise: self.model.predict(obs, deterministic=deterministic)[0]
+
+    def draw_noise(self, steps: int, n: int, generator):
+        return np.zeros((steps, n))  # SB3 samples its own actions
+
+
+def _evaluate(model, env_id: str, noise: float, episodes: int, seed: int, lam: float, gamma: float) -> dict:
+    import torch
+
+    from tops.evaluate import run_episodes
+    from tops.objective import episode_metrics
+    from tops.rollout import env_factory
+    from tops.spaces import describe
+    from tops.vector import VectorEnv
+
+    envs = VectorEnv(env_factory(env_id, {}, noise), min(episodes, 10))
+    try:
+        probe = env_factory(env_id, {}, noise)()
+        obs_spec, act_spec = describe(probe.observation_space, "observation"), describe(probe.action_space, "action")
+        probe.close()
+        rewards, term = run_episodes(envs, _SB3Policy(model), lambda x: x, obs_spec, act_spec, episodes,
+                                     False, torch.Generator().manual_seed(seed), seed=seed)
+    finally:
+        envs.close()
+    return episode_metrics(rewards, term, lam, gamma)
+
+
+def run(job: dict) -> dict:
+    from tops.threads import one_thread
+
+    one_thread()
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from tops.persist import atomic_write_text
+    from tops.rollout import env_factory
+    from tops.run import HEADER, _write_rows
+
+    run_dir = Path(job["run_dir"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run_dir / "config.json", json.dumps({"contender": LABEL, **job}, indent=2))
+    rows: list[dict] = []
+    t0 = time.perf_counter()
+
+    def evaluate(model, kind: str, episodes: int) -> None:
+        seed = job["seed"] + 10_000 + 7919 * len(rows)  # tops' evaluation seeds
+        m = _evaluate(model, job["env"], job["action_noise"], episodes, seed, job["lam"], job["gamma"])
+        rows.append({"step": model.num_timesteps, "kind": kind, **m,
+                     "steps_per_second": model.num_timesteps / max(time.perf_counter() - t0, 1e-9)})
+        _write_rows(run_dir, rows)
+
+    class Every(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.num_timesteps // job["eval_interval"] > (rows[-1]["step"] // job["eval_interval"]):
+                evaluate(self.model, "periodic", job["eval_episodes"])
+
+    env = env_factory(job["env"], {}, job["action_noise"])()
+    model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"])
+    evaluate(model, "periodic", job["eval_episodes"])
+    model.learn(job["steps"], callback=Every())
+    if rows[-1]["step"] != model.num_timesteps:
+        evaluate(model, "periodic", job["eval_episodes"])
+    evaluate(model, "final", job["final_episodes"])
+    assert set(rows[-1]) <= set(HEADER)
+    final = {"steps": model.num_timesteps, "seconds": time.perf_counter() - t0, "metrics": rows[-1]}
+    atomic_write_text(run_dir / "final.json", json.dumps(final, indent=2, default=float))
+    return {"name": run_dir.name, "return_mean": rows[-1]["return_mean"], "seconds": final["seconds"]}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", type=Path, default=Path("results/reproduction/sb3"))
+    p.add_argument("--envs", nargs="+", default=["HalfCheetah-v5", "Hopper-v5", "Swimmer-v5", "Walker2d-v5",
+                                                  "InvertedPendulum-v5", "InvertedDoublePendulum-v5"])
+    p.add_argument("--seeds", nargs="+", type=int, default=[2, 3, 4, 5, 6])
+    p.add_argument("--steps", type=int, default=300_000)
+    p.add_argument("--eval-interval", type=int, default=10_000)
+    p.add_argument("--eval-episodes", type=int, default=10)
+    p.add_argument("--final-episodes", type=int, default=100)
+    p.add_argument("--action-noise", type=float, default=0.1)
+    p.add_argument("--lam", type=float, default=1.0)
+    p.add_argument("--gamma", type=float, default=0.99)
+    p.add_argument("--workers", type=int, default=2)
+    a = p.parse_args()
+    from tops.persist import atomic_write_text
+
+    jobs, runs = [], []
+    for seed in a.seeds:  # seed by seed, as sweeps run
+        for env in a.envs:
+            name = f"{LABEL}__{env}__s{seed}__{a.steps}"
+            job = {"env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
+                   "eval_episodes": a.eval_episodes, "final_episodes": a.final_episodes,
+                   "action_noise": a.action_noise, "lam": a.lam, "gamma": a.gamma,
+                   "run_dir": str(a.out / "runs" / name)}
+            runs.append({"name": name, "algo": LABEL, "label": LABEL, "env": env, "seed": seed, "steps": a.steps,
+                         "settings": {"action_noise": a.action_noise, "gamma": a.gamma}, "grid_point": {}})
+            if not (a.out / "runs" / name / "final.json").exists():
+                jobs.append(job)
+    (a.out / "runs").mkdir(parents=True, exist_ok=True)
+    atomic_write_text(a.out / "sweep.json", json.dumps({"spec": {"name": LABEL, **vars(a) | {"out": str(a.out)}},
+                                                         "runs": runs}, indent=2))
+    print(f"{len(runs)} runs: {len(runs) - len(jobs)} already done, {len(jobs)} to run", flush=True)
+    with ProcessPoolExecutor(a.workers) as pool:
+        for r in pool.map(run, jobs):
+            print(f"{r['name']}: return {r['return_mean']:.0f} ({r['seconds']:.0f} s)", flush=True)
+
+
+if __name__ == "__main__":
+    main()

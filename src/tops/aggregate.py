@@ -1,0 +1,122 @@
+"""Aggregates across tasks with rliable (the ``report`` extra): IQM of a normalised score with a
+stratified-bootstrap CI, probabilities of improvement, and a performance profile.
+
+The score of a run on a task is its final ``metric`` normalised per task as
+``(x - x_0) / (x_best - x_0)``: ``x_0`` is the mean of every run's first evaluation (the
+untrained policy, step 0), ``x_best`` the best contender's mean final value. 0 is where learning
+starts and 1 is the best contender of the comparison, on every task alike.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .persist import atomic_write_text
+from .plot import Dirs, _dirs, _groups, _read_rows, check_metric, metric_values
+
+
+def _rliable():
+    try:
+        from rliable import library as rly
+        from rliable import metrics
+        from rliable import plot_utils
+    except ImportError as exc:
+        raise ValueError("aggregates need rliable: pip install 'tops[report]'") from exc
+    return rly, metrics, plot_utils
+
+
+def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = None
+                      ) -> tuple[list[str], dict[str, np.ndarray], list[str]]:
+    """``(tasks, {label: array (runs, tasks)}, notes)``: final ``metric`` normalised per task. A
+    contender keeps as many runs per task as it has on its sparsest task (rliable needs a full
+    matrix); one without runs on some task is left out, and ``notes`` say so."""
+    check_metric(metric)
+    first: dict[str, list[float]] = {}
+    final: dict[tuple[str, str], list[float]] = {}
+    for (env, label), dirs in _groups(sweep_dir).items():
+        if labels is not None and label not in labels:
+            continue
+        for d in dirs:
+            rows = _read_rows(d)
+            if not rows:
+                continue
+            fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
+            first.setdefault(env, []).append(float(metric_values(rows[:1], metric, d)[0]))
+            final.setdefault((env, label), []).append(float(metric_values(fin[-1:], metric, d)[0]))
+    tasks = sorted(first)
+    names = labels or sorted({label for _, label in final})
+    notes, out = [], {}
+    best = {t: max(np.mean(v) for (e, _), v in final.items() if e == t) for t in tasks}
+    for name in names:
+        have = [final.get((t, name), []) for t in tasks]
+        if not all(have):
+            notes.append(f"{name} left out: no finished runs on {', '.join(t for t, h in zip(tasks, have) if not h)}")
+            continue
+        n = min(len(h) for h in have)
+        if any(len(h) != n for h in have):
+            notes.append(f"{name}: {n} runs per task (its sparsest task)")
+        cols = []
+        for t, h in zip(tasks, have):
+            x0 = float(np.mean(first[t]))
+            span = best[t] - x0
+            cols.append((np.array(h[:n]) - x0) / (span if span > 0 else 1.0))
+        out[name] = np.stack(cols, axis=1)
+    return tasks, out, notes
+
+
+def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *, labels: list[str] | None = None,
+              pairs: list[tuple[str, str]] | None = None, reps: int = 2000, seed: int = 0) -> list[Path]:
+    """IQM and probability-of-improvement tables (``aggregate_<metric>.md``) and a performance
+    profile figure (``profile_<metric>.png``). ``pairs``: ``(X, Y)`` contenders for P(X > Y);
+    default every pair. Returns the written paths."""
+    rly, metrics, plot_utils = _rliable()
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    tasks, scores, notes = normalised_scores(sweep_dir, metric, labels)
+    if len(scores) < 1:
+        raise ValueError(f"no contender has finished runs on every task of {', '.join(map(str, _dirs(sweep_dir)))}")
+    out_dir = Path(out_dir or _dirs(sweep_dir)[0])
+    np.random.seed(seed)  # rliable's bootstrap draws from NumPy's global generator
+    iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
+    point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
+    lines = [f"# Aggregates of {metric} over {len(tasks)} tasks ({', '.join(tasks)})", "",
+             "Score: final value normalised per task, 0 = untrained policy (mean first evaluation), "
+             "1 = best contender's mean. IQM with a 95% stratified-bootstrap CI "
+             f"({reps} replications).", "", "| contender | runs per task | IQM | 95% CI |", "|---|---|---|---|"]
+    for name in sorted(scores, key=lambda k: -point[k][0]):
+        lines.append(f"| {name} | {scores[name].shape[0]} | {point[name][0]:.3f} | "
+                     f"[{ci[name][0][0]:.3f}, {ci[name][1][0]:.3f}] |")
+    names = list(scores)
+    pairs = [p for p in (pairs or [(a, b) for a in names for b in names if a != b]) if p[0] in scores and p[1] in scores]
+    if pairs:
+        pair_scores = {f"{a},{b}": (scores[a], scores[b]) for a, b in pairs}
+        p_point, p_ci = rly.get_interval_estimates(pair_scores, metrics.probability_of_improvement, reps=reps)
+        lines += ["", "Probability of improvement P(X > Y): the chance that a run of X scores above a run of Y "
+                  "on a task drawn at random (0.5: no difference), 95% stratified-bootstrap CI.", "",
+                  "| X | Y | P(X > Y) | 95% CI |", "|---|---|---|---|"]
+        for key in pair_scores:
+            a, b = key.split(",")
+            lines.append(f"| {a} | {b} | {float(np.ravel(p_point[key])[0]):.3f} | "
+                         f"[{float(np.ravel(p_ci[key][0])[0]):.3f}, {float(np.ravel(p_ci[key][1])[0]):.3f}] |")
+    if notes:
+        lines += ["", *(f"Note: {n}." for n in notes)]
+    md = out_dir / f"aggregate_{metric}.md"
+    atomic_write_text(md, "\n".join(lines) + "\n")
+    thresholds = np.linspace(-0.25, 1.25, 61)
+    profiles, profile_cis = rly.create_performance_profile(scores, thresholds, reps=reps)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    plot_utils.plot_performance_profiles(profiles, thresholds, performance_profile_cis=profile_cis,
+                                         colors=dict(zip(names, plt.cm.tab20(np.linspace(0, 1, len(names))))),
+                                         xlabel=r"normalised score $\tau$", ax=ax)
+    ax.legend(names, fontsize=7, loc="lower left")
+    ax.set_title(f"performance profile of {metric} over {len(tasks)} tasks (fraction of runs with score > tau)")
+    fig.tight_layout()
+    png = out_dir / f"profile_{metric}.png"
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return [md, png]

@@ -1,0 +1,75 @@
+"""Study reports: figures over several sweeps, learning tables and rliable aggregates, on
+synthetic runs whose right answers are known."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tops.run import HEADER
+
+
+def fake_sweep(d: Path, finals: dict, steps=(0, 100, 200, 300)) -> Path:
+    """A sweep of ``{(label, env): [final return per seed]}``; each run's return grows linearly
+    from 0 at step 0 to its final value, with return variance 1 + its label's index."""
+    runs = []
+    for i, ((label, env), values) in enumerate(sorted(finals.items())):
+        for s, final in enumerate(values):
+            name = f"{label}__{env}__s{s}"
+            runs.append({"name": name, "algo": label, "label": label, "env": env, "grid_point": {}})
+            run = d / "runs" / name
+            run.mkdir(parents=True)
+            lines = [",".join(HEADER)]
+            for kind, step in [*(("periodic", t) for t in steps), ("final", steps[-1])]:
+                row = dict.fromkeys(HEADER, 0.0) | {"step": step, "kind": kind}
+                ret = final * step / steps[-1]
+                row |= {"return_mean": ret, "j_lambda_sigma": ret, "return_var": 1.0 + i, "cvar_10": ret,
+                        "failure_rate": 0.5}
+                lines.append(",".join(str(row[h]) for h in HEADER))
+            (run / "evaluations.csv").write_text("\n".join(lines) + "\n")
+    (d / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
+    return d
+
+
+ENVS = ("A-v0", "B-v0")
+
+
+def test_plot_draws_several_sweeps_by_group_and_writes_both_tables(tmp_path):
+    from typer.testing import CliRunner
+
+    from tops.cli import app
+
+    study = fake_sweep(tmp_path / "study", {("good", e): [10.0, 12.0] for e in ENVS} | {("bad", e): [1.0, 3.0] for e in ENVS})
+    ref = fake_sweep(tmp_path / "ref", {("ref", e): [5.0, 7.0] for e in ENVS})
+    out = tmp_path / "report"
+    res = CliRunner().invoke(app, ["plot", str(study), "--with", str(ref), "--group", "fam=good,ref",
+                                   "--metric", "return_mean", "--metric", "return_var", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert (out / "fam_return_mean.png").stat().st_size > 10_000 and (out / "fam_return_var.png").exists()
+    final = (out / "final_table.md").read_text()
+    assert "| A-v0 | ref | 2 | 6 [" in final and "failure_rate" in final  # reference runs are in the table
+    learning = (out / "learning_table.csv").read_text().splitlines()
+    head = learning[0].split(",")
+    good_a = dict(zip(head, next(r for r in learning if r.startswith("A-v0,good")).split(",")))
+    # early third of 0..300 holds steps 0 and 100: mean of 0 and 11/3; late third: 200 and 300
+    assert float(good_a["early_return"]) == pytest.approx((0 + 11 / 3) / 2)
+    assert float(good_a["late_return"]) == pytest.approx((22 / 3 + 11) / 2)
+    res = CliRunner().invoke(app, ["plot", str(study), "--group", "fam=good,nobody"])
+    assert res.exit_code == 2 and "no runs of nobody" in res.output
+
+
+def test_aggregates_of_a_dominant_contender(tmp_path):
+    pytest.importorskip("rliable")
+    from tops.aggregate import aggregate, normalised_scores
+
+    d = fake_sweep(tmp_path, {("good", e): [10.0, 12.0, 11.0] for e in ENVS} | {("bad", e): [1.0, 3.0, 2.0] for e in ENVS})
+    tasks, scores, notes = normalised_scores(d, "return_mean")
+    assert tasks == list(ENVS) and not notes
+    # 0 = the untrained policy (every run starts at 0), 1 = the best contender's mean (11)
+    assert np.allclose(scores["good"][:, 0], np.array([10.0, 12.0, 11.0]) / 11)
+    md, png = aggregate(d, "return_mean", tmp_path, reps=200)
+    text = md.read_text()
+    assert "| good | 3 | 1.000 |" in text  # IQM of 10/11, 11/11, 12/11 is the middle one
+    assert "| good | bad | 1.000 |" in text and "| bad | good | 0.000 |" in text
+    assert png.stat().st_size > 10_000
