@@ -131,7 +131,7 @@ def test_presets_expand():
     from tops.sweep import load_sweep
 
     paper = expand(load_sweep("paper"))
-    assert len(paper) == 9 * 6 * 10
+    assert len(paper) == 11 * 6 * 10
     assert {r.steps for r in paper} == {1_000_000}
     assert len(expand(load_sweep("paper-small"))) == 9 * 2 * 2
     study = expand(load_sweep("reproduction"))
@@ -266,3 +266,15 @@ def test_select_block_reruns_each_contender_on_fresh_seeds_and_a_committed_resul
     assert again == []
     md, _ = final_table(out / "selected")
     assert all(f"| CartPole-v1 | {label} | 1 |" in md.read_text() for label in ("npg", "tops-npg", "tops-npg-v"))
+
+
+def test_eval_lam_scores_a_risk_neutral_run_on_the_risk_averse_objective():
+    import tops
+
+    plain = tops.make("npg", "tops/RiskChain-v0", seed=0, gamma=0.9, n_envs=2, n_steps=64)
+    scored = tops.make("npg", "tops/RiskChain-v0", seed=0, gamma=0.9, n_envs=2, n_steps=64, eval_lam=2.0)
+    a, b = plain.evaluate(20, seed=5), scored.evaluate(20, seed=5)
+    assert scored.cfg.lam == 0.0 and a["return_mean"] == b["return_mean"]  # same episodes
+    assert a["j_lambda_sigma"] == pytest.approx(a["reward_mean_sigma"])
+    assert b["j_lambda_sigma"] == pytest.approx(b["reward_mean_sigma"] - 2.0 * b["reward_var_sigma"])
+    assert b["reward_var_sigma"] > 0 and b["mean_variance"] == pytest.approx(b["return_mean"] - 2.0 * b["return_var"])

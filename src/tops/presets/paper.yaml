@@ -1,10 +1,16 @@
-# The paper's experiment (Sec. 5, App. C) on Gymnasium -v5 MuJoCo tasks:
-# six envs, all algorithms, lam = 1, 1e6 steps, evaluation every 1e4 steps on 20 episodes
-# (100 at the end), 10 seeds, N(0, 0.1^2) action noise, the released code's tuned settings
-# (the released TOPS code's per-task values; they were tuned for its V~/GAE critic, so the critic-based
-# algorithms use it).
+# The paper's experiment (Sec. 5, App. C) at its full size, for a cluster
+# (`tops sweep paper --backend ray --address auto`): six Gymnasium -v5 MuJoCo tasks, lam = 1,
+# 1e6 steps, evaluation every 1e4 steps on 20 episodes (100 at the end), 10 seeds,
+# N(0, 0.1^2) action noise, the released TOPS code's per-task step sizes (no tuning; the
+# `reproduction` preset tunes on one machine). TOPS runs with the paper's Q~ critic (Eq. 13) and
+# with the released code's V~/GAE critic; MVPI and the risk-neutral baselines use V~.
 name: paper
-algos: [tops-npg, tops-ppo, mvpi-npg, mvpi-ppo, varac-npg, varac-ppo, mvp, npg, ppo]
+algos: [tops-npg-q, tops-npg-v, tops-ppo-q, tops-ppo-v, mvpi-npg, mvpi-ppo, varac-npg, varac-ppo, mvp, npg, ppo]
+variants:
+  tops-npg-q: {algo: tops-npg, settings: {critic: q}}
+  tops-npg-v: {algo: tops-npg, settings: {critic: v}}
+  tops-ppo-q: {algo: tops-ppo, settings: {critic: q}}
+  tops-ppo-v: {algo: tops-ppo, settings: {critic: v}}
 envs: [HalfCheetah-v5, Hopper-v5, Swimmer-v5, Walker2d-v5, InvertedPendulum-v5, InvertedDoublePendulum-v5]
 seeds: 10
 steps: 1000000
@@ -14,8 +20,6 @@ final_eval_episodes: 100
 checkpoint_every: 5
 settings: {lam: 1.0, gamma: 0.99, action_noise: 0.1}
 algo_settings:
-  tops-npg: {critic: v}
-  tops-ppo: {critic: v}
   mvpi-npg: {critic: v}
   mvpi-ppo: {critic: v}
   npg: {critic: v}
