@@ -68,6 +68,11 @@ def test_aggregates_of_a_dominant_contender(tmp_path):
     assert tasks == list(ENVS) and not notes
     # 0 = the untrained policy (every run starts at 0), 1 = the best contender's mean (11)
     assert np.allclose(scores["good"][:, 0], np.array([10.0, 12.0, 11.0]) / 11)
+    from tops.cli import parse_pairs
+
+    assert parse_pairs(["good/bad,bad"]) == [("good", "bad")]
+    with pytest.raises(ValueError, match="--pair takes X,Y"):
+        parse_pairs(["good"])
     md, png = aggregate(d, "return_mean", tmp_path, reps=200)
     text = md.read_text()
     assert "| good | 3 | 1.000 |" in text  # IQM of 10/11, 11/11, 12/11 is the middle one

@@ -253,7 +253,7 @@ def plot(
     with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable), e.g. reference runs."),
     group: list[str] = typer.Option([], help="NAME=LABEL1,LABEL2,...: one figure per metric of these contenders only, in this order (repeatable)."),
     aggregate: list[str] = typer.Option([], help="Metric(s) to aggregate across tasks with rliable: IQM, P(improvement), performance profile (the report extra)."),
-    pair: list[str] = typer.Option([], help="X,Y: with --aggregate, the P(X > Y) pairs to report (repeatable; default every pair)."),
+    pair: list[str] = typer.Option([], help="X,Y: with --aggregate, report P(X > Y) (repeatable; default every pair). X1/X2,Y1/Y2: every X against every Y."),
     out: Optional[Path] = typer.Option(None, help="Directory for figures and tables (default: SWEEP_DIR)."),
 ) -> None:
     """Draw the paper's figure layout for a sweep and write its final-performance and learning tables."""
@@ -271,9 +271,7 @@ def plot(
                 typer.echo(f"figure: {plot_sweep(dirs, m, png, labels=labels, title=name)}")
         md, csv_path = final_table(dirs, out)
         typer.echo(f"tables: {md}, {csv_path}, {learning_table(dirs, out)[0]}")
-        pairs = [tuple(p.split(",")) for p in pair]
-        if any(len(p) != 2 for p in pairs):
-            raise ValueError(f"--pair takes X,Y (two contender labels), got {', '.join(pair)}")
+        pairs = parse_pairs(pair)
         if aggregate:
             from .aggregate import aggregate as rliable_aggregate
 
@@ -285,6 +283,17 @@ def plot(
     if skipped:
         typer.secho(f"warning: {len(skipped)} run(s) left out of the figures and table: {', '.join(skipped)}",
                     fg=typer.colors.YELLOW, err=True)
+
+
+def parse_pairs(texts: list[str]) -> list[tuple[str, str]]:
+    """``["a/b,c"]`` -> ``[("a", "c"), ("b", "c")]``: every X against every Y of each ``X,Y``."""
+    pairs = []
+    for text in texts:
+        sides = text.split(",")
+        if len(sides) != 2 or not all(sides):
+            raise ValueError(f"--pair takes X,Y (contender labels, several joined by /), got {text!r}")
+        pairs += [(x, y) for x in sides[0].split("/") for y in sides[1].split("/") if x != y]
+    return pairs
 
 
 def parse_group(text: str) -> tuple[str, list[str]]:

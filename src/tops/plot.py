@@ -153,8 +153,12 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     envs = sorted({e for (e, _), _ in chosen})
     if not envs:
         raise ValueError(f"no runs to draw in {', '.join(map(str, _dirs(sweep_dir)))}")
-    fig, axes = plt.subplots(1, len(envs), figsize=(5.2 * len(envs), 4), squeeze=False)
-    for ax, env in zip(axes[0], envs):
+    cols = min(len(envs), 3)
+    rows = -(-len(envs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4 * rows), squeeze=False)
+    for ax in axes.flat[len(envs):]:
+        ax.set_visible(False)
+    for ax, env in zip(axes.flat, envs):
         for (e, label), dirs in chosen:
             curves = _curves(dirs, metric) if e == env else []
             if curves:
