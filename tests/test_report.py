@@ -66,8 +66,9 @@ def test_aggregates_of_a_dominant_contender(tmp_path):
     d = fake_sweep(tmp_path, {("good", e): [10.0, 12.0, 11.0] for e in ENVS} | {("bad", e): [1.0, 3.0, 2.0] for e in ENVS})
     tasks, scores, notes = normalised_scores(d, "return_mean")
     assert tasks == list(ENVS) and not notes
-    # 0 = the untrained policy (every run starts at 0), 1 = the best contender's mean (11)
-    assert np.allclose(scores["good"][:, 0], np.array([10.0, 12.0, 11.0]) / 11)
+    # 0 = the worst contender's mean (2), 1 = the best contender's mean (11)
+    assert np.allclose(scores["good"][:, 0], (np.array([10.0, 12.0, 11.0]) - 2) / 9)
+    assert np.allclose(scores["bad"][:, 1], (np.array([1.0, 3.0, 2.0]) - 2) / 9)
     from tops.cli import parse_pairs
 
     assert parse_pairs(["good/bad,bad"]) == [("good", "bad")]

@@ -2,9 +2,10 @@
 stratified-bootstrap CI, probabilities of improvement, and a performance profile.
 
 The score of a run on a task is its final ``metric`` normalised per task as
-``(x - x_0) / (x_best - x_0)``: ``x_0`` is the mean of every run's first evaluation (the
-untrained policy, step 0), ``x_best`` the best contender's mean final value. 0 is where learning
-starts and 1 is the best contender of the comparison, on every task alike.
+``(x - x_worst) / (x_best - x_worst)``, where ``x_best`` and ``x_worst`` are the best and the
+worst contender's mean final value on that task: 0 is the worst contender of the comparison and
+1 the best, on every task alike. (An untrained policy is no anchor for ``j_lambda_sigma``: on
+tasks that terminate, a policy that lives longer can score lower before it scores higher.)
 """
 
 from __future__ import annotations
@@ -33,7 +34,6 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
     contender keeps as many runs per task as it has on its sparsest task (rliable needs a full
     matrix); one without runs on some task is left out, and ``notes`` say so."""
     check_metric(metric)
-    first: dict[str, list[float]] = {}
     final: dict[tuple[str, str], list[float]] = {}
     for (env, label), dirs in _groups(sweep_dir).items():
         if labels is not None and label not in labels:
@@ -43,12 +43,11 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
             if not rows:
                 continue
             fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
-            first.setdefault(env, []).append(float(metric_values(rows[:1], metric, d)[0]))
             final.setdefault((env, label), []).append(float(metric_values(fin[-1:], metric, d)[0]))
-    tasks = sorted(first)
+    tasks = sorted({e for e, _ in final})
     names = labels or sorted({label for _, label in final})
     notes, out = [], {}
-    best = {t: max(np.mean(v) for (e, _), v in final.items() if e == t) for t in tasks}
+    means = {t: [np.mean(v) for (e, _), v in final.items() if e == t] for t in tasks}
     for name in names:
         have = [final.get((t, name), []) for t in tasks]
         if not all(have):
@@ -59,9 +58,8 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
             notes.append(f"{name}: {n} runs per task (its sparsest task)")
         cols = []
         for t, h in zip(tasks, have):
-            x0 = float(np.mean(first[t]))
-            span = best[t] - x0
-            cols.append((np.array(h[:n]) - x0) / (span if span > 0 else 1.0))
+            worst, span = min(means[t]), max(means[t]) - min(means[t])
+            cols.append((np.array(h[:n]) - worst) / (span if span > 0 else 1.0))
         out[name] = np.stack(cols, axis=1)
     return tasks, out, notes
 
@@ -85,8 +83,8 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
     iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
     point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
     lines = [f"# Aggregates of {metric} over {len(tasks)} tasks ({', '.join(tasks)})", "",
-             "Score: final value normalised per task, 0 = untrained policy (mean first evaluation), "
-             "1 = best contender's mean. IQM with a 95% stratified-bootstrap CI "
+             "Score: final value normalised per task, 0 = the worst contender's mean, "
+             "1 = the best contender's mean. IQM with a 95% stratified-bootstrap CI "
              f"({reps} replications).", "", "| contender | runs per task | IQM | 95% CI |", "|---|---|---|---|"]
     for name in sorted(scores, key=lambda k: -point[k][0]):
         lines.append(f"| {name} | {scores[name].shape[0]} | {point[name][0]:.3f} | "
