@@ -1,4 +1,4 @@
-# A reduced version of paper.yaml meant to finish in under two hours on 2 cores
+# A reduced version of paper.yaml meant to finish in about ten minutes on 2 cores
 # (`tops sweep paper-small --workers 2`): two envs, all algorithms, 2 seeds, 1e5 steps,
 # evaluation every 1e4 steps on 5 episodes (20 at the end). Same tuned settings.
 name: paper-small
