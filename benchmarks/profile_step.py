@@ -21,7 +21,7 @@ import torch
 from threadpoolctl import threadpool_limits
 
 import tops
-from tops.bench import SB3_IDENTICAL
+from tops.experiments.bench import SB3_IDENTICAL
 
 CLOCK = {"env": 0.0}
 

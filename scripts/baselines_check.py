@@ -25,7 +25,8 @@ def one(args):
 
     one_thread()
     import tops
-    from tops import tabular, verify
+    from tops import tabular
+    from tops.tabular import verify
 
     if algo.startswith("mvpi"):
         r = verify.run_instance(algo, lam, inst, seed=inst, steps=steps)

@@ -57,7 +57,7 @@ def run(job: tuple[str, int, int]) -> dict:
         ret = _evaluate_sb3(model)
     else:
         import tops
-        from tops.bench import SB3_IDENTICAL
+        from tops.experiments.bench import SB3_IDENTICAL
 
         settings = SB3_IDENTICAL if name == "tops ppo at SB3's settings" else VARIANTS[name]
         agent = tops.make("ppo", "Hopper-v5", seed=seed, **settings).learn(steps)

@@ -24,7 +24,7 @@ def one(args) -> str:
     from tops.threads import one_thread
 
     one_thread()
-    from tops.run import resume, train
+    from tops.experiments.run import resume, train
 
     run_dir = Path(out) / f"{algo}_{critic}_s{seed}"
     if (run_dir / "config.json").exists():  # finished (a no-op) or interrupted: continue it
@@ -36,7 +36,7 @@ def one(args) -> str:
 
 
 def read(run_dir: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
-    from tops.plot import metric_values
+    from tops.experiments.plot import metric_values
 
     with open(run_dir / "evaluations.csv") as f:
         rows = [r for r in csv.DictReader(f) if r["kind"] == "periodic"]
@@ -49,7 +49,7 @@ def plot(out: Path, seeds: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from tops.plot import mean_band
+    from tops.experiments.plot import mean_band
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     # j_lambda_sigma, not j_lambda_pooled: every living step pays 1, so the pooled one is 1 for every policy

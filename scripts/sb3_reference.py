@@ -25,7 +25,7 @@ LABEL = "sb3-ppo"
 
 
 class _SB3Policy:
-    """The part of a tops policy that ``tops.evaluate.run_episodes`` uses, backed by an SB3 model."""
+    """The part of a tops policy that ``tops.sampling.evaluate.run_episodes`` uses, backed by an SB3 model."""
 
     def __init__(self, model):
         self.model = model
@@ -40,11 +40,11 @@ class _SB3Policy:
 def _evaluate(model, env_id: str, noise: float, episodes: int, seed: int, lam: float, gamma: float) -> dict:
     import torch
 
-    from tops.evaluate import run_episodes
+    from tops.sampling.evaluate import run_episodes
     from tops.objective import episode_metrics
-    from tops.rollout import env_factory
-    from tops.spaces import describe
-    from tops.vector import VectorEnv
+    from tops.envs.factory import env_factory
+    from tops.envs.spaces import describe
+    from tops.envs.vector import VectorEnv
 
     envs = VectorEnv(env_factory(env_id, {}, noise), min(episodes, 10))
     try:
@@ -66,8 +66,8 @@ def run(job: dict) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
 
     from tops.persist import atomic_write_text
-    from tops.rollout import env_factory
-    from tops.run import HEADER, _write_rows
+    from tops.envs.factory import env_factory
+    from tops.experiments.run import HEADER, _write_rows
 
     run_dir = Path(job["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -179,7 +179,7 @@ def test_return_mean_variance_methods_improve_their_objective(algo, lam):
 @pytest.mark.slow
 @pytest.mark.parametrize("lam", [0.0, 1.0])
 def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
-    from tops import verify
+    from tops.tabular import verify
 
     gaps = np.array([verify.run_instance("mvpi-npg", lam, 5000 + i, seed=i).final_gap for i in range(10)])
     assert np.mean(gaps <= 0.05) >= 0.9, gaps

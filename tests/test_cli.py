@@ -98,7 +98,7 @@ def test_sigkill_then_resume_loses_and_duplicates_no_rows(tmp_path):
 
 
 def test_damaged_checkpoint_is_named_and_the_previous_one_used(tmp_path, capsys):
-    from tops import run as R
+    from tops.experiments import run as R
 
     run = tmp_path / "run"
     R.train("tops-npg", "tops/RiskChain-v0", 8192, run, gamma=0.9, eval_interval=2048, eval_episodes=2,
@@ -138,7 +138,7 @@ def test_tensorboard_events_are_written(tmp_path):
     import pytest
 
     pytest.importorskip("tensorboard")
-    from tops import run as R
+    from tops.experiments import run as R
 
     run = tmp_path / "run"
     R.train("tops-npg", "tops/RiskChain-v0", 4096, run, gamma=0.9, eval_interval=2048, eval_episodes=2,
@@ -182,7 +182,7 @@ def _periodic_steps(run):
 
 
 def test_evaluations_fall_at_the_first_batch_boundary_after_each_multiple(tmp_path):
-    from tops import run as R
+    from tops.experiments import run as R
 
     run = tmp_path / "run"
     # batches of 300 steps (1 env x 300), eval_interval 1000, 3000 steps. Boundaries: 300, 600, ...
@@ -200,7 +200,7 @@ def test_evaluations_fall_at_the_first_batch_boundary_after_each_multiple(tmp_pa
 
 
 def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
-    from tops import run as R
+    from tops.experiments import run as R
 
     run = tmp_path / "run"
     # batches of 300, eval_interval 100, 700 steps: the first batch passes 100, 200 and 300 and
@@ -211,7 +211,7 @@ def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
 
 
 def test_contention_workers_train_side_by_side_on_one_thread():
-    from tops.bench import CONTENTION_STEPS, _side_by_side
+    from tops.experiments.bench import CONTENTION_STEPS, _side_by_side
 
     out = _side_by_side(2, limited=True)
     assert len(out) == 2

@@ -6,9 +6,9 @@ import torch
 
 import tops
 from tops.config import Config
-from tops.critics import QCritic
+from tops.models.critics import QCritic
 from tops.objective import augmented_reward
-from tops.spaces import SpaceSpec
+from tops.envs.spaces import SpaceSpec
 
 NET = dict(kind="overparam", width=64, hidden=(16,), radius=None, output_gain=1.0)
 
@@ -46,7 +46,7 @@ def test_q_critic_stays_within_the_range_of_the_augmented_reward_on_a_box_task()
 def test_projection_binds_and_holds_when_the_radius_is_small():
     # at the defaults (radius 100, ||theta_init|| ~ 16 at m = 256) the ball never binds; at 0.05
     # every step of the actor and the critic must end on or inside it
-    from tops.nets import TwoLayerReLU
+    from tops.models.nets import TwoLayerReLU
 
     agent = tops.make("tops-ppo", "InvertedPendulum-v5", radius=0.05, n_steps=512, seed=0).learn(2048)
     nets = [m for m in [*agent.policy.modules(), *agent.critic.modules()] if isinstance(m, TwoLayerReLU)]

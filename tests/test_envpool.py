@@ -63,6 +63,7 @@ def test_tops_train_on_envpool(tmp_path):
     from typer.testing import CliRunner
 
     from tops.cli import app
+    from tops.experiments.run import load_run
 
     res = CliRunner().invoke(app, [
         "train", "--algo", "tops-npg", "--env", "CartPole-v1", "--steps", "2048", "--eval-interval", "2048",
@@ -70,4 +71,4 @@ def test_tops_train_on_envpool(tmp_path):
         "--out", str(tmp_path / "run"),
     ])
     assert res.exit_code == 0, res.output
-    assert tops.run.load_run(tmp_path / "run").cfg.env_backend == "envpool"
+    assert load_run(tmp_path / "run").cfg.env_backend == "envpool"

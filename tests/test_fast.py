@@ -1,18 +1,18 @@
-"""The NumPy training kernels (tops.fast) against torch autograd and torch.optim.Adam."""
+"""The NumPy training kernels (tops.models.fast) against torch autograd and torch.optim.Adam."""
 
 import numpy as np
 import pytest
 import torch
 
 import tops
-from tops import fast
+from tops.models import fast
 from tops.actors.ppo import SurrogatePPO
-from tops.batch import Batch
+from tops.sampling.batch import Batch
 from tops.config import Config
-from tops.critics import VCritic
-from tops.nets import MLP, TwoLayerReLU, build_net
-from tops.policies import GaussianPolicy
-from tops.spaces import SpaceSpec
+from tops.models.critics import VCritic
+from tops.models.nets import MLP, TwoLayerReLU, build_net
+from tops.models.policies import GaussianPolicy
+from tops.envs.spaces import SpaceSpec
 
 
 def _nets():
@@ -114,7 +114,7 @@ def test_surrogate_kernel_matches_the_torch_loop(net, loss, ent, target_kl):
 
 def _reference_regression(net, x, targets, lr, minibatch, epochs, max_norm, generator):
     """Minibatch Adam on 0.5 * mean((net(x) - target)^2), clip, project: what the critics' kernels do."""
-    from tops.critics import minibatches
+    from tops.models.critics import minibatches
 
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     for idx in minibatches(len(x), minibatch, epochs, generator):
@@ -147,8 +147,8 @@ def test_v_critic_kernel_matches_a_torch_reference(net):
 @pytest.mark.parametrize("td_target", ["expected", "sample"])
 def test_td_kernel_matches_a_torch_reference(discrete, td_target):
     # semi-gradient TD: the target is re-evaluated with the current weights at every minibatch
-    from tops.critics import QCritic
-    from tops.policies import EnergyPolicy
+    from tops.models.critics import QCritic
+    from tops.models.policies import EnergyPolicy
 
     cfg = Config(algo="tops-npg", critic_lr=3e-3, critic_epochs=2, critic_minibatch=64, td_target=td_target,
                  critic_action_samples=3, gamma=0.9)

@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from tops import run as R
+from tops.experiments import run as R
 from tops.cli import app
-from tops.sweep import expand, run_sweep
+from tops.experiments.sweep import expand, run_sweep
 
 runner = CliRunner()
 TINY = dict(gamma=0.9, n_envs=2, n_steps=128, eval_interval=256, eval_episodes=2, final_eval_episodes=2,
@@ -60,7 +60,7 @@ def test_grid_values_cannot_write_outside_the_sweep(tmp_path, axis):
 
 
 def test_run_path_refuses_names_that_leave_runs(tmp_path):
-    from tops.sweep import run_path
+    from tops.experiments.sweep import run_path
 
     for bad in ("../x", "..", "a/../../b", "/etc/x"):
         with pytest.raises(ValueError, match="would leave"):
@@ -116,7 +116,7 @@ def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
 def test_atomic_writes_use_unique_temp_names(tmp_path, monkeypatch):
     import tempfile
 
-    from tops.run import atomic_write_text  # where run directories get it from
+    from tops.experiments.run import atomic_write_text  # where run directories get it from
 
     names = []
     real = tempfile.mkstemp
@@ -238,7 +238,7 @@ def test_a_run_on_a_callable_env_says_how_to_resume_and_resumes_from_python(tmp_
     (run / "model.pt").unlink()
     (run / "final.json").unlink()
     res, _ = cli("train", "--resume", str(run), "--quiet")
-    assert_one_error_line(res, "callable", "tops.run.resume(")
+    assert_one_error_line(res, "callable", "tops.experiments.run.resume(")
     R.resume(run, env=env, progress=False)
     assert (run / "model.pt").exists() and rows_of(run)[-1]["kind"] == "final"
 
@@ -511,7 +511,7 @@ def test_plot_warns_and_lists_the_runs_it_leaves_out(tmp_path):
 
 
 def test_a_crafted_sweep_json_cannot_point_outside_runs(tmp_path):
-    from tops.sweep import select_best
+    from tops.experiments.sweep import select_best
 
     out = fake_sweep(tmp_path, {"a": 1.0})
     (tmp_path / "elsewhere").mkdir()
@@ -525,7 +525,7 @@ def test_a_crafted_sweep_json_cannot_point_outside_runs(tmp_path):
 
 
 def test_select_never_picks_a_nan_score(tmp_path):
-    from tops.sweep import select_best
+    from tops.experiments.sweep import select_best
 
     out = fake_sweep(tmp_path, {"a": float("nan"), "b": 0.5})
     sel = select_best(out, "return_mean")

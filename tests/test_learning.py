@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import tops
-from tops import verify
+from tops.tabular import verify
 
 GAMMA = 0.9
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tops.run import HEADER
+from tops.experiments.run import HEADER
 
 
 def fake_sweep(d: Path, finals: dict, steps=(0, 100, 200, 300)) -> Path:
@@ -61,7 +61,7 @@ def test_plot_draws_several_sweeps_by_group_and_writes_both_tables(tmp_path):
 
 def test_aggregates_of_a_dominant_contender(tmp_path):
     pytest.importorskip("rliable")
-    from tops.aggregate import aggregate, normalised_scores
+    from tops.experiments.aggregate import aggregate, normalised_scores
 
     d = fake_sweep(tmp_path, {("good", e): [10.0, 12.0, 11.0] for e in ENVS} | {("bad", e): [1.0, 3.0, 2.0] for e in ENVS})
     tasks, scores, notes = normalised_scores(d, "return_mean")

@@ -5,8 +5,8 @@ import pytest
 import torch
 
 import tops
-from tops.batch import Batch
-from tops.critics import QCritic, VCritic
+from tops.sampling.batch import Batch
+from tops.models.critics import QCritic, VCritic
 from tops.config import Config
 
 from helpers import count_env
@@ -90,7 +90,7 @@ def test_segment_length_cuts_streams_and_restarts():
 
 
 def test_action_noise_perturbs_env_actions_only():
-    from tops.rollout import ActionNoise
+    from tops.envs.factory import ActionNoise
     from helpers import CountEnv
 
     env = ActionNoise(CountEnv(continuous=True), 0.1)

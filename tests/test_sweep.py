@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tops.sweep import expand, run_sweep
+from tops.experiments.sweep import expand, run_sweep
 
 SPEC = {
     "name": "tiny",
@@ -35,7 +35,7 @@ def test_local_sweep_runs_skips_finished_and_plots(tmp_path):
     results = run_sweep(SPEC, out, workers=2, report=lambda s: None)
     assert len(results) == 8 and all(r["status"] == "done" for r in results)
     assert run_sweep(SPEC, out, workers=2, report=lambda s: None) == []  # nothing repeated
-    from tops.plot import final_table, plot_sweep
+    from tops.experiments.plot import final_table, plot_sweep
 
     png = plot_sweep(out, "return_mean")
     assert png.stat().st_size > 20_000
@@ -56,7 +56,7 @@ def test_ray_sweep_gives_the_same_layout(tmp_path):
         ray.shutdown()
     run_sweep(SPEC, tmp_path / "local", workers=2, report=lambda s: None)
     assert len(results) == 8 and all(r["status"] == "done" for r in results)
-    from tops.plot import final_table, plot_sweep
+    from tops.experiments.plot import final_table, plot_sweep
 
     for d in (tmp_path / "ray", tmp_path / "local"):
         plot_sweep(d)
@@ -112,7 +112,7 @@ def test_grid_expands_every_combination():
 
 
 def test_select_picks_the_best_grid_point_and_reruns_it_on_fresh_seeds(tmp_path):
-    from tops.sweep import select_best, selected_spec
+    from tops.experiments.sweep import select_best, selected_spec
 
     spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], grid={"npg_step": [0.01, 5.0]})
     run_sweep(spec, tmp_path, workers=2, report=lambda s: None)
@@ -128,7 +128,7 @@ def test_select_picks_the_best_grid_point_and_reruns_it_on_fresh_seeds(tmp_path)
 
 
 def test_presets_expand():
-    from tops.sweep import load_sweep
+    from tops.experiments.sweep import load_sweep
 
     paper = expand(load_sweep("paper"))
     assert len(paper) == 11 * 6 * 10
@@ -175,7 +175,7 @@ def _old_sweep(d: Path) -> Path:
 
 
 def test_plot_reads_old_runs_for_the_metrics_they_have(tmp_path):
-    from tops.plot import final_table, plot_sweep
+    from tops.experiments.plot import final_table, plot_sweep
 
     d = _old_sweep(tmp_path)
     assert plot_sweep(d, "return_mean").stat().st_size > 10_000
@@ -241,7 +241,7 @@ def test_select_block_reruns_each_contender_on_fresh_seeds_and_a_committed_resul
     from typer.testing import CliRunner
 
     from tops.cli import app
-    from tops.plot import final_table
+    from tops.experiments.plot import final_table
 
     cfg = tmp_path / "study.yaml"
     cfg.write_text(yaml.safe_dump(STUDY))

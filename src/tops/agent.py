@@ -16,18 +16,18 @@ from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from .actors.pg import EpisodicPG
 from .algorithms import REGISTRY, AlgoSpec
 from .config import Config, check_names, check_types, config_from_settings, resolve, validate
-from .critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
-from .evaluate import run_episodes
+from .models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
+from .sampling.evaluate import run_episodes
 from .objective import episode_metrics
-from .normalize import RunningNormalizer
+from .sampling.normalize import RunningNormalizer
 from .persist import atomic_torch_save
-from .policies import EnergyPolicy, GaussianPolicy
-from .rollout import EnvSpec, Sampler, env_factory, make_vector_env
-from .vector import EnvpoolVectorEnv
-from .spaces import SpaceSpec, decode_actions, describe, encode_obs
+from .models.policies import EnergyPolicy, GaussianPolicy
+from .envs.factory import EnvSpec, make_vector_env, spaces_of
+from .envs.spaces import SpaceSpec, decode_actions, encode_obs
+from .sampling.sampler import Sampler
 
 FORMAT = "tops-agent"
-FORMAT_VERSION = 2  # 2: NumPy-kernel optimiser states (tops.fast); 1 is read without them
+FORMAT_VERSION = 2  # 2: NumPy-kernel optimiser states (tops.models.fast); 1 is read without them
 READABLE_VERSIONS = (1, 2)
 MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
 
@@ -283,24 +283,6 @@ class Agent:
                 v.close()
 
 
-def _spaces_of(env: EnvSpec, cfg: Config) -> tuple[SpaceSpec, SpaceSpec, int | None]:
-    """Observation and action specs, and the episode length limit if the env declares one."""
-    if cfg.env_backend == "envpool":
-        pool = EnvpoolVectorEnv(env, 1, cfg.env_kwargs)
-        try:
-            horizon = getattr(pool.pool.spec.config, "max_episode_steps", None)
-            return describe(pool.observation_space, "observation"), describe(pool.action_space, "action"), horizon
-        finally:
-            pool.close()
-    e = env_factory(env, cfg.env_kwargs)()
-    try:
-        horizon = e.spec.max_episode_steps if e.spec is not None else None
-        horizon = horizon or getattr(e.unwrapped, "max_episode_steps", None)
-        return describe(e.observation_space, "observation"), describe(e.action_space, "action"), horizon
-    finally:
-        e.close()
-
-
 def make(
     algo: str,
     env: EnvSpec,
@@ -331,7 +313,7 @@ def make(
     settings = {**spec.defaults, **settings}
     cfg = config_from_settings(algo=algo, lam=lam, gamma=gamma, seed=seed, **settings)
     check_types(cfg)  # before the env is built from env_kwargs
-    obs_spec, act_spec, horizon = _spaces_of(env, cfg)
+    obs_spec, act_spec, horizon = spaces_of(env, cfg)
     cfg = resolve(cfg, act_spec.discrete)
     if cfg.normalize_obs is None:
         cfg = dataclasses.replace(cfg, normalize_obs=not obs_spec.discrete)

@@ -60,8 +60,8 @@ def _given(ctx: typer.Context, name: str) -> bool:
 
 
 def _resume(ctx: typer.Context, resume: Path, settings: dict, quiet: bool) -> Path:
-    from .run import check_unchanged
-    from .run import resume as run_resume
+    from .experiments.run import check_unchanged
+    from .experiments.run import resume as run_resume
 
     given = {k: ctx.params[k] for k in RUN_OPTIONS if _given(ctx, k)} | settings
     check_unchanged(resume, given)
@@ -89,8 +89,8 @@ def train(
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
     """Train one agent and write a run directory: config.json, evaluations.csv, checkpoints, model.pt."""
-    from .run import default_run_dir
-    from .run import train as run_train
+    from .experiments.run import default_run_dir
+    from .experiments.run import train as run_train
 
     if resume is not None:
         try:
@@ -136,7 +136,7 @@ def evaluate(
     deterministic: bool = typer.Option(False, help="Use the policy's mode."),
 ) -> None:
     """Rebuild the agent from a run directory alone and print its evaluation metrics."""
-    from .run import load_run
+    from .experiments.run import load_run
 
     try:
         agent = load_run(run_dir)
@@ -162,7 +162,7 @@ def verify(
     tol: float = typer.Option(0.05, help="Gap tolerance of the summary."),
 ) -> None:
     """Run TOPS on random small MDPs and compare with the exact global optimum."""
-    from . import verify as V
+    from .tabular import verify as V
 
     done = [0]
     total = len(algo) * len(lam) * instances
@@ -208,7 +208,7 @@ def sweep(
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
     CONFIG is a YAML file or a preset name (paper, paper-small)."""
-    from .sweep import expand, load_sweep, run_sweep, select_best, selected_spec
+    from .experiments.sweep import expand, load_sweep, run_sweep, select_best, selected_spec
 
     try:
         if config is not None:
@@ -257,7 +257,7 @@ def plot(
     out: Optional[Path] = typer.Option(None, help="Directory for figures and tables (default: SWEEP_DIR)."),
 ) -> None:
     """Draw the paper's figure layout for a sweep and write its final-performance and learning tables."""
-    from .plot import final_table, learning_table, left_out, plot_sweep
+    from .experiments.plot import final_table, learning_table, left_out, plot_sweep
 
     dirs = [sweep_dir, *with_]
     try:
@@ -273,7 +273,7 @@ def plot(
         typer.echo(f"tables: {md}, {csv_path}, {learning_table(dirs, out)[0]}")
         pairs = parse_pairs(pair)
         if aggregate:
-            from .aggregate import aggregate as rliable_aggregate
+            from .experiments.aggregate import aggregate as rliable_aggregate
 
             for m in aggregate:
                 typer.echo(f"aggregates: {', '.join(map(str, rliable_aggregate(dirs, m, out, pairs=pairs or None)))}")
@@ -316,7 +316,7 @@ def bench(
     out: Optional[Path] = typer.Option(None, help="Also write the raw results as JSON here."),
 ) -> None:
     """Training throughput of tops against the raw env rate and SB3 PPO, side by side."""
-    from .bench import CONTENDERS, run
+    from .experiments.bench import CONTENDERS, run
 
     try:
         res = run(env, steps, rounds, contender or CONTENDERS, report=typer.echo, n_envs=n_envs)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import torch
 
-from ..nets import project_all
+from ..models.nets import project_all
 from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
 
 

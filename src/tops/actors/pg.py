@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from ..nets import project_all
+from ..models.nets import project_all
 
 
 class EpisodicPG:

@@ -13,10 +13,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from .. import fast
-from ..critics import minibatches
-from ..nets import project_all
-from ..policies import GaussianPolicy
+from ..models import fast
+from ..models.critics import minibatches
+from ..models.nets import project_all
+from ..models.policies import GaussianPolicy
 from .common import Anchor, anchor_of, policy_stats
 
 
@@ -68,7 +68,7 @@ class EnergyPPO:
 class SurrogatePPO:
     """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``).
 
-    For the Gaussian policy the minibatch loop runs as a NumPy kernel (``tops.fast``): the same
+    For the Gaussian policy the minibatch loop runs as a NumPy kernel (``tops.models.fast``): the same
     loss, gradient, clipping and Adam step, without per-operation torch dispatch; the energy policy
     runs the same loop in torch (``surrogate_epochs``). As in Stable-Baselines3, the ``target_kl``
     stop is checked on each minibatch before its optimiser step.

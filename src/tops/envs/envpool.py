@@ -1,74 +1,11 @@
-"""A lean vector of environments for the sampler and for evaluation.
-
-Gymnasium's ``SyncVectorEnv`` merges every step's ``info`` dicts and copies observations through
-its batching helpers; on a one-env MuJoCo task that bookkeeping cost as much as the physics. This
-loop steps plain ``gymnasium.Env`` objects and keeps only what a sampler needs: observations,
-rewards, ``terminated``/``truncated`` and, for an env whose episode ended, its true last
-observation. Autoreset is SAME_STEP: the step that ends an episode already returns the next
-episode's first observation, so every step is a real transition.
-"""
+"""The envpool backend (``env_backend="envpool"``): the ``VectorEnv`` interface on an envpool pool."""
 
 from __future__ import annotations
 
 import contextlib
 import warnings
-from typing import Callable
 
-import gymnasium as gym
 import numpy as np
-
-
-class VectorEnv:
-    """``n`` envs built by ``factory``, stepped in order. Seeding matches ``SyncVectorEnv``:
-    ``reset(seed=s)`` seeds env ``i`` with ``s + i``."""
-
-    def __init__(self, factory: Callable[[], gym.Env], n: int):
-        if n < 1:
-            raise ValueError(f"a vector env needs at least one env, got n={n}")
-        self.envs = [factory() for _ in range(n)]
-        self.num_envs = n
-        space = self.envs[0].observation_space
-        self.observation_space, self.action_space = space, self.envs[0].action_space
-        self.obs = np.zeros((n, *space.shape), space.dtype)
-        self.rewards = np.zeros(n, np.float64)
-        self.terminated = np.zeros(n, bool)
-        self.truncated = np.zeros(n, bool)
-        self.final_obs = np.zeros_like(self.obs)  # rows valid where the episode just ended
-        self.any_done = False  # whether any episode ended in the last step
-
-    def reset(self, seed: int | None = None) -> np.ndarray:
-        for i, env in enumerate(self.envs):
-            self.obs[i], _ = env.reset(seed=None if seed is None else seed + i)
-        return self.obs.copy()
-
-    def reset_one(self, i: int) -> np.ndarray:
-        """Restart env ``i`` (a segment cut); returns its new first observation."""
-        self.obs[i], _ = self.envs[i].reset()
-        return self.obs[i]
-
-    def step(self, actions, active: np.ndarray | None = None):
-        """Step every env (or only the ``active`` ones; the others keep their last results).
-
-        Returns views of internal buffers, valid until the next call:
-        ``(obs, rewards, terminated, truncated, final_obs)``.
-        """
-        obs, rew, term, trunc, final = self.obs, self.rewards, self.terminated, self.truncated, self.final_obs
-        self.any_done = False
-        for i, env in enumerate(self.envs):
-            if active is not None and not active[i]:
-                continue
-            o, r, te, tr, _ = env.step(actions[i])
-            rew[i], term[i], trunc[i] = r, te, tr
-            if te or tr:
-                self.any_done = True
-                final[i] = o
-                o, _ = env.reset()
-            obs[i] = o
-        return obs, rew, term, trunc, final
-
-    def close(self) -> None:
-        for env in self.envs:
-            env.close()
 
 
 def envpool_ids() -> list[str]:

@@ -13,7 +13,7 @@ reward whatever ``gamma`` is. The variants:
 * ``ReturnMomentCritic`` (VARAC's return form): ``E[G | s, a]`` and ``E[G^2 | s, a]``.
 
 All bootstrap through truncations (``next_obs`` is the true successor) and never through a
-termination. Every evaluation and fit runs on the NumPy kernels of ``tops.fast``; the actors get
+termination. Every evaluation and fit runs on the NumPy kernels of ``tops.models.fast``; the actors get
 their signal as a tensor.
 """
 
@@ -24,7 +24,7 @@ import torch
 from torch import nn
 
 from . import fast
-from .batch import Batch
+from ..sampling.batch import Batch
 from .nets import build_net, joint_inputs_np
 
 

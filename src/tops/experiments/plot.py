@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .persist import atomic_write_text
+from ..persist import atomic_write_text
 
 
 TABLE_METRICS = ("return_mean", "return_var", "j_lambda_sigma", "cvar_10", "failure_rate")

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .persist import atomic_write_text
+from ..persist import atomic_write_text
 from .plot import Dirs, _dirs, _groups, _read_rows, check_metric, metric_values
 
 

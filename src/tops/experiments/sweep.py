@@ -244,9 +244,9 @@ def _points(spec: dict, actor: str, base: dict, where: str) -> list[dict]:
 
 def expand(spec: dict) -> list[RunSpec]:
     """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
-    from .algorithms import REGISTRY
-    from .config import check_names, check_types, config_from_settings
-    from .rollout import check_env_id
+    from ..algorithms import REGISTRY
+    from ..config import check_names, check_types, config_from_settings
+    from ..envs.factory import check_env_id
 
     _check_spec(spec)
     contenders = _contenders(spec, REGISTRY)
@@ -316,10 +316,10 @@ def run_status(run_dir: Path) -> str:
 def run_one(run: dict, sweep_dir: str) -> dict:
     """Run (or resume) one run in its own directory; never raises: failures are recorded, and a
     run that another process holds is skipped (status "busy")."""
-    from .threads import one_thread
+    from ..threads import one_thread
 
     one_thread()
-    from .persist import RunBusy, run_lock
+    from ..persist import RunBusy, run_lock
 
     spec = RunSpec(**run)
     t0 = time.perf_counter()
@@ -341,7 +341,7 @@ def run_one(run: dict, sweep_dir: str) -> dict:
 
 
 def _record_failure(run_dir: Path, text: str) -> None:
-    from .persist import atomic_write_text
+    from ..persist import atomic_write_text
 
     atomic_write_text(run_dir / "error.txt", text)
 
@@ -385,7 +385,7 @@ def run_sweep(
     runs = expand(spec)
     sweep_dir = Path(sweep_dir)
     (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
-    from .persist import atomic_write_text
+    from ..persist import atomic_write_text
 
     atomic_write_text(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
@@ -474,7 +474,7 @@ def _score(run_dir: Path, metric: str) -> float | None:
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False) -> dict:
     """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
     over seeds (each run's final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
-    from .persist import atomic_write_text
+    from ..persist import atomic_write_text
     from .plot import check_metric
 
     check_metric(metric)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from .spaces import decode_actions, encode_obs
+from ..envs.spaces import decode_actions, encode_obs
 
 
 def run_episodes(
@@ -19,7 +19,7 @@ def run_episodes(
     generator: torch.Generator,
     seed: int | None = None,
 ) -> tuple[list[np.ndarray], list[bool]]:
-    """Play ``episodes`` complete episodes on a ``tops.vector.VectorEnv``, one policy call per
+    """Play ``episodes`` complete episodes on a ``tops.envs.vector.VectorEnv``, one policy call per
     step for all envs.
 
     Each env is given a fixed quota of episodes before any is played, so short episodes are not

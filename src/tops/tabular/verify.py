@@ -16,7 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import tabular
+from .exact import exact_tops, normalized_gap, optimum
+from .mdps import make_env_fn, random_mdp
 
 
 @dataclass
@@ -51,9 +52,9 @@ def run_instance(
     from tops.threads import one_thread
 
     one_thread()
-    P, R, mu0 = tabular.random_mdp(n_states, n_actions, rng=instance, reward=reward)
-    j_star, _ = tabular.optimum(P, R, mu0, gamma, lam)
-    agent = tops.make(algo, tabular.make_env_fn(P, R, mu0, gamma), lam=lam, gamma=gamma, seed=seed,
+    P, R, mu0 = random_mdp(n_states, n_actions, rng=instance, reward=reward)
+    j_star, _ = optimum(P, R, mu0, gamma, lam)
+    agent = tops.make(algo, make_env_fn(P, R, mu0, gamma), lam=lam, gamma=gamma, seed=seed,
                       **(settings or {}))
     states = np.arange(n_states)
     res = InstanceResult(algo, lam, instance, seed)
@@ -61,13 +62,13 @@ def run_instance(
     def record(a) -> None:
         pi = a.action_probabilities(states)
         res.steps.append(a.num_timesteps)
-        res.gaps.append(tabular.normalized_gap(P, R, mu0, gamma, lam, pi, J_star=j_star))
+        res.gaps.append(normalized_gap(P, R, mu0, gamma, lam, pi, J_star=j_star))
 
     record(agent)
     agent.learn(steps, callback=record)
     agent.close()
-    ex = tabular.exact_tops(P, R, mu0, gamma, lam, step=_exact_step(agent))
-    res.exact_gap = tabular.normalized_gap(P, R, mu0, gamma, lam, ex["pi"], J_star=j_star)
+    ex = exact_tops(P, R, mu0, gamma, lam, step=_exact_step(agent))
+    res.exact_gap = normalized_gap(P, R, mu0, gamma, lam, ex["pi"], J_star=j_star)
     return res
 
 

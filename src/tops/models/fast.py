@@ -94,7 +94,7 @@ class NumpyAdam:
 
     def load_state_dict(self, d: dict) -> None:
         if d.get("kind") != "numpy-adam":
-            raise ValueError("this optimiser state was not written by tops.fast.NumpyAdam")
+            raise ValueError("this optimiser state was not written by tops.models.fast.NumpyAdam")
         self.t, self.lr = int(d["t"]), float(d["lr"])
         self.m[:] = d["m"].numpy()
         self.v[:] = d["v"].numpy()
@@ -200,7 +200,7 @@ class Trainer:
 
 
 def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer:
-    """A ``Trainer`` for ``net`` (any network ``tops.nets.build_net`` makes)."""
+    """A ``Trainer`` for ``net`` (any network ``tops.models.nets.build_net`` makes)."""
     if not isinstance(net, (MLP, TwoLayerReLU)):
-        raise TypeError(f"no NumPy training kernel for {type(net).__name__}; tops.nets builds MLP and TwoLayerReLU")
+        raise TypeError(f"no NumPy training kernel for {type(net).__name__}; tops.models.nets builds MLP and TwoLayerReLU")
     return Trainer(net, lr, eps, extra)

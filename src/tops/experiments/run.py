@@ -29,10 +29,10 @@ import time
 from pathlib import Path
 from typing import Any
 
-from . import __version__
-from .agent import Agent, agent_from_payload, make, read_model
-from .objective import METRIC_NAMES
-from .persist import atomic_write_text, run_lock
+from .. import __version__
+from ..agent import Agent, agent_from_payload, make, read_model
+from ..objective import METRIC_NAMES
+from ..persist import atomic_write_text, run_lock
 
 TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "train_return_mean", "train_episodes")
 HEADER = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
@@ -175,7 +175,7 @@ def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, r
     if env is None and not meta.get("env_is_id", not str(meta["env"]).startswith("<")):
         raise ValueError(
             f"{run_dir} was trained on an env-building callable ({meta['env']}), which a run directory "
-            f"cannot rebuild; resume it from Python: tops.run.resume({str(run_dir)!r}, env=<the same callable>)"
+            f"cannot rebuild; resume it from Python: tops.experiments.run.resume({str(run_dir)!r}, env=<the same callable>)"
         )
     env = env if env is not None else meta["env"]
     if steps is not None and steps != meta["steps"]:
@@ -190,7 +190,7 @@ def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, r
         _say(report, f"warning: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
         cfg = dict(meta["config"])
         algo, lam, seed = cfg.pop("algo"), cfg.pop("lam"), cfg.pop("seed")
-        from .algorithms import REGISTRY
+        from ..algorithms import REGISTRY
 
         settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
         agent = make(algo, env, lam=None if REGISTRY[algo].fixed else lam,

@@ -130,7 +130,7 @@ def _side_by_side(processes: int, limited: bool, worker: str = "_contention_work
     env = {k: v for k, v in os.environ.items() if k not in (ENV_VAR, *USER_VARS)}
     if not limited:
         env[ENV_VAR] = "0"
-    cmd = [sys.executable, "-c", f"import tops.bench as b; b.{worker}()"]
+    cmd = [sys.executable, "-c", f"import tops.experiments.bench as b; b.{worker}()"]
     procs = [subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
              for _ in range(processes)]
     try:
@@ -185,17 +185,17 @@ def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
     if name == "env-random":
         import gymnasium as gym
 
-        from tops.vector import VectorEnv
+        from tops.envs.vector import VectorEnv
 
         steps, dt = _random_rate(VectorEnv(lambda: gym.make(env), n_envs or 1), steps)
     elif name == "envpool-random":
-        from tops.vector import EnvpoolVectorEnv
+        from tops.envs.envpool import EnvpoolVectorEnv
 
         steps, dt = _random_rate(EnvpoolVectorEnv(env, n_envs or 1, {}), steps)
     elif name.startswith("sweep-"):
         import tempfile
 
-        from tops.sweep import run_sweep
+        from tops.experiments.sweep import run_sweep
 
         spec = {"name": "bench", "algos": ["tops-ppo"], "envs": [env], "seeds": SWEEP_RUNS, "steps": steps,
                 "eval_interval": steps, "eval_episodes": 1, "final_eval_episodes": 1, "settings": own}
@@ -256,7 +256,7 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
             report("stable-baselines3 not installed (pip install 'tops[bench]'): skipping sb3-ppo")
             contenders = [c for c in contenders if c != "sb3-ppo"]
     if any(c in ENVPOOL for c in contenders):
-        from .vector import envpool_ids
+        from ..envs.envpool import envpool_ids
 
         try:
             missing = env not in envpool_ids() and f"envpool has no task {env}"
@@ -269,7 +269,7 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
     for r in range(rounds):
         for c in contenders:
             out = subprocess.run(
-                [sys.executable, "-c", f"import json, tops.bench as b; print(json.dumps(b._child({c!r}, {env!r}, {steps}, {n_envs!r})))"],
+                [sys.executable, "-c", f"import json, tops.experiments.bench as b; print(json.dumps(b._child({c!r}, {env!r}, {steps}, {n_envs!r})))"],
                 capture_output=True, text=True,
             )
             if out.returncode != 0:

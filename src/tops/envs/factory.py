@@ -1,0 +1,104 @@
+"""Building envs: a Gymnasium id or a callable -> one env, a vector of them, or their spaces.
+
+A task is named by ``EnvSpec``: a Gymnasium id (``check_env_id`` refuses unknown ones with close
+matches) or a zero-argument callable returning a ``gymnasium.Env``. ``action_noise`` is part of
+the env (``ActionNoise``), and ``cfg.env_backend`` picks the vector (``VectorEnv`` or, for ids,
+``EnvpoolVectorEnv``).
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Callable
+
+import gymnasium as gym
+import numpy as np
+
+from .envpool import EnvpoolVectorEnv
+from .spaces import SpaceSpec, describe
+from .vector import VectorEnv
+
+EnvSpec = str | Callable[[], gym.Env]
+
+
+class ActionNoise(gym.ActionWrapper):
+    """Adds ``N(0, std^2)`` to every Box action, then clips to the bounds (MVPI's protocol).
+
+    The noise is part of the environment: it is drawn from the env's own seeded RNG and the agent
+    stores the action it chose, not the noisy one.
+    """
+
+    def __init__(self, env: gym.Env, std: float):
+        super().__init__(env)
+        if not isinstance(env.action_space, gym.spaces.Box):
+            raise ValueError("action_noise applies to Box action spaces only")
+        self.std = float(std)
+
+    def action(self, action):
+        noisy = action + self.np_random.normal(0.0, self.std, size=np.shape(action))
+        return np.clip(noisy, self.action_space.low, self.action_space.high).astype(
+            self.action_space.dtype
+        )
+
+
+def env_factory(env: EnvSpec, env_kwargs: dict, action_noise: float = 0.0) -> Callable[[], gym.Env]:
+    """A zero-argument callable building one env: ``gymnasium.make(id)`` or the user's callable."""
+    if isinstance(env, str):
+        check_env_id(env)
+
+        def build() -> gym.Env:
+            return gym.make(env, **env_kwargs)
+
+    elif callable(env):
+        if env_kwargs:
+            raise ValueError("env_kwargs apply only when env is a Gymnasium id, not a callable")
+        build = env
+    else:
+        raise ValueError(
+            f"env must be a Gymnasium id (str) or a callable returning a gymnasium.Env, got {env!r}"
+        )
+
+    def make_one() -> gym.Env:
+        e = build()
+        if not isinstance(e, gym.Env):
+            raise ValueError(f"the env callable returned {type(e).__name__}, not a gymnasium.Env")
+        return ActionNoise(e, action_noise) if action_noise else e
+
+    return make_one
+
+
+def check_env_id(env_id: str) -> None:
+    """Raise ``ValueError`` with close matches when ``env_id`` is not registered."""
+    from .. import tabular  # registers tops/ envs
+
+    tabular.register_envs()
+    if env_id in gym.registry:
+        return
+    close = difflib.get_close_matches(env_id, list(gym.registry), n=5, cutoff=0.5)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    raise ValueError(f"unknown env id {env_id!r}{hint} (any id in gymnasium.registry is accepted)")
+
+
+def make_vector_env(env: EnvSpec, cfg, n: int) -> VectorEnv | EnvpoolVectorEnv:
+    """``n`` envs of ``env`` on ``cfg.env_backend``, with ``cfg``'s kwargs and action noise."""
+    if cfg.env_backend == "envpool":
+        return EnvpoolVectorEnv(env, n, cfg.env_kwargs, cfg.action_noise)
+    return VectorEnv(env_factory(env, cfg.env_kwargs, cfg.action_noise), n)
+
+
+def spaces_of(env: EnvSpec, cfg) -> tuple[SpaceSpec, SpaceSpec, int | None]:
+    """Observation and action specs, and the episode length limit if the env declares one."""
+    if cfg.env_backend == "envpool":
+        pool = EnvpoolVectorEnv(env, 1, cfg.env_kwargs)
+        try:
+            horizon = getattr(pool.pool.spec.config, "max_episode_steps", None)
+            return describe(pool.observation_space, "observation"), describe(pool.action_space, "action"), horizon
+        finally:
+            pool.close()
+    e = env_factory(env, cfg.env_kwargs)()
+    try:
+        horizon = e.spec.max_episode_steps if e.spec is not None else None
+        horizon = horizon or getattr(e.unwrapped, "max_episode_steps", None)
+        return describe(e.observation_space, "observation"), describe(e.action_space, "action"), horizon
+    finally:
+        e.close()
