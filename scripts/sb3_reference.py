@@ -65,13 +65,13 @@ def run(job: dict) -> dict:
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from tops.persist import atomic_write_text
+    from tops.persist import atomic_write
     from tops.envs.factory import env_factory
     from tops.experiments.run import HEADER, _write_rows
 
     run_dir = Path(job["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(run_dir / "config.json", json.dumps({"contender": LABEL, **job}, indent=2))
+    atomic_write(run_dir / "config.json", json.dumps({"contender": LABEL, **job}, indent=2))
     rows: list[dict] = []
     t0 = time.perf_counter()
 
@@ -99,7 +99,7 @@ def run(job: dict) -> dict:
     evaluate(model, "final", job["final_episodes"])
     assert set(rows[-1]) <= set(HEADER)
     final = {"steps": model.num_timesteps, "seconds": time.perf_counter() - t0, "metrics": rows[-1]}
-    atomic_write_text(run_dir / "final.json", json.dumps(final, indent=2, default=float))
+    atomic_write(run_dir / "final.json", json.dumps(final, indent=2, default=float))
     return {"name": run_dir.name, "return_mean": rows[-1]["return_mean"], "seconds": final["seconds"]}
 
 
@@ -118,7 +118,7 @@ def main() -> None:
     p.add_argument("--gamma", type=float, default=0.99)
     p.add_argument("--workers", type=int, default=2)
     a = p.parse_args()
-    from tops.persist import atomic_write_text
+    from tops.persist import atomic_write
 
     jobs, runs = [], []
     for seed in a.seeds:  # seed by seed, as sweeps run
@@ -133,7 +133,7 @@ def main() -> None:
             if not (a.out / "runs" / name / "final.json").exists():
                 jobs.append(job)
     (a.out / "runs").mkdir(parents=True, exist_ok=True)
-    atomic_write_text(a.out / "sweep.json", json.dumps({"spec": {"name": LABEL, **vars(a) | {"out": str(a.out)}},
+    atomic_write(a.out / "sweep.json", json.dumps({"spec": {"name": LABEL, **vars(a) | {"out": str(a.out)}},
                                                          "runs": runs}, indent=2))
     print(f"{len(runs)} runs: {len(runs) - len(jobs)} already done, {len(jobs)} to run", flush=True)
     with ProcessPoolExecutor(a.workers) as pool:

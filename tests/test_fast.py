@@ -114,7 +114,7 @@ def test_surrogate_kernel_matches_the_torch_loop(net, loss, ent, target_kl):
 
 def _reference_regression(net, x, targets, lr, minibatch, epochs, max_norm, generator):
     """Minibatch Adam on 0.5 * mean((net(x) - target)^2), clip, project: what the critics' kernels do."""
-    from tops.models.critics import minibatches
+    from tops.sampling.batch import minibatches
 
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     for idx in minibatches(len(x), minibatch, epochs, generator):

@@ -116,13 +116,13 @@ def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
 def test_atomic_writes_use_unique_temp_names(tmp_path, monkeypatch):
     import tempfile
 
-    from tops.experiments.run import atomic_write_text  # where run directories get it from
+    from tops.experiments.run import atomic_write  # where run directories get it from
 
     names = []
     real = tempfile.mkstemp
     monkeypatch.setattr(tempfile, "mkstemp", lambda **kw: names.append(real(**kw)) or names[-1])
-    atomic_write_text(tmp_path / "a.txt", "1")
-    atomic_write_text(tmp_path / "a.txt", "2")
+    atomic_write(tmp_path / "a.txt", "1")
+    atomic_write(tmp_path / "a.txt", "2")
     assert names[0][1] != names[1][1] and (tmp_path / "a.txt").read_text() == "2"
     assert [p.name for p in tmp_path.iterdir()] == ["a.txt"]
 

@@ -11,7 +11,6 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from . import __version__
 from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from .actors.pg import EpisodicPG
 from .algorithms import REGISTRY, AlgoSpec
@@ -20,15 +19,12 @@ from .models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from .sampling.evaluate import run_episodes
 from .objective import episode_metrics
 from .sampling.normalize import RunningNormalizer
-from .persist import atomic_torch_save
+from .persist import read_model, write_model
 from .models.policies import EnergyPolicy, GaussianPolicy
 from .envs.factory import EnvSpec, make_vector_env, spaces_of
 from .envs.spaces import SpaceSpec, decode_actions, encode_obs
 from .sampling.sampler import Sampler
 
-FORMAT = "tops-agent"
-FORMAT_VERSION = 2  # 2: NumPy-kernel optimiser states (tops.models.fast); 1 is read without them
-READABLE_VERSIONS = (1, 2)
 MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
 
 
@@ -260,22 +256,9 @@ class Agent:
     def save(self, path: str | os.PathLike, extra: dict | None = None) -> Path:
         """Write the model (config, spaces, full state) atomically; ``extra`` is stored beside it
         (a run's evaluation history). A model with non-finite weights is refused, never written."""
-        path = Path(path)
         self._check_finite(f"by step {self.num_timesteps}")
-        payload = {
-            "format": FORMAT,
-            "format_version": FORMAT_VERSION,
-            "tops_version": __version__,
-            "config": self.cfg.to_dict(),
-            "env_id": self.env_id,
-            "obs_spec": self.obs_spec.to_dict(),
-            "act_spec": self.act_spec.to_dict(),
-            "state": self.state(),
-            "extra": extra or {},
-        }
-        payload["sha256"] = content_hash(payload)
-        atomic_torch_save(payload, path)
-        return path
+        return write_model(path, config=self.cfg.to_dict(), env_id=self.env_id, obs_spec=self.obs_spec.to_dict(),
+                           act_spec=self.act_spec.to_dict(), state=self.state(), extra=extra or {})
 
     def close(self) -> None:
         for v in (self._sampler.envs if self._sampler else None, self._eval_envs):
@@ -328,79 +311,6 @@ def make(
             f"leave segment_length unset, or use tops-npg / tops-ppo, which learn from transitions"
         )
     return Agent(cfg, obs_spec, act_spec, env)
-
-
-def content_hash(payload: dict) -> str:
-    """SHA-256 of a payload's contents (tensor bytes, dtypes, shapes, every key and value), so a
-    file whose tensor data changed under an intact zip is caught on load."""
-    import hashlib
-
-    h = hashlib.sha256()
-
-    def feed(obj: Any) -> None:
-        if isinstance(obj, dict):
-            h.update(b"{%d" % len(obj))
-            for k in sorted(obj, key=repr):
-                h.update(repr(k).encode())
-                feed(obj[k])
-        elif isinstance(obj, (list, tuple)):  # torch.load may give either: hashed alike
-            h.update(b"[%d" % len(obj))
-            for v in obj:
-                feed(v)
-        elif isinstance(obj, torch.Tensor):
-            t = obj.detach().cpu().contiguous()
-            h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
-            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
-        elif isinstance(obj, np.generic):  # NumPy scalars may come back as Python numbers
-            feed(obj.item())
-        elif isinstance(obj, float):  # np.float64 is a float, with a repr of its own
-            h.update(repr(float(obj)).encode())
-        else:
-            h.update(repr(obj).encode())
-
-    feed({k: v for k, v in payload.items() if k != "sha256"})
-    return h.hexdigest()
-
-
-def _load_error(exc: Exception) -> str:
-    """What went wrong, without torch's advice to load with ``weights_only=False`` (which would
-    let a crafted file run code)."""
-    import pickle
-
-    if isinstance(exc, pickle.UnpicklingError):
-        detail = str(exc).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0]
-        detail = " ".join(detail.split()) if "WeightsUnpickler error:" in str(exc) else "not a torch zip file"
-        return f"damaged, or it holds objects other than tensors and plain data ({detail})"
-    return " ".join(str(exc).splitlines()[:1]) or type(exc).__name__
-
-
-def read_model(path: str | os.PathLike) -> dict:
-    """The payload of a model or checkpoint file, read with ``weights_only=True`` (a model file
-    can never run code); ``ValueError`` naming the file if it is damaged or not a tops model."""
-    path = Path(path)
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except FileNotFoundError:
-        raise
-    except Exception as exc:  # truncated, corrupted or code-carrying files
-        raise ValueError(f"cannot read tops model {path}: {_load_error(exc)}") from exc
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise ValueError(f"{path} is not a tops model file")
-    if payload.get("format_version") not in READABLE_VERSIONS:
-        raise ValueError(
-            f"{path} has model format version {payload.get('format_version')}; this tops reads "
-            f"versions {', '.join(map(str, READABLE_VERSIONS))}"
-        )
-    if "sha256" in payload and payload["sha256"] != content_hash(payload):
-        raise ValueError(f"{path} is damaged: its contents do not match the hash saved with them")
-    if payload["format_version"] == 1:
-        warnings.warn(
-            f"{path} was written by an older tops (format 1): weights, statistics, counters and "
-            "RNG states are restored, the optimisers' moment estimates restart",
-            stacklevel=2,
-        )
-        payload["state"]["optimizers"] = {}
-    return payload
 
 
 def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:

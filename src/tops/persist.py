@@ -1,13 +1,18 @@
-"""Atomic file writes and the exclusive lock of a run directory.
+"""Everything tops keeps on disk goes through here: the one atomic writer, the exclusive lock of a
+run directory, and the model file format (``write_model`` / ``read_model``).
 
-Every file a run or sweep writes goes through ``atomic_write`` : the bytes go to a temp file
-with a unique name beside the target, are fsynced, and replace the target in one ``os.replace``,
-so a reader (or a resumed run) sees the old file or the new one, never a torn one, and two
-writers never share a temp file.
+``atomic_write``: the bytes go to a temp file with a unique name beside the target, are fsynced,
+and replace the target in one ``os.replace``, so a reader (or a resumed run) sees the old file or
+the new one, never a torn one, and two writers never share a temp file.
 
 ``run_lock`` holds ``fcntl.flock`` on ``RUN_DIR/.lock`` (Linux and other POSIX systems; the
 lock is released by the kernel when the process dies, so a SIGKILLed run never leaves a stale
 lock behind).
+
+A model (or checkpoint) file is a ``torch.save`` zip of plain data and tensors only: the
+config, the spaces, the full training state and an ``extra`` mapping, with its format name and
+version and a SHA-256 of its contents. It is read with ``weights_only=True``, so a model file
+can never run code.
 """
 
 from __future__ import annotations
@@ -16,19 +21,29 @@ import contextlib
 import fcntl
 import os
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any, BinaryIO, Callable, Iterator
 
+import numpy as np
+
 LOCK_NAME = ".lock"
+FORMAT = "tops-agent"
+FORMAT_VERSION = 2  # 2: NumPy-kernel optimiser states (tops.models.fast); 1 is read without them
+READABLE_VERSIONS = (1, 2)
 
 
 class RunBusy(ValueError):
     """The run directory is locked by another process."""
 
 
-def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], Any]) -> None:
-    """Replace ``path`` by what ``write(file)`` writes, atomically."""
+def atomic_write(path: str | os.PathLike, content: str | bytes | Callable[[BinaryIO], Any]) -> None:
+    """Replace ``path`` atomically by ``content``: text (UTF-8), bytes, or what ``content(file)``
+    writes into the binary temp file."""
     path = Path(path)
+    if isinstance(content, str):
+        content = content.encode()
+    write = (lambda f: f.write(content)) if isinstance(content, bytes) else content  # noqa: E731
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -41,16 +56,6 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], Any]) -> N
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
-
-
-def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    atomic_write(path, lambda f: f.write(text.encode()))
-
-
-def atomic_torch_save(obj: Any, path: str | os.PathLike) -> None:
-    import torch
-
-    atomic_write(path, lambda f: torch.save(obj, f))
 
 
 @contextlib.contextmanager
@@ -71,3 +76,106 @@ def run_lock(run_dir: str | os.PathLike) -> Iterator[Path]:
         yield run_dir
     finally:
         os.close(fd)  # closing the descriptor releases the lock
+
+
+# --- the model file ---------------------------------------------------------------------
+def write_model(path: str | os.PathLike, *, config: dict, env_id: str | None, obs_spec: dict, act_spec: dict,
+                state: dict, extra: dict) -> Path:
+    """Write a model file atomically: the parts, the format's name and version, the tops version
+    and the hash of it all."""
+    import torch
+
+    from . import __version__
+
+    path = Path(path)
+    payload = {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "tops_version": __version__,
+        "config": config,
+        "env_id": env_id,
+        "obs_spec": obs_spec,
+        "act_spec": act_spec,
+        "state": state,
+        "extra": extra,
+    }
+    payload["sha256"] = content_hash(payload)
+    atomic_write(path, lambda f: torch.save(payload, f))
+    return path
+
+
+def content_hash(payload: dict) -> str:
+    """SHA-256 of a payload's contents (tensor bytes, dtypes, shapes, every key and value), so a
+    file whose tensor data changed under an intact zip is caught on load."""
+    import hashlib
+
+    import torch
+
+    h = hashlib.sha256()
+
+    def feed(obj: Any) -> None:
+        if isinstance(obj, dict):
+            h.update(b"{%d" % len(obj))
+            for k in sorted(obj, key=repr):
+                h.update(repr(k).encode())
+                feed(obj[k])
+        elif isinstance(obj, (list, tuple)):  # torch.load may give either: hashed alike
+            h.update(b"[%d" % len(obj))
+            for v in obj:
+                feed(v)
+        elif isinstance(obj, torch.Tensor):
+            t = obj.detach().cpu().contiguous()
+            h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
+            h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
+        elif isinstance(obj, np.generic):  # NumPy scalars may come back as Python numbers
+            feed(obj.item())
+        elif isinstance(obj, float):  # np.float64 is a float, with a repr of its own
+            h.update(repr(float(obj)).encode())
+        else:
+            h.update(repr(obj).encode())
+
+    feed({k: v for k, v in payload.items() if k != "sha256"})
+    return h.hexdigest()
+
+
+def _load_error(exc: Exception) -> str:
+    """What went wrong, without torch's advice to load with ``weights_only=False`` (which would
+    let a crafted file run code)."""
+    import pickle
+
+    if isinstance(exc, pickle.UnpicklingError):
+        detail = str(exc).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0]
+        detail = " ".join(detail.split()) if "WeightsUnpickler error:" in str(exc) else "not a torch zip file"
+        return f"damaged, or it holds objects other than tensors and plain data ({detail})"
+    return " ".join(str(exc).splitlines()[:1]) or type(exc).__name__
+
+
+def read_model(path: str | os.PathLike) -> dict:
+    """The payload of a model or checkpoint file, read with ``weights_only=True`` (a model file
+    can never run code); ``ValueError`` naming the file if it is damaged or not a tops model."""
+    import torch
+
+    path = Path(path)
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise
+    except Exception as exc:  # truncated, corrupted or code-carrying files
+        raise ValueError(f"cannot read tops model {path}: {_load_error(exc)}") from exc
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise ValueError(f"{path} is not a tops model file")
+    if payload.get("format_version") not in READABLE_VERSIONS:
+        raise ValueError(
+            f"{path} has model format version {payload.get('format_version')}; this tops reads "
+            f"versions {', '.join(map(str, READABLE_VERSIONS))}"
+        )
+    if "sha256" in payload and payload["sha256"] != content_hash(payload):
+        raise ValueError(f"{path} is damaged: its contents do not match the hash saved with them")
+    if payload["format_version"] == 1:
+        warnings.warn(
+            f"{path} was written by an older tops (format 1): weights, statistics, counters and "
+            "RNG states are restored, the optimisers' moment estimates restart",
+            stacklevel=2,
+        )
+        payload["state"]["optimizers"] = {}
+    return payload

@@ -14,9 +14,9 @@ import torch
 from torch import nn
 
 from ..models import fast
-from ..models.critics import minibatches
 from ..models.nets import project_all
 from ..models.policies import GaussianPolicy
+from ..sampling.batch import minibatches
 from .common import Anchor, anchor_of, policy_stats
 
 

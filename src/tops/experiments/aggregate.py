@@ -14,8 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..persist import atomic_write_text
-from .plot import Dirs, _dirs, _groups, _read_rows, check_metric, metric_values
+from ..persist import atomic_write
+from .plot import Dirs, _dirs, _groups, check_metric, metric_values
+from .run import read_rows
 
 
 def _rliable():
@@ -39,7 +40,7 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
         if labels is not None and label not in labels:
             continue
         for d in dirs:
-            rows = _read_rows(d)
+            rows = read_rows(d)
             if not rows:
                 continue
             fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
@@ -104,7 +105,7 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
     if notes:
         lines += ["", *(f"Note: {n}." for n in notes)]
     md = out_dir / f"aggregate_{metric}.md"
-    atomic_write_text(md, "\n".join(lines) + "\n")
+    atomic_write(md, "\n".join(lines) + "\n")
     thresholds = np.linspace(-0.25, 1.25, 61)
     profiles, profile_cis = rly.create_performance_profile(scores, thresholds, reps=reps)
     fig, ax = plt.subplots(figsize=(7, 4.5))

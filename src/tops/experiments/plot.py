@@ -10,7 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..persist import atomic_write_text
+from ..persist import atomic_write
+from .run import HEADER, read_rows
 
 
 TABLE_METRICS = ("return_mean", "return_var", "j_lambda_sigma", "cvar_10", "failure_rate")
@@ -27,14 +28,6 @@ LABELS = {
     "failure_rate": "failure rate",
     "cvar_10": "CVaR 10% of return",
 }
-
-
-def _read_rows(run_dir: Path) -> list[dict]:
-    path = run_dir / "evaluations.csv"
-    if not path.exists():
-        return []
-    with open(path) as f:
-        return list(csv.DictReader(f))
 
 
 def metric_values(rows: list[dict], metric: str, run_dir: Path) -> np.ndarray:
@@ -95,8 +88,6 @@ def _pick(groups: dict, labels: list[str] | None) -> list[tuple[tuple[str, str],
 def logged_metrics() -> tuple[str, ...]:
     """Every column of evaluations.csv that holds a number: the evaluation metrics and the
     training-side figures (``y``, ``critic_loss``, ...)."""
-    from .run import HEADER
-
     return tuple(h for h in HEADER if h not in ("step", "kind"))
 
 
@@ -110,7 +101,7 @@ def left_out(sweep_dirs: Dirs) -> list[str]:
     out = []
     for dirs in _groups(sweep_dirs).values():
         for d in dirs:
-            if _read_rows(d):
+            if read_rows(d):
                 continue
             why = ("failed, see error.txt" if (d / "error.txt").exists() else
                    "no evaluations yet" if (d / "config.json").exists() else "not run")
@@ -121,7 +112,7 @@ def left_out(sweep_dirs: Dirs) -> list[str]:
 def _curves(dirs: list[Path], metric: str) -> list[tuple[np.ndarray, np.ndarray]]:
     curves = []
     for d in dirs:
-        rows = [r for r in _read_rows(d) if r["kind"] == "periodic"]
+        rows = [r for r in read_rows(d) if r["kind"] == "periodic"]
         if rows:
             curves.append((np.array([int(r["step"]) for r in rows]), metric_values(rows, metric, d)))
     return curves
@@ -192,7 +183,7 @@ def _final_rows(sweep_dirs: Dirs) -> list[tuple[str, str, list[tuple[Path, dict]
     for (env, label), dirs in sorted(_groups(sweep_dirs).items()):
         finals = []
         for d in dirs:
-            rows = _read_rows(d)
+            rows = read_rows(d)
             if rows:
                 fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
                 finals.append((d, fin[-1]))
@@ -209,12 +200,12 @@ def _write_table(records: list[dict], metrics: list[str], md_path: Path, note: s
         w = csv.DictWriter(buf, fieldnames=list(records[0]))
         w.writeheader()
         w.writerows(records)
-        atomic_write_text(csv_path, buf.getvalue())
+        atomic_write(csv_path, buf.getvalue())
     lines = ["| env | algo | seeds | " + " | ".join(metrics) + " |", "|---|---|---|" + "---|" * len(metrics)]
     for r in records:
         cells = [f"{r[m]:.4g} [{r[m + '_lo']:.4g}, {r[m + '_hi']:.4g}]" for m in metrics]
         lines.append(f"| {r['env']} | {r['algo']} | {r['seeds']} | " + " | ".join(cells) + " |")
-    atomic_write_text(md_path, "\n".join(lines) + note)
+    atomic_write(md_path, "\n".join(lines) + note)
     return csv_path
 
 
@@ -262,7 +253,7 @@ def learning_table(sweep_dir: Dirs, out_dir: str | Path | None = None, early: fl
     for (env, label), dirs in sorted(_groups(sweep_dir).items()):
         cols: dict[str, list[float]] = {m: [] for m in LEARNING_METRICS}
         for d in dirs:
-            rows = [r for r in _read_rows(d) if r["kind"] == "periodic"]
+            rows = [r for r in read_rows(d) if r["kind"] == "periodic"]
             if len(rows) < 2:
                 continue
             steps = np.array([int(r["step"]) for r in rows])

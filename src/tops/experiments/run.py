@@ -30,9 +30,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..agent import Agent, agent_from_payload, make, read_model
+from ..agent import Agent, agent_from_payload, make
 from ..objective import METRIC_NAMES
-from ..persist import atomic_write_text, run_lock
+from ..persist import atomic_write, read_model, run_lock
 
 TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "train_return_mean", "train_episodes")
 HEADER = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
@@ -131,7 +131,7 @@ def _train(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[
     }
     if fingerprint is not None:
         meta["fingerprint"] = fingerprint
-    atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
+    atomic_write(run_dir / "config.json", json.dumps(meta, indent=2))
     return _loop(agent, run_dir, meta, rows=[], progress=progress)
 
 
@@ -210,7 +210,7 @@ def _extend(run_dir: Path, meta: dict, steps: int, report) -> None:
                          f"({run_dir / 'config.json'}); a resume can only continue to a larger budget")
     _say(report, f"continuing {run_dir} to {steps} steps (its budget was {meta['steps']})")
     meta["steps"] = steps
-    atomic_write_text(run_dir / "config.json", json.dumps(meta, indent=2))
+    atomic_write(run_dir / "config.json", json.dumps(meta, indent=2))
     for marker in ("final.json", "model.pt"):  # config.json now says the run is unfinished
         (run_dir / marker).unlink(missing_ok=True)
 
@@ -242,10 +242,17 @@ def _rebuild_rows(run_dir: Path) -> None:
     """A finished run's evaluations.csv, rewritten from the rows saved in model.pt when it lacks
     some (a crash between the two writes, or a deleted file)."""
     rows = read_model(run_dir / "model.pt")["extra"].get("rows", [])
-    from .plot import _read_rows
-
-    if len(_read_rows(run_dir)) != len(rows):
+    if len(read_rows(run_dir)) != len(rows):
         _write_rows(run_dir, rows)
+
+
+def read_rows(run_dir: str | os.PathLike) -> list[dict]:
+    """The rows of ``RUN_DIR/evaluations.csv`` as strings, by column (none if the file is missing)."""
+    path = Path(run_dir) / "evaluations.csv"
+    if not path.exists():
+        return []
+    with open(path) as f:
+        return list(csv.DictReader(f))
 
 
 def checkpoint_files(run_dir: Path) -> list[Path]:
@@ -272,7 +279,7 @@ def _write_rows(run_dir: Path, rows: list[dict]) -> None:
     w = csv.DictWriter(buf, fieldnames=HEADER, extrasaction="ignore")
     w.writeheader()
     w.writerows(rows)
-    atomic_write_text(run_dir / "evaluations.csv", buf.getvalue())
+    atomic_write(run_dir / "evaluations.csv", buf.getvalue())
 
 
 def _checkpoint(agent: Agent, run_dir: Path, rows: list[dict]) -> None:
@@ -330,7 +337,7 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
         evaluate("final", meta["final_eval_episodes"])
     _write_rows(run_dir, rows)  # before final.json and model.pt, which mark a run complete
     final = {"steps": agent.num_timesteps, "seconds": time.perf_counter() - t0, "metrics": rows[-1]}
-    atomic_write_text(run_dir / "final.json", json.dumps(final, indent=2, default=float))
+    atomic_write(run_dir / "final.json", json.dumps(final, indent=2, default=float))
     agent.save(run_dir / "model.pt", extra={"rows": rows})
     if bar is not None:
         bar.close()

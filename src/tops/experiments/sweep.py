@@ -341,9 +341,9 @@ def run_one(run: dict, sweep_dir: str) -> dict:
 
 
 def _record_failure(run_dir: Path, text: str) -> None:
-    from ..persist import atomic_write_text
+    from ..persist import atomic_write
 
-    atomic_write_text(run_dir / "error.txt", text)
+    atomic_write(run_dir / "error.txt", text)
 
 
 def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
@@ -385,9 +385,9 @@ def run_sweep(
     runs = expand(spec)
     sweep_dir = Path(sweep_dir)
     (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
-    from ..persist import atomic_write_text
+    from ..persist import atomic_write
 
-    atomic_write_text(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
+    atomic_write(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"),
                   key=lambda r: sorted(set(x.seed for x in runs)).index(r.seed))
@@ -461,9 +461,10 @@ def _ray_result(ray, ref, payload: dict, sweep_dir: str) -> dict:
 
 def _score(run_dir: Path, metric: str) -> float | None:
     """The run's final ``metric``; None if it has none or it is not finite (NaN never wins)."""
-    from .plot import _read_rows, metric_values
+    from .plot import metric_values
+    from .run import read_rows
 
-    rows = _read_rows(run_dir)
+    rows = read_rows(run_dir)
     if not rows:
         return None
     fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
@@ -474,7 +475,7 @@ def _score(run_dir: Path, metric: str) -> float | None:
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False) -> dict:
     """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
     over seeds (each run's final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
-    from ..persist import atomic_write_text
+    from ..persist import atomic_write
     from .plot import check_metric
 
     check_metric(metric)
@@ -496,7 +497,7 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
         best = selection.setdefault(algo, {}).get(env)
         if best is None or (mean < best["score"] if minimize else mean > best["score"]):
             selection[algo][env] = {"settings": json.loads(point), "score": mean, "seeds": len(vals)}
-    atomic_write_text(sweep_dir / "selection.json", json.dumps({"metric": metric, "selection": selection}, indent=2))
+    atomic_write(sweep_dir / "selection.json", json.dumps({"metric": metric, "selection": selection}, indent=2))
     return selection
 
 

@@ -24,17 +24,8 @@ import torch
 from torch import nn
 
 from . import fast
-from ..sampling.batch import Batch
+from ..sampling.batch import Batch, minibatches
 from .nets import build_net, joint_inputs_np
-
-
-def minibatches(n: int, size: int, epochs: int, generator: torch.Generator):
-    """Index tensors of shuffled minibatches, ``epochs`` passes over ``n`` items."""
-    size = min(size, n)
-    for _ in range(epochs):
-        perm = torch.randperm(n, generator=generator)
-        for i in range(0, n - size + 1, size):
-            yield perm[i : i + size]
 
 
 def _draw(policy, obs: np.ndarray, generator) -> np.ndarray:

@@ -38,3 +38,12 @@ class Batch:
     @property
     def n_steps(self) -> int:
         return len(self) // self.n_envs
+
+
+def minibatches(n: int, size: int, epochs: int, generator: torch.Generator):
+    """Index tensors of shuffled minibatches, ``epochs`` passes over ``n`` items."""
+    size = min(size, n)
+    for _ in range(epochs):
+        perm = torch.randperm(n, generator=generator)
+        for i in range(0, n - size + 1, size):
+            yield perm[i : i + size]
