@@ -19,6 +19,16 @@ def test_registry_lists_tops_and_references():
     assert {"tops-npg", "tops-ppo", "npg", "ppo"} <= set(tops.ALGORITHMS)
 
 
+@pytest.mark.parametrize("algo", list(tops.ALGORITHMS))
+@pytest.mark.parametrize("env", [MDP, count_env(continuous=True, max_steps=10)], ids=["discrete", "box"])
+def test_every_algorithm_is_composed_of_the_declared_interfaces(algo, env):
+    from tops.models.protocols import Actor, Critic, Policy
+
+    agent = tops.make(algo, env, gamma=0.9, **SMALL)
+    assert isinstance(agent.policy, Policy) and isinstance(agent.actor, Actor)
+    assert isinstance(agent.critic, Critic) if algo != "mvp" else agent.critic is None
+
+
 @pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
 @pytest.mark.parametrize("critic", ["q", "v"])
 def test_discrete_round_trip_gives_identical_actions(tmp_path, algo, critic):

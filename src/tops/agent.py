@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import warnings
 from pathlib import Path
@@ -11,35 +10,17 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from .actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
-from .actors.pg import EpisodicPG
-from .algorithms import REGISTRY, AlgoSpec
-from .config import Config, check_names, check_types, config_from_settings, resolve, validate
-from .models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
-from .sampling.evaluate import run_episodes
-from .objective import episode_metrics
-from .sampling.normalize import RunningNormalizer
-from .persist import read_model, write_model
-from .models.policies import EnergyPolicy, GaussianPolicy
+from .algorithms import lookup
+from .config import Config
 from .envs.factory import EnvSpec, make_vector_env, spaces_of
 from .envs.spaces import SpaceSpec, decode_actions, encode_obs
+from .objective import episode_metrics
+from .persist import read_model, write_model
+from .sampling.evaluate import run_episodes
+from .sampling.normalize import RunningNormalizer
 from .sampling.sampler import Sampler
 
 MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
-
-
-def _algo_spec(algo: str) -> AlgoSpec:
-    if algo not in REGISTRY:
-        import difflib
-
-        close = difflib.get_close_matches(algo, list(REGISTRY), n=3)
-        hint = f" (did you mean {', '.join(close)}?)" if close else ""
-        raise ValueError(f"unknown algorithm {algo!r}{hint}; registered: {', '.join(REGISTRY)}")
-    return REGISTRY[algo]
-
-
-def _net_kwargs(cfg: Config, output_gain: float) -> dict:
-    return dict(kind=cfg.net, width=cfg.width, hidden=cfg.hidden, radius=cfg.radius, output_gain=output_gain)
 
 
 class Agent:
@@ -55,37 +36,14 @@ class Agent:
         act_spec: SpaceSpec,
         env: EnvSpec | None,
     ):
-        self.spec = _algo_spec(cfg.algo)
+        self.spec = lookup(cfg.algo)
         self.cfg, self.obs_spec, self.act_spec = cfg, obs_spec, act_spec
         self.env = env
         self.env_id = env if isinstance(env, str) else None
         torch.manual_seed(cfg.seed)  # anything that draws from torch's global RNG
         self.gen = torch.Generator().manual_seed(cfg.seed)
         self.eval_gen = torch.Generator().manual_seed(cfg.seed + 1)
-        disc = act_spec.discrete
-        if disc:
-            self.policy = EnergyPolicy(obs_spec.dim, act_spec.dim, _net_kwargs(cfg, 0.01), self.gen)
-        else:
-            self.policy = GaussianPolicy(
-                obs_spec.dim, act_spec.dim, _net_kwargs(cfg, 0.01), self.gen, cfg.log_std_init
-            )
-        net = _net_kwargs(cfg, 1.0)
-        if self.spec.critic == "config":
-            self.critic = CRITICS[cfg.critic](obs_spec.dim, act_spec, net, cfg, self.gen)
-        elif self.spec.critic == "moments":
-            pair = RewardMomentCritic if cfg.varac_critics == "reward" else ReturnMomentCritic
-            self.critic = pair(obs_spec.dim, act_spec, net, cfg, self.gen)
-        else:
-            self.critic = None
-        if self.spec.actor == "npg":
-            self.actor = (EnergyNPG if disc else GaussianNPG)(self.policy, cfg)
-        elif self.spec.actor == "pg":
-            self.actor = EpisodicPG(self.policy, cfg)
-        elif cfg.ppo_loss == "regression":
-            self.actor = EnergyPPO(self.policy, cfg, self.gen)
-        else:
-            self.actor = SurrogatePPO(self.policy, cfg, self.gen)
-        self.algorithm = self.spec.cls(self.policy, self.critic, self.actor, cfg, self.gen)
+        self.policy, self.critic, self.actor, self.algorithm = self.spec.build(obs_spec, act_spec, cfg, self.gen)
         self.normalizer = RunningNormalizer(obs_spec.dim, cfg.obs_clip, bool(cfg.normalize_obs))
         self.num_timesteps = 0
         self.iterations = 0
@@ -281,36 +239,10 @@ def make(
     Any ``Config`` field may be given as a keyword; unknown or inconsistent ones raise
     ``ValueError`` naming the accepted values.
     """
-    spec = _algo_spec(algo)
-    fixed_lam = spec.fixed.get("lam")
-    if fixed_lam is not None and lam is not None and lam != fixed_lam:
-        raise ValueError(f"{algo} fixes lam={fixed_lam} (risk-neutral); got lam={lam}")
-    lam = fixed_lam if fixed_lam is not None else (1.0 if lam is None else lam)
-    check_names(settings)
-    not_applicable = sorted(k for k in settings if k not in spec.accepts)
-    if not_applicable:
-        raise ValueError(
-            f"setting {', '.join(not_applicable)} does not apply to {algo}; it accepts: "
-            f"{', '.join(sorted(spec.accepts))}"
-        )
-    settings = {**spec.defaults, **settings}
-    cfg = config_from_settings(algo=algo, lam=lam, gamma=gamma, seed=seed, **settings)
-    check_types(cfg)  # before the env is built from env_kwargs
+    spec = lookup(algo)
+    cfg = spec.config(lam, gamma, seed, settings)  # checked before the env is built from env_kwargs
     obs_spec, act_spec, horizon = spaces_of(env, cfg)
-    cfg = resolve(cfg, act_spec.discrete)
-    if cfg.normalize_obs is None:
-        cfg = dataclasses.replace(cfg, normalize_obs=not obs_spec.discrete)
-    validate(cfg, act_spec.discrete)
-    cfg = spec.cls.configure(cfg)
-    if spec.cls.needs_trajectories(cfg) and cfg.segment_length is not None and (
-        horizon is None or cfg.segment_length < horizon
-    ):
-        raise ValueError(
-            f"{algo} learns from whole trajectories: segment_length={cfg.segment_length} would cut "
-            f"episodes (this env's episodes last up to {horizon or 'an unknown number of'} steps); "
-            f"leave segment_length unset, or use tops-npg / tops-ppo, which learn from transitions"
-        )
-    return Agent(cfg, obs_spec, act_spec, env)
+    return Agent(spec.complete(cfg, obs_spec, act_spec, horizon), obs_spec, act_spec, env)
 
 
 def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:

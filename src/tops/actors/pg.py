@@ -15,7 +15,13 @@ class EpisodicPG:
         self.cfg = cfg
         self.opt = torch.optim.RMSprop(policy.parameters(), lr=cfg.actor_lr, alpha=0.99, eps=1e-5)
 
-    def update(self, policy, episodes, weights: torch.Tensor) -> dict[str, float]:
+    def anchor(self, policy, batch) -> None:
+        return None  # MVP takes one step per block: no inner rounds to anchor
+
+    def update(self, policy, batch, signal: torch.Tensor, anchor: None = None) -> dict[str, float]:
+        """``batch``: the episodes completed in the sampled batch, ``(obs, actions, G)`` each;
+        ``signal``: one weight per episode (MVP's ``2 y G - G^2``, centred)."""
+        episodes, weights = batch, signal
         obs = torch.cat([o for o, _, _ in episodes])
         actions = torch.cat([a for _, a, _ in episodes])
         w = torch.cat([weights[i].expand(len(o)) for i, (o, _, _) in enumerate(episodes)])

@@ -1,14 +1,26 @@
 """The registry of algorithms: one entry per name, each a thin composition of shared pieces.
 
-An entry names the algorithm class, its actor family, its critic, the settings it fixes, its own
-defaults, and the settings that apply to it (any other explicitly given setting is refused).
+An entry names the algorithm class, its actor family and the factories of its critic and actor,
+the settings it fixes, its own defaults, and the settings that apply to it (any other explicitly
+given setting is refused). ``AlgoSpec.config`` turns a user's settings into a ``Config``,
+``AlgoSpec.complete`` fills and checks it for an env's spaces, and ``AlgoSpec.build`` wires the
+policy, critic, actor and algorithm.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
+from ..actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
+from ..actors.pg import EpisodicPG
+from ..config import Config, check_names, check_types, config_from_settings, resolve, validate
+from ..models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
+from ..models.nets import net_kwargs
+from ..models.policies import EnergyPolicy, build_policy
+from ..models.protocols import Actor, Critic, Policy
 from .mvp import MVP
 from .mvpi import MVPI
 from .tops import TOPS
@@ -30,15 +42,49 @@ MVPI_LOOP = frozenset({"mvpi_inner", "mvpi_inner_iters", "mvpi_tol"})
 EPISODIC_PG = frozenset({"actor_lr", "ent_coef", "max_grad_norm"})
 
 
+# --- component factories ---------------------------------------------------------------
+CriticFactory = Callable[[int, Any, Config, Any], "Critic | None"]  # (obs_dim, act_spec, cfg, generator)
+ActorFactory = Callable[[Policy, Config, Any], Actor]  # (policy, cfg, generator)
+
+
+def configured_critic(obs_dim: int, act_spec, cfg: Config, generator) -> Critic:
+    """The critic ``cfg.critic`` names: ``Q~`` by TD (Eq. 13) or ``V~`` by GAE."""
+    return CRITICS[cfg.critic](obs_dim, act_spec, net_kwargs(cfg, 1.0), cfg, generator)
+
+
+def moment_critics(obs_dim: int, act_spec, cfg: Config, generator) -> Critic:
+    """VARAC's two critics, of ``r`` and ``r^2`` or of ``G`` and ``G^2`` (``cfg.varac_critics``)."""
+    pair = RewardMomentCritic if cfg.varac_critics == "reward" else ReturnMomentCritic
+    return pair(obs_dim, act_spec, net_kwargs(cfg, 1.0), cfg, generator)
+
+
+def npg_actor(policy: Policy, cfg: Config, generator) -> Actor:
+    """Eq. 11 for the energy policy (Discrete actions), the KL-sized Gaussian NPG step else."""
+    return (EnergyNPG if isinstance(policy, EnergyPolicy) else GaussianNPG)(policy, cfg)
+
+
+def ppo_actor(policy: Policy, cfg: Config, generator) -> Actor:
+    """Eq. 12's regression (``ppo_loss="regression"``) or the clipped / KL-penalised surrogate."""
+    return (EnergyPPO if cfg.ppo_loss == "regression" else SurrogatePPO)(policy, cfg, generator)
+
+
+def pg_actor(policy: Policy, cfg: Config, generator) -> Actor:
+    """MVP's episodic policy gradient (RMSprop)."""
+    return EpisodicPG(policy, cfg)
+
+
+ACTORS: dict[str, ActorFactory] = {"npg": npg_actor, "ppo": ppo_actor, "pg": pg_actor}
+
+
 @dataclass(frozen=True)
 class AlgoSpec:
     """How a registered name is built."""
 
     name: str
     cls: type
-    actor: str  # "npg", "ppo" or "pg"
+    actor: str  # the actor family, "npg", "ppo" or "pg" (keys of ACTORS and of a sweep's scale_grid)
     accepts: frozenset[str]
-    critic: str | None = "config"  # "config": cfg.critic; "moments": VARAC's pair; None: no critic
+    critic: CriticFactory | None = configured_critic  # None: the algorithm has no critic
     fixed: dict[str, Any] = field(default_factory=dict)
     defaults: dict[str, Any] = field(default_factory=dict)
     summary: str = ""
@@ -48,12 +94,66 @@ class AlgoSpec:
     def doc(self) -> str:
         return f"{self.name}: {self.summary} [{self.paper}]\n\n{self.cls.__doc__}"
 
+    def config(self, lam: float | None, gamma: float, seed: int, settings: dict[str, Any]) -> Config:
+        """The ``Config`` of explicitly given settings: names checked (close matches suggested),
+        settings that do not apply refused, this algorithm's defaults and fixed values applied,
+        types checked (before any env is built from ``env_kwargs``)."""
+        fixed_lam = self.fixed.get("lam")
+        if fixed_lam is not None and lam is not None and lam != fixed_lam:
+            raise ValueError(f"{self.name} fixes lam={fixed_lam} (risk-neutral); got lam={lam}")
+        lam = fixed_lam if fixed_lam is not None else (1.0 if lam is None else lam)
+        check_names(settings)
+        not_applicable = sorted(k for k in settings if k not in self.accepts)
+        if not_applicable:
+            raise ValueError(
+                f"setting {', '.join(not_applicable)} does not apply to {self.name}; it accepts: "
+                f"{', '.join(sorted(self.accepts))}"
+            )
+        cfg = config_from_settings(algo=self.name, lam=lam, gamma=gamma, seed=seed, **{**self.defaults, **settings})
+        check_types(cfg)
+        return cfg
+
+    def complete(self, cfg: Config, obs_spec, act_spec, horizon: int | None) -> Config:
+        """``cfg`` for an env's spaces (and episode limit ``horizon``): the space-dependent
+        defaults filled, every setting checked, the algorithm's own settings configured."""
+        cfg = resolve(cfg, act_spec.discrete)
+        if cfg.normalize_obs is None:
+            cfg = dataclasses.replace(cfg, normalize_obs=not obs_spec.discrete)
+        validate(cfg, act_spec.discrete)
+        cfg = self.cls.configure(cfg)
+        if self.cls.needs_trajectories(cfg) and cfg.segment_length is not None and (
+            horizon is None or cfg.segment_length < horizon
+        ):
+            raise ValueError(
+                f"{self.name} learns from whole trajectories: segment_length={cfg.segment_length} would cut "
+                f"episodes (this env's episodes last up to {horizon or 'an unknown number of'} steps); "
+                f"leave segment_length unset, or use tops-npg / tops-ppo, which learn from transitions"
+            )
+        return cfg
+
+    def build(self, obs_spec, act_spec, cfg: Config, generator) -> tuple[Policy, Critic | None, Actor, Any]:
+        """The policy, critic, actor and algorithm of a completed ``cfg``, drawing their initial
+        weights from ``generator`` in that order."""
+        policy = build_policy(obs_spec.dim, act_spec, cfg, generator)
+        critic = self.critic(obs_spec.dim, act_spec, cfg, generator) if self.critic is not None else None
+        actor = ACTORS[self.actor](policy, cfg, generator)
+        return policy, critic, actor, self.cls(policy, critic, actor, cfg, generator)
+
 
 REGISTRY: dict[str, AlgoSpec] = {}
 
 
 def register(spec: AlgoSpec) -> None:
     REGISTRY[spec.name] = spec
+
+
+def lookup(algo: str) -> AlgoSpec:
+    """The registry entry of ``algo``; ``ValueError`` with close matches if there is none."""
+    if algo not in REGISTRY:
+        close = difflib.get_close_matches(algo, list(REGISTRY), n=3)
+        hint = f" (did you mean {', '.join(close)}?)" if close else ""
+        raise ValueError(f"unknown algorithm {algo!r}{hint}; registered: {', '.join(REGISTRY)}")
+    return REGISTRY[algo]
 
 
 _TOPS = "Transition-based vOlatility-controlled Policy Search (the paper, Alg. 1)"
@@ -69,7 +169,7 @@ for actor, group, eq in (("npg", NPG, "Eq. 11"), ("ppo", PPO, "Eq. 12")):
     register(AlgoSpec(f"mvpi-{actor}", MVPI, actor, COMMON | CRITIC | Y_ESTIMATE | group | MVPI_LOOP,
                       summary=f"MVPI, J_lambda with policy iteration per fixed y, {actor.upper()} actor",
                       paper=_MVPI))
-    register(AlgoSpec(f"varac-{actor}", VARAC, actor, COMMON | MOMENT_CRITIC | group, critic="moments",
+    register(AlgoSpec(f"varac-{actor}", VARAC, actor, COMMON | MOMENT_CRITIC | group, critic=moment_critics,
                       summary=f"VARAC, critics of r and r^2 (or of G and G^2), {actor.upper()} actor",
                       paper=_VARAC))
 register(AlgoSpec("mvp", MVP, "pg", COMMON | EPISODIC_PG, critic=None,

@@ -83,7 +83,7 @@ class MVPI(TOPS):
                 if gain < cfg.mvpi_tol:
                     break  # J^y stopped improving: the inner maximisation has converged
             before = self.critic.action_snapshot(obs, policy, self.gen)
-            signal = self.critic.signal(batch, r_aug, policy, self.gen)
+            signal = self.critic.signal(batch, self.y, cfg.lam, policy, self.gen)
             saved = {k: v.clone() for k, v in policy.state_dict().items()}
             stats = self.actor.update(policy, batch, signal, anchor)  # Eq. 11 / Eq. 12
             if anchor is not None and anchor.kl(policy, batch.obs) > anchor.limit:

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import torch
 
 from ..objective import augmented_reward, estimate_y, estimate_y_discounted
+
+if TYPE_CHECKING:
+    from ..models.protocols import Actor, Critic, Policy
 
 
 class Algorithm:
@@ -30,7 +35,7 @@ class TOPS(Algorithm):
     update of ``Q~`` by TD (Eq. 13) and one NPG (Eq. 11) or PPO (Eq. 12) actor step.
     """
 
-    def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
+    def __init__(self, policy: Policy, critic: Critic, actor: Actor, cfg, generator: torch.Generator):
         self.policy, self.critic, self.actor = policy, critic, actor
         self.cfg, self.gen = cfg, generator
         self.y = 0.0
@@ -48,7 +53,7 @@ class TOPS(Algorithm):
         """One critic update and one actor step on the augmented MDP of ``y``."""
         r_aug = augmented_reward(batch.rewards, y, self.cfg.lam)  # Eq. 9
         critic_loss = self.critic.update(batch, r_aug, self.policy, self.gen)  # Eq. 13
-        signal = self.critic.signal(batch, r_aug, self.policy, self.gen)
+        signal = self.critic.signal(batch, y, self.cfg.lam, self.policy, self.gen)
         stats = self.actor.update(self.policy, batch, signal)  # Eq. 11 / Eq. 12
         return {"y": y, "critic_loss": critic_loss, **stats}
 

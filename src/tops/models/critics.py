@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from . import fast
+from ..objective import augmented_reward
 from ..sampling.batch import Batch, minibatches
 from .nets import build_net, joint_inputs_np
 
@@ -160,7 +161,8 @@ class QCritic(nn.Module):
             return q - (pi * q).sum(-1, keepdims=True)
         return self.q(obs, batch.actions.numpy()) - self.state_value(obs, policy, generator)
 
-    def signal(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> torch.Tensor:
+    def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
+        """The advantage ``Q~(s, a) - E_pi Q~(s, .)`` (``y`` and ``lam`` are in ``Q~`` already)."""
         return torch.from_numpy(self.advantage(batch, policy, generator).astype(np.float32))
 
 
@@ -206,15 +208,18 @@ class VCritic(nn.Module):
             losses.append(self.fast.regress(obs[idx], returns[idx], self.cfg.max_grad_norm))
         return float(np.mean(losses)) if losses else float("nan")
 
-    def signal(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> torch.Tensor:
-        """GAE advantages of the taken actions, computed before this batch's critic fit."""
-        adv = self.gae(batch, r_aug) if self._adv is None else self._adv
+    def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
+        """GAE advantages of the taken actions, computed before this batch's critic fit (on ``r~``
+        of ``y`` and ``lam`` if no fit preceded)."""
+        adv = self.gae(batch, augmented_reward(batch.rewards, y, lam)) if self._adv is None else self._adv
         self._adv = None
         return torch.from_numpy(adv.astype(np.float32))
 
 
-class CriticPair(nn.Module):
-    """Two ``QCritic`` networks on the same inputs: VARAC's ``first`` and ``second`` critic."""
+class MomentCritic(nn.Module):
+    """Two ``QCritic`` networks on the same inputs, VARAC's ``first`` and ``second`` critic, fit to
+    moments of the raw reward (``update`` takes ``r``, not ``r~``); ``signal`` combines them for
+    the dual variable ``y`` and the risk aversion ``lam``."""
 
     def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
         super().__init__()
@@ -224,7 +229,7 @@ class CriticPair(nn.Module):
         self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
 
 
-class RewardMomentCritic(CriticPair):
+class RewardMomentCritic(MomentCritic):
     """VARAC's two critics as Algorithm 4 of the TOPS paper writes them: ``Q`` of the reward ``r``
     and ``W`` of the squared reward ``r^2``, each a ``QCritic`` fit by Eq. 13.
 
@@ -251,7 +256,7 @@ class RewardMomentCritic(CriticPair):
         return torch.from_numpy(((1 + 2 * lam * y) * a_q - lam * a_w).astype(np.float32))
 
 
-class ReturnMomentCritic(CriticPair):
+class ReturnMomentCritic(MomentCritic):
     """First and second moments of the return for VARAC's return form, each a ``QCritic`` net.
 
     ``Q(s,a) = E[G | s,a]`` and ``M(s,a) = E[G^2 | s,a]`` obey

@@ -124,6 +124,11 @@ def _orthogonal_(w: torch.Tensor, gain: float, generator: torch.Generator | None
     w.copy_(gain * q[:rows, :cols])
 
 
+def net_kwargs(cfg, output_gain: float) -> dict:
+    """``build_net``'s keywords from a ``Config`` (the network settings), with ``output_gain``."""
+    return dict(kind=cfg.net, width=cfg.width, hidden=cfg.hidden, radius=cfg.radius, output_gain=output_gain)
+
+
 def build_net(
     kind: str,
     in_dim: int,

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .nets import build_net, joint_inputs_np, numpy_forward
+from .nets import build_net, joint_inputs_np, net_kwargs, numpy_forward
 
 LOG_2PI = math.log(2 * math.pi)
 
@@ -159,3 +159,12 @@ class GaussianPolicy(nn.Module):
     def entropy(self, obs: torch.Tensor) -> torch.Tensor:
         ent = (self.log_std + 0.5 * (1.0 + LOG_2PI)).sum()
         return ent.expand(obs.shape[0])
+
+
+def build_policy(obs_dim: int, act_spec, cfg, generator: torch.Generator) -> EnergyPolicy | GaussianPolicy:
+    """The policy of an action space (``act_spec``, a ``SpaceSpec``): the energy-based softmax for
+    Discrete actions, the diagonal Gaussian for Box actions; networks from ``cfg``, output gain 0.01."""
+    net = net_kwargs(cfg, 0.01)
+    if act_spec.discrete:
+        return EnergyPolicy(obs_dim, act_spec.dim, net, generator)
+    return GaussianPolicy(obs_dim, act_spec.dim, net, generator, cfg.log_std_init)
