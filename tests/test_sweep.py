@@ -142,6 +142,14 @@ def test_presets_expand():
         load_sweep("papr")
 
 
+@pytest.mark.parametrize("preset", ["paper", "paper-small", "reproduction"])
+def test_a_parsed_sweep_gives_back_the_mapping_it_was_parsed_from(preset):
+    from tops.experiments.sweep import SweepSpec, read_sweep_file
+
+    raw = read_sweep_file(preset)
+    assert json.dumps(SweepSpec.parse(raw).to_dict()) == json.dumps(raw)  # keys and their order: sweep.json
+
+
 def test_sweep_from_flags(tmp_path):
     from typer.testing import CliRunner
 

@@ -208,27 +208,28 @@ def sweep(
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
     CONFIG is a YAML file or a preset name (paper, paper-small)."""
-    from .experiments.sweep import expand, load_sweep, run_sweep, select_best, selected_spec
+    from .experiments.sweep import SweepSpec, expand, read_sweep_file, run_sweep, select_best, selected_spec
 
     try:
         if config is not None:
-            spec = load_sweep(config)
+            raw = read_sweep_file(config)
         elif algo and env:
             axes = parse_grid(grid)
-            spec = {"algos": algo, "envs": env, "seeds": seeds, "steps": steps,
-                    "settings": parse_settings(set_), "grid": axes}
+            raw = {"algos": algo, "envs": env, "seeds": seeds, "steps": steps,
+                   "settings": parse_settings(set_), "grid": axes}
         else:
             raise ValueError("give a sweep file or preset, or at least one --algo and one --env")
         source = f"sweep file {config}" if config is not None else "the sweep given by --algo/--env/--grid/--set"
         try:
+            spec = SweepSpec.parse(raw)
             expand(spec)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo)
-        chosen = spec.get("select") or {}
-        select = select or chosen.get("metric")
-        minimize = minimize or bool(chosen.get("minimize", False))
-        final_seeds = final_seeds or chosen.get("seeds", 0)
+        chosen = spec.select
+        select = select or (chosen.metric if chosen is not None else None)
+        minimize = minimize or bool(chosen is not None and chosen.minimize)
+        final_seeds = final_seeds or (chosen.seeds if chosen is not None and chosen.seeds else 0)
         if select:
             selection = select_best(out, select, minimize)
             typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")

@@ -3,8 +3,10 @@
 Every field has a docstring (the string literal below it). Fields left at ``None`` get a default
 that depends on the kind of action space (as SB3's do), never on the env's identity; ``resolve``
 fills them in and ``validate`` refuses inconsistent settings with a message naming what is accepted.
-Types are checked from each field's annotation (floats must be finite, booleans real booleans) and
-ranges from its declaration (``setting(default, above=0)``), so a new field is checked by adding it.
+Types are checked from each field's annotation (floats must be finite, booleans real booleans),
+ranges and choices from its declaration (``setting(default, above=0)``, ``setting("q", choices=...)``),
+and the declaration's ``applies`` says which algorithms accept it (``settings_for``, used by the
+registry), so a new field is checked and routed by adding it.
 """
 
 from __future__ import annotations
@@ -13,13 +15,44 @@ import dataclasses
 import difflib
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 
-def setting(default: Any, *, above: float | None = None, at_least: float | None = None,
-            below: float | None = None, at_most: float | None = None):
-    """A ``Config`` field with its range, checked by ``validate`` (an unset bound: unbounded)."""
-    return field(default=default, metadata={"range": (above, at_least, below, at_most)})
+GROUPS = {
+    "common": "every algorithm",
+    "critic": "the Q~ or V~ critic of TOPS, MVPI and the risk-neutral NPG and PPO",
+    "moments": "VARAC's moment critics",
+    "risk": "the risk-averse algorithms with an estimate of y (at lam = 0, y multiplies nothing)",
+    "npg": "NPG actors",
+    "ppo": "PPO actors",
+    "pg": "MVP's episodic policy gradient",
+    "mvpi": "MVPI's inner loop",
+}
+"""Who a setting applies to (``setting(..., applies=...)``); ``settings_for`` collects them."""
+
+
+def setting(default: Any = dataclasses.MISSING, *, factory: Callable[[], Any] | None = None,
+            above: float | None = None, at_least: float | None = None, below: float | None = None,
+            at_most: float | None = None, choices: tuple[str, ...] | None = None,
+            applies: str | tuple[str, ...] = ()):
+    """A ``Config`` field: its range and its choices, checked by ``validate`` (an unset bound:
+    unbounded), and the ``GROUPS`` it ``applies`` to, from which the registry knows which
+    settings each algorithm accepts. ``factory`` builds a mutable default."""
+    applies = (applies,) if isinstance(applies, str) else tuple(applies)
+    unknown = [g for g in applies if g not in GROUPS]
+    if unknown:
+        raise ValueError(f"unknown setting group(s) {', '.join(unknown)}; groups: {', '.join(GROUPS)}")
+    meta: dict[str, Any] = {"applies": frozenset(applies)}
+    if any(b is not None for b in (above, at_least, below, at_most)):
+        meta["range"] = (above, at_least, below, at_most)
+    if choices is not None:
+        meta["choices"] = tuple(choices)
+    if factory is not None:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+DEFAULT_NPG_STEP = 5.0  # also the exact iteration's default (tops.tabular.exact_tops)
 
 
 @dataclass
@@ -34,64 +67,64 @@ class Config:
     """Seed of networks, action sampling, minibatch order and env resets."""
 
     # --- sampling -------------------------------------------------------------------------
-    n_envs: int | None = setting(None, above=0)
+    n_envs: int | None = setting(None, above=0, applies="common")
     """Parallel training envs, stepped side by side in one process. Default: 8 (Discrete
     actions), 1 (Box)."""
-    n_steps: int | None = setting(None, above=0)
+    n_steps: int | None = setting(None, above=0, applies="common")
     """Steps per env per iteration; batch size T = n_envs * n_steps. Default: 256 / 2048."""
-    segment_length: int | None = setting(None, above=0)
+    segment_length: int | None = setting(None, above=0, applies="common")
     """Cut every env's stream into segments of this many steps (forced restart, bootstrapped):
     transitions then come from short segments only, the paper's point. None: no cuts."""
-    action_noise: float = setting(0.0, at_least=0)
+    action_noise: float = setting(0.0, at_least=0, applies="common")
     """Std of Gaussian noise added to every Box action in training and evaluation envs (MVPI's
     protocol uses 0.1 on MuJoCo to make the task stochastic). Box actions only."""
-    normalize_obs: bool | None = None
+    normalize_obs: bool | None = setting(None, applies="common")
     """Running mean/std normalisation of Box observations (stats saved with the model, frozen in
     evaluation). Default: on for Box observations, off for Discrete (one-hot) ones."""
-    obs_clip: float = setting(10.0, above=0)
+    obs_clip: float = setting(10.0, above=0, applies="common")
     """Clip normalised observations to [-obs_clip, obs_clip]."""
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = setting(factory=dict, applies="common")
     """Keyword arguments passed to ``gymnasium.make`` (or ``envpool.make``) when ``env`` is an id."""
-    env_backend: str = "gymnasium"
+    env_backend: str = setting("gymnasium", choices=("gymnasium", "envpool"), applies="common")
     """"gymnasium": ``gymnasium.make`` envs (or the user's callable); "envpool": the same task
     ids from envpool's C++ implementations (the ``envpool`` extra; ids only), faster on MuJoCo."""
 
     # --- networks -------------------------------------------------------------------------
-    net: str = "overparam"
+    net: str = setting("overparam", choices=("overparam", "mlp"), applies="common")
     """"overparam": the two-layer ReLU network of Eq. 4-5 (fixed output signs, projection);
     "mlp": a tanh MLP as in the released code."""
-    width: int = setting(256, above=0)
+    width: int = setting(256, above=0, applies="common")
     """Width m of the two-layer network (actor and critic)."""
-    hidden: tuple[int, ...] = (64, 64)
+    hidden: tuple[int, ...] = setting((64, 64), applies="common")
     """Hidden sizes of the MLP variant."""
-    radius: float | None = setting(100.0, above=0)
+    radius: float | None = setting(100.0, above=0, applies="common")
     """Radius Upsilon of the projection ball around the initial weights (two-layer network);
     None disables the projection."""
-    log_std_init: float = 0.0
+    log_std_init: float = setting(0.0, applies="common")
     """Initial log standard deviation of the Gaussian policy (Box actions)."""
 
     # --- critic ---------------------------------------------------------------------------
-    critic: str | None = None
+    critic: str | None = setting(None, choices=("q", "v"), applies="critic")
     """"q": Q~(s,a) by semi-gradient TD on transitions (Eq. 13, the paper); "v": V~(s) fit to
     GAE returns of r~ along rollout segments (the released code). Default: "q" (Discrete
     actions), "v" (Box: on MuJoCo the Q~ critic's advantage, Q~(s,a) - E_pi Q~(s,.), is too noisy
     for the actor and learns at about half SB3 PPO's return; critic="q" is the paper's critic)."""
-    critic_lr: float | None = setting(None, above=0)
+    critic_lr: float | None = setting(None, above=0, applies=("critic", "moments"))
     """Adam learning rate of the critic. Default: 1e-3."""
-    critic_epochs: int = setting(10, above=0)
+    critic_epochs: int = setting(10, above=0, applies=("critic", "moments"))
     """Passes over the batch per critic update."""
-    critic_minibatch: int = setting(256, above=0)
+    critic_minibatch: int = setting(256, above=0, applies=("critic", "moments"))
     """Critic minibatch size."""
-    td_target: str = "expected"
+    td_target: str = setting("expected", choices=("sample", "expected"), applies=("critic", "moments"))
     """Bootstrap term of the TD target: "sample" uses Q(s', a') with a' ~ pi(s') (Algorithm 1);
     "expected" uses E_{a'~pi} Q(s', a') (exact for Discrete, ``critic_action_samples`` draws for
     Box): the same fixed point with less variance."""
-    critic_action_samples: int = setting(4, above=0)
+    critic_action_samples: int = setting(4, above=0, applies=("critic", "moments"))
     """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
-    gae_lambda: float = setting(0.95, at_least=0, at_most=1)
+    gae_lambda: float = setting(0.95, at_least=0, at_most=1, applies="critic")
     """GAE lambda of the "v" critic."""
 
-    y_estimate: str = "batch"
+    y_estimate: str = setting("batch", choices=("batch", "discounted"), applies=("moments", "risk"))
     """Estimate of the dual variable y = E_sigma[R]. "batch": the batch's mean reward (Eq. 10),
     unbiased when transitions are draws from sigma_pi (geometric restarts); on tasks that
     terminate it is the mean over living steps. "discounted": steps weighted by gamma^t since
@@ -99,41 +132,41 @@ class Config:
     the critics' targets and of ``j_lambda_sigma``, for episodic tasks."""
 
     # --- actor ----------------------------------------------------------------------------
-    npg_step: float = setting(5.0, above=0)  # = DEFAULT_NPG_STEP, also the exact iteration's default
+    npg_step: float = setting(DEFAULT_NPG_STEP, above=0, applies="npg")
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
     inverse temperature grows by eta per iteration."""
-    npg_max_kl: float | None = setting(None, above=0)
+    npg_max_kl: float | None = setting(None, above=0, applies="npg")
     """KL size delta of each Gaussian NPG step (Box actions). Default 1e-2."""
-    cg_iters: int | None = setting(None, above=0)
+    cg_iters: int | None = setting(None, above=0, applies="npg")
     """Conjugate-gradient iterations of the NPG solve. Default: 20 (Discrete), 10 (Box)."""
-    cg_damping: float | None = setting(None, above=0)
+    cg_damping: float | None = setting(None, above=0, applies="npg")
     """Damping added to the Fisher in the NPG solve. Default: 1e-3 (Discrete), 0.1 (Box)."""
-    ppo_loss: str | None = None
+    ppo_loss: str | None = setting(None, choices=("regression", "clip", "kl"), applies="ppo")
     """"regression": Eq. 12 (energy policy, Discrete actions; the default there); "clip": clipped
     surrogate (default for Box actions); "kl": the KL-penalised surrogate of Eq. 3."""
-    ppo_beta: float = setting(0.2, above=0)
+    ppo_beta: float = setting(0.2, above=0, applies="ppo")
     """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta)."""
-    actor_lr: float | None = setting(None, above=0)
+    actor_lr: float | None = setting(None, above=0, applies=("ppo", "pg"))
     """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete; Eq. 12 divides it by the
     inverse temperature), 3e-4 (Box), 7e-4 (RMSprop, MVP)."""
-    actor_epochs: int = setting(10, above=0)
+    actor_epochs: int = setting(10, above=0, applies="ppo")
     """PPO epochs over the batch per iteration."""
-    actor_minibatch: int = setting(64, above=0)
+    actor_minibatch: int = setting(64, above=0, applies="ppo")
     """PPO minibatch size."""
-    clip_range: float = setting(0.2, above=0)
+    clip_range: float = setting(0.2, above=0, applies="ppo")
     """PPO clipping range."""
-    target_kl: float | None = setting(0.01, above=0)
+    target_kl: float | None = setting(0.01, above=0, applies="ppo")
     """Stop PPO epochs early when approx-KL exceeds 1.5 x this (None: never)."""
-    normalize_advantage: bool = True
+    normalize_advantage: bool = setting(True, applies="ppo")
     """Standardise advantages per minibatch in the PPO surrogate (the policy signal only; rewards
     are never rescaled)."""
-    ent_coef: float = setting(0.0, at_least=0)
+    ent_coef: float = setting(0.0, at_least=0, applies=("ppo", "pg"))
     """Entropy bonus of the PPO surrogate."""
-    max_grad_norm: float = setting(0.5, above=0)
+    max_grad_norm: float = setting(0.5, above=0, applies=("critic", "ppo", "pg"))
     """Gradient-norm clip of the PPO surrogate and the V critic."""
 
     # --- MVPI inner loop (Algorithm 3) ---------------------------------------------------
-    mvpi_inner: str | None = None
+    mvpi_inner: str | None = setting(None, choices=("batch", "fresh"), applies="mvpi")
     """How MVPI maximises ``J^y`` for a fixed ``y``. "batch": critic + actor rounds on the batch
     that set ``y`` (Algorithm 3 as written); the Q critic evaluates each inner policy off-policy
     (its TD target draws from the current policy) and Box actors are anchored to the sampling
@@ -141,26 +174,26 @@ class Config:
     ``mvpi_inner_iters`` consecutive batches, each collected by the current policy (every step
     counted), with one critic + actor step per batch. Default: "batch" with the Q critic,
     "fresh" with the V critic (which can only evaluate the policy that collected its data)."""
-    mvpi_inner_iters: int = setting(10, above=0)
+    mvpi_inner_iters: int = setting(10, above=0, applies="mvpi")
     """Cap on the inner rounds per fixed y of MVPI (rounds on one batch, or batches)."""
-    mvpi_tol: float | None = setting(None, at_least=0)
+    mvpi_tol: float | None = setting(None, at_least=0, applies="mvpi")
     """Inner rounds on one batch stop when the critic's estimate of the last policy step's gain
     in ``J^y`` falls below this. Default 1e-5 for ``mvpi_inner="batch"``; "fresh" runs all
     ``mvpi_inner_iters`` batches and refuses a tolerance."""
 
     # --- VARAC (Algorithm 4) -------------------------------------------------------------
-    varac_critics: str = "reward"
+    varac_critics: str = setting("reward", choices=("reward", "return"), applies="moments")
     """"reward": critics of the reward r and of r^2 and y the batch's mean reward (Algorithm 4 as
     the TOPS paper writes it; algebraically TOPS with its critic split in two). "return": critics
     of the return's moments E[G|s,a] and E[G^2|s,a], y = E[G] from the episode starts (the
     mean-variance of the return; needs whole trajectories)."""
 
     # --- evaluation -----------------------------------------------------------------------
-    eval_episodes: int = setting(20, above=0)
+    eval_episodes: int = setting(20, above=0, applies="common")
     """Episodes of ``Agent.evaluate()`` by default."""
-    eval_deterministic: bool = False
+    eval_deterministic: bool = setting(False, applies="common")
     """Evaluate with the policy's mode instead of sampled actions."""
-    eval_lam: float | None = setting(None, at_least=0)
+    eval_lam: float | None = setting(None, at_least=0, applies="common")
     """lambda of the evaluation's risk metrics (``j_lambda_*``, ``mean_variance``). None: ``lam``.
     Set it to score a risk-neutral run (``npg``, ``ppo``: lam fixed at 0) on the risk-averse
     objective it is compared on; sweeps do so with their ``lam``."""
@@ -178,19 +211,17 @@ class Config:
         return cls(**d)
 
 
-DEFAULT_NPG_STEP = 5.0
-
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Config))
 
-CHOICES = {
-    "net": ("overparam", "mlp"),
-    "critic": ("q", "v"),
-    "td_target": ("sample", "expected"),
-    "ppo_loss": ("regression", "clip", "kl"),
-    "env_backend": ("gymnasium", "envpool"),
-    "varac_critics": ("reward", "return"),
-    "y_estimate": ("batch", "discounted"),
-}
+CHOICES = {f.name: f.metadata["choices"] for f in dataclasses.fields(Config) if "choices" in f.metadata}
+
+
+def settings_for(*groups: str) -> frozenset[str]:
+    """The names of the settings that apply to any of ``groups`` (``GROUPS``)."""
+    unknown = [g for g in groups if g not in GROUPS]
+    if unknown:
+        raise ValueError(f"unknown setting group(s) {', '.join(unknown)}; groups: {', '.join(GROUPS)}")
+    return frozenset(f.name for f in dataclasses.fields(Config) if f.metadata.get("applies", frozenset()) & set(groups))
 
 
 def check_names(settings: dict[str, Any]) -> None:
@@ -283,11 +314,9 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
     """Raise ``ValueError`` on any out-of-range or inconsistent setting."""
     check_types(cfg)
     check_ranges(cfg)
-    for name, choices in CHOICES.items():
-        if getattr(cfg, name) not in choices:
+    for name, choices in CHOICES.items():  # None: a default still to be chosen (mvpi_inner's, by MVPI)
+        if getattr(cfg, name) is not None and getattr(cfg, name) not in choices:
             raise ValueError(f"{name} must be one of {', '.join(choices)}; got {getattr(cfg, name)!r}")
-    if cfg.mvpi_inner not in (None, "batch", "fresh"):
-        raise ValueError(f"mvpi_inner must be one of batch, fresh; got {cfg.mvpi_inner!r}")
     if cfg.action_noise and discrete_actions:
         raise ValueError("action_noise applies to Box action spaces only; this env's actions are Discrete")
     if cfg.ppo_loss == "regression" and not discrete_actions:

@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 from ..actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from ..actors.pg import EpisodicPG
-from ..config import Config, check_names, check_types, config_from_settings, resolve, validate
+from ..config import Config, check_names, check_types, config_from_settings, resolve, settings_for, validate
 from ..models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from ..models.nets import net_kwargs
 from ..models.policies import EnergyPolicy, build_policy
@@ -25,22 +25,6 @@ from .mvp import MVP
 from .mvpi import MVPI
 from .tops import TOPS
 from .varac import VARAC
-
-COMMON = frozenset({
-    "n_envs", "n_steps", "segment_length", "action_noise", "normalize_obs", "obs_clip", "env_kwargs", "env_backend",
-    "net", "width", "hidden", "radius", "log_std_init", "eval_episodes", "eval_deterministic", "eval_lam",
-})
-CRITIC = frozenset({"critic", "critic_lr", "critic_epochs", "critic_minibatch", "td_target",
-                    "critic_action_samples", "gae_lambda", "max_grad_norm"})
-MOMENT_CRITIC = frozenset({"critic_lr", "critic_epochs", "critic_minibatch", "td_target",
-                           "critic_action_samples", "varac_critics", "y_estimate"})
-NPG = frozenset({"npg_step", "npg_max_kl", "cg_iters", "cg_damping"})
-PPO = frozenset({"ppo_loss", "ppo_beta", "actor_lr", "actor_epochs", "actor_minibatch", "clip_range",
-                 "target_kl", "normalize_advantage", "ent_coef", "max_grad_norm"})
-Y_ESTIMATE = frozenset({"y_estimate"})  # risk-averse only: at lam = 0, y multiplies nothing
-MVPI_LOOP = frozenset({"mvpi_inner", "mvpi_inner_iters", "mvpi_tol"})
-EPISODIC_PG = frozenset({"actor_lr", "ent_coef", "max_grad_norm"})
-
 
 # --- component factories ---------------------------------------------------------------
 CriticFactory = Callable[[int, Any, Config, Any], "Critic | None"]  # (obs_dim, act_spec, cfg, generator)
@@ -83,7 +67,7 @@ class AlgoSpec:
     name: str
     cls: type
     actor: str  # the actor family, "npg", "ppo" or "pg" (keys of ACTORS and of a sweep's scale_grid)
-    accepts: frozenset[str]
+    accepts: frozenset[str]  # the settings that apply (config.settings_for)
     critic: CriticFactory | None = configured_critic  # None: the algorithm has no critic
     fixed: dict[str, Any] = field(default_factory=dict)
     defaults: dict[str, Any] = field(default_factory=dict)
@@ -161,18 +145,18 @@ _MVPI = "Zhang et al., Mean-Variance Policy Iteration, AAMAS 2021 (the paper's A
 _VARAC = "Zhong et al., variance-constrained actor-critic (the paper's Alg. 4)"
 _MVP = "Xie et al., A Block Coordinate Ascent Algorithm for Mean-Variance Optimization, NeurIPS 2018"
 
-for actor, group, eq in (("npg", NPG, "Eq. 11"), ("ppo", PPO, "Eq. 12")):
-    register(AlgoSpec(f"tops-{actor}", TOPS, actor, COMMON | CRITIC | Y_ESTIMATE | group,
+for actor, eq in (("npg", "Eq. 11"), ("ppo", "Eq. 12")):
+    register(AlgoSpec(f"tops-{actor}", TOPS, actor, settings_for("common", "critic", "risk", actor),
                       summary=f"TOPS, J_lambda of per-step reward, neural {actor.upper()} ({eq})", paper=_TOPS))
-    register(AlgoSpec(actor, TOPS, actor, COMMON | CRITIC | group, fixed={"lam": 0.0},
+    register(AlgoSpec(actor, TOPS, actor, settings_for("common", "critic", actor), fixed={"lam": 0.0},
                       summary=f"risk-neutral {actor.upper()} (tops-{actor} with lam = 0)", paper=_TOPS))
-    register(AlgoSpec(f"mvpi-{actor}", MVPI, actor, COMMON | CRITIC | Y_ESTIMATE | group | MVPI_LOOP,
+    register(AlgoSpec(f"mvpi-{actor}", MVPI, actor, settings_for("common", "critic", "risk", actor, "mvpi"),
                       summary=f"MVPI, J_lambda with policy iteration per fixed y, {actor.upper()} actor",
                       paper=_MVPI))
-    register(AlgoSpec(f"varac-{actor}", VARAC, actor, COMMON | MOMENT_CRITIC | group, critic=moment_critics,
+    register(AlgoSpec(f"varac-{actor}", VARAC, actor, settings_for("common", "moments", actor), critic=moment_critics,
                       summary=f"VARAC, critics of r and r^2 (or of G and G^2), {actor.upper()} actor",
                       paper=_VARAC))
-register(AlgoSpec("mvp", MVP, "pg", COMMON | EPISODIC_PG, critic=None,
+register(AlgoSpec("mvp", MVP, "pg", settings_for("common", "pg"), critic=None,
                   defaults={"n_envs": 16, "n_steps": 32, "actor_lr": 7e-4, "ent_coef": 0.01},
                   summary="MVP, E[G] - lam Var(G) by block coordinate ascent on whole episodes",
                   paper=_MVP))

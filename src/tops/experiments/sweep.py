@@ -1,6 +1,6 @@
 """Sweeps: algorithms x envs x seeds x settings grids, run as ordinary resumable run directories.
 
-A sweep file (YAML) or the equivalent dict::
+A sweep file (YAML) or the equivalent dict, parsed into a ``SweepSpec`` (``SweepSpec.parse``)::
 
     name: small
     algos: [tops-npg, tops-ppo]
@@ -47,6 +47,7 @@ traceback and never stops the others; a run another process holds (its lock) is 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
@@ -61,14 +62,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-
-SWEEP_KEYS = {"name", "algos", "envs", "seeds", "steps", "eval_interval", "eval_episodes",
-              "final_eval_episodes", "checkpoint_every", "settings", "grid", "env_settings", "algo_settings",
-              "actor_env_settings", "pair_settings", "variants", "scale_grid", "select"}
-SELECT_KEYS = {"metric", "minimize", "seeds", "steps", "eval_interval", "eval_episodes", "final_eval_episodes",
-               "checkpoint_every"}
-RUN_KEYS = ("eval_interval", "eval_episodes", "final_eval_episodes", "checkpoint_every")
-
 
 @dataclass
 class RunSpec:
@@ -93,8 +86,9 @@ class RunSpec:
 PRESETS = Path(__file__).parent / "presets"
 
 
-def load_sweep(path: str | os.PathLike) -> dict:
-    """A sweep file, or a preset by name (``paper``, ``paper-small``)."""
+def read_sweep_file(path: str | os.PathLike) -> dict:
+    """The mapping a sweep file (or a preset, by name: ``paper``, ``paper-small``, ...) holds, as
+    written; ``ValueError`` naming the file where it is missing or not YAML."""
     import yaml
 
     if not Path(path).exists() and (PRESETS / f"{path}.yaml").exists():
@@ -112,6 +106,11 @@ def load_sweep(path: str | os.PathLike) -> dict:
     if not isinstance(spec, dict):
         raise ValueError(f"{path}: a sweep file is a YAML mapping with keys {', '.join(sorted(SWEEP_KEYS))}")
     return spec
+
+
+def load_sweep(path: str | os.PathLike) -> SweepSpec:
+    """A sweep file, or a preset by name (``paper``, ``paper-small``, ``reproduction``), parsed."""
+    return SweepSpec.parse(read_sweep_file(path))
 
 
 def _slug(text: str, limit: int = 48) -> str:
@@ -144,9 +143,10 @@ def _is_int(v: Any, minimum: int) -> bool:
     return isinstance(v, int) and not isinstance(v, bool) and v >= minimum
 
 
-def _mapping(spec: dict, key: str, depth: int) -> None:
-    """``spec[key]`` is a mapping nested ``depth`` levels deep (settings: 1, env_settings: 2, ...)."""
-    levels = [("sweep key", spec.get(key))]
+def _mapping(key: str, value: Any, depth: int) -> None:
+    """``value`` (the sweep's ``key``) is a mapping nested ``depth`` levels deep (settings: 1,
+    env_settings: 2, ...); null stands for an empty one."""
+    levels = [("sweep key", value)]
     for level in range(depth):
         nxt = []
         for where, v in levels:
@@ -158,41 +158,52 @@ def _mapping(spec: dict, key: str, depth: int) -> None:
         levels = nxt
 
 
-def _check_spec(spec: dict) -> None:
-    """Types of a sweep's keys, each refused by name with what it accepts."""
-    unknown = set(spec) - SWEEP_KEYS
-    if unknown:
-        raise ValueError(f"unknown sweep key(s) {', '.join(sorted(unknown))}; accepted: {', '.join(sorted(SWEEP_KEYS))}")
-    for key in ("algos", "envs", "steps"):
-        if key not in spec:
-            raise ValueError(f"a sweep needs {key!r}")
-    for key in ("algos", "envs"):
-        v = spec[key]
-        if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
-            raise ValueError(f"{key} must be a non-empty list of names, got {v!r}")
-    seeds = spec.get("seeds", 1)
-    if not (_is_int(seeds, 1) or (isinstance(seeds, list) and seeds and all(_is_int(x, 0) for x in seeds))):
-        raise ValueError(f"seeds must be a count >= 1 or a non-empty list of integers >= 0, got {seeds!r}")
-    for key in ("steps", *RUN_KEYS):
-        if key in spec and not _is_int(spec[key], 0 if key == "final_eval_episodes" else 1):
-            least = 0 if key == "final_eval_episodes" else 1
-            raise ValueError(f"{key} must be an integer >= {least}, got {spec[key]!r}")
-    if "name" in spec and not isinstance(spec["name"], str):
-        raise ValueError(f"name must be a string, got {spec['name']!r}")
-    for key, depth in (("settings", 1), ("grid", 1), ("env_settings", 2), ("algo_settings", 2),
-                       ("actor_env_settings", 3), ("pair_settings", 3)):
-        _mapping(spec, key, depth)
-    for k, axis in (spec.get("grid") or {}).items():
+def _names(key: str, v: Any) -> None:
+    if not isinstance(v, list) or not v or not all(isinstance(x, str) for x in v):
+        raise ValueError(f"{key} must be a non-empty list of names, got {v!r}")
+
+
+def _seeds(key: str, v: Any) -> None:
+    if not (_is_int(v, 1) or (isinstance(v, list) and v and all(_is_int(x, 0) for x in v))):
+        raise ValueError(f"seeds must be a count >= 1 or a non-empty list of integers >= 0, got {v!r}")
+
+
+def _count(least: int) -> Callable[[str, Any], None]:
+    def check(key: str, v: Any) -> None:
+        if not _is_int(v, least):
+            raise ValueError(f"{key} must be an integer >= {least}, got {v!r}")
+
+    return check
+
+
+def _string(key: str, v: Any) -> None:
+    if not isinstance(v, str):
+        raise ValueError(f"{key} must be a string, got {v!r}")
+
+
+def _nested(depth: int) -> Callable[[str, Any], None]:
+    return lambda key, v: _mapping(key, v, depth)
+
+
+def _grid(key: str, v: Any) -> None:
+    _mapping(key, v, 1)
+    for k, axis in (v or {}).items():
         if not isinstance(axis, list) or not axis:
             raise ValueError(f"grid axis {k} must be a non-empty list of values, got {axis!r}")
-    _mapping(spec, "variants", 1)
-    for name, v in (spec.get("variants") or {}).items():
-        if not isinstance(v, dict) or not isinstance(v.get("algo"), str) or set(v) - {"algo", "settings"} \
-                or not isinstance(v.get("settings", {}), dict):
+
+
+def _variants(key: str, v: Any) -> None:
+    _mapping(key, v, 1)
+    for name, var in (v or {}).items():
+        if not isinstance(var, dict) or not isinstance(var.get("algo"), str) or set(var) - {"algo", "settings"} \
+                or not isinstance(var.get("settings", {}), dict):
             raise ValueError(f"variant {name} must be a mapping {{algo: <registered algorithm>, settings: {{...}}}}, "
-                             f"got {v!r}")
-    _mapping(spec, "scale_grid", 2)
-    for actor, axes in (spec.get("scale_grid") or {}).items():
+                             f"got {var!r}")
+
+
+def _scale_grid(key: str, v: Any) -> None:
+    _mapping(key, v, 2)
+    for actor, axes in (v or {}).items():
         if actor not in ("npg", "ppo", "pg"):
             raise ValueError(f"scale_grid is keyed by actor family (npg, ppo, pg), got {actor!r}")
         for k, factors in axes.items():
@@ -200,21 +211,146 @@ def _check_spec(spec: dict) -> None:
                     isinstance(f, (int, float)) and not isinstance(f, bool) and math.isfinite(f) and f > 0
                     for f in factors):
                 raise ValueError(f"scale_grid.{actor}.{k} must be a non-empty list of positive factors, got {factors!r}")
-    select = spec.get("select")
-    if select is not None:
-        if not isinstance(select, dict) or "metric" not in select or set(select) - SELECT_KEYS:
-            raise ValueError(f"select must be a mapping with 'metric' and optionally "
-                             f"{', '.join(sorted(SELECT_KEYS - {'metric'}))}; got {select!r}")
-        for key in set(select) & {"seeds", "steps", *RUN_KEYS}:
-            if not _is_int(select[key], 0 if key == "final_eval_episodes" else 1):
-                raise ValueError(f"select.{key} must be an integer >= 1, got {select[key]!r}")
 
 
-def _contenders(spec: dict, registry: dict) -> dict[str, tuple[str, dict]]:
+def _select(key: str, v: Any) -> None:
+    if v is None:
+        return
+    if not isinstance(v, dict) or "metric" not in v or set(v) - SELECT_KEYS:
+        raise ValueError(f"select must be a mapping with 'metric' and optionally "
+                         f"{', '.join(sorted(SELECT_KEYS - {'metric'}))}; got {v!r}")
+    for k in set(v) & {"seeds", "steps", *RUN_KEYS}:
+        if not _is_int(v[k], 0 if k == "final_eval_episodes" else 1):
+            raise ValueError(f"select.{k} must be an integer >= 1, got {v[k]!r}")
+
+
+def sweep_key(default: Any = dataclasses.MISSING, *, factory: Callable[[], Any] | None = None,
+        check: Callable[[str, Any], None], run: bool = False):
+    """A sweep key: ``check(key, value)`` refuses a bad value by name; ``run``: passed to each run
+    (``tops.experiments.run.train``'s evaluation and checkpoint options)."""
+    meta = {"check": check, "run": run}
+    if factory is not None:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Selection:
+    """The ``select`` block: rerun each contender's and env's best grid point by ``metric``
+    (``minimize``: lower is better) on ``seeds`` fresh seeds, with these run options where given."""
+
+    metric: str
+    minimize: bool = False
+    seeds: int | None = None
+    steps: int | None = None
+    eval_interval: int | None = None
+    eval_episodes: int | None = None
+    final_eval_episodes: int | None = None
+    checkpoint_every: int | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if f.name == "metric" or getattr(self, f.name) != f.default}
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweepSpec:
+    """A sweep (the module's docstring lists the keys), parsed and checked by ``parse``.
+
+    Mappings left out are empty, run options left out (``None``) take ``train``'s defaults.
+    ``to_dict`` gives back the keys as given, in their order (what ``sweep.json`` records)."""
+
+    algos: list[str] = sweep_key(check=_names)
+    envs: list[str] = sweep_key(check=_names)
+    seeds: int | list[int] = sweep_key(1, check=_seeds)
+    steps: int = sweep_key(check=_count(1))
+    eval_interval: int | None = sweep_key(None, check=_count(1), run=True)
+    eval_episodes: int | None = sweep_key(None, check=_count(1), run=True)
+    final_eval_episodes: int | None = sweep_key(None, check=_count(0), run=True)
+    checkpoint_every: int | None = sweep_key(None, check=_count(1), run=True)
+    name: str | None = sweep_key(None, check=_string)
+    settings: dict[str, Any] = sweep_key(factory=dict, check=_nested(1))
+    grid: dict[str, list] = sweep_key(factory=dict, check=_grid)
+    env_settings: dict[str, dict] = sweep_key(factory=dict, check=_nested(2))
+    algo_settings: dict[str, dict] = sweep_key(factory=dict, check=_nested(2))
+    actor_env_settings: dict[str, dict] = sweep_key(factory=dict, check=_nested(3))
+    pair_settings: dict[str, dict] = sweep_key(factory=dict, check=_nested(3))
+    variants: dict[str, dict] = sweep_key(factory=dict, check=_variants)
+    scale_grid: dict[str, dict] = sweep_key(factory=dict, check=_scale_grid)
+    select: Selection | None = sweep_key(None, check=_select)
+    order: tuple[str, ...] = field(default=(), repr=False, compare=False)
+    """The keys as the sweep gave them, in order (not a sweep key)."""
+
+    @classmethod
+    def parse(cls, spec: dict | SweepSpec) -> SweepSpec:
+        """A sweep from its mapping (a YAML file's, or a dict): every key's type checked, each
+        refused by name with what it accepts."""
+        if isinstance(spec, SweepSpec):
+            return spec
+        if not isinstance(spec, dict):
+            raise ValueError(f"a sweep is a mapping with keys {', '.join(sorted(SWEEP_KEYS))}, got {spec!r}")
+        unknown = set(spec) - SWEEP_KEYS
+        if unknown:
+            raise ValueError(f"unknown sweep key(s) {', '.join(sorted(unknown))}; accepted: {', '.join(sorted(SWEEP_KEYS))}")
+        for k in REQUIRED:
+            if k not in spec:
+                raise ValueError(f"a sweep needs {k!r}")
+        for f in _keys():
+            if f.name in spec or f.name == "seeds":
+                f.metadata["check"](f.name, spec.get(f.name, f.default))
+        values = {k: v for k, v in spec.items() if v is not None or k not in MAPPINGS}
+        if values.get("select") is not None:
+            values["select"] = Selection(**values["select"])
+        return cls(**values, order=tuple(spec))
+
+    def to_dict(self) -> dict[str, Any]:
+        """The sweep's mapping: the keys given, in their order, then any other set away from its default."""
+        keys = [*self.order, *(f.name for f in _keys() if f.name not in self.order and self._is_set(f))]
+        out = {k: getattr(self, k) for k in keys}
+        if self.select is not None and "select" in out:
+            out["select"] = self.select.to_dict()
+        return {k: v for k, v in out.items() if k in REQUIRED or v is not None}
+
+    def _is_set(self, f: dataclasses.Field) -> bool:
+        default = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        return getattr(self, f.name) != default
+
+    def replace(self, drop: tuple[str, ...] = (), **changes: Any) -> SweepSpec:
+        """A copy with ``changes``, and the keys ``drop`` back at their defaults (and out of ``to_dict``)."""
+        fields = {f.name: f for f in _keys()}
+        for k in drop:
+            f = fields[k]
+            changes[k] = f.default_factory() if f.default_factory is not dataclasses.MISSING else f.default
+        order = tuple(k for k in self.order if k not in drop) + tuple(k for k in changes if k not in self.order
+                                                                         and k not in drop)
+        return dataclasses.replace(self, **changes, order=order)
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(self.seeds)) if isinstance(self.seeds, int) else list(self.seeds)
+
+    @property
+    def run_args(self) -> dict[str, Any]:
+        """The run options the sweep gives (``train``'s defaults fill the others)."""
+        return {k: getattr(self, k) for k in RUN_KEYS if getattr(self, k) is not None}
+
+
+def _keys() -> list[dataclasses.Field]:
+    return [f for f in dataclasses.fields(SweepSpec) if "check" in f.metadata]
+
+
+SWEEP_KEYS = frozenset(f.name for f in _keys())
+REQUIRED = tuple(f.name for f in _keys() if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING)
+MAPPINGS = frozenset(f.name for f in _keys() if f.default_factory is dict)
+RUN_KEYS = tuple(f.name for f in _keys() if f.metadata["run"])
+SELECT_KEYS = frozenset(f.name for f in dataclasses.fields(Selection))
+
+
+def _contenders(spec: SweepSpec, registry: dict) -> dict[str, tuple[str, dict]]:
     """``label -> (registered algorithm, the variant's settings)`` for every ``algos`` entry."""
-    variants = spec.get("variants") or {}
+    variants = spec.variants
     out = {}
-    for name in spec["algos"]:
+    for name in spec.algos:
         if name in variants:
             algo = variants[name]["algo"]
             if algo not in registry:
@@ -230,10 +366,10 @@ def _contenders(spec: dict, registry: dict) -> dict[str, tuple[str, dict]]:
     return out
 
 
-def _points(spec: dict, actor: str, base: dict, where: str) -> list[dict]:
+def _points(spec: SweepSpec, actor: str, base: dict, where: str) -> list[dict]:
     """The grid points of one run's settings: ``grid`` crossed with its actor's ``scale_grid``."""
-    axes = {k: list(v) for k, v in (spec.get("grid") or {}).items()}
-    for k, factors in ((spec.get("scale_grid") or {}).get(actor) or {}).items():
+    axes = {k: list(v) for k, v in spec.grid.items()}
+    for k, factors in (spec.scale_grid.get(actor) or {}).items():
         if not isinstance(base.get(k), (int, float)) or isinstance(base.get(k), bool):
             raise ValueError(f"scale_grid.{actor}.{k} scales the value {where} gets from the sweep's blocks, "
                              f"and it has none: set {k} in settings, env_settings or actor_env_settings")
@@ -242,47 +378,40 @@ def _points(spec: dict, actor: str, base: dict, where: str) -> list[dict]:
     return [dict(zip(keys, vals)) for vals in itertools.product(*(axes[k] for k in keys))] or [{}]
 
 
-def expand(spec: dict) -> list[RunSpec]:
+def expand(spec: dict | SweepSpec) -> list[RunSpec]:
     """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
     from ..algorithms import REGISTRY
     from ..config import check_names, check_types, config_from_settings
     from ..envs.factory import check_env_id
 
-    _check_spec(spec)
+    spec = SweepSpec.parse(spec)
     contenders = _contenders(spec, REGISTRY)
-    envs = list(spec["envs"])
-    for e in envs:
+    for e in spec.envs:
         check_env_id(e)
-    seeds = spec.get("seeds", 1)
-    seeds = list(range(seeds)) if isinstance(seeds, int) else list(seeds)
-    nested = [v for by_env in ((spec.get("actor_env_settings") or {}) | (spec.get("pair_settings") or {})).values()
-              for v in by_env.values()]
-    for block in [spec.get("settings", {}) or {}, spec.get("grid", {}) or {}, *(spec.get("env_settings", {}) or {}).values(),
-                  *(spec.get("algo_settings", {}) or {}).values(), *nested,
-                  *((v.get("settings") or {}) for v in (spec.get("variants") or {}).values()),
-                  *(spec.get("scale_grid") or {}).values()]:
+    nested = [v for by_env in (spec.actor_env_settings | spec.pair_settings).values() for v in by_env.values()]
+    for block in [spec.settings, spec.grid, *spec.env_settings.values(), *spec.algo_settings.values(), *nested,
+                  *((v.get("settings") or {}) for v in spec.variants.values()), *spec.scale_grid.values()]:
         check_names({k: v for k, v in block.items() if k not in ("lam", "gamma")})
-    by_algo, by_pair = spec.get("algo_settings") or {}, spec.get("pair_settings") or {}
+    by_algo, by_pair = spec.algo_settings, spec.pair_settings
     runs = []
-    for (label, (algo, own)), env in itertools.product(contenders.items(), envs):
+    for (label, (algo, own)), env in itertools.product(contenders.items(), spec.envs):
         actor = REGISTRY[algo].actor
-        base = {**(spec.get("settings") or {}), **(spec.get("env_settings") or {}).get(env, {}),
-                **(spec.get("actor_env_settings") or {}).get(actor, {}).get(env, {}),
+        base = {**spec.settings, **spec.env_settings.get(env, {}), **spec.actor_env_settings.get(actor, {}).get(env, {}),
                 **by_algo.get(algo, {}), **own, **(by_algo.get(label, {}) if label != algo else {}),
                 **by_pair.get(label, {}).get(env, {})}
         if REGISTRY[algo].fixed.get("lam") is not None:  # scored on the sweep's objective all the same
             lam = base.pop("lam", None)
             if lam is not None:
                 base.setdefault("eval_lam", lam)
-        for point, seed in itertools.product(_points(spec, actor, base, f"{label} on {env}"), seeds):
+        for point, seed in itertools.product(_points(spec, actor, base, f"{label} on {env}"), spec.seed_list):
             settings = {**base, **point}
             try:
                 check_types(config_from_settings(algo=algo, **settings))
             except (ValueError, TypeError) as exc:
                 raise ValueError(f"settings of {label} on {env}{f' at grid point {point}' if point else ''}: {exc}") from None
-            run_args = {k: spec[k] for k in RUN_KEYS if k in spec}
-            digest = fingerprint(algo, env, seed, spec["steps"], settings, run_args)
-            runs.append(RunSpec(run_name(label, env, point, seed, digest), algo, env, int(seed), int(spec["steps"]),
+            run_args = spec.run_args
+            digest = fingerprint(algo, env, seed, spec.steps, settings, run_args)
+            runs.append(RunSpec(run_name(label, env, point, seed, digest), algo, env, int(seed), int(spec.steps),
                                 settings, run_args, point, digest, label))
     _refuse_duplicates(runs)
     return runs
@@ -370,7 +499,7 @@ def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
 
 
 def run_sweep(
-    spec: dict,
+    spec: dict | SweepSpec,
     sweep_dir: str | os.PathLike,
     workers: int = 1,
     backend: str = "local",
@@ -382,12 +511,13 @@ def run_sweep(
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    spec = SweepSpec.parse(spec)
     runs = expand(spec)
     sweep_dir = Path(sweep_dir)
     (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
     from ..persist import atomic_write
 
-    atomic_write(sweep_dir / "sweep.json", json.dumps({"spec": spec, "runs": [asdict(r) for r in runs]}, indent=2))
+    atomic_write(sweep_dir / "sweep.json", json.dumps({"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}, indent=2))
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"),
                   key=lambda r: sorted(set(x.seed for x in runs)).index(r.seed))
@@ -501,21 +631,20 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     return selection
 
 
-def selected_spec(spec: dict, selection: dict, seeds: int | None = None) -> dict:
+def selected_spec(spec: dict | SweepSpec, selection: dict, seeds: int | None = None) -> SweepSpec:
     """The sweep of the chosen settings on fresh seeds (after the grid's own); ``seeds``, the
     budget and the evaluation keys come from the spec's ``select`` block where it gives them."""
-    chosen = spec.get("select") or {}
-    seeds = seeds or chosen.get("seeds")
+    spec = SweepSpec.parse(spec)
+    chosen = spec.select
+    seeds = seeds or (chosen.seeds if chosen is not None else None)
     if not seeds:
         raise ValueError("how many fresh seeds? give final_seeds (--final-seeds) or select.seeds in the sweep")
-    used = spec.get("seeds", 1)
+    used = spec.seeds
     first = used if isinstance(used, int) else max(used) + 1
     pairs: dict[str, dict[str, dict]] = {}
     for label, by_env in selection.items():
         for env, choice in by_env.items():
-            pairs.setdefault(label, {})[env] = {**(spec.get("pair_settings") or {}).get(label, {}).get(env, {}),
-                                                **choice["settings"]}
-    out = {k: v for k, v in spec.items() if k not in ("grid", "scale_grid", "select")}
-    out.update({k: chosen[k] for k in ("steps", *RUN_KEYS) if k in chosen})
-    out.update(seeds=list(range(first, first + seeds)), pair_settings=pairs, name=f"{spec.get('name', 'sweep')}-selected")
-    return out
+            pairs.setdefault(label, {})[env] = {**spec.pair_settings.get(label, {}).get(env, {}), **choice["settings"]}
+    run = {k: getattr(chosen, k) for k in ("steps", *RUN_KEYS) if chosen is not None and getattr(chosen, k) is not None}
+    return spec.replace(drop=("grid", "scale_grid", "select"), **run, seeds=list(range(first, first + seeds)),
+                        pair_settings=pairs, name=f"{spec.name if spec.name is not None else 'sweep'}-selected")

@@ -15,7 +15,9 @@ import numpy as np
 import torch
 from torch import nn
 
-NET_KINDS = ("overparam", "mlp")
+from ..config import CHOICES
+
+NET_KINDS = CHOICES["net"]  # "overparam", "mlp"
 
 
 class TwoLayerReLU(nn.Module):
