@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # the repository root: tests.helpers
 
 
 def main() -> None:
@@ -27,7 +27,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=200_000)
     p.add_argument("--set", dest="settings", action="append", default=[], help="KEY=VALUE (JSON values)")
     a = p.parse_args()
-    from helpers import NoisyGainEnv, noisy_gain_objectives
+    from tests.helpers import NoisyGainEnv, noisy_gain_objectives
 
     import tops
     from tops.threads import one_thread

@@ -10,7 +10,7 @@ from tops import tabular
 from tops.algorithms import REGISTRY
 from tops.algorithms.mvp import MVP
 
-from helpers import count_env
+from tests.helpers import count_env
 
 GAMMA = 0.9
 P, R, MU0 = tabular.random_mdp(4, 3, rng=11)

@@ -9,7 +9,7 @@ from tops.sampling.batch import Batch
 from tops.models.critics import QCritic, VCritic
 from tops.config import Config
 
-from helpers import count_env
+from tests.helpers import count_env
 
 
 def collect(agent, n_steps):
@@ -91,7 +91,7 @@ def test_segment_length_cuts_streams_and_restarts():
 
 def test_action_noise_perturbs_env_actions_only():
     from tops.envs.factory import ActionNoise
-    from helpers import CountEnv
+    from tests.helpers import CountEnv
 
     env = ActionNoise(CountEnv(continuous=True), 0.1)
     env.reset(seed=0)

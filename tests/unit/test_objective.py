@@ -252,7 +252,7 @@ def test_discounted_y_matches_the_evaluation_metric_on_the_same_episodes():
 def test_y_estimate_discounted_reaches_the_algorithm():
     import tops
 
-    from helpers import count_env
+    from tests.helpers import count_env
 
     # reward 1 per step, termination after 3 steps, gamma 0.5: y = 0.875 (living-step mean: 1)
     agent = tops.make("tops-npg", count_env(terminate_at=3, reward=1.0), gamma=0.5, n_envs=1, n_steps=6,

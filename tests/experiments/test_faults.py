@@ -231,7 +231,7 @@ def test_a_truncated_config_json_is_named(tmp_path):
 
 
 def test_a_run_on_a_callable_env_says_how_to_resume_and_resumes_from_python(tmp_path):
-    from helpers import count_env
+    from tests.helpers import count_env
 
     env = count_env(terminate_at=5)
     run = R.train("tops-npg", env, 512, tmp_path / "run", **TINY)
@@ -303,7 +303,7 @@ def test_a_reward_beyond_float32_is_named_with_its_step():
 ])
 def test_settings_are_checked_by_their_declared_type(algo, key, value, word):
     import tops
-    from helpers import count_env
+    from tests.helpers import count_env
 
     with pytest.raises(ValueError, match=f"{key} must be .*{word}"):
         tops.make(algo, count_env(continuous=True, max_steps=10), **{key: value})

@@ -73,7 +73,7 @@ GAIN_OPTIMUM = {"per-step": 1 / (2 * GAIN_LAM), "return": _S1 / (2 * GAIN_LAM * 
 
 
 def _gain_check(algo, objective, steps, **settings):
-    from helpers import NoisyGainEnv, noisy_gain_objectives
+    from tests.helpers import NoisyGainEnv, noisy_gain_objectives
 
     a_star = GAIN_OPTIMUM[objective]
     best = {"per-step": a_star - GAIN_LAM * a_star**2,

@@ -8,7 +8,7 @@ import torch
 import tops
 from tops import tabular
 
-from helpers import count_env
+from tests.helpers import count_env
 
 P, R, MU0 = tabular.random_mdp(4, 3, rng=7)
 MDP = tabular.make_env_fn(P, R, MU0, 0.9)

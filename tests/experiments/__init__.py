@@ -1,0 +1,1 @@
+"""Run directories, sweeps, figures and tables, the command line, and faults on the way."""

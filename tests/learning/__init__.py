@@ -1,0 +1,1 @@
+"""What the algorithms learn, checked against exact optima and closed forms."""
