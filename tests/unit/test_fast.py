@@ -29,8 +29,8 @@ def test_numpy_backward_is_autograd(net):
     with torch.no_grad():  # move away from the symmetric start so every unit matters
         for p in net.parameters():
             p.add_(0.3 * torch.randn(p.shape, generator=torch.Generator().manual_seed(1)))
-    flat = fast.FlatParams(list(net.parameters()))
-    kernel = fast.NumpyNet(net, flat.views, flat.grad_views)
+    flat = fast.ParamViews(list(net.parameters()))
+    kernel = fast.NumpyNet(net, flat)
     x = torch.randn(7, 5, generator=torch.Generator().manual_seed(2))
     out, cache = kernel.forward(x.numpy())
     np.testing.assert_allclose(out, net(x).detach().numpy(), rtol=1e-5, atol=1e-6)
@@ -45,19 +45,38 @@ def test_numpy_backward_is_autograd(net):
     np.testing.assert_allclose(flat.grad, auto, rtol=1e-4, atol=1e-6)
 
 
-def test_flat_params_share_memory_with_the_module():
+def test_param_views_share_memory_with_the_module():
     net = _nets()[0]
-    flat = fast.FlatParams(list(net.parameters()))
-    flat.flat[:] = 0.5
+    views = fast.ParamViews(list(net.parameters()))
+    for v in views.views:
+        v[...] = 0.5
     assert all(bool((p == 0.5).all()) for p in net.parameters())
     net.load_state_dict({k: torch.full_like(v, -1.0) for k, v in net.state_dict().items()})
-    assert (flat.flat == -1.0).all()  # load_state_dict copies into the shared buffer
+    assert all((v == -1.0).all() for v in views.views)  # load_state_dict copies into the same memory
+
+
+def test_a_deep_copied_critic_trains_its_own_parameters():
+    import copy
+
+    cfg = Config(algo="tops-ppo", critic="v", net="mlp", critic_lr=1e-2, critic_epochs=2, critic_minibatch=32)
+    nk = dict(kind="mlp", width=64, hidden=(16, 16), radius=None, output_gain=1.0)
+    critic = VCritic(4, SpaceSpec("box", 2, (2,)), nk, cfg, torch.Generator().manual_seed(0))
+    twin = copy.deepcopy(critic)
+    before = {k: v.clone() for k, v in critic.state_dict().items()}
+    batch = _batch()
+    twin.update(batch, batch.rewards, None, torch.Generator().manual_seed(1))
+    assert all(torch.equal(v, before[k]) for k, v in critic.state_dict().items())  # the original is untouched
+    assert not all(torch.equal(v, before[k]) for k, v in twin.state_dict().items())  # the copy learnt
+    np.testing.assert_allclose(twin.v(batch.obs.numpy()), twin.net(batch.obs).detach().numpy()[:, 0], rtol=1e-5, atol=1e-6)
+    twin.to(torch.float64)
+    with pytest.raises(TypeError, match="float32 CPU parameters"):
+        twin.update(batch, batch.rewards, None, torch.Generator().manual_seed(1))
 
 
 def test_numpy_adam_is_torch_adam():
     w = torch.nn.Parameter(torch.randn(10, generator=torch.Generator().manual_seed(0)))
     w_ref = torch.nn.Parameter(w.detach().clone())
-    flat = fast.FlatParams([w])
+    flat = fast.ParamViews([w])
     opt, ref = fast.NumpyAdam(flat, lr=0.01, eps=1e-5), torch.optim.Adam([w_ref], lr=0.01, eps=1e-5)
     rng = np.random.default_rng(0)
     for _ in range(20):
@@ -68,7 +87,7 @@ def test_numpy_adam_is_torch_adam():
         ref.step()
     np.testing.assert_allclose(w.detach().numpy(), w_ref.detach().numpy(), rtol=1e-5, atol=1e-6)
     state = opt.state_dict()
-    other = fast.NumpyAdam(fast.FlatParams([torch.nn.Parameter(torch.zeros(10))]), lr=0.5)
+    other = fast.NumpyAdam(fast.ParamViews([torch.nn.Parameter(torch.zeros(10))]), lr=0.5)
     other.load_state_dict(state)
     assert other.t == 20 and other.lr == 0.01 and np.array_equal(other.m, opt.m)
     with pytest.raises(ValueError, match="NumpyAdam"):

@@ -106,11 +106,11 @@ class SurrogatePPO:
     def _gaussian_numpy(self, batch, adv, old, old_logp) -> tuple[int, bool]:
         """``surrogate_epochs`` for ``GaussianPolicy``, with the gradients written out:
         ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
-        cfg, net, flat = self.cfg, self.fast.net, self.fast.flat
+        cfg, net, params = self.cfg, self.fast.net, self.fast.params.refresh()
         obs, actions = batch.obs.numpy(), batch.actions.numpy()
         adv, old_logp = adv.numpy().astype(np.float32), old_logp.numpy()
         mu0, var0 = old[0].numpy(), np.exp(2 * old[1].numpy())
-        log_std, g_log_std = flat.views[-1], flat.grad_views[-1]
+        log_std, g_log_std = params.views[-1], params.grad_views[-1]
         lo, hi = 1 - cfg.clip_range, 1 + cfg.clip_range
         for epoch in range(1, cfg.actor_epochs + 1):
             for idx in minibatches(len(batch), cfg.actor_minibatch, 1, self.gen):
@@ -140,7 +140,7 @@ class SurrogatePPO:
                 g_logp = (g_ratio * ratio)[:, None]
                 net.backward(cache, (g_logp * z * inv_std + g_mu_kl).astype(np.float32))
                 g_log_std[:] = (g_logp * (z * z - 1.0)).sum(0) + g_ls_kl - cfg.ent_coef
-                flat.clip_grad(cfg.max_grad_norm)
+                params.clip_grad(cfg.max_grad_norm)
                 self.opt.step()
                 net.project()
         return cfg.actor_epochs, False

@@ -26,7 +26,7 @@ from torch import nn
 from . import fast
 from ..objective import augmented_reward
 from ..sampling.batch import Batch, minibatches
-from .nets import build_net, joint_inputs_np
+from .nets import build_net, joint_inputs
 
 
 def _draw(policy, obs: np.ndarray, generator) -> np.ndarray:
@@ -73,18 +73,17 @@ class QCritic(nn.Module):
         return ((np.clip(actions, low, high) - mid) / half).astype(np.float32)
 
     def q(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
-        return self.fast.net.forward(np.concatenate([obs, self.encode_actions(actions)], -1))[0][:, 0]
+        return self.fast.forward(np.concatenate([obs, self.encode_actions(actions)], -1))[:, 0]
 
     def q_all(self, obs: np.ndarray) -> np.ndarray:
         """``Q(s, a)`` for every discrete action, ``(B, A)``."""
         b, a = obs.shape[0], self.n_actions
-        x = joint_inputs_np(obs, self.eye).reshape(b * a, -1)
-        return self.fast.net.forward(x)[0].reshape(b, a)
+        return self.fast.forward(joint_inputs(obs, self.eye).reshape(b * a, -1)).reshape(b, a)
 
     def q_draws(self, obs: np.ndarray, draws: list[np.ndarray]) -> np.ndarray:
         """``Q(s, a_k)`` for several action draws, ``(K, B)``; the state part of the first layer
         is computed once."""
-        qs = self.fast.net.forward_concat(obs, [self.encode_actions(a) for a in draws])
+        qs = self.fast.forward_concat(obs, [self.encode_actions(a) for a in draws])
         return np.stack(qs)[..., 0]
 
     def action_snapshot(self, obs: np.ndarray, policy, generator, single_sample: bool = False):
@@ -180,7 +179,7 @@ class VCritic(nn.Module):
         self._adv: np.ndarray | None = None
 
     def v(self, obs: np.ndarray) -> np.ndarray:
-        return self.fast.net.forward(obs)[0][:, 0]
+        return self.fast.forward(obs)[:, 0]
 
     def gae(self, batch: Batch, r_aug: torch.Tensor) -> np.ndarray:
         """GAE along each env's sequence; restarts at every cut, bootstraps from ``next_obs``."""

@@ -1,51 +1,74 @@
-"""NumPy training kernels for the hot minibatch loops: the PPO surrogate of the Gaussian policy,
-the V critic's regression and the Q critics' TD fits (TOPS, MVPI and VARAC's moment critics).
+"""NumPy twins of the networks and training kernels for the hot minibatch loops: the PPO surrogate
+of the Gaussian policy, the V critic's regression and the Q critics' TD fits (TOPS, MVPI and
+VARAC's moment critics), and the forward passes of the sampling and evaluation loops.
 
 A minibatch step of a 64x64 network on 64 rows is a few dozen tiny array operations. Through
 torch autograd and ``torch.optim`` each one pays several microseconds of dispatch, and one
 clipped-surrogate step of actor plus critic cost about 2.5 ms here; the same arithmetic written
 out in NumPy costs a fraction of that. The kernels run on the *same* parameter memory as the
-torch modules (the parameters are re-pointed into one flat buffer, which the NumPy views share),
-so saving, loading, the NPG actors and everything else keep using the torch modules unchanged.
+torch modules (NumPy views of each parameter, ``ParamViews``; no parameter is re-pointed), so
+saving, loading, ``deepcopy``, the NPG actors and everything else keep using the torch modules
+unchanged. The forward passes are the networks' own (``tops.models.nets``), on NumPy arrays.
 
 These kernels are the only production path of those loops (so an agent's numerics and its
-checkpoint format never depend on a switch); ``tests/test_fast.py`` holds torch reference losses
-and checks the kernels' gradients against autograd and the optimiser against ``torch.optim.Adam``.
+checkpoint format never depend on a switch); ``tests/unit/test_fast.py`` holds torch reference
+losses and checks the kernels' gradients against autograd and the optimiser against
+``torch.optim.Adam``.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 import torch
 from torch import nn
 
-from .nets import MLP, TwoLayerReLU
+from .nets import MLP, NUMPY, TwoLayerReLU, mlp_forward, mlp_rest, relu_forward, relu_rest
 
 LOG_2PI = math.log(2 * math.pi)
 
 
-class FlatParams:
-    """Re-points ``params`` into one contiguous float32 buffer: ``flat`` (and ``views``) are
-    NumPy views of the torch parameters' memory, ``grad`` a gradient buffer of the same layout."""
+class ParamViews:
+    """NumPy views of ``params``' own memory (``views``) and one flat float32 gradient buffer of
+    the same layout (``grad``, with per-parameter ``grad_views``).
+
+    Nothing is re-pointed: the views are re-read by ``refresh`` whenever a parameter's storage
+    changed (a ``deepcopy`` of the module, ``.to()``, an assigned ``.data``), so a kernel always
+    trains the module's own tensors. Every kernel entry point (``Trainer.regress``,
+    ``Trainer.forward``, an actor's update) refreshes first."""
 
     def __init__(self, params: list[nn.Parameter]):
-        total = sum(p.numel() for p in params)
-        buf = torch.empty(total, dtype=torch.float32)
+        self.params = list(params)
         self.slices, off = [], 0
-        with torch.no_grad():
-            for p in params:
-                k = p.numel()
-                buf[off : off + k].copy_(p.reshape(-1))
-                p.data = buf[off : off + k].view_as(p)
-                self.slices.append(slice(off, off + k))
-                off += k
-        self.params = params
-        self.flat = buf.numpy()
-        self.grad = np.zeros_like(self.flat)
-        self.views = [self.flat[s].reshape(p.shape) for s, p in zip(self.slices, params)]
-        self.grad_views = [self.grad[s].reshape(p.shape) for s, p in zip(self.slices, params)]
+        for p in self.params:
+            self.slices.append(slice(off, off + p.numel()))
+            off += p.numel()
+        self.grad = np.zeros(off, np.float32)
+        self.grad_views = [self.grad[s].reshape(p.shape) for s, p in zip(self.slices, self.params)]
+        self._key: tuple[int, ...] | None = None
+        self.views: list[np.ndarray] = []
+        self.refresh()
+
+    def __getstate__(self) -> dict:  # a copy (deepcopy, pickle) gets views of its own, never copies of views
+        return {"params": self.params, "slices": self.slices, "grad": self.grad}
+
+    def __setstate__(self, state: dict) -> None:
+        self.params, self.slices, self.grad = state["params"], state["slices"], state["grad"]
+        self.grad_views = [self.grad[s].reshape(p.shape) for s, p in zip(self.slices, self.params)]
+        self._key, self.views = None, []
+
+    def refresh(self) -> "ParamViews":
+        key = tuple(p.data_ptr() for p in self.params)
+        if key != self._key:
+            for p in self.params:
+                if p.dtype != torch.float32 or p.device.type != "cpu":
+                    raise TypeError(f"the NumPy kernels train float32 CPU parameters; a parameter of shape "
+                                    f"{tuple(p.shape)} is {p.dtype} on {p.device}")
+            self.views = [p.detach().numpy() for p in self.params]
+            self._key = key
+        return self
 
     def clip_grad(self, max_norm: float | None) -> None:
         """``nn.utils.clip_grad_norm_`` on the flat gradient."""
@@ -58,19 +81,21 @@ class FlatParams:
 
 
 class NumpyAdam:
-    """``torch.optim.Adam`` (no weight decay, no amsgrad) on a ``FlatParams`` buffer.
+    """``torch.optim.Adam`` (no weight decay, no amsgrad) on ``ParamViews``: flat moments, the
+    step applied to each parameter's view.
 
     Its ``state_dict`` holds the step count and both moment vectors as tensors, so checkpoints
     keep it with ``weights_only`` loading."""
 
-    def __init__(self, flat: FlatParams, lr: float, betas=(0.9, 0.999), eps: float = 1e-8):
-        self.p, self.lr, self.betas, self.eps = flat, float(lr), betas, float(eps)
-        self.m = np.zeros_like(flat.flat)
-        self.v = np.zeros_like(flat.flat)
+    def __init__(self, params: ParamViews, lr: float, betas=(0.9, 0.999), eps: float = 1e-8):
+        self.p, self.lr, self.betas, self.eps = params, float(lr), betas, float(eps)
+        self.m = np.zeros_like(params.grad)
+        self.v = np.zeros_like(params.grad)
         self.t = 0
-        self._tmp = np.empty_like(flat.flat)
+        self._tmp = np.empty_like(params.grad)
 
     def step(self) -> None:
+        self.p.refresh()
         b1, b2 = self.betas
         g, m, v, tmp = self.p.grad, self.m, self.v, self._tmp
         self.t += 1
@@ -86,7 +111,8 @@ class NumpyAdam:
         tmp += self.eps
         np.divide(m, tmp, out=tmp)
         tmp *= step_size
-        self.p.flat -= tmp
+        for view, s in zip(self.p.views, self.p.slices):
+            view -= tmp[s].reshape(view.shape)
 
     def state_dict(self) -> dict:
         return {"kind": "numpy-adam", "t": self.t, "lr": self.lr,
@@ -101,50 +127,63 @@ class NumpyAdam:
 
 
 class NumpyNet:
-    """Forward (keeping what backward needs) and backward of a ``MLP`` or ``TwoLayerReLU`` on
-    the NumPy views of its parameters; gradients go into ``FlatParams.grad_views``."""
+    """A ``MLP`` or ``TwoLayerReLU`` on NumPy views of its parameters: its own forward pass
+    (``tops.models.nets``) keeping what backward needs, and the backward pass, whose gradients go
+    into ``ParamViews.grad_views``. ``params`` (default: views of the net's own parameters) may
+    hold further parameters after the net's (a policy's log-std)."""
 
-    def __init__(self, net: nn.Module, views: list[np.ndarray], grad_views: list[np.ndarray]):
-        self.net, self.w, self.g = net, views, grad_views
+    def __init__(self, net: nn.Module, params: ParamViews | None = None):
+        if not isinstance(net, (MLP, TwoLayerReLU)):
+            raise TypeError(f"no NumPy twin of {type(net).__name__}; tops.models.nets builds MLP and TwoLayerReLU")
+        self.net = net
+        self.n = len(list(net.parameters()))
+        self.params = params if params is not None else ParamViews(list(net.parameters()))
         self.relu = isinstance(net, TwoLayerReLU)
         if self.relu:
             self.b = net.b.numpy()
             self.theta_init = net.theta_init.numpy()
             self.bias = net.input_bias
 
+    @property
+    def w(self) -> list[np.ndarray]:
+        return self.params.views[: self.n]
+
+    @property
+    def g(self) -> list[np.ndarray]:
+        return self.params.grad_views[: self.n]
+
+    def _layers(self, w: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
+        return list(zip(w[0::2], w[1::2]))
+
     def forward(self, x: np.ndarray):
+        """``(net(x), cache)`` on the current views (refreshed by the caller's entry point)."""
+        keep: list = []
         if self.relu:
-            theta = self.w[0]
-            z = x @ theta[:, :-1].T + theta[:, -1] if self.bias else x @ theta.T
-            h = np.maximum(z, 0.0)
-            return h @ self.b, (x, z)
-        hs = [x]
-        w = self.w
-        for i in range(0, len(w) - 2, 2):
-            z = hs[-1] @ w[i].T
-            z += w[i + 1]
-            hs.append(np.tanh(z, out=z))
-        return hs[-1] @ w[-2].T + w[-1], hs
+            return relu_forward(x, self.w[0], self.b, self.bias, NUMPY, keep), keep
+        return mlp_forward(x, self._layers(self.w), NUMPY, keep), keep
+
+    def function(self) -> Callable[[np.ndarray], np.ndarray]:
+        """The forward pass as a plain function on the parameters' memory now (the sampling
+        loop's; take a new one after anything that replaces a parameter tensor)."""
+        self.params.refresh()
+        if self.relu:
+            theta, b, bias = self.w[0], self.b, self.bias
+            return lambda x: relu_forward(x, theta, b, bias, NUMPY)
+        layers = self._layers(self.w)
+        return lambda x: mlp_forward(x, layers, NUMPY)
 
     def forward_concat(self, a: np.ndarray, bs: list[np.ndarray]) -> list[np.ndarray]:
         """``forward(concat(a, b))`` for each ``b``, computing ``a``'s share of the first layer once
         (a critic's state part, shared by several action draws)."""
-        w0 = self.w[0]
-        da = a.shape[1]
-        base = np.dot(a, w0[:, :da].T)
-        if self.relu:
-            if self.bias:
-                base += w0[:, -1]
-            wb = w0[:, da : w0.shape[1] - int(self.bias)].T
-            return [np.dot(np.maximum(base + np.dot(b, wb), 0.0), self.b) for b in bs]
-        base += self.w[1]
-        wb, out = w0[:, da:].T, []
-        for b in bs:
-            h = np.tanh(base + np.dot(b, wb))
-            for i in range(2, len(self.w) - 2, 2):
-                h = np.tanh(np.dot(h, self.w[i].T) + self.w[i + 1])
-            out.append(np.dot(h, self.w[-2].T) + self.w[-1])
-        return out
+        da, linear = a.shape[1], NUMPY.linear
+        if self.relu:  # theta = [state part | action part | bias column]
+            theta = self.w[0]
+            base = linear(a, theta[:, :da], theta[:, -1] if self.bias else None)
+            wb = theta[:, da : theta.shape[1] - int(self.bias)]
+            return [relu_rest(base + linear(b, wb, None), self.b, NUMPY) for b in bs]
+        (w0, c0), *rest = self._layers(self.w)
+        base = linear(a, w0[:, :da], c0)
+        return [mlp_rest(base + linear(b, w0[:, da:], None), rest, NUMPY) for b in bs]
 
     def backward(self, cache, g_out: np.ndarray) -> None:
         """Write ``d loss / d params`` for ``g_out = d loss / d output`` (rows summed)."""
@@ -180,20 +219,29 @@ class NumpyNet:
 
 class Trainer:
     """What a kernelised update needs for ``net`` (plus ``extra`` parameters after its own, such
-    as a policy's log-std): the shared flat buffer, the NumPy network and its Adam."""
+    as a policy's log-std): the parameters' views, the NumPy network and its Adam."""
 
     def __init__(self, net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()):
-        n_own = len(list(net.parameters()))
-        self.flat = FlatParams([*net.parameters(), *extra])
-        self.net = NumpyNet(net, self.flat.views[:n_own], self.flat.grad_views[:n_own])
-        self.opt = NumpyAdam(self.flat, lr, eps=eps)
+        self.params = ParamViews([*net.parameters(), *extra])
+        self.net = NumpyNet(net, self.params)
+        self.opt = NumpyAdam(self.params, lr, eps=eps)
+
+    def forward(self, x: np.ndarray) -> np.ndarray:
+        """The network's output at ``x``."""
+        self.params.refresh()
+        return self.net.forward(x)[0]
+
+    def forward_concat(self, a: np.ndarray, bs: list[np.ndarray]) -> list[np.ndarray]:
+        self.params.refresh()
+        return self.net.forward_concat(a, bs)
 
     def regress(self, x: np.ndarray, target: np.ndarray, max_norm: float | None = None) -> float:
         """One step on ``0.5 * mean((net(x) - target)^2)`` (one output); returns the loss."""
+        self.params.refresh()
         out, cache = self.net.forward(x)
         err = (out[:, 0] - target).astype(np.float32)
         self.net.backward(cache, (err / err.shape[0])[:, None])
-        self.flat.clip_grad(max_norm)
+        self.params.clip_grad(max_norm)
         self.opt.step()
         self.net.project()
         return 0.5 * float(err @ err) / err.shape[0]

@@ -4,15 +4,21 @@ Both map a batch of input vectors ``x`` of shape ``(..., in_dim)`` to ``(..., ou
 Every network exposes ``project()``, called after each optimiser step; for the two-layer network
 it keeps the weights inside the ball ``D = {theta : ||theta - theta_init|| <= radius}`` (Sec. 2),
 for the MLP it does nothing.
+
+Each forward pass is written once (``relu_forward``, ``mlp_forward``: a first layer and the rest)
+on primitives of an array backend: ``TORCH`` for the modules' ``forward`` (autograd, the NPG and
+energy-policy updates), ``NUMPY`` for their NumPy twins (``tops.models.fast.NumpyNet``: the
+sampling loop and the training kernels).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Callable
+from types import SimpleNamespace
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from ..config import CHOICES
@@ -60,13 +66,8 @@ class TwoLayerReLU(nn.Module):
         self.register_buffer("theta_init", theta.clone())
         self.register_buffer("b", b / math.sqrt(width))
 
-    def _input(self, x: torch.Tensor) -> torch.Tensor:
-        if self.input_bias:
-            x = torch.cat([x, torch.ones_like(x[..., :1])], dim=-1)
-        return x
-
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return torch.relu(self._input(x) @ self.theta.T) @ self.b
+        return relu_forward(x, self.theta, self.b, self.input_bias, TORCH)
 
     @torch.no_grad()
     def project(self) -> None:
@@ -108,8 +109,12 @@ class MLP(nn.Module):
                 lin.bias.zero_()
         self.in_dim, self.out_dim = in_dim, out_dim
 
+    def layers(self) -> list[tuple[torch.Tensor, torch.Tensor]]:
+        """``(weight, bias)`` of each linear layer, in order (tanh between them)."""
+        return [(m.weight, m.bias) for m in self.body if isinstance(m, nn.Linear)]
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.body(x)
+        return mlp_forward(x, self.layers(), TORCH)
 
     def project(self) -> None:
         return None
@@ -150,49 +155,76 @@ def build_net(
     raise ValueError(f"unknown network kind {kind!r}; accepted: {', '.join(NET_KINDS)}")
 
 
-def joint_inputs_np(obs: np.ndarray, eye: np.ndarray) -> np.ndarray:
-    """``(B, d)`` states -> ``(B, A, d + A)``: every one-hot action (rows of ``eye``) beside its state."""
+def joint_inputs(obs, eye):
+    """``(B, d)`` states -> ``(B, A, d + A)``: every one-hot action (rows of ``eye``) beside its
+    state; NumPy arrays or torch tensors (differentiable in ``obs``)."""
+    xp = torch if isinstance(obs, torch.Tensor) else np
     b, a = obs.shape[0], eye.shape[0]
-    return np.concatenate([np.broadcast_to(obs[:, None, :], (b, a, obs.shape[1])),
-                           np.broadcast_to(eye, (b, a, a))], -1)
+    return xp.concatenate([xp.broadcast_to(obs[:, None, :], (b, a, obs.shape[1])), xp.broadcast_to(eye, (b, a, a))], -1)
 
 
-def numpy_forward(net: nn.Module) -> Callable[[np.ndarray], np.ndarray]:
-    """The network's forward pass in NumPy, on views of its current weights (no copy, no autograd).
+# --- the forward passes, once each -----------------------------------------------------------
+def _numpy_linear(x: np.ndarray, w: np.ndarray, c: np.ndarray | None) -> np.ndarray:
+    out = np.dot(x, w.T)  # np.dot: less call overhead than @ on the sampling loop's one-row batches
+    if c is not None:
+        out += c
+    return out
 
-    For the one-row batches of the sampling loop a torch call costs more than its arithmetic;
-    the views follow in-place optimiser steps and ``load_state_dict``, but take a fresh function
-    after anything that replaces a parameter tensor.
-    """
-    if isinstance(net, TwoLayerReLU):
-        theta, b = net.theta.detach().numpy(), net.b.numpy()
-        w, c = (theta[:, :-1], theta[:, -1]) if net.input_bias else (theta, None)
 
-        wt = w.T
+TORCH = SimpleNamespace(
+    linear=F.linear,
+    linear_bias_column=lambda x, theta: torch.cat([x, torch.ones_like(x[..., :1])], dim=-1) @ theta.T,
+    matmul=torch.matmul, relu=torch.relu, tanh=torch.tanh,
+)
+NUMPY = SimpleNamespace(
+    linear=_numpy_linear,
+    linear_bias_column=lambda x, theta: _numpy_linear(x, theta[:, :-1], theta[:, -1]),
+    matmul=np.dot, relu=lambda z: np.maximum(z, 0.0, out=z), tanh=lambda z: np.tanh(z, out=z),
+)
+"""The primitives of each backend: ``linear(x, w, c) = x w^T + c``, ``linear_bias_column(x,
+theta)``, the same with the bias as ``theta``'s last column (the input's constant 1), ``matmul``
+and the activations. NUMPY's activations overwrite their argument, which in the definitions
+below is always a pre-activation just computed (a ReLU's kept ``z`` then holds ``ReLU(z)``: the
+same sign pattern, all its backward pass reads)."""
 
-        def forward(x: np.ndarray) -> np.ndarray:
-            h = np.dot(x, wt)  # np.dot: less call overhead than @ on one-row batches
-            if c is not None:
-                h += c
-            return np.dot(np.maximum(h, 0.0, out=h), b)
 
-        return forward
-    if isinstance(net, MLP):
-        linears = [m for m in net.body if isinstance(m, nn.Linear)]
-        layers = [(lin.weight.detach().numpy().T, lin.bias.detach().numpy()) for lin in linears]
+def relu_first(x, theta, input_bias: bool, ops):
+    """The pre-activations ``z_v = x . theta_v`` of Eq. 4 (with ``input_bias``, ``x`` carries a
+    constant 1 whose weights are ``theta``'s last column)."""
+    return ops.linear_bias_column(x, theta) if input_bias else ops.linear(x, theta, None)
 
-        def forward(x: np.ndarray) -> np.ndarray:
-            for w, c in layers[:-1]:
-                x = np.dot(x, w)
-                x += c
-                np.tanh(x, out=x)
-            w, c = layers[-1]
-            x = np.dot(x, w)
-            x += c
-            return x
 
-        return forward
-    raise TypeError(f"no NumPy forward pass for {type(net).__name__}")
+def relu_rest(z, b, ops, keep: list | None = None):
+    """Eq. 4 from the pre-activations on: ``m^-1/2 sum_v b_v ReLU(z_v)`` (``b`` holds the scale)."""
+    if keep is not None:
+        keep.append(z)
+    return ops.matmul(ops.relu(z), b)
+
+
+def relu_forward(x, theta, b, input_bias: bool, ops, keep: list | None = None):
+    """``TwoLayerReLU``'s forward pass; ``keep`` collects what a backward pass needs (``x``, ``z``)."""
+    if keep is not None:
+        keep.append(x)
+    return relu_rest(relu_first(x, theta, input_bias, ops), b, ops, keep)
+
+
+def mlp_rest(z, layers: list, ops, keep: list | None = None):
+    """``MLP`` from the first layer's pre-activation on: tanh, then each further ``(weight, bias)``."""
+    for w, c in layers:
+        h = ops.tanh(z)
+        if keep is not None:
+            keep.append(h)
+        z = ops.linear(h, w, c)
+    return z
+
+
+def mlp_forward(x, layers: list, ops, keep: list | None = None):
+    """``MLP``'s forward pass over its ``(weight, bias)`` layers; ``keep`` collects each linear
+    layer's input (what a backward pass needs)."""
+    if keep is not None:
+        keep.append(x)
+    w, c = layers[0]
+    return mlp_rest(ops.linear(x, w, c), layers[1:], ops, keep)
 
 
 def project_all(module: nn.Module) -> None:

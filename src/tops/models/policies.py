@@ -16,7 +16,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from .nets import build_net, joint_inputs_np, net_kwargs, numpy_forward
+from .fast import NumpyNet
+from .nets import build_net, joint_inputs, net_kwargs
 
 LOG_2PI = math.log(2 * math.pi)
 
@@ -37,17 +38,9 @@ class EnergyPolicy(nn.Module):
         self.register_buffer("alpha", torch.tensor(1.0))  # Algorithm 1: tau_1 = 1
         self.register_buffer("eye", torch.eye(n_actions))
 
-    def joint_inputs(self, obs: torch.Tensor) -> torch.Tensor:
-        """``(B, obs_dim)`` -> ``(B, A, obs_dim + A)``: every action paired with its state."""
-        b = obs.shape[0]
-        return torch.cat(
-            [obs.unsqueeze(1).expand(b, self.n_actions, self.obs_dim), self.eye.expand(b, -1, -1)],
-            dim=-1,
-        )
-
     def energies(self, obs: torch.Tensor) -> torch.Tensor:
         """``f((s, a); theta)`` for every action, ``(B, A)``."""
-        return self.f(self.joint_inputs(obs)).squeeze(-1)
+        return self.f(joint_inputs(obs, self.eye)).squeeze(-1)
 
     def logits(self, obs: torch.Tensor) -> torch.Tensor:
         return self.alpha * self.energies(obs)
@@ -72,10 +65,10 @@ class EnergyPolicy(nn.Module):
     def numpy_actor(self, deterministic: bool) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
         """``act(obs (B, obs_dim) float32, noise (B,)) -> actions (B,)``: the argmax, or the
         inverse-CDF draw of ``pi(.|s)`` at the uniforms of ``draw_noise``."""
-        f, alpha, eye = numpy_forward(self.f), self.alpha.numpy(), self.eye.numpy()
+        f, alpha, eye = NumpyNet(self.f).function(), self.alpha.numpy(), self.eye.numpy()
 
         def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-            logits = alpha * f(joint_inputs_np(obs, eye))[..., 0]
+            logits = alpha * f(joint_inputs(obs, eye))[..., 0]
             if deterministic:
                 return logits.argmax(-1)
             cdf = np.cumsum(np.exp(logits - logits.max(-1, keepdims=True)), -1)
@@ -130,7 +123,7 @@ class GaussianPolicy(nn.Module):
     def numpy_actor(self, deterministic: bool) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
         """``act(obs (B, obs_dim) float32, noise (B, action_dim)) -> actions``: the mean, or
         ``mean + noise * std`` at the normals of ``draw_noise``."""
-        f, log_std = numpy_forward(self.mean), self.log_std.detach().numpy()
+        f, log_std = NumpyNet(self.mean).function(), self.log_std.detach().numpy()
 
         def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
             mu = f(obs)
