@@ -190,7 +190,7 @@ def verify(
 
 @app.command()
 def sweep(
-    config: Optional[Path] = typer.Argument(None, help="Sweep file (YAML) or preset (paper, paper-small); or use the flags."),
+    config: Optional[Path] = typer.Argument(None, help="Sweep file (YAML) or preset (reproduction, paper, paper-small); or use the flags."),
     out: Path = typer.Option(Path("sweeps/sweep"), help="Sweep directory."),
     workers: int = typer.Option(1, help="Local worker processes (one torch thread each)."),
     backend: str = typer.Option("local", help="local or ray."),
@@ -207,7 +207,7 @@ def sweep(
 ) -> None:
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
-    CONFIG is a YAML file or a preset name (paper, paper-small)."""
+    CONFIG is a YAML file or a preset name (reproduction, paper, paper-small)."""
     from .experiments.sweep import SweepSpec, expand, read_sweep_file, run_sweep, select_best, selected_spec
 
     try:

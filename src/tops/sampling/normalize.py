@@ -7,7 +7,9 @@ import torch
 
 
 class RunningNormalizer:
-    """Running mean / variance (parallel Welford) with clipping. ``frozen`` stops updates."""
+    """Running mean / variance (parallel Welford) with clipping. Statistics move only in
+    ``update`` (the sampler calls it on training observations; evaluation only calls the
+    normaliser, so it is frozen there by construction)."""
 
     def __init__(self, dim: int, clip: float = 10.0, enabled: bool = True):
         self.dim, self.clip, self.enabled = dim, clip, enabled
