@@ -48,9 +48,8 @@ def _evaluate(model, env_id: str, noise: float, episodes: int, seed: int, lam: f
 
     envs = VectorEnv(env_factory(env_id, {}, noise), min(episodes, 10))
     try:
-        probe = env_factory(env_id, {}, noise)()
-        obs_spec, act_spec = describe(probe.observation_space, "observation"), describe(probe.action_space, "action")
-        probe.close()
+        obs_spec = describe(model.observation_space, "observation")  # the model's spaces are the env's
+        act_spec = describe(model.action_space, "action")
         rewards, term = run_episodes(envs, _SB3Policy(model), lambda x: x, obs_spec, act_spec, episodes,
                                      False, torch.Generator().manual_seed(seed), seed=seed)
     finally:

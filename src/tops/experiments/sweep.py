@@ -520,7 +520,7 @@ def run_sweep(
     atomic_write(sweep_dir / "sweep.json", json.dumps({"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}, indent=2))
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"),
-                  key=lambda r: sorted(set(x.seed for x in runs)).index(r.seed))
+                  key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
     report(f"{len(runs)} runs: {len(runs) - len(todo)} already done, {len(todo)} to run ({backend}, {workers} workers)")
     others = sorted({p.name for p in (sweep_dir / "runs").iterdir() if p.is_dir()} - {r.name for r in runs})
     if others:  # runs of earlier settings keep their directories; the sweep neither uses nor mixes them
