@@ -141,7 +141,7 @@ class Config:
     # --- actor ----------------------------------------------------------------------------
     npg_step: float = setting(DEFAULT_NPG_STEP, above=0, applies="npg")
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
-    inverse temperature grows by eta per iteration."""
+    inverse temperature grows by eta per iteration. tops-global-npg defaults to 1."""
     npg_max_kl: float | None = setting(None, above=0, applies="npg")
     """KL size delta of each Gaussian NPG step (Box actions). Default 1e-2."""
     cg_iters: int | None = setting(None, above=0, applies="npg")
@@ -152,7 +152,8 @@ class Config:
     """"regression": Eq. 12 (energy policy, Discrete actions; the default there); "clip": clipped
     surrogate (default for Box actions); "kl": the KL-penalised surrogate of Eq. 3."""
     ppo_beta: float = setting(0.2, above=0, applies="ppo")
-    """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta)."""
+    """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta).
+    tops-global-ppo defaults to 1."""
     actor_lr: float | None = setting(None, above=0, applies=("ppo", "pg"))
     """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete; Eq. 12 divides it by the
     inverse temperature), 3e-4 (Box), 7e-4 (RMSprop, MVP)."""

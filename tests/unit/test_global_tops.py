@@ -62,3 +62,12 @@ def test_search_settings_apply_to_the_global_variants_only():
         tops.make("tops-npg", "tops/RiskChain-v0", global_grid=3)
     with pytest.raises(ValueError, match="global_candidate_batches must be"):
         tops.make("tops-global-npg", "tops/RiskChain-v0", global_candidate_batches=0)
+
+
+def test_global_variants_default_to_the_gentler_energy_step():
+    # their candidates learn from a few batches each: a step of 1, not TOPS's 5 (docs/global-tops.md)
+    env = "tops/RiskChain-v0"
+    assert tops.make("tops-global-npg", env).cfg.npg_step == 1.0
+    assert tops.make("tops-global-ppo", env).cfg.ppo_beta == 1.0
+    assert tops.make("tops-npg", env).cfg.npg_step == 5.0 and tops.make("tops-ppo", env).cfg.ppo_beta == 0.2
+    assert tops.make("tops-global-npg", env, npg_step=5.0).cfg.npg_step == 5.0  # still one setting away
