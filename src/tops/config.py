@@ -141,7 +141,7 @@ class Config:
     # --- actor ----------------------------------------------------------------------------
     npg_step: float = setting(DEFAULT_NPG_STEP, above=0, applies="npg")
     """Eq. 11 step eta of the energy-based NPG (Discrete actions): logits move by eta * A~ and the
-    inverse temperature grows by eta per iteration. tops-global-npg defaults to 1."""
+    inverse temperature grows by eta per iteration."""
     npg_max_kl: float | None = setting(None, above=0, applies="npg")
     """KL size delta of each Gaussian NPG step (Box actions). Default 1e-2."""
     cg_iters: int | None = setting(None, above=0, applies="npg")
@@ -152,8 +152,7 @@ class Config:
     """"regression": Eq. 12 (energy policy, Discrete actions; the default there); "clip": clipped
     surrogate (default for Box actions); "kl": the KL-penalised surrogate of Eq. 3."""
     ppo_beta: float = setting(0.2, above=0, applies="ppo")
-    """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta).
-    tops-global-ppo defaults to 1."""
+    """KL penalty beta of Eq. 3 / Eq. 12 (for "regression" the logits move by A~ / beta)."""
     actor_lr: float | None = setting(None, above=0, applies=("ppo", "pg"))
     """Adam learning rate of the PPO actor. Default: 1e-2 (Discrete; Eq. 12 divides it by the
     inverse temperature), 3e-4 (Box), 7e-4 (RMSprop, MVP)."""
@@ -193,11 +192,18 @@ class Config:
     global_grid: int = setting(9, above=0, applies="global")
     """Candidates of the search: values of ``y`` spread evenly over the range of rewards seen in
     the first batch (the optimum's ``y* = E_sigma[R]`` lies in the range of the rewards)."""
-    global_candidate_batches: int = setting(10, above=0, applies="global")
+    global_candidate_batches: int | None = setting(None, above=0, applies="global")
     """Batches (critic + actor steps at the candidate's frozen ``y``) per candidate; each candidate
     starts from the initial weights, and the search costs ``global_grid *
     global_candidate_batches`` batches of real environment steps before TOPS continues from the
-    best candidate."""
+    best candidate. Default: 20 (Discrete actions, at the gentler ``global_search_step``), 10
+    (Box)."""
+    global_search_step: float = setting(1.0, above=0, applies="global")
+    """Step of the energy policy (Discrete actions) while the candidates train: ``npg_step`` of
+    Eq. 11, or ``1 / ppo_beta`` of Eq. 12; TOPS afterwards takes the actor's own step. A candidate
+    learns from a few sampled batches: at TOPS's step of 5 it can commit to an action before its
+    Q~ critic has estimated the others, and no later batch corrects it. Box actors keep their own
+    steps throughout."""
 
     # --- VARAC (Algorithm 4) -------------------------------------------------------------
     varac_critics: str = setting("reward", choices=("reward", "return"), applies="moments")
@@ -267,10 +273,10 @@ def resolve(cfg: Config, discrete_actions: bool) -> Config:
     """Fill the space-dependent defaults (returns a new Config)."""
     defaults = (
         dict(n_envs=8, n_steps=256, critic="q", critic_lr=1e-3, cg_iters=20, cg_damping=1e-3,
-             ppo_loss="regression", actor_lr=1e-2, npg_max_kl=1e-2)
+             ppo_loss="regression", actor_lr=1e-2, npg_max_kl=1e-2, global_candidate_batches=20)
         if discrete_actions
         else dict(n_envs=1, n_steps=2048, critic="v", critic_lr=1e-3, cg_iters=10, cg_damping=0.1,
-                  ppo_loss="clip", actor_lr=3e-4, npg_max_kl=1e-2)
+                  ppo_loss="clip", actor_lr=3e-4, npg_max_kl=1e-2, global_candidate_batches=10)
     )
     filled = {k: v for k, v in defaults.items() if getattr(cfg, k) is None}
     return dataclasses.replace(cfg, **filled)

@@ -125,7 +125,8 @@ def test_guarded_maze_risk_neutral_agents_take_the_short_path(algo):
 def test_global_tops_escapes_the_local_optimum_where_tops_stalls():
     # random instance 14 of the N(0, 1) family at lam = 3: the exact TOPS iteration stops at
     # normalised gap 0.45 (a policy optimal for the augmented MDP of its own y, not globally)
-    res = verify.run_instance("tops-global-npg", 3.0, 14, steps=200_000, reward="normal")
+    # (its search takes 9 x 20 batches of 2048 steps, 368,640 steps, before TOPS proper)
+    res = verify.run_instance("tops-global-npg", 3.0, 14, steps=450_000, reward="normal")
     assert res.exact_gap > 0.3
     assert res.final_gap <= 0.05, res.final_gap
 

@@ -64,10 +64,20 @@ def test_search_settings_apply_to_the_global_variants_only():
         tops.make("tops-global-npg", "tops/RiskChain-v0", global_candidate_batches=0)
 
 
-def test_global_variants_default_to_the_gentler_energy_step():
-    # their candidates learn from a few batches each: a step of 1, not TOPS's 5 (docs/global-tops.md)
-    env = "tops/RiskChain-v0"
-    assert tops.make("tops-global-npg", env).cfg.npg_step == 1.0
-    assert tops.make("tops-global-ppo", env).cfg.ppo_beta == 1.0
-    assert tops.make("tops-npg", env).cfg.npg_step == 5.0 and tops.make("tops-ppo", env).cfg.ppo_beta == 0.2
-    assert tops.make("tops-global-npg", env, npg_step=5.0).cfg.npg_step == 5.0  # still one setting away
+
+@pytest.mark.parametrize("algo", ["tops-global-npg", "tops-global-ppo"])
+def test_candidates_take_the_gentler_search_step_and_tops_its_own(algo):
+    # the energy policy's inverse temperature grows by the step each iteration (Eq. 11; 1/beta, Eq. 12)
+    agent = tops.make(algo, "tops/RiskChain-v0", seed=3, global_search_step=0.5, **KW)
+    alpha0, alphas = float(agent.policy.alpha), []
+    agent.learn(9 * 64, callback=lambda a: alphas.append(float(a.policy.alpha)))
+    # two batches per candidate at step 0.5, then back to the start (restored), then the best's
+    assert alphas[:6:2] == [alpha0 + 0.5] * 3
+    assert alphas[6:] == [alpha0 + 1.0 + 5.0 * k for k in (1, 2, 3)]  # TOPS at its own step, 5
+    assert agent.cfg.npg_step == 5.0 and agent.cfg.ppo_beta == 0.2
+
+
+def test_candidate_batches_default_by_action_space():
+    # Discrete candidates learn at the gentler search step, so they get twice the batches
+    assert tops.make("tops-global-npg", "tops/RiskChain-v0").cfg.global_candidate_batches == 20
+    assert tops.make("tops-global-ppo", "Pendulum-v1").cfg.global_candidate_batches == 10

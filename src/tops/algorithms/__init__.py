@@ -146,17 +146,10 @@ _MVPI = "Zhang et al., Mean-Variance Policy Iteration, AAMAS 2021 (the paper's A
 _VARAC = "Zhong et al., variance-constrained actor-critic (the paper's Alg. 4)"
 _MVP = "Xie et al., A Block Coordinate Ascent Algorithm for Mean-Variance Optimization, NeurIPS 2018"
 
-# The search's candidates learn from a few sampled batches each: at the energy actors' default
-# step of 5 a candidate commits to an action before its Q~ critic has estimated the others, and
-# TOPS then stays in that candidate's basin. A step of 1 (npg_step, or 1/ppo_beta for Eq. 12)
-# lifted the 40-instance study from 92% to 100% within 0.05 of J* (docs/global-tops.md).
-GLOBAL_STEP = {"npg": {"npg_step": 1.0}, "ppo": {"ppo_beta": 1.0}}
-
 for actor, eq in (("npg", "Eq. 11"), ("ppo", "Eq. 12")):
     register(AlgoSpec(f"tops-{actor}", TOPS, actor, settings_for("common", "critic", "risk", actor),
                       summary=f"TOPS, J_lambda of per-step reward, neural {actor.upper()} ({eq})", paper=_TOPS))
     register(AlgoSpec(f"tops-global-{actor}", GlobalTOPS, actor, settings_for("common", "critic", "risk", actor, "global"),
-                      defaults=GLOBAL_STEP[actor],
                       summary=f"TOPS after a search over y for the global optimum, neural {actor.upper()}",
                       paper="beyond the paper: a search over the Fenchel variable of Eq. 8"))
     register(AlgoSpec(actor, TOPS, actor, settings_for("common", "critic", actor), fixed={"lam": 0.0},

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import torch
 
+from ..models.policies import EnergyPolicy
 from ..objective import j_lambda
 from .snapshot import restore, snapshot
 from .tops import TOPS
@@ -23,7 +26,9 @@ class GlobalTOPS(TOPS):
        (the optimum's ``y* = E_sigma[R]`` lies in the range of the rewards);
     2. each candidate trains from the initial weights (and optimiser states) for
        ``global_candidate_batches`` batches with its ``y`` frozen: TOPS's critic and actor steps on
-       one augmented MDP, as MVPI's inner loop;
+       one augmented MDP, as MVPI's inner loop, with the energy policy's step
+       ``global_search_step`` (gentler than TOPS's: a candidate must not commit to an action
+       before its critic has seen the others);
     3. each is scored by ``mean(r) - lambda var(r)`` of its last batch, and TOPS continues, with
        ``y`` following each batch's mean again (Eq. 10), from the best candidate's weights.
 
@@ -38,12 +43,16 @@ class GlobalTOPS(TOPS):
         self.batches_done = 0  # of the current candidate
         self.start: dict | None = None  # the initial weights and optimiser states
         self.best: dict | None = None  # the best finished candidate's
+        step = cfg.global_search_step
+        self.search_cfg = (dataclasses.replace(cfg, npg_step=step, ppo_beta=1.0 / step)
+                           if isinstance(policy, EnergyPolicy) else cfg)
 
     @property
     def searching(self) -> bool:
         return not self.candidates or len(self.scores) < len(self.candidates)
 
     def update(self, batch) -> dict[str, float]:
+        self.actor.cfg = self.search_cfg if self.searching else self.cfg
         if not self.searching:
             return super().update(batch)
         if not self.candidates:
