@@ -1,17 +1,18 @@
 """The sampled global-TOPS study in one table, from the results `tops verify --out DIR` keeps.
 
-    python scripts/global_verify_report.py results/global-verify/runs
+    python scripts/global_verify_report.py results/global-verify/runs [--plot docs/global-tops-sampled.png]
 
 Per algorithm, settings and budget: runs, share within 0.05 of J* at the end, the same among
 instances where the exact TOPS iteration stalls (gap > 0.05), the median step after which the gap
-stays within 0.05, and the instances missed.
+stays within 0.05, and the instances missed. ``--plot`` draws, for the runs at default settings,
+the gap against environment steps on the instances where the exact TOPS iteration stalls.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -41,11 +42,41 @@ def settings_of(stem: str, algo: str) -> tuple[str, int]:
     return ", ".join(found) or "defaults", steps
 
 
-def main(out_dir: str) -> None:
+def plot(groups: dict[tuple[str, str, int], list[dict]], path: str) -> None:
+    """Gap against steps on the stalling instances, each algorithm at its default settings."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = {algo: rs for (algo, settings, _), rs in groups.items() if settings == "defaults"}
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+    for ax, actor in zip(axes, ("npg", "ppo")):
+        for algo, color in ((f"tops-{actor}", "tab:gray"), (f"tops-global-{actor}", "tab:blue")):
+            stalling = [r for r in runs.get(algo, []) if r["exact_gap"] > 0.05]
+            for k, r in enumerate(stalling):
+                ax.plot(np.array(r["steps"]) / 1e3, r["gaps"], color=color, lw=1, alpha=0.7,
+                        label=f"{algo} ({len(stalling)} instances)" if k == 0 else None)
+        ax.axhline(0.05, color="k", ls=":", lw=1)
+        ax.set(title=f"{actor.upper()} actors", xlabel="environment steps (thousands)", ylim=(0, 1.05))
+        ax.set_yscale("symlog", linthresh=0.01)
+        ax.set_yticks([0, 0.01, 0.05, 0.1, 0.5, 1])
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.legend(loc="upper right", fontsize=8)
+    axes[0].set_ylabel("normalised gap to J* (symlog)")
+    fig.suptitle("Instances where the exact TOPS iteration stalls (N(0, 1) rewards, lam = 3); the global "
+                 "variants' saw teeth are the search's candidates, each from the initial weights", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def main(out_dir: str, plot_path: str | None = None) -> None:
     groups: dict[tuple[str, str, int], list[dict]] = {}
     for p in sorted(Path(out_dir).glob("*.json")):
         r = json.loads(p.read_text())
         groups.setdefault((r["algo"], *settings_of(p.stem, r["algo"])), []).append(r)
+    if plot_path:
+        plot(groups, plot_path)
     print("| algo | settings | steps per run | runs | within 0.05 at the end | within 0.05 where the exact "
           "iteration stalls | median steps to settle within 0.05 | missed (instance: gap) |")
     print("|---|---|---|---|---|---|---|---|")
@@ -63,4 +94,8 @@ def main(out_dir: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out_dir", help="the directory `tops verify --out` wrote")
+    ap.add_argument("--plot", help="write the figure of the stalling instances here")
+    a = ap.parse_args()
+    main(a.out_dir, a.plot)
