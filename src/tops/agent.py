@@ -83,6 +83,7 @@ class Agent:
         from .threads import limit_threads
 
         target = self.num_timesteps + total_steps
+        self._warn_if_inside_search(target)
         with limit_threads():  # one thread unless the user chose otherwise (tops.threads)
             while self.num_timesteps < target:
                 batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
@@ -93,6 +94,23 @@ class Agent:
                 if callback is not None and callback(self) is False:
                     break
         return self
+
+    def _warn_if_inside_search(self, target: int) -> None:
+        """Once per agent: a budget that ends inside a global variant's search leaves the policy at
+        one of its candidates, not at TOPS's result."""
+        search_steps = getattr(self.algorithm, "search_steps", None)
+        if search_steps is None or getattr(self, "_warned_search", False):
+            return
+        needed = search_steps(self.cfg.n_steps * self.cfg.n_envs)
+        if target < needed:
+            self._warned_search = True
+            warnings.warn(
+                f"{self.cfg.algo}'s search over y takes {needed:,} steps ({self.cfg.global_grid} candidates x "
+                f"{self.cfg.global_candidate_batches} batches of {self.cfg.n_steps * self.cfg.n_envs}); training to "
+                f"step {target:,} ends inside it, so the policy will be one of the candidates. Train for more "
+                f"steps, or lower global_grid / global_candidate_batches",
+                stacklevel=3,
+            )
 
     def non_finite(self) -> list[str]:
         """Names of the weights (policy, critic) that hold NaN or inf."""

@@ -3,6 +3,8 @@ to TOPS from the best candidate, and its state in checkpoints."""
 
 from __future__ import annotations
 
+import warnings
+
 import pytest
 import torch
 
@@ -42,7 +44,8 @@ def test_search_freezes_each_candidate_y_restarts_from_the_start_and_resumes_fro
 
 def test_search_state_survives_a_checkpoint(tmp_path):
     agent = tops.make("tops-global-npg", "tops/RiskChain-v0", seed=2, **KW)
-    agent.learn(3 * 64)  # mid-search: candidate 1, one batch done
+    with pytest.warns(UserWarning, match="ends inside it"):
+        agent.learn(3 * 64)  # mid-search: candidate 1, one batch done
     agent.save(tmp_path / "m.pt")
     again = tops.load(tmp_path / "m.pt", env="tops/RiskChain-v0")
     a, b = agent.algorithm, again.algorithm
@@ -81,3 +84,13 @@ def test_candidate_batches_default_by_action_space():
     # Discrete candidates learn at the gentler search step, so they get twice the batches
     assert tops.make("tops-global-npg", "tops/RiskChain-v0").cfg.global_candidate_batches == 20
     assert tops.make("tops-global-ppo", "Pendulum-v1").cfg.global_candidate_batches == 10
+
+
+def test_a_budget_that_ends_inside_the_search_warns_once():
+    agent = tops.make("tops-global-npg", "tops/RiskChain-v0", seed=0, **KW)  # search: 3 x 2 x 64 steps
+    with pytest.warns(UserWarning, match=r"search over y takes 384 steps .* ends inside it"):
+        agent.learn(100)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        agent.learn(100)  # said once
+        tops.make("tops-global-npg", "tops/RiskChain-v0", seed=0, **KW).learn(6 * 64)  # covers it

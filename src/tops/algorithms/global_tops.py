@@ -47,6 +47,10 @@ class GlobalTOPS(TOPS):
         self.search_cfg = (dataclasses.replace(cfg, npg_step=step, ppo_beta=1.0 / step)
                            if isinstance(policy, EnergyPolicy) else cfg)
 
+    def search_steps(self, batch_size: int) -> int:
+        """Environment steps the search takes before TOPS proper."""
+        return self.cfg.global_grid * self.cfg.global_candidate_batches * batch_size
+
     @property
     def searching(self) -> bool:
         return not self.candidates or len(self.scores) < len(self.candidates)
