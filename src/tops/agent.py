@@ -96,21 +96,15 @@ class Agent:
         return self
 
     def _warn_if_inside_search(self, target: int) -> None:
-        """Once per agent: a budget that ends inside a global variant's search leaves the policy at
-        one of its candidates, not at TOPS's result."""
-        search_steps = getattr(self.algorithm, "search_steps", None)
-        if search_steps is None or getattr(self, "_warned_search", False):
+        """Once per agent, the algorithm's word on a budget too short for its schedule (the global
+        variants' search over y)."""
+        notice = getattr(self.algorithm, "budget_warning", None)
+        if notice is None or getattr(self, "_warned_search", False):
             return
-        needed = search_steps(self.cfg.n_steps * self.cfg.n_envs)
-        if target < needed:
+        message = notice(target, self.cfg.n_steps * self.cfg.n_envs)
+        if message:
             self._warned_search = True
-            warnings.warn(
-                f"{self.cfg.algo}'s search over y takes {needed:,} steps ({self.cfg.global_grid} candidates x "
-                f"{self.cfg.global_candidate_batches} batches of {self.cfg.n_steps * self.cfg.n_envs}); training to "
-                f"step {target:,} ends inside it, so the policy will be one of the candidates. Train for more "
-                f"steps, or lower global_grid / global_candidate_batches",
-                stacklevel=3,
-            )
+            warnings.warn(message, stacklevel=3)
 
     def non_finite(self) -> list[str]:
         """Names of the weights (policy, critic) that hold NaN or inf."""

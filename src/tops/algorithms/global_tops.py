@@ -47,9 +47,16 @@ class GlobalTOPS(TOPS):
         self.search_cfg = (dataclasses.replace(cfg, npg_step=step, ppo_beta=1.0 / step)
                            if isinstance(policy, EnergyPolicy) else cfg)
 
-    def search_steps(self, batch_size: int) -> int:
-        """Environment steps the search takes before TOPS proper."""
-        return self.cfg.global_grid * self.cfg.global_candidate_batches * batch_size
+    def budget_warning(self, target: int, batch_size: int) -> str | None:
+        """Why training to step ``target`` would end inside the search, or None if it does not."""
+        cfg = self.cfg
+        needed = cfg.global_grid * cfg.global_candidate_batches * batch_size
+        if target >= needed:
+            return None
+        return (f"{cfg.algo}'s search over y takes {needed:,} steps ({cfg.global_grid} candidates x "
+                f"{cfg.global_candidate_batches} batches of {batch_size}); training to step {target:,} ends "
+                f"inside it, so the policy will be one of the candidates. Train for more steps, or lower "
+                f"global_grid / global_candidate_batches")
 
     @property
     def searching(self) -> bool:
