@@ -140,12 +140,18 @@ def test_presets_expand():
     assert len(released) == 2 and released[0].settings["critic"] == "q"  # the released value is a grid point
     assert len(expand(load_sweep("frontier-tabular"))) == 5 * 2 * 6 * 3  # contenders x tasks x lam x seeds
     assert len(expand(load_sweep("segments"))) == 7 * 2 * 3
+    # the ablations' baseline row is the study's tops-ppo-q on Hopper at its selected step size
+    ablations = expand(load_sweep("reproduction-ablations"))
+    assert len(ablations) == 5 * 3
+    tuned = [r for r in study if r.label == "tops-ppo-q" and r.env == "Hopper-v5" and r.grid_point["actor_lr"] == 2.5e-4]
+    baseline = [r for r in ablations if r.label == "q"]
+    assert tuned and baseline and all(r.settings == tuned[0].settings for r in baseline)
     with pytest.raises(ValueError, match="presets: frontier-cheetah, frontier-pendulum, frontier-tabular, global-pendulum, paper"):
         load_sweep("papr")
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-small", "reproduction", "frontier-tabular", "frontier-pendulum",
-                                    "frontier-cheetah", "segments", "global-pendulum"])
+                                    "frontier-cheetah", "segments", "global-pendulum", "reproduction-ablations"])
 def test_a_parsed_sweep_gives_back_the_mapping_it_was_parsed_from(preset):
     from tops.experiments.sweep import SweepSpec, read_sweep_file
 
