@@ -104,31 +104,75 @@ def _batch(n=256, obs_dim=4, act_dim=2, seed=0):
     )
 
 
+def _reference_surrogate(policy, opt, cfg, generator, batch, adv, old, old_logp):
+    """The clipped / KL-penalised (Eq. 3) surrogate through torch autograd and torch.optim.Adam,
+    with SB3's ``target_kl`` stop before a minibatch's step: what ``surrogate_epochs`` computes."""
+    from tops.models.nets import project_all
+    from tops.sampling.batch import minibatches
+
+    obs, actions = batch.obs, batch.actions
+    for epoch in range(1, cfg.actor_epochs + 1):
+        for idx in minibatches(len(batch), cfg.actor_minibatch, 1, generator):
+            a = adv[idx]
+            if cfg.normalize_advantage and a.numel() > 1:
+                a = (a - a.mean()) / (a.std() + 1e-8)
+            log_ratio = policy.log_prob(obs[idx], actions[idx]) - old_logp[idx]
+            if cfg.target_kl is not None:
+                with torch.no_grad():
+                    if float(((log_ratio.exp() - 1) - log_ratio).mean()) > 1.5 * cfg.target_kl:
+                        return epoch, True
+            ratio = torch.exp(log_ratio)
+            if cfg.ppo_loss == "clip":
+                clipped = torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
+                loss = -torch.min(ratio * a, clipped * a).mean()
+            else:
+                sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1])
+                loss = -(ratio * a).mean() + cfg.ppo_beta * policy.kl(sub, obs[idx])
+            if cfg.ent_coef:
+                loss = loss - cfg.ent_coef * policy.entropy(obs[idx]).mean()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.max_grad_norm)
+            opt.step()
+            project_all(policy)
+    return cfg.actor_epochs, False
+
+
+@pytest.mark.parametrize("discrete", [False, True], ids=["gaussian", "energy"])
 @pytest.mark.parametrize("net", ["mlp", "overparam"])
-@pytest.mark.parametrize("loss,ent,target_kl", [("clip", 0.0, None), ("clip", 0.01, 0.02), ("kl", 0.0, None)])
-def test_surrogate_kernel_matches_the_torch_loop(net, loss, ent, target_kl):
-    # the reference: the generic torch loop (production for the energy policy) on a twin policy
-    from tops.actors.ppo import surrogate_epochs
+@pytest.mark.parametrize("loss,ent,target_kl", [("clip", 0.0, None), ("clip", 0.01, 0.02), ("kl", 0.0, None),
+                                                ("kl", 0.05, None)])
+def test_surrogate_kernel_matches_autograd(discrete, net, loss, ent, target_kl):
+    from tops.models.policies import EnergyPolicy
 
     cfg = Config(algo="tops-ppo", net=net, width=64, radius=100.0, ppo_loss=loss, ent_coef=ent,
                  target_kl=target_kl, actor_lr=3e-3, actor_epochs=4, actor_minibatch=32, max_grad_norm=0.5)
     batch, adv = _batch(), torch.randn(256, generator=torch.Generator().manual_seed(5))
     nk = dict(kind=net, width=64, hidden=(16, 16), radius=100.0, output_gain=0.01)
-    pa = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0))
-    pb = GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0))
+    if discrete:
+        batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(6)).float()
+        pa, pb = (EnergyPolicy(4, 3, dict(nk, output_gain=1.0), torch.Generator().manual_seed(0)) for _ in range(2))
+        for p in (pa, pb):
+            p.alpha.fill_(2.5)  # logits = alpha * f: the chain rule through the temperature
+    else:
+        pa, pb = (GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0)) for _ in range(2))
     start = {k: v.clone() for k, v in pa.state_dict().items()}
-    kernel = SurrogatePPO(pa, cfg, torch.Generator().manual_seed(1))
-    assert kernel.fast is not None
-    sa = kernel.update(pa, batch, adv)
+    sa = SurrogatePPO(pa, cfg, torch.Generator().manual_seed(1)).update(pa, batch, adv)
     old = pb.snapshot(batch.obs)
     with torch.no_grad():
         old_logp = pb.log_prob(batch.obs, batch.actions)
     opt = torch.optim.Adam(pb.parameters(), lr=cfg.actor_lr, eps=1e-5)
-    epochs, stopped = surrogate_epochs(pb, opt, cfg, torch.Generator().manual_seed(1), batch, adv, old, old_logp)
+    epochs, stopped = _reference_surrogate(pb, opt, cfg, torch.Generator().manual_seed(1), batch, adv, old, old_logp)
     assert sa["actor_epochs_run"] == epochs and sa["kl_stop"] == float(stopped)
+    if target_kl is None:
+        assert epochs == cfg.actor_epochs and not stopped
     for (name, x), y in zip(pa.named_parameters(), pb.parameters()):
         assert not torch.equal(x, start[name])
-        torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
+        if not (discrete and x.numel() == 1):  # f's output bias cancels in the softmax: Adam moves it by noise
+            torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
+    if discrete:
+        with torch.no_grad():
+            torch.testing.assert_close(pa.log_probs(batch.obs), pb.log_probs(batch.obs), rtol=1e-4, atol=1e-5)
 
 
 def _reference_regression(net, x, targets, lr, minibatch, epochs, max_norm, generator):

@@ -4,17 +4,16 @@
   onto the closed-form maximiser of the KL-penalised objective (Eq. 3),
   ``f* = (alpha_k f_k + A / beta) / alpha_{k+1}``, ``alpha_{k+1} = alpha_k + 1/beta``.
 * ``SurrogatePPO`` - the clipped surrogate (Schulman et al. 2017, as in the released code) or the
-  KL-penalty form of Eq. 3, for any policy (Gaussian or energy-based).
+  KL-penalty form of Eq. 3, for either policy (Gaussian or energy-based), on NumPy kernels.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import torch
-from torch import nn
 
 from ..models import fast
-from ..models.nets import project_all
+from ..models.nets import joint_inputs, project_all
 from ..models.policies import GaussianPolicy
 from ..sampling.batch import minibatches
 from .common import Anchor, anchor_of, policy_stats
@@ -68,10 +67,10 @@ class EnergyPPO:
 class SurrogatePPO:
     """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``).
 
-    For the Gaussian policy the minibatch loop runs as a NumPy kernel (``tops.models.fast``): the same
-    loss, gradient, clipping and Adam step, without per-operation torch dispatch; the energy policy
-    runs the same loop in torch (``surrogate_epochs``). As in Stable-Baselines3, the ``target_kl``
-    stop is checked on each minibatch before its optimiser step.
+    The minibatch loop (``surrogate_epochs``) runs as a NumPy kernel (``tops.models.fast``) for
+    both policies, with the loss's gradient in the log-probability written out once; each policy
+    supplies its log-probability and its backward pass (``GaussianHead``, ``EnergyHead``). As in
+    Stable-Baselines3, the ``target_kl`` stop is checked on each minibatch before its optimiser step.
 
     With an ``anchor`` (MVPI's inner rounds) the ratios, the clip, the KL penalty and the
     ``target_kl`` stop are measured from the policy that collected the batch, not from the policy
@@ -80,100 +79,121 @@ class SurrogatePPO:
 
     def __init__(self, policy, cfg, generator):
         self.cfg, self.gen = cfg, generator
-        if isinstance(policy, GaussianPolicy):
-            self.fast = fast.trainer(policy.mean, cfg.actor_lr, 1e-5, (policy.log_std,))
-            self.opt = self.fast.opt
-        else:
-            self.fast = None
-            self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr, eps=1e-5)
+        self.head = (GaussianHead if isinstance(policy, GaussianPolicy) else EnergyHead)(policy, cfg.actor_lr)
+        self.opt = self.head.trainer.opt
 
     def anchor(self, policy, batch) -> Anchor:
         return anchor_of(policy, batch, 1.5 * self.cfg.target_kl)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
-        obs, actions = batch.obs, batch.actions
         if adv.dim() == 2:  # every-action advantages: the surrogate needs the taken action's
-            adv = adv.gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
+            adv = adv.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
         if anchor is None:
             anchor = anchor_of(policy, batch, float("inf"))
-        if self.fast is not None:
-            epochs, stopped = self._gaussian_numpy(batch, adv, anchor.snapshot, anchor.logp)
-        else:
-            epochs, stopped = surrogate_epochs(policy, self.opt, self.cfg, self.gen, batch, adv, anchor.snapshot,
-                                               anchor.logp)
-        return policy_stats(policy, anchor.snapshot, obs) | {"actor_epochs_run": epochs, "kl_stop": float(stopped)}
-
-    def _gaussian_numpy(self, batch, adv, old, old_logp) -> tuple[int, bool]:
-        """``surrogate_epochs`` for ``GaussianPolicy``, with the gradients written out:
-        ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
-        cfg, net, params = self.cfg, self.fast.net, self.fast.params.refresh()
-        obs, actions = batch.obs.numpy(), batch.actions.numpy()
-        adv, old_logp = adv.numpy().astype(np.float32), old_logp.numpy()
-        mu0, var0 = old[0].numpy(), np.exp(2 * old[1].numpy())
-        log_std, g_log_std = params.views[-1], params.grad_views[-1]
-        lo, hi = 1 - cfg.clip_range, 1 + cfg.clip_range
-        for epoch in range(1, cfg.actor_epochs + 1):
-            for idx in minibatches(len(batch), cfg.actor_minibatch, 1, self.gen):
-                idx = idx.numpy()
-                a = adv[idx]
-                if cfg.normalize_advantage and a.size > 1:
-                    a = (a - a.mean()) / (a.std(ddof=1) + 1e-8)
-                mu, cache = net.forward(obs[idx])
-                inv_std = np.exp(-log_std)
-                z = (actions[idx] - mu) * inv_std
-                log_ratio = (-0.5 * z * z - log_std).sum(1) - (old_logp[idx] + 0.5 * fast.LOG_2PI * z.shape[1])
-                ratio = np.exp(log_ratio)
-                if cfg.target_kl is not None and float(((ratio - 1) - log_ratio).mean()) > 1.5 * cfg.target_kl:
-                    return epoch, True
-                n = a.shape[0]
-                if cfg.ppo_loss == "clip":
-                    # min(r a, clip(r) a): the gradient flows through whichever is smaller
-                    # (on a tie, inside the clip range, both branches carry the same gradient)
-                    g_ratio = np.where(ratio * a <= np.clip(ratio, lo, hi) * a, -a / n, 0.0)
-                    g_mu_kl = g_ls_kl = 0.0
-                else:  # Eq. 3: d/d mu and d/d log_std of beta * mean KL(old || new)
-                    var1 = np.exp(2 * log_std)
-                    diff = mu0[idx] - mu
-                    g_mu_kl = -(cfg.ppo_beta / n) * diff / var1
-                    g_ls_kl = (cfg.ppo_beta / n) * (1.0 - (var0 + diff * diff) / var1).sum(0)
-                    g_ratio = -a / n
-                g_logp = (g_ratio * ratio)[:, None]
-                net.backward(cache, (g_logp * z * inv_std + g_mu_kl).astype(np.float32))
-                g_log_std[:] = (g_logp * (z * z - 1.0)).sum(0) + g_ls_kl - cfg.ent_coef
-                params.clip_grad(cfg.max_grad_norm)
-                self.opt.step()
-                net.project()
-        return cfg.actor_epochs, False
+        self.head.begin(batch, anchor.snapshot)
+        epochs, stopped = surrogate_epochs(self.head, self.opt, self.cfg, self.gen, len(batch),
+                                           adv.numpy().astype(np.float32), anchor.logp.numpy())
+        return policy_stats(policy, anchor.snapshot, batch.obs) | {"actor_epochs_run": epochs, "kl_stop": float(stopped)}
 
 
-def surrogate_epochs(policy, opt, cfg, generator, batch, adv, old, old_logp) -> tuple[int, bool]:
+def surrogate_epochs(head, opt, cfg, generator, n_rows: int, adv: np.ndarray, old_logp: np.ndarray) -> tuple[int, bool]:
     """``actor_epochs`` passes of minibatch Adam steps on the clipped (or KL-penalised, Eq. 3)
     surrogate with ratios to ``old_logp``; returns the epochs run and whether ``target_kl``
     stopped them (checked before a minibatch's step, as in Stable-Baselines3)."""
-    obs, actions = batch.obs, batch.actions
+    lo, hi = 1 - cfg.clip_range, 1 + cfg.clip_range
     for epoch in range(1, cfg.actor_epochs + 1):
-        for idx in minibatches(len(batch), cfg.actor_minibatch, 1, generator):
+        for idx in minibatches(n_rows, cfg.actor_minibatch, 1, generator):
+            idx = idx.numpy()
             a = adv[idx]
-            if cfg.normalize_advantage and a.numel() > 1:
-                a = (a - a.mean()) / (a.std() + 1e-8)
-            log_ratio = policy.log_prob(obs[idx], actions[idx]) - old_logp[idx]
-            if cfg.target_kl is not None:
-                with torch.no_grad():
-                    approx_kl = float(((log_ratio.exp() - 1) - log_ratio).mean())
-                if approx_kl > 1.5 * cfg.target_kl:
-                    return epoch, True
-            ratio = torch.exp(log_ratio)
+            if cfg.normalize_advantage and a.size > 1:
+                a = (a - a.mean()) / (a.std(ddof=1) + 1e-8)
+            logp, state = head.log_prob(idx)
+            log_ratio = logp - old_logp[idx]
+            ratio = np.exp(log_ratio)
+            if cfg.target_kl is not None and float(((ratio - 1) - log_ratio).mean()) > 1.5 * cfg.target_kl:
+                return epoch, True
+            n = a.shape[0]
             if cfg.ppo_loss == "clip":
-                clipped = torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
-                loss = -torch.min(ratio * a, clipped * a).mean()
-            else:  # Eq. 3
-                sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1])
-                loss = -(ratio * a).mean() + cfg.ppo_beta * policy.kl(sub, obs[idx])
-            if cfg.ent_coef:
-                loss = loss - cfg.ent_coef * policy.entropy(obs[idx]).mean()
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            nn.utils.clip_grad_norm_(policy.parameters(), cfg.max_grad_norm)
+                # min(r a, clip(r) a): the gradient flows through whichever is smaller
+                # (on a tie, inside the clip range, both branches carry the same gradient)
+                g_ratio = np.where(ratio * a <= np.clip(ratio, lo, hi) * a, -a / n, 0.0)
+            else:  # Eq. 3: -mean(r a) + beta mean KL(old || new); the KL's gradient is the head's
+                g_ratio = -a / n
+            head.backward(state, g_ratio * ratio, cfg.ppo_beta / n if cfg.ppo_loss == "kl" else 0.0, cfg.ent_coef)
+            head.trainer.params.clip_grad(cfg.max_grad_norm)
             opt.step()
-            project_all(policy)
+            head.trainer.net.project()
     return cfg.actor_epochs, False
+
+
+class GaussianHead:
+    """``log pi(a|s)`` of the diagonal Gaussian and its backward pass on the NumPy kernel:
+    ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
+
+    def __init__(self, policy: GaussianPolicy, lr: float):
+        self.trainer = fast.trainer(policy.mean, lr, 1e-5, (policy.log_std,))
+
+    def begin(self, batch, old) -> None:
+        """The batch and the anchor policy's ``(mean, log_std)`` for this update."""
+        params = self.trainer.params.refresh()
+        self.log_std, self.g_log_std = params.views[-1], params.grad_views[-1]
+        self.obs, self.actions = batch.obs.numpy(), batch.actions.numpy()
+        self.mu0, self.var0 = old[0].numpy(), np.exp(2 * old[1].numpy())
+
+    def log_prob(self, idx: np.ndarray):
+        mu, cache = self.trainer.net.forward(self.obs[idx])
+        inv_std = np.exp(-self.log_std)
+        z = (self.actions[idx] - mu) * inv_std
+        logp = (-0.5 * z * z - self.log_std).sum(1) - 0.5 * fast.LOG_2PI * z.shape[1]
+        return logp, (idx, mu, cache, z, inv_std)
+
+    def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
+        """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
+        idx, mu, cache, z, inv_std = state
+        g = g_logp[:, None]
+        g_mu = g * z * inv_std
+        g_log_std = (g * (z * z - 1.0)).sum(0) - ent_coef  # H = sum(log_std) + const in every state
+        if kl_coef:
+            var1, diff = np.exp(2 * self.log_std), self.mu0[idx] - mu
+            g_mu = g_mu - kl_coef * diff / var1
+            g_log_std = g_log_std + kl_coef * (1.0 - (self.var0 + diff * diff) / var1).sum(0)
+        self.trainer.net.backward(cache, g_mu.astype(np.float32))
+        self.g_log_std[:] = g_log_std
+
+
+class EnergyHead:
+    """``log pi(a|s)`` of the energy policy, ``log_softmax(alpha f(s, .))[a]``, and its backward
+    pass on the NumPy kernel: ``d logp_a / d logits = onehot(a) - pi``."""
+
+    def __init__(self, policy, lr: float):
+        self.policy = policy
+        self.trainer = fast.trainer(policy.f, lr, 1e-5)
+
+    def begin(self, batch, old) -> None:
+        """The batch and the anchor policy's log-probabilities ``(B, A)`` for this update."""
+        self.trainer.params.refresh()
+        self.alpha, self.eye = float(self.policy.alpha), self.policy.eye.numpy()
+        self.obs, self.actions = batch.obs.numpy(), batch.actions.numpy().astype(np.int64)
+        self.p0 = np.exp(old.numpy())
+
+    def log_prob(self, idx: np.ndarray):
+        n, n_actions = idx.size, self.eye.shape[0]
+        f, cache = self.trainer.net.forward(joint_inputs(self.obs[idx], self.eye).reshape(n * n_actions, -1))
+        logits = self.alpha * f.reshape(n, n_actions)
+        logits = logits - logits.max(-1, keepdims=True)
+        log_pi = logits - np.log(np.exp(logits).sum(-1, keepdims=True))
+        rows, taken = np.arange(n), self.actions[idx]
+        return log_pi[rows, taken], (idx, cache, log_pi, rows, taken)
+
+    def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
+        """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
+        idx, cache, log_pi, rows, taken = state
+        pi = np.exp(log_pi)
+        g = -g_logp[:, None] * pi
+        g[rows, taken] += g_logp
+        if kl_coef:
+            g += kl_coef * (pi - self.p0[idx])
+        if ent_coef:  # dH/d logits = -pi (log pi + H)
+            entropy = -(pi * log_pi).sum(-1, keepdims=True)
+            g += (ent_coef / rows.size) * pi * (log_pi + entropy)
+        self.trainer.net.backward(cache, (self.alpha * g).reshape(-1, 1).astype(np.float32))

@@ -1,6 +1,7 @@
 """NumPy twins of the networks and training kernels for the hot minibatch loops: the PPO surrogate
-of the Gaussian policy, the V critic's regression and the Q critics' TD fits (TOPS, MVPI and
-VARAC's moment critics), and the forward passes of the sampling and evaluation loops.
+of both policies (Gaussian and energy-based), the V critic's regression and the Q critics' TD fits
+(TOPS, MVPI and VARAC's moment critics), and the forward passes of the sampling and evaluation
+loops.
 
 A minibatch step of a 64x64 network on 64 rows is a few dozen tiny array operations. Through
 torch autograd and ``torch.optim`` each one pays several microseconds of dispatch, and one
