@@ -122,14 +122,19 @@ class Config:
     """Passes over the batch per critic update."""
     critic_minibatch: int = setting(256, above=0, applies=("critic", "moments"))
     """Critic minibatch size."""
-    td_target: str = setting("expected", choices=("sample", "expected"), applies=("critic", "moments"))
-    """Bootstrap term of the TD target: "sample" uses Q(s', a') with a' ~ pi(s') (Algorithm 1);
-    "expected" uses E_{a'~pi} Q(s', a') (exact for Discrete, ``critic_action_samples`` draws for
-    Box): the same fixed point with less variance."""
+    td_target: str = setting("expected", choices=("sample", "expected", "lambda"), applies=("critic", "moments"))
+    """Target of the Q~ critics. "sample": the one-step TD target of Eq. 13 with Q(s', a'),
+    a' ~ pi(s') (Algorithm 1); "expected": the same with E_{a'~pi} Q(s', a') (exact for Discrete,
+    ``critic_action_samples`` draws for Box), the same fixed point with less variance. "lambda":
+    not the paper's: the lambda-return (``gae_lambda``) of the reward along each env's sequence,
+    bootstrapping E_pi Q at every cut and at the batch's end, fixed for the update as the V~
+    critic's GAE returns are. It needs the batch's sequences (not single transitions) and
+    on-policy data; on MuJoCo the one-step targets leave the advantage of Box actions mostly
+    noise, the lambda-return does not (docs/reproduction.md)."""
     critic_action_samples: int = setting(4, above=0, applies=("critic", "moments"))
     """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
-    gae_lambda: float = setting(0.95, at_least=0, at_most=1, applies="critic")
-    """GAE lambda of the "v" critic."""
+    gae_lambda: float = setting(0.95, at_least=0, at_most=1, applies=("critic", "moments"))
+    """GAE lambda of the "v" critic, and the lambda of ``td_target="lambda"``."""
 
     y_estimate: str = setting("batch", choices=("batch", "discounted"), applies=("moments", "risk"))
     """Estimate of the dual variable y = E_sigma[R]. "batch": the batch's mean reward (Eq. 10),

@@ -142,7 +142,7 @@ def test_presets_expand():
     assert len(expand(load_sweep("segments"))) == 7 * 2 * 3
     # the ablations' baseline row is the study's tops-ppo-q on Hopper at its selected step size
     ablations = expand(load_sweep("reproduction-ablations"))
-    assert len(ablations) == 5 * 3
+    assert len(ablations) == 6 * 3
     tuned = [r for r in study if r.label == "tops-ppo-q" and r.env == "Hopper-v5" and r.grid_point["actor_lr"] == 2.5e-4]
     baseline = [r for r in ablations if r.label == "q"]
     assert tuned and baseline and all(r.settings == tuned[0].settings for r in baseline)

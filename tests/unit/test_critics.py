@@ -53,3 +53,54 @@ def test_projection_binds_and_holds_when_the_radius_is_small():
     assert len(nets) == 2
     for net in nets:
         assert net.distance_from_init() == pytest.approx(0.05, rel=1e-3)
+
+
+def _lambda_reference(rewards, boot, terminated, ends, gamma, lam):
+    """The forward view: G_t = (1 - lam) sum_k lam^(k-1) G_t^(k) + the tail's weight on the longest
+    n-step return, each n-step return ending at a cut, a termination or the batch's end."""
+    n, e = rewards.shape
+    out = np.zeros((n, e))
+    for env in range(e):
+        for t in range(n):
+            steps = []  # the n-step returns G_t^(1), G_t^(2), ... within the segment
+            acc, disc = 0.0, 1.0
+            for k in range(t, n):
+                acc += disc * (1 - gamma) * rewards[k, env]
+                disc *= gamma
+                last = bool(terminated[k, env]) or bool(ends[k, env]) or k == n - 1
+                steps.append(acc + (0.0 if terminated[k, env] else disc * boot[k, env]))
+                if last:
+                    break
+            w = [(1 - lam) * lam**i for i in range(len(steps) - 1)] + [lam ** (len(steps) - 1)]
+            out[t, env] = float(np.dot(w, steps))
+    return out
+
+
+@pytest.mark.parametrize("lam", [0.0, 0.5, 0.95, 1.0])
+def test_lambda_returns_match_the_forward_view(lam):
+    from tops.sampling.batch import Batch
+
+    n, e, rng = 12, 2, np.random.default_rng(3)
+    rewards, boot = rng.standard_normal((n, e)), rng.standard_normal((n, e))
+    terminated = np.zeros((n, e)); terminated[4, 0] = terminated[9, 1] = 1
+    ends = terminated.copy(); ends[7, 0] = 1  # a cut (truncation or segment boundary) in env 0
+    flat = lambda x: torch.from_numpy(x.reshape(-1).astype(np.float32))  # noqa: E731
+    batch = Batch(obs=torch.zeros(n * e, 3), actions=torch.zeros(n * e, 1), rewards=flat(rewards),
+                  next_obs=torch.zeros(n * e, 3), terminated=flat(terminated), ends=flat(ends), n_envs=e)
+    critic = QCritic(3, SpaceSpec("box", 1, (1,), low=(-1.0,), high=(1.0,)), NET,
+                     Config(critic_lr=1e-3, td_target="lambda", gae_lambda=lam), torch.Generator().manual_seed(0))
+    got = critic.lambda_returns(batch, rewards.reshape(-1), boot.reshape(-1)).reshape(n, e)
+    np.testing.assert_allclose(got, _lambda_reference(rewards, boot, terminated, ends, 0.99, lam), rtol=1e-10, atol=1e-12)
+    if lam == 0.0:  # the one-step target of Eq. 13
+        one_step = 0.01 * rewards + 0.99 * (1 - terminated) * boot
+        np.testing.assert_allclose(got, one_step, atol=1e-12)
+
+
+def test_lambda_target_is_refused_where_the_data_are_not_on_policy():
+    with pytest.raises(ValueError, match="td_target='lambda' follows the batch's own actions"):
+        tops.make("mvpi-npg", "InvertedPendulum-v5", critic="q", td_target="lambda")
+    with pytest.raises(ValueError, match="td_target='lambda' applies to varac_critics='reward'"):
+        tops.make("varac-npg", "InvertedPendulum-v5", varac_critics="return", td_target="lambda")
+    agent = tops.make("mvpi-npg", "InvertedPendulum-v5", critic="q", td_target="lambda", mvpi_inner="fresh", n_steps=64)
+    agent.learn(128)  # the on-policy form runs
+    assert np.isfinite(agent.last_stats["critic_loss"])

@@ -43,6 +43,12 @@ class MVPI(TOPS):
                 f"can evaluate the updated policy from it (critic='q'); critic={cfg.critic!r} only evaluates "
                 f"the policy that collected the data: use mvpi_inner='fresh' or critic='q'"
             )
+        if inner == "batch" and cfg.td_target == "lambda":
+            raise ValueError(
+                "mvpi_inner='batch' evaluates each inner policy from one batch off-policy, but "
+                "td_target='lambda' follows the batch's own actions (an on-policy target): use "
+                "td_target='expected' or 'sample', or mvpi_inner='fresh'"
+            )
         if inner == "fresh" and cfg.mvpi_tol is not None:
             raise ValueError("mvpi_tol applies to mvpi_inner='batch' only; 'fresh' runs mvpi_inner_iters batches")
         if inner == "batch" and cfg.ppo_loss in ("clip", "kl") and cfg.algo.endswith("ppo") and cfg.target_kl is None:

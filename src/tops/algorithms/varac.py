@@ -27,6 +27,9 @@ class VARAC(TOPS):
         if cfg.varac_critics == "return" and cfg.y_estimate != "batch":
             raise ValueError("y_estimate applies to varac_critics='reward'; the return form's y is E[G] "
                              "from the episode starts")
+        if cfg.varac_critics == "return" and cfg.td_target == "lambda":
+            raise ValueError("td_target='lambda' applies to varac_critics='reward'; the return form's "
+                             "second-moment critic has only its one-step target: use 'expected' or 'sample'")
         return cfg
 
     @classmethod

@@ -136,14 +136,34 @@ class QCritic(nn.Module):
 
     def td_target(self, batch: Batch, rewards: np.ndarray, nxt):
         """Eq. 13's target ``(1-gamma) r + gamma Q(s', a')`` on rows ``idx``, no bootstrap after a
-        termination."""
+        termination; the lambda-return for ``td_target="lambda"``."""
         gamma = self.cfg.gamma
         alive, next_obs = 1.0 - batch.terminated.numpy(), batch.next_obs.numpy()
+        if self.cfg.td_target == "lambda":
+            returns = self.lambda_returns(batch, rewards, self.value(nxt, next_obs))
+            return lambda idx: returns[idx]
 
         def target(idx):
             return (1.0 - gamma) * rewards[idx] + gamma * alive[idx] * self.value(nxt, next_obs[idx], idx)
 
         return target
+
+    def lambda_returns(self, batch: Batch, rewards: np.ndarray, boot: np.ndarray) -> np.ndarray:
+        """``G_t = (1-gamma) r_t + gamma [(1 - lam) B_t + lam G_{t+1}]`` along each env's sequence
+        with ``B_t = E_pi Q(s_{t+1}, .)``; ``G_{t+1}`` is replaced by ``B_t`` at every cut and at
+        the batch's end, and nothing is bootstrapped after a termination."""
+        gamma, lam = self.cfg.gamma, self.cfg.gae_lambda
+        n, e = batch.n_steps, batch.n_envs
+        r, boot = rewards.reshape(n, e), boot.reshape(n, e)
+        alive = (1.0 - batch.terminated.numpy().astype(np.float64)).reshape(n, e)
+        carry = (1.0 - batch.ends.numpy().astype(np.float64)).reshape(n, e) * lam
+        carry[-1] = 0.0
+        out = np.empty((n, e), np.float64)
+        running = np.zeros(e)
+        for t in range(n - 1, -1, -1):
+            running = (1.0 - gamma) * r[t] + gamma * alive[t] * ((1.0 - carry[t]) * boot[t] + carry[t] * running)
+            out[t] = running
+        return out.reshape(-1)
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
         """Eq. 13 on the batch's transitions with reward ``r_aug``."""

@@ -1,5 +1,5 @@
 # Why TOPS with the paper's Q~ critic (Eq. 13) falls behind TOPS with the V~/GAE critic in the
-# reproduction study (docs/reproduction.md), about 20 minutes on 2 cores:
+# reproduction study (docs/reproduction.md), about 25 minutes on 2 cores:
 #
 #   tops sweep reproduction-ablations --out results/reproduction/ablations --workers 2
 #
@@ -10,14 +10,17 @@
 #   q-samples32  E_pi Q~(s, .) in the advantage and the TD target from 32 action draws, not 4
 #   q-epochs30   three times the critic's passes over each batch (TD propagates further)
 #   q-sample     the TD target from one draw a' ~ pi(s') (Algorithm 1, line 7)
+#   q-lambda     the Q~ critic fit to lambda-returns (td_target=lambda, lambda 0.95) instead of
+#                Eq. 13's one-step target
 #   v-discounted the V~ critic with y from the discounted occupancy rather than the batch mean
 name: reproduction-ablations
-algos: [q, q-samples32, q-epochs30, q-sample, v-discounted]
+algos: [q, q-samples32, q-epochs30, q-sample, q-lambda, v-discounted]
 variants:
   q: {algo: tops-ppo, settings: {critic: q, actor_lr: 2.5e-4}}
   q-samples32: {algo: tops-ppo, settings: {critic: q, actor_lr: 2.5e-4, critic_action_samples: 32}}
   q-epochs30: {algo: tops-ppo, settings: {critic: q, actor_lr: 2.5e-4, critic_epochs: 30}}
   q-sample: {algo: tops-ppo, settings: {critic: q, actor_lr: 2.5e-4, td_target: sample}}
+  q-lambda: {algo: tops-ppo, settings: {critic: q, actor_lr: 2.5e-4, td_target: lambda}}
   v-discounted: {algo: tops-ppo, settings: {critic: v, actor_lr: 7.5e-4, y_estimate: discounted}}
 envs: [Hopper-v5]
 seeds: [2, 3, 4]
