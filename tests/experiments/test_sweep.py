@@ -146,12 +146,25 @@ def test_presets_expand():
     tuned = [r for r in study if r.label == "tops-ppo-q" and r.env == "Hopper-v5" and r.grid_point["actor_lr"] == 2.5e-4]
     baseline = [r for r in ablations if r.label == "q"]
     assert tuned and baseline and all(r.settings == tuned[0].settings for r in baseline)
+    # the lambda-return runs are the study's selected Q~ runs with only td_target changed
+    from tops.experiments.sweep import selected_spec
+
+    recorded = json.loads((Path(__file__).parents[2] / "results/reproduction/selection.json").read_text())["selection"]
+    chosen = {(r.algo, r.env, r.seed): r.settings for r in expand(selected_spec(load_sweep("reproduction"), recorded))
+              if r.label in ("tops-npg-q", "tops-ppo-q")}
+    qlambda = expand(load_sweep("reproduction-qlambda"))
+    assert len(qlambda) == 2 * 3 * 3
+    for r in qlambda:
+        study = chosen[(r.algo, r.env, r.seed)]
+        assert "td_target" not in study and r.settings["td_target"] == "lambda"
+        assert {k: v for k, v in r.settings.items() if k != "td_target"} == study
     with pytest.raises(ValueError, match="presets: frontier-cheetah, frontier-pendulum, frontier-tabular, global-pendulum, paper"):
         load_sweep("papr")
 
 
 @pytest.mark.parametrize("preset", ["paper", "paper-small", "reproduction", "frontier-tabular", "frontier-pendulum",
-                                    "frontier-cheetah", "segments", "global-pendulum", "reproduction-ablations"])
+                                    "frontier-cheetah", "segments", "global-pendulum", "reproduction-ablations",
+                                    "reproduction-qlambda"])
 def test_a_parsed_sweep_gives_back_the_mapping_it_was_parsed_from(preset):
     from tops.experiments.sweep import SweepSpec, read_sweep_file
 
