@@ -34,6 +34,18 @@ def _draw(policy, obs: np.ndarray, generator) -> np.ndarray:
         return policy.sample(torch.from_numpy(obs), generator).numpy()
 
 
+def _backward(now: np.ndarray, decay: np.ndarray, n_steps: int, n_envs: int) -> np.ndarray:
+    """``x_t = now_t + decay_t x_{t+1}`` backwards along each env's sequence of a flattened
+    time-major batch, ``x`` after the last step 0 (GAE, lambda-returns)."""
+    now, decay = now.reshape(n_steps, n_envs), decay.reshape(n_steps, n_envs)
+    out = np.empty_like(now)
+    running = np.zeros(n_envs, now.dtype)
+    for t in range(n_steps - 1, -1, -1):
+        running = now[t] + decay[t] * running
+        out[t] = running
+    return out.reshape(-1)
+
+
 class QCritic(nn.Module):
     """``Q~_omega(s, a)`` on the same network family as the actor (Sec. 3.2, omega update).
 
@@ -154,16 +166,12 @@ class QCritic(nn.Module):
         the batch's end, and nothing is bootstrapped after a termination."""
         gamma, lam = self.cfg.gamma, self.cfg.gae_lambda
         n, e = batch.n_steps, batch.n_envs
-        r, boot = rewards.reshape(n, e), boot.reshape(n, e)
-        alive = (1.0 - batch.terminated.numpy().astype(np.float64)).reshape(n, e)
-        carry = (1.0 - batch.ends.numpy().astype(np.float64)).reshape(n, e) * lam
+        alive = 1.0 - batch.terminated.numpy().astype(np.float64)
+        carry = ((1.0 - batch.ends.numpy().astype(np.float64)) * lam).reshape(n, e)
         carry[-1] = 0.0
-        out = np.empty((n, e), np.float64)
-        running = np.zeros(e)
-        for t in range(n - 1, -1, -1):
-            running = (1.0 - gamma) * r[t] + gamma * alive[t] * ((1.0 - carry[t]) * boot[t] + carry[t] * running)
-            out[t] = running
-        return out.reshape(-1)
+        carry = carry.reshape(-1)
+        now = (1.0 - gamma) * np.asarray(rewards, np.float64) + gamma * alive * (1.0 - carry) * boot
+        return _backward(now, gamma * alive * carry, n, e)
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
         """Eq. 13 on the batch's transitions with reward ``r_aug``."""
@@ -206,15 +214,8 @@ class VCritic(nn.Module):
         gamma, lam = self.cfg.gamma, self.cfg.gae_lambda
         v, v_next = self.v(batch.obs.numpy()), self.v(batch.next_obs.numpy())
         delta = (1.0 - gamma) * r_aug.numpy() + gamma * (1.0 - batch.terminated.numpy()) * v_next - v
-        n, e = batch.n_steps, batch.n_envs
-        delta = delta.reshape(n, e)
-        decay = (gamma * lam * (1.0 - batch.ends.numpy())).reshape(n, e)
-        adv = np.empty_like(delta)
-        running = np.zeros(e, delta.dtype)
-        for t in range(n - 1, -1, -1):
-            running = delta[t] + decay[t] * running
-            adv[t] = running
-        return adv.reshape(-1)
+        decay = gamma * lam * (1.0 - batch.ends.numpy())
+        return _backward(delta, decay, batch.n_steps, batch.n_envs)
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
         obs = batch.obs.numpy()
