@@ -164,7 +164,7 @@ def test_presets_expand():
 
 @pytest.mark.parametrize("preset", ["paper", "paper-small", "reproduction", "frontier-tabular", "frontier-pendulum",
                                     "frontier-cheetah", "segments", "global-pendulum", "reproduction-ablations",
-                                    "reproduction-qlambda"])
+                                    "reproduction-qlambda", "reproduction-idp", "ppo-defaults"])
 def test_a_parsed_sweep_gives_back_the_mapping_it_was_parsed_from(preset):
     from tops.experiments.sweep import SweepSpec, read_sweep_file
 
