@@ -167,8 +167,9 @@ class Config:
     """PPO minibatch size."""
     clip_range: float = setting(0.2, above=0, applies="ppo")
     """PPO clipping range."""
-    target_kl: float | None = setting(0.01, above=0, applies="ppo")
-    """Stop PPO epochs early when approx-KL exceeds 1.5 x this (None: never)."""
+    target_kl: float | None = setting(0.03, above=0, applies="ppo")
+    """Stop PPO epochs early when approx-KL exceeds 1.5 x this (None: never). 0.01 held PPO on
+    InvertedDoublePendulum-v5 to half of SB3 PPO's return at equal budget (docs/ppo-defaults.md)."""
     normalize_advantage: bool = setting(True, applies="ppo")
     """Standardise advantages per minibatch in the PPO surrogate (the policy signal only; rewards
     are never rescaled)."""

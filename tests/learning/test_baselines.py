@@ -185,10 +185,11 @@ def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
     assert np.mean(gaps <= 0.05) >= 0.9, gaps
 
 
-@pytest.mark.parametrize("algo, limit", [("mvpi-npg", 1e-2), ("mvpi-ppo", 1.5 * 0.01)])
-def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo, limit):
+@pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
+def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo):
     # Box actions: every inner round on the batch is anchored to the policy that collected it
     agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, critic="q", n_steps=1024, seed=0)
+    limit = agent.cfg.npg_max_kl if algo == "mvpi-npg" else 1.5 * agent.cfg.target_kl
     kls, rounds = [], []
 
     def record(a):
