@@ -6,7 +6,8 @@
 # The study's settings for this task (critic_lr 2.5e-2 from the released code; actor_lr 7.5e-5,
 # the grid point selected by J_lambda) against the other grid points, tops' Box defaults and
 # those defaults with one change each, and tops PPO at SB3's own settings; seeds 2-4, 3e5 steps,
-# the study's noise and evaluation.
+# the study's noise and evaluation. Its rows ppo-defaults and d-* are the Box defaults of the
+# commit it ran from, 8b1a36f (target_kl 0.01 then, 0.03 since): run it from that commit.
 name: reproduction-idp
 algos: [ppo-lr2.5e-4, ppo-lr7.5e-4, ppo-sb3-settings, ppo-defaults, ppo-lr2.5e-4-clr1e-3, d-mlp, d-no-target-kl, d-no-obsnorm, d-critic-lr3e-4, d-critic-mb64]
 variants:
