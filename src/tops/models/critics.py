@@ -167,9 +167,8 @@ class QCritic(nn.Module):
         gamma, lam = self.cfg.gamma, self.cfg.gae_lambda
         n, e = batch.n_steps, batch.n_envs
         alive = 1.0 - batch.terminated.numpy().astype(np.float64)
-        carry = ((1.0 - batch.ends.numpy().astype(np.float64)) * lam).reshape(n, e)
-        carry[-1] = 0.0
-        carry = carry.reshape(-1)
+        carry = (1.0 - batch.ends.numpy().astype(np.float64)) * lam
+        carry.reshape(n, e)[-1] = 0.0  # a view: nothing is carried past the batch's end
         now = (1.0 - gamma) * np.asarray(rewards, np.float64) + gamma * alive * (1.0 - carry) * boot
         return _backward(now, gamma * alive * carry, n, e)
 

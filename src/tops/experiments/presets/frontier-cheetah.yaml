@@ -1,4 +1,4 @@
-# The lam frontier on the noisy-region HalfCheetah (docs/risk.md), about 4 hours on 2 cores:
+# The lam frontier on the noisy-region HalfCheetah (docs/risk.md), about 30 minutes on 2 cores:
 #
 #   tops sweep frontier-cheetah --out results/risk/cheetah --workers 2
 #   tops frontier results/risk/cheetah
