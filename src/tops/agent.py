@@ -246,10 +246,25 @@ def make(
     Any ``Config`` field may be given as a keyword; unknown or inconsistent ones raise
     ``ValueError`` naming the accepted values.
     """
+    cfg, obs_spec, act_spec = configure(algo, env, lam=lam, gamma=gamma, seed=seed, **settings)
+    return Agent(cfg, obs_spec, act_spec, env)
+
+
+def configure(
+    algo: str,
+    env: EnvSpec,
+    *,
+    lam: float | None = None,
+    gamma: float = 0.99,
+    seed: int = 0,
+    **settings: Any,
+) -> tuple[Config, SpaceSpec, SpaceSpec]:
+    """The completed ``Config`` that ``make`` would build an agent of (every default resolved for
+    the env's spaces), with the env's observation and action specs; builds one env, no agent."""
     spec = lookup(algo)
     cfg = spec.config(lam, gamma, seed, settings)  # checked before the env is built from env_kwargs
     obs_spec, act_spec, horizon = spaces_of(env, cfg)
-    return Agent(spec.complete(cfg, obs_spec, act_spec, horizon), obs_spec, act_spec, env)
+    return spec.complete(cfg, obs_spec, act_spec, horizon), obs_spec, act_spec
 
 
 def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:

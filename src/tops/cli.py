@@ -209,6 +209,7 @@ def sweep(
     select: Optional[str] = typer.Option(None, help="After the sweep, pick each contender/env's best grid point by this metric (default: the sweep's select.metric)."),
     minimize: bool = typer.Option(False, help="With --select: lower is better."),
     final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected; default: the sweep's select.seeds)."),
+    allow_drift: bool = typer.Option(False, help="Run the missing runs even where a default has changed since the finished ones ran (refused otherwise)."),
 ) -> None:
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
@@ -230,7 +231,8 @@ def sweep(
             expand(spec)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
-        results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo)
+        results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
+                            allow_drift=allow_drift)
         chosen = spec.select
         select = select or (chosen.metric if chosen is not None else None)
         minimize = minimize or bool(chosen is not None and chosen.minimize)
@@ -243,7 +245,7 @@ def sweep(
                     typer.echo(f"  {algo:>10s} {env:>24s}: {c['settings']}  ({select} = {c['score']:.4g}, {c['seeds']} seeds)")
             if final_seeds:
                 results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
-                                     backend=backend, address=address, report=typer.echo)
+                                     backend=backend, address=address, report=typer.echo, allow_drift=allow_drift)
     except (ValueError, OSError) as exc:
         _fail(exc)
     failed = [r["name"] for r in results if r["status"] == "failed"]

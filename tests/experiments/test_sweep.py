@@ -1,6 +1,7 @@
 """Sweeps (local and Ray backends), fault isolation, re-runs, figures and tables."""
 
 import json
+import shutil
 import signal
 import subprocess
 import sys
@@ -92,6 +93,24 @@ def test_killed_sweep_reruns_without_repeating_finished_runs(tmp_path):
     for name, mtime in finished.items():
         assert (out / "runs" / name / "model.pt").stat().st_mtime_ns == mtime  # not re-run
     assert len(list(out.glob("runs/*/model.pt"))) == 4
+
+
+def test_missing_runs_are_refused_where_a_default_changed_since_the_finished_ones(tmp_path):
+    spec = dict(SPEC, algos=["tops-ppo"], envs=["tops/RiskChain-v0"], steps=1024, eval_interval=1024)
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    first, second = sorted((tmp_path / "runs").iterdir())
+    meta = json.loads((first / "config.json").read_text())
+    meta["config"]["target_kl"] = 0.5  # as if trained when the default was 0.5
+    (first / "config.json").write_text(json.dumps(meta))
+    shutil.rmtree(second)  # the other seed is missing
+    with pytest.raises(ValueError, match=r"tops-ppo on tops/RiskChain-v0: target_kl was 0.5 \(commit .*\), now 0.03"):
+        run_sweep(spec, tmp_path, report=lambda s: None)
+    assert not (second / "final.json").exists()  # refused before training anything
+    said = []
+    results = run_sweep(spec, tmp_path, report=said.append, allow_drift=True)
+    assert [r["status"] for r in results] == ["done"]
+    assert any("warning" in s and "target_kl was 0.5" in s for s in said)
+    run_sweep(spec, tmp_path, report=lambda s: None)  # nothing missing: nothing to mix, no refusal
 
 
 @pytest.mark.parametrize(

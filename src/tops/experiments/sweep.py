@@ -487,8 +487,7 @@ def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
                              f"is {spec.fingerprint}); move it away or use another sweep directory")
         R._resume(run_dir, None, progress=False)
         return
-    settings = dict(spec.settings)
-    lam = settings.pop("lam", None)
+    lam, settings = _lam_and_settings(spec)
     agent = R.make(spec.algo, spec.env, lam=lam, seed=spec.seed, **settings)
     try:
         R._check_positive(steps=spec.steps, **spec.run_args)
@@ -498,6 +497,42 @@ def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
         agent.close()
 
 
+def _lam_and_settings(spec: RunSpec) -> tuple[float | None, dict[str, Any]]:
+    settings = dict(spec.settings)
+    return settings.pop("lam", None), settings
+
+
+def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
+    """Where this code would configure a finished run differently from how it was trained: a
+    default changed since (a fingerprint hashes only the sweep's explicit settings). One line per
+    contender, env and setting, checked on the first finished run of each group of seeds."""
+    from ..agent import configure
+    from ..algorithms import REGISTRY
+    from .run import _same, read_meta
+
+    lines, seen = {}, set()  # a dict keeps the first of identical lines, in order
+    for r in runs:
+        group = (r.algo, r.env, json.dumps(r.settings, sort_keys=True, default=repr))
+        run_dir = sweep_dir / "runs" / r.name
+        if group in seen or run_status(run_dir) != "done":
+            continue
+        seen.add(group)
+        lam, settings = _lam_and_settings(r)
+        try:
+            now = configure(r.algo, r.env, lam=lam, seed=r.seed, **settings)[0].to_dict()
+        except Exception:  # noqa: BLE001 - such a run fails on its own, with its own error
+            continue
+        meta = read_meta(run_dir)
+        was = meta["config"]
+        # a field the run predates is left out (a new setting's default keeps the old behaviour),
+        # and so is one the algorithm does not read
+        for key in sorted(set(was) & set(now) & REGISTRY[r.algo].accepts):
+            if not _same(was[key], now[key]):
+                lines[f"{r.label} on {r.env}: {key} was {was[key]!r} "
+                      f"(commit {str(meta.get('git_commit'))[:7]}), now {now[key]!r}"] = None
+    return list(lines)
+
+
 def run_sweep(
     spec: dict | SweepSpec,
     sweep_dir: str | os.PathLike,
@@ -505,8 +540,15 @@ def run_sweep(
     backend: str = "local",
     address: str | None = None,
     report: Callable[[str], None] = print,
+    allow_drift: bool = False,
 ) -> list[dict]:
-    """Run every unfinished run of ``spec`` under ``sweep_dir`` with the chosen backend."""
+    """Run every unfinished run of ``spec`` under ``sweep_dir`` with the chosen backend.
+
+    Before running any, the finished runs are compared with how this code configures their
+    settings: where a default has changed since they ran, the missing runs would silently train
+    under other settings than the finished ones, so the sweep refuses (``allow_drift=True`` runs
+    them anyway, and says which settings differ).
+    """
     if backend not in ("local", "ray"):
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
     if not isinstance(workers, int) or workers < 1:
@@ -521,6 +563,18 @@ def run_sweep(
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"),
                   key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
+    if todo and len(todo) < len(runs):
+        drift = drifted_defaults(runs, sweep_dir)
+        if drift:
+            listing = "\n  ".join(drift)
+            if not allow_drift:
+                raise ValueError(
+                    f"the finished runs under {sweep_dir / 'runs'} were trained with other defaults than this "
+                    f"code resolves, so the {len(todo)} missing runs would not match them:\n  {listing}\n"
+                    f"run the sweep from the commit named (each run's config.json records it), or name these "
+                    f"settings in the sweep (new fingerprints: every run is trained afresh), or pass "
+                    f"--allow-drift to mix them knowingly")
+            report(f"warning: finished runs were trained with other defaults (--allow-drift):\n  {listing}")
     report(f"{len(runs)} runs: {len(runs) - len(todo)} already done, {len(todo)} to run ({backend}, {workers} workers)")
     others = sorted({p.name for p in (sweep_dir / "runs").iterdir() if p.is_dir()} - {r.name for r in runs})
     if others:  # runs of earlier settings keep their directories; the sweep neither uses nor mixes them
