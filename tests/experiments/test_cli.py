@@ -2,8 +2,10 @@
 
 import csv
 import json
+import platform
 
 import pytest
+import torch
 from typer.testing import CliRunner
 
 from tops.cli import app
@@ -27,6 +29,7 @@ def test_train_writes_a_run_directory_and_evaluate_rebuilds_it(tmp_path):
     meta = json.loads((run / "config.json").read_text())
     assert meta["config"]["algo"] == "tops-npg" and meta["config"]["gamma"] == 0.9
     assert meta["command"][0] == "tops" and meta["tops_version"]
+    assert meta["software"]["torch"] == torch.__version__ and meta["software"]["python"] == platform.python_version()
     rows = list(csv.DictReader(open(run / "evaluations.csv")))
     assert [int(r["step"]) for r in rows] == [0, 2048, 4096, 4096]
     assert [r["kind"] for r in rows][-1] == "final"

@@ -101,6 +101,7 @@ def test_missing_runs_are_refused_where_a_default_changed_since_the_finished_one
     first, second = sorted((tmp_path / "runs").iterdir())
     meta = json.loads((first / "config.json").read_text())
     meta["config"]["target_kl"] = 0.5  # as if trained when the default was 0.5
+    meta["software"]["numpy"] = "0.0.1"  # ... under another numpy
     (first / "config.json").write_text(json.dumps(meta))
     shutil.rmtree(second)  # the other seed is missing
     with pytest.raises(ValueError, match=r"tops-ppo on tops/RiskChain-v0: target_kl was 0.5 \(commit .*\), now 0.03"):
@@ -110,6 +111,7 @@ def test_missing_runs_are_refused_where_a_default_changed_since_the_finished_one
     results = run_sweep(spec, tmp_path, report=said.append, allow_drift=True)
     assert [r["status"] for r in results] == ["done"]
     assert any("warning" in s and "target_kl was 0.5" in s for s in said)
+    assert any(s.startswith("note:") and "numpy 0.0.1 there" in s for s in said)
     run_sweep(spec, tmp_path, report=lambda s: None)  # nothing missing: nothing to mix, no refusal
 
 

@@ -1,6 +1,7 @@
 """One training run -> one run directory, the single source of truth of that run.
 
-    RUN_DIR/config.json        resolved config, package version, git commit, exact command
+    RUN_DIR/config.json        resolved config, package version, git commit, exact command,
+                               the versions of the numerical packages and the machine
     RUN_DIR/evaluations.csv    one row per evaluation (every metric + training-side figures)
     RUN_DIR/final.json         the final evaluation's metrics: written last but one, it marks a
                                finished run (with config.json and evaluations.csv, the run's
@@ -53,6 +54,26 @@ def git_commit() -> str | None:
         return out.stdout.strip() or None
     except (OSError, subprocess.SubprocessError):
         return None
+
+
+SOFTWARE = ("torch", "numpy", "gymnasium", "mujoco", "envpool")
+
+
+def software() -> dict[str, str]:
+    """Python, the machine and the installed versions of the packages that shape a run's numbers.
+
+    A seed reproduces a run exactly on the same machine and software; another MuJoCo or torch
+    release, or another CPU, can change floating-point results and so the trajectory."""
+    import platform
+    from importlib.metadata import PackageNotFoundError, version
+
+    found = {"python": platform.python_version(), "machine": f"{platform.system()} {platform.machine()}"}
+    for name in SOFTWARE:
+        try:
+            found[name] = version(name)
+        except PackageNotFoundError:
+            pass
+    return found
 
 
 def default_run_dir(algo: str, env: str, lam: float, seed: int) -> Path:
@@ -127,6 +148,7 @@ def _train(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[
     meta = {
         "tops_version": __version__,
         "git_commit": git_commit(),
+        "software": software(),
         "command": command if command is not None else sys.argv,
         "env": env if isinstance(env, str) else repr(env),
         "env_is_id": isinstance(env, str),

@@ -533,6 +533,21 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     return list(lines)
 
 
+def software_changes(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
+    """The packages (and machine) whose versions differ between this process and the finished
+    runs of the sweep that recorded them."""
+    from .run import read_meta, software
+
+    now, seen = software(), {}
+    for r in runs:
+        run_dir = sweep_dir / "runs" / r.name
+        if run_status(run_dir) == "done":
+            for name, was in read_meta(run_dir).get("software", {}).items():
+                if now.get(name) != was:
+                    seen.setdefault(f"{name} {was} there, {now.get(name, 'not installed')} here", None)
+    return list(seen)
+
+
 def run_sweep(
     spec: dict | SweepSpec,
     sweep_dir: str | os.PathLike,
@@ -575,6 +590,10 @@ def run_sweep(
                     f"settings in the sweep (new fingerprints: every run is trained afresh), or pass "
                     f"--allow-drift to mix them knowingly")
             report(f"warning: finished runs were trained with other defaults (--allow-drift):\n  {listing}")
+        changed = software_changes(runs, sweep_dir)
+        if changed:  # not refused: the settings match, only the floating-point results may differ
+            report(f"note: finished runs of this sweep ran under other software ({'; '.join(changed)}); "
+                   f"the missing runs cannot reproduce them bit for bit")
     report(f"{len(runs)} runs: {len(runs) - len(todo)} already done, {len(todo)} to run ({backend}, {workers} workers)")
     others = sorted({p.name for p in (sweep_dir / "runs").iterdir() if p.is_dir()} - {r.name for r in runs})
     if others:  # runs of earlier settings keep their directories; the sweep neither uses nor mixes them
