@@ -100,9 +100,7 @@ def test_noisy_gain_risk_averse_optimum(algo, objective, settings):
 @pytest.mark.parametrize("algo, objective, settings", [
     ("tops-ppo", "per-step", {}), ("mvpi-npg", "per-step", {}), ("mvpi-ppo", "per-step", {}),
     ("mvpi-ppo", "per-step", {"critic": "v"}), ("varac-npg", "per-step", {}), ("varac-ppo", "per-step", {}),
-    pytest.param("varac-ppo", "return", {"varac_critics": "return"}, marks=pytest.mark.xfail(
-        strict=True, reason="PPO on the gamma^t-weighted return-form signal is slow: mean action 0.59 after "
-        "426k steps (optimum 0.473; see docs/algorithms.md)")),
+    ("varac-ppo", "return", {"varac_critics": "return"}),
     pytest.param("mvp", "return", {}, marks=pytest.mark.xfail(
         strict=True, reason="MVP's spread barely shrinks in 200k steps (see docs/algorithms.md)")),
 ])
