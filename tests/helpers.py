@@ -75,3 +75,24 @@ def noisy_gain_objectives(agent, lam: float, gamma: float, horizon: int = 50, dr
     s1 = sum(gamma**t for t in range(horizon))
     s2 = sum(gamma ** (2 * t) for t in range(horizon))
     return mean - lam * (second - mean**2), s1 * mean - lam * s2 * (second - mean**2)
+
+
+def fake_run(run_dir, evaluations, steps: int, algo: str = "tops-npg", final: bool = True, **config) -> None:
+    """A run directory written by hand through ``tops.experiments.rundir``: ``evaluations`` is a
+    list of ``(step, kind, metrics)``, every evaluation metric not given is 0; ``final``: write
+    final.json (a finished run)."""
+    from pathlib import Path
+
+    from tops.experiments import rundir
+    from tops.objective import METRIC_NAMES
+
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    rundir.write_config(run_dir, {"steps": steps, "eval_interval": 100, "eval_episodes": 2,
+                                  "final_eval_episodes": 2, "env": "X-v0", "env_is_id": True,
+                                  "config": {"algo": algo, "lam": 1.0, "seed": 0, "gamma": 0.99, **config}})
+    rows = [rundir.Row(step, kind, {m: 0.0 for m in METRIC_NAMES} | dict(metrics),
+                       {"y": 0.5} if step else {}) for step, kind, metrics in evaluations]
+    rundir.write_rows(run_dir, rows)
+    if final and rows:
+        rundir.write_final(run_dir, rows[-1])

@@ -50,6 +50,8 @@ class Agent:
         self.iterations = 0
         self.last_stats: dict[str, float] = {}
         self._sampler: Sampler | None = None
+        self._sampler_state: dict | None = None  # a restored agent's running episodes, until they resume
+        self.resume_gaps: list[str] = []  # what the last saved state could not hold (see ``state``)
         self._eval_envs = None
 
     # --- training ---------------------------------------------------------------------
@@ -68,8 +70,9 @@ class Agent:
             self._sampler = Sampler(
                 self._vector_env(self.cfg.n_envs), self.obs_spec, self.act_spec, self.normalizer,
                 self.cfg.segment_length, seed=self.cfg.seed + 1000 * self.iterations, gamma=self.cfg.gamma,
-                segment_cut=self.cfg.segment_cut,
+                segment_cut=self.cfg.segment_cut, state=self._sampler_state,
             )
+            self._sampler_state = None
         return self._sampler
 
     def learn(self, total_steps: int, callback: Callable[["Agent"], Any] | None = None) -> "Agent":
@@ -89,7 +92,7 @@ class Agent:
                 batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
                 self.num_timesteps += len(batch)
                 self.iterations += 1
-                self.last_stats = self.algorithm.update(batch) | self._training_episodes()
+                self.last_stats = merge_stats(self.algorithm.update(batch), self._training_episodes())
                 self._check_finite(f"after iteration {self.iterations} (step {self.num_timesteps})")
                 if callback is not None and callback(self) is False:
                     break
@@ -126,7 +129,7 @@ class Agent:
         done = self.sampler.pop_finished()
         if not done:
             return {}
-        return {"train_return_mean": float(np.mean([d[0] for d in done])), "train_episodes": len(done)}
+        return {"episode_return_mean": float(np.mean([d[0] for d in done])), "episodes": float(len(done))}
 
     # --- acting -----------------------------------------------------------------------
     def _encode(self, obs) -> tuple[torch.Tensor, bool]:
@@ -185,10 +188,17 @@ class Agent:
         return optimizers_of(self.actor, self.critic)
 
     def state(self) -> dict:
-        """Everything needed to continue training: weights, optimisers, normaliser statistics,
-        the algorithm's own variables (``y``), step counters and RNG states. Environment states
-        are not included: a restored agent restarts its envs' episodes."""
+        """Everything needed to continue training exactly: weights, optimisers, normaliser
+        statistics, the algorithm's own variables (``y``, open episodes), step counters, every
+        RNG state, the last training statistics, and the training envs' running episodes
+        (``tops.envs.state``). What of the envs could not be saved is listed in
+        ``resume_gaps`` (and under ``"resume_gaps"``): an agent restored from such a state
+        restarts those envs' episodes, so it continues close to, not exactly as, the original."""
+        sampler, self.resume_gaps = self._sampler.state_dict() if self._sampler is not None else (None, [])
         return {
+            "sampler": sampler if sampler is not None and sampler["envs"] is not None else None,
+            "resume_gaps": list(self.resume_gaps),
+            "last_stats": dict(self.last_stats),
             "policy": self.policy.state_dict(),
             "critic": self.critic.state_dict() if self.critic is not None else {},
             "optimizers": {k: o.state_dict() for k, o in self._optimizers().items()},
@@ -196,7 +206,7 @@ class Agent:
             "algorithm": self.algorithm.state_dict(),
             "num_timesteps": self.num_timesteps,
             "iterations": self.iterations,
-            "rng": {"train": self.gen.get_state(), "eval": self.eval_gen.get_state()},
+            "rng": {"train": self.gen.get_state(), "eval": self.eval_gen.get_state(), "torch": torch.get_rng_state()},
         }
 
     def load_state(self, st: dict) -> None:
@@ -217,6 +227,15 @@ class Agent:
         if "rng" in st:
             self.gen.set_state(st["rng"]["train"])
             self.eval_gen.set_state(st["rng"]["eval"])
+            if "torch" in st["rng"]:
+                torch.set_rng_state(st["rng"]["torch"])
+        self.last_stats = {k: float(v) for k, v in st.get("last_stats", {}).items()}
+        self.resume_gaps = list(st.get("resume_gaps", []))
+        if self._sampler is not None:  # a live agent: its envs continue from the saved episodes
+            if st.get("sampler") is not None:
+                self._sampler.load_state_dict(st["sampler"])
+        else:
+            self._sampler_state = st.get("sampler")
 
     def save(self, path: str | os.PathLike, extra: dict | None = None) -> Path:
         """Write the model (config, spaces, full state) atomically; ``extra`` is stored beside it
@@ -229,6 +248,18 @@ class Agent:
         for v in (self._sampler.envs if self._sampler else None, self._eval_envs):
             if v is not None:
                 v.close()
+
+
+def merge_stats(*parts: dict[str, float]) -> dict[str, float]:
+    """Training statistics from several sources, refused where two of them name the same one
+    (neither may silently replace the other)."""
+    out: dict[str, float] = {}
+    for part in parts:
+        clash = sorted(set(out) & set(part))
+        if clash:
+            raise ValueError(f"two sources report the training statistic(s) {', '.join(clash)}")
+        out.update(part)
+    return out
 
 
 def make(

@@ -95,6 +95,9 @@ def train(
 
     if resume is not None:
         try:
+            if out is not None and Path(out).resolve() != Path(resume).resolve():
+                raise ValueError(f"--resume continues {resume} in its own directory; --out {out} is refused "
+                                 f"(to continue a copy, copy {resume} to {out} and --resume {out})")
             path = _resume(ctx, resume, parse_settings(set_), quiet)
         except (ValueError, OSError) as exc:
             _fail(exc)
@@ -231,14 +234,21 @@ def sweep(
             expand(spec)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
-        results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
-                            allow_drift=allow_drift)
         chosen = spec.select
         select = select or (chosen.metric if chosen is not None else None)
         minimize = minimize or bool(chosen is not None and chosen.minimize)
         final_seeds = final_seeds or (chosen.seeds if chosen is not None and chosen.seeds else 0)
+        if final_seeds and not select:
+            raise ValueError("--final-seeds reruns the selected grid points, and nothing selects them: give "
+                             "--select METRIC (or a select block in the sweep)")
+        if select:  # a typo is refused now, not after the whole grid has trained
+            from .experiments.plot import check_metric
+
+            check_metric(select)
+        results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
+                            allow_drift=allow_drift)
         if select:
-            selection = select_best(out, select, minimize)
+            selection = select_best(out, select, minimize, runs=expand(spec))
             typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")
             for algo, by_env in selection.items():
                 for env, c in by_env.items():

@@ -110,12 +110,11 @@ def test_sigkill_then_resume_loses_and_duplicates_no_rows(tmp_path):
     assert steps == list(range(0, 40960 + 1, 2048))  # complete and unique
     assert [r["kind"] for r in rows].count("final") == 1
     assert killed_at < 40960
-    # same seed, same process-independent results: the rows before the kill match a fresh run
+    # the resumed run is the run an uninterrupted one is: every row and the final record alike
     fresh = tmp_path / "fresh"
     subprocess.run(_train_cmd(fresh), check=True)
-    a = [(r["step"], r["return_mean"]) for r in _rows(fresh)]
-    b = [(r["step"], r["return_mean"]) for r in rows]
-    assert a[:4] == b[:4]
+    assert (run / "evaluations.csv").read_text() == (fresh / "evaluations.csv").read_text()
+    assert (run / "final.json").read_text() == (fresh / "final.json").read_text()
     assert (run / "model.pt").exists()
 
 
@@ -169,7 +168,7 @@ def test_tensorboard_events_are_written(tmp_path):
 
     acc = EventAccumulator(str(run / "tensorboard"))
     acc.Reload()
-    steps = [e.step for e in acc.Scalars("periodic/return_mean")]
+    steps = [e.step for e in acc.Scalars("eval/return_mean")]
     assert steps == [0, 2048, 4096]
 
 

@@ -14,6 +14,8 @@ from typer.testing import CliRunner
 from tops.experiments import run as R
 from tops.cli import app
 from tops.experiments.sweep import expand, run_sweep
+from tops.objective import METRIC_NAMES
+from tests.helpers import fake_run
 
 runner = CliRunner()
 TINY = dict(gamma=0.9, n_envs=2, n_steps=128, eval_interval=256, eval_episodes=2, final_eval_episodes=2,
@@ -116,7 +118,7 @@ def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
 def test_atomic_writes_use_unique_temp_names(tmp_path, monkeypatch):
     import tempfile
 
-    from tops.experiments.run import atomic_write  # where run directories get it from
+    from tops.experiments.rundir import atomic_write  # where run directories get it from
 
     names = []
     real = tempfile.mkstemp
@@ -485,17 +487,13 @@ def fake_sweep(tmp_path, scores: dict[str, float | None], failed=()) -> Path:
     runs = []
     for i, (name, score) in enumerate(scores.items()):
         run = out / "runs" / name
-        run.mkdir(parents=True)
-        (run / "config.json").write_text("{}")
-        with open(run / "evaluations.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=R.HEADER)
-            w.writeheader()
-            if score is not None:
-                for step, kind in ((0, "periodic"), (100, "periodic"), (100, "final")):
-                    w.writerow({h: score for h in R.HEADER} | {"step": step, "kind": kind, "y": ""})
+        metrics = {m: score for m in METRIC_NAMES} if score is not None else None
+        fake_run(run, [(step, kind, metrics) for step, kind in ((0, "periodic"), (100, "periodic"), (100, "final"))]
+                 if metrics is not None else [], 100, final=score is not None)
         if name in failed:
             (run / "error.txt").write_text("Traceback ...")
-        runs.append({"name": name, "algo": "tops-npg", "env": "CartPole-v1", "grid_point": {"critic_lr": i}})
+        runs.append({"name": name, "algo": "tops-npg", "env": "CartPole-v1", "grid_point": {"critic_lr": i},
+                     "steps": 100})
     (out / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
     return out
 
@@ -506,8 +504,8 @@ def test_plot_warns_and_lists_the_runs_it_leaves_out(tmp_path):
     res = runner.invoke(app, ["plot", str(out)])
     assert res.exit_code == 0, res.output
     assert "warning: 2 run(s) left out" in res.output
-    assert "broken (failed, see error.txt)" in res.output and "empty (no evaluations yet)" in res.output
-    assert "empty (no evaluations yet)" in (out / "final_table.md").read_text()
+    assert "broken (failed, see error.txt)" in res.output and "empty (unfinished)" in res.output
+    assert "empty (unfinished)" in (out / "final_table.md").read_text()
 
 
 def test_a_crafted_sweep_json_cannot_point_outside_runs(tmp_path):
@@ -540,7 +538,7 @@ def test_plot_takes_any_logged_metric(tmp_path):
     assert res.exit_code == 0, res.output
     assert (out / "y.png").exists()
     res = runner.invoke(app, ["plot", str(out), "--metric", "yy"])
-    assert_one_error_line(res, "unknown metric 'yy'", "any logged metric", "critic_loss")
+    assert_one_error_line(res, "unknown metric 'yy'", "accepted", "critic_loss", "train/<statistic>")
 
 
 class FakeRay:

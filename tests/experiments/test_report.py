@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tops.experiments.run import HEADER
+from tests.helpers import fake_run
 
 
 def fake_sweep(d: Path, finals: dict, steps=(0, 100, 200, 300)) -> Path:
@@ -17,17 +17,14 @@ def fake_sweep(d: Path, finals: dict, steps=(0, 100, 200, 300)) -> Path:
     for i, ((label, env), values) in enumerate(sorted(finals.items())):
         for s, final in enumerate(values):
             name = f"{label}__{env}__s{s}"
-            runs.append({"name": name, "algo": label, "label": label, "env": env, "grid_point": {}})
-            run = d / "runs" / name
-            run.mkdir(parents=True)
-            lines = [",".join(HEADER)]
+            runs.append({"name": name, "algo": label, "label": label, "env": env, "grid_point": {},
+                         "steps": steps[-1]})
+            evaluations = []
             for kind, step in [*(("periodic", t) for t in steps), ("final", steps[-1])]:
-                row = dict.fromkeys(HEADER, 0.0) | {"step": step, "kind": kind}
                 ret = final * step / steps[-1]
-                row |= {"return_mean": ret, "j_lambda_sigma": ret, "return_var": 1.0 + i, "cvar_10": ret,
-                        "failure_rate": 0.5}
-                lines.append(",".join(str(row[h]) for h in HEADER))
-            (run / "evaluations.csv").write_text("\n".join(lines) + "\n")
+                evaluations.append((step, kind, {"return_mean": ret, "j_lambda_sigma": ret, "return_var": 1.0 + i,
+                                                 "cvar_10": ret, "failure_rate": 0.5}))
+            fake_run(d / "runs" / name, evaluations, steps[-1])
     (d / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
     return d
 

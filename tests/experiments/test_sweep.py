@@ -213,7 +213,8 @@ OLD_HEADER = ["step", "kind", "return_mean", "return_var", "return_std", "reward
 
 def _old_sweep(d: Path) -> Path:
     """A sweep written before ``j_lambda`` was split in two: two seeds of one algorithm."""
-    runs = [{"name": f"old_s{s}", "algo": "tops-npg", "env": "tops/RiskChain-v0", "grid_point": {}} for s in (0, 1)]
+    runs = [{"name": f"old_s{s}", "algo": "tops-npg", "env": "tops/RiskChain-v0", "grid_point": {}, "steps": 2048}
+            for s in (0, 1)]
     (d / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
     for s, r in enumerate(runs):
         run = d / "runs" / r["name"]
@@ -222,6 +223,10 @@ def _old_sweep(d: Path) -> Path:
         for step, kind in ((0, "periodic"), (2048, "periodic"), (2048, "final")):
             lines.append(f"{step},{kind},{1 + s + step / 2048},0.5,0.7,0.1,0.2,0.3,0.4,1.0,0.9,10,0.0,3")
         (run / "evaluations.csv").write_text("\n".join(lines) + "\n")
+        last = dict(zip(OLD_HEADER, lines[-1].split(",")))
+        (run / "final.json").write_text(json.dumps({"steps": 2048, "seconds": 1.0, "metrics": last}))
+        (run / "config.json").write_text(json.dumps({"steps": 2048, "eval_episodes": 3, "final_eval_episodes": 3,
+                                                     "config": {"algo": "tops-npg"}}))
     return d
 
 
@@ -235,7 +240,7 @@ def test_plot_reads_old_runs_for_the_metrics_they_have(tmp_path):
     # seeds' final return_mean: 2 and 3 -> mean 2.5; j_lambda_sigma is absent and named as left out
     assert "| 2.5 [" in text and "| j_lambda_sigma |" not in text
     assert "Left out, missing from runs written by an older tops: j_lambda_sigma" in text
-    with pytest.raises(ValueError, match=r"old_s0 has no 'j_lambda_sigma' column.*it has: return_mean.*j_lambda,"):
+    with pytest.raises(ValueError, match=r"old_s0 has no 'j_lambda_sigma' metric.*it has: return_mean"):
         plot_sweep(d, "j_lambda_sigma")
 
 
@@ -311,7 +316,7 @@ def test_select_block_reruns_each_contender_on_fresh_seeds_and_a_committed_resul
         (run / "model.pt").unlink()
         for f in (run / "checkpoints").iterdir():
             f.unlink()
-        assert json.loads((run / "final.json").read_text())["metrics"]["kind"] == "final"
+        assert json.loads((run / "final.json").read_text())["kind"] == "final"
     again = run_sweep(json.loads((out / "selected" / "sweep.json").read_text())["spec"], out / "selected",
                       report=lambda s: None)
     assert again == []

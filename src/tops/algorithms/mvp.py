@@ -59,17 +59,20 @@ class MVP(Algorithm):
     def update(self, batch) -> dict[str, float]:
         episodes = self._episodes(batch)
         if not episodes:
-            return {"y": self.y, "episodes": 0.0}
+            return {"y": self.y, "batch_episodes": 0.0}
         lam = self.cfg.lam
         returns = torch.tensor([g for _, _, g in episodes], dtype=torch.float64)
         self.y = self.y_update(returns, lam)
         weights = 2 * self.y * returns - returns**2 if lam > 0 else returns
         weights = weights - weights.mean() if len(episodes) > 1 else weights  # baseline
         stats = self.actor.update(self.policy, episodes, weights.float())
-        return {"y": self.y, "episodes": float(len(episodes)), "return_mean": float(returns.mean()), **stats}
+        return {"y": self.y, "batch_episodes": float(len(episodes)), "batch_discounted_return": float(returns.mean()),
+                **stats}
 
     def state_dict(self) -> dict:
-        return {"y": self.y}
+        # the episodes still running at the batch's end: their first part is in earlier batches
+        return {"y": self.y, "open": {str(env): [torch.cat(part) for part in parts] for env, parts in self._open.items()}}
 
     def load_state_dict(self, d: dict) -> None:
         self.y = float(d["y"])
+        self._open = {int(env): tuple([t] for t in parts) for env, parts in d.get("open", {}).items()}

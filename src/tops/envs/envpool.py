@@ -93,5 +93,12 @@ class EnvpoolVectorEnv:
         self.obs[ids] = o
         return self.obs, self.rewards, self.terminated, self.truncated, self.final_obs
 
+    def state_dict(self) -> tuple[None, list[str]]:
+        """An envpool pool's simulators cannot be saved: a resumed run restarts their episodes."""
+        return None, ["envpool's envs (a pool's simulator states cannot be read out)"]
+
+    def load_state_dict(self, state) -> None:
+        raise ValueError("an envpool vector env has no saved state to restore")
+
     def close(self) -> None:
         self.pool.close()

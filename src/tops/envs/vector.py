@@ -14,6 +14,7 @@ from typing import Callable
 
 import gymnasium as gym
 import numpy as np
+import torch
 
 
 class VectorEnv:
@@ -63,6 +64,27 @@ class VectorEnv:
                 o, _ = env.reset()
             obs[i] = o
         return obs, rew, term, trunc, final
+
+    def state_dict(self) -> tuple[dict, list[str]]:
+        """``(state, missing)``: every env's running state (``tops.envs.state``) and the last
+        observations; ``missing`` names what of it could not be saved."""
+        from .state import capture
+
+        envs, missing = [], []
+        for i, env in enumerate(self.envs):
+            st, miss = capture(env)
+            envs.append(st)
+            missing += [f"env {i}: {m}" for m in miss]
+        return {"obs": torch.from_numpy(self.obs.copy()), "envs": envs}, missing
+
+    def load_state_dict(self, state: dict) -> None:
+        from .state import restore
+
+        if len(state["envs"]) != self.num_envs:
+            raise ValueError(f"the saved state is of {len(state['envs'])} envs, this vector has {self.num_envs}")
+        for env, st in zip(self.envs, state["envs"]):
+            restore(env, st)
+        self.obs[...] = state["obs"].numpy()
 
     def close(self) -> None:
         for env in self.envs:

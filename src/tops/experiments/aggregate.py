@@ -15,8 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..persist import atomic_write
-from .plot import Dirs, _dirs, _groups, check_metric, metric_values
-from .run import read_rows
+from .plot import Dirs, _dirs, check_metric, groups, results
 
 
 def _rliable():
@@ -36,15 +35,11 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
     matrix); one without runs on some task is left out, and ``notes`` say so."""
     check_metric(metric)
     final: dict[tuple[str, str], list[float]] = {}
-    for (env, label), dirs in _groups(sweep_dir).items():
+    for (env, label), runs in groups(sweep_dir).items():
         if labels is not None and label not in labels:
             continue
-        for d in dirs:
-            rows = read_rows(d)
-            if not rows:
-                continue
-            fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
-            final.setdefault((env, label), []).append(float(metric_values(fin[-1:], metric, d)[0]))
+        for res in results(runs):  # complete runs of the stated budget only
+            final.setdefault((env, label), []).append(res.final.value(metric))
     tasks = sorted({e for e, _ in final})
     names = labels or sorted({label for _, label in final})
     notes, out = [], {}
@@ -109,11 +104,16 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
     thresholds = np.linspace(-0.25, 1.25, 61)
     profiles, profile_cis = rly.create_performance_profile(scores, thresholds, reps=reps)
     fig, ax = plt.subplots(figsize=(7, 4.5))
+    colors = dict(zip(names, plt.cm.tab20(np.linspace(0, 1, len(names)))))
     plot_utils.plot_performance_profiles(profiles, thresholds, performance_profile_cis=profile_cis,
-                                         colors=dict(zip(names, plt.cm.tab20(np.linspace(0, 1, len(names))))),
-                                         xlabel=r"normalised score $\tau$", ax=ax)
-    ax.legend(names, fontsize=7, loc="lower left")
-    ax.set_title(f"performance profile of {metric} over {len(tasks)} tasks (fraction of runs with score > tau)")
+                                         colors=colors, xlabel=r"normalised score $\tau$", ax=ax)
+    # rliable draws a line and a band per contender: a legend of names alone would label the
+    # first artists drawn, not each contender's line, so each entry is given its own colour
+    from matplotlib.lines import Line2D
+
+    ax.legend([Line2D([], [], color=colors[n], lw=2) for n in names], names, fontsize=7, loc="lower left")
+    ax.set_title(f"performance profile of {metric} over {len(tasks)} tasks (fraction of runs with score > tau)\n"
+                 "shaded: 95% stratified-bootstrap CI", fontsize=9)
     fig.tight_layout()
     png = out_dir / f"profile_{metric}.png"
     fig.savefig(png, dpi=110)

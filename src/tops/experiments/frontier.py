@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from ..persist import atomic_write
-from .plot import Dirs, _dirs, read_sweep_json
-from .run import read_meta, read_rows
+from . import rundir
+from .plot import Dirs, _dirs
 
 AXES = ("return_mean", "return_std", "step_mean", "step_var", "gap")
 
@@ -48,14 +48,13 @@ def _tabular_mdp(env_id: str, env_kwargs: dict):
     return env if isinstance(env, TabularMDPEnv) else None
 
 
-def _point(run_dir: Path, mdp, lam: float) -> dict | None:
+def _point(res: rundir.Result, mdp, lam: float) -> dict:
     """The run's final position: exact when its task is tabular and final.json holds the policy,
     else from its final evaluation (per-step moments under sigma_pi, or pooled on a restarting
     tabular task, where steps pooled over episodes already are draws from sigma_pi)."""
     from ..tabular import exact
 
-    final = run_dir / "final.json"
-    policy = json.loads(final.read_text()).get("policy") if final.exists() else None
+    policy = (rundir.read_final(res.run_dir) or {}).get("policy")
     if mdp is not None and policy is not None:
         pi = np.asarray(policy, dtype=float)
         pi /= pi.sum(1, keepdims=True)  # rounding in the stored table
@@ -64,44 +63,36 @@ def _point(run_dir: Path, mdp, lam: float) -> dict | None:
         gap = exact.normalized_gap(mdp.P, mdp.R, mdp.mu0, mdp.gamma, lam, pi)
         return {"return_mean": ret_mean, "return_std": math.sqrt(ret_var), "step_mean": step_mean,
                 "step_var": step_var, "gap": gap, "source": "exact"}
-    rows = read_rows(run_dir)
-    if not rows:
-        return None
-    row = ([r for r in rows if r["kind"] == "final"] or rows[-1:])[-1]
+    row = res.final.eval
     pooled = mdp is not None and mdp.restart
     m, v = ("reward_mean", "reward_var") if pooled else ("reward_mean_sigma", "reward_var_sigma")
-    return {"return_mean": float(row["return_mean"]), "return_std": math.sqrt(float(row["return_var"])),
-            "step_mean": float(row[m]), "step_var": float(row[v]), "gap": math.nan, "source": "evaluation"}
+    return {"return_mean": row["return_mean"], "return_std": math.sqrt(row["return_var"]),
+            "step_mean": row[m], "step_var": row[v], "gap": math.nan, "source": "evaluation"}
 
 
 def frontier_points(sweep_dirs: Dirs) -> list[dict]:
-    """One record per finished or evaluated run: env, contender, lam, seed and its ``AXES``."""
-    from .sweep import run_path
-
+    """One record per complete run (finished, of the stated budget): env, contender, lam, seed
+    and its ``AXES``."""
     mdps: dict[tuple, object] = {}
     out = []
-    for sweep_dir in _dirs(sweep_dirs):
-        for r in read_sweep_json(sweep_dir)["runs"]:
-            run_dir = run_path(sweep_dir, r["name"])
-            if not (run_dir / "config.json").exists():
-                continue
-            meta = read_meta(run_dir)
-            cfg = meta["config"]
-            kwargs = {k: v for k, v in cfg.get("env_kwargs", {}).items() if k not in EPISODE_KWARGS}
-            key = (r["env"], json.dumps(kwargs, sort_keys=True))
-            if key not in mdps:
-                mdps[key] = _tabular_mdp(r["env"], kwargs) if meta.get("env_is_id", True) else None
-            point = _point(run_dir, mdps[key], float(cfg["lam"]))
-            if point is None:
-                continue
-            label = r.get("label") or r["algo"]
-            others = {k: v for k, v in r.get("grid_point", {}).items() if k != "lam"}
-            if others:
-                label += " (" + ", ".join(f"{k}={v}" for k, v in others.items()) + ")"
-            out.append({"env": r["env"], "algo": label, "lam": float(cfg["lam"]), "seed": r["seed"],
-                        "env_kwargs": kwargs, **point})
+    for r in rundir.sweep_runs(_dirs(sweep_dirs)):
+        res = r.result()
+        if res.excluded is not None:
+            continue
+        meta = rundir.read_config(res.run_dir)
+        cfg = meta["config"]
+        kwargs = {k: v for k, v in cfg.get("env_kwargs", {}).items() if k not in EPISODE_KWARGS}
+        key = (r.env, json.dumps(kwargs, sort_keys=True))
+        if key not in mdps:
+            mdps[key] = _tabular_mdp(r.env, kwargs) if meta.get("env_is_id", True) else None
+        label = r.label
+        others = {k: v for k, v in r.grid_point.items() if k != "lam"}
+        if others:
+            label += " (" + ", ".join(f"{k}={v}" for k, v in others.items()) + ")"
+        out.append({"env": r.env, "algo": label, "lam": float(cfg["lam"]), "seed": r.seed,
+                    "env_kwargs": kwargs, **_point(res, mdps[key], float(cfg["lam"]))})
     if not out:
-        raise ValueError(f"no evaluated runs in {', '.join(map(str, _dirs(sweep_dirs)))}")
+        raise ValueError(f"no complete runs in {', '.join(map(str, _dirs(sweep_dirs)))}")
     return out
 
 

@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..objective import METRIC_NAMES
 from ..persist import atomic_write
-from .run import HEADER, read_rows
+from . import rundir
+from .rundir import Result, Row, SweepRun
 
 
 TABLE_METRICS = ("return_mean", "return_var", "j_lambda_sigma", "cvar_10", "failure_rate")
@@ -28,28 +30,21 @@ LABELS = {
     "failure_rate": "failure rate",
     "cvar_10": "CVaR 10% of return",
 }
+VARIANCES = ("return_var", "reward_var", "reward_var_sigma")  # drawn on a log scale: they span decades
+BAND = "shaded: standard error of the mean over seeds"
 
 
-def metric_values(rows: list[dict], metric: str, run_dir: Path) -> np.ndarray:
-    """``metric`` of each row as floats. Runs written by an older tops may lack a metric (before
-    ``j_lambda`` was split into ``j_lambda_pooled`` and ``j_lambda_sigma``): that is a
-    ``ValueError`` naming the run and the columns it has."""
-    if rows and metric not in rows[0]:
-        have = ", ".join(k for k in rows[0] if k not in ("step", "kind"))
-        raise ValueError(f"run {run_dir} has no {metric!r} column (written by an older tops?); it has: {have}")
-    # training-side columns are empty where no training had happened yet (step 0)
-    return np.array([float(r[metric]) if r[metric] not in ("", None) else np.nan for r in rows])
-
-
-def read_sweep_json(sweep_dir: Path) -> dict:
-    """``SWEEP_DIR/sweep.json``; ``ValueError`` naming the file if it is missing or damaged."""
-    path = Path(sweep_dir) / "sweep.json"
-    if not path.exists():
-        raise ValueError(f"{sweep_dir} is not a sweep directory (no sweep.json)")
-    try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path} is damaged ({exc})") from None
+def metric_values(rows: list[Row], metric: str, run_dir: Path) -> np.ndarray:
+    """``metric`` of each row as floats (NaN where a training statistic is not reported yet).
+    Runs written by an older tops may lack an evaluation metric (before ``j_lambda`` was split
+    into ``j_lambda_pooled`` and ``j_lambda_sigma``): that is a ``ValueError`` naming the run
+    and the metrics it has."""
+    col = rundir.column(metric)
+    name = col.split("/", 1)[1]
+    if rows and col.startswith(rundir.EVAL) and name not in rows[0].eval:
+        raise ValueError(f"run {run_dir} has no {metric!r} metric (written by an older tops?); it has: "
+                         f"{', '.join(rows[0].eval)}")
+    return np.array([r.value(col) for r in rows])
 
 
 Dirs = "str | Path | list[str | Path] | tuple[str | Path, ...]"
@@ -59,21 +54,21 @@ def _dirs(sweep_dirs) -> list[Path]:
     return [Path(d) for d in (sweep_dirs if isinstance(sweep_dirs, (list, tuple)) else [sweep_dirs])]
 
 
-def _groups(sweep_dirs: Dirs) -> dict[tuple[str, str], list[Path]]:
-    """``(env, label) -> run dirs`` (one per seed) over one or more sweeps; the label is the
+def groups(sweep_dirs: Dirs) -> dict[tuple[str, str], list[SweepRun]]:
+    """``(env, label) -> runs`` (one per seed) over one or more sweeps; the label is the
     contender (algorithm or variant) plus its grid point."""
-    from .sweep import run_path  # a crafted sweep.json must not point reads outside runs/
-
-    groups: dict[tuple[str, str], list[Path]] = defaultdict(list)
-    for sweep_dir in _dirs(sweep_dirs):
-        for r in read_sweep_json(sweep_dir)["runs"]:
-            point = ", ".join(f"{k}={v}" for k, v in r["grid_point"].items())
-            label = (r.get("label") or r["algo"]) + (f" ({point})" if point else "")
-            groups[(r["env"], label)].append(run_path(sweep_dir, r["name"]))
-    return groups
+    out: dict[tuple[str, str], list[SweepRun]] = defaultdict(list)
+    for r in rundir.sweep_runs(_dirs(sweep_dirs)):
+        out[(r.env, r.group)].append(r)
+    return out
 
 
-def _pick(groups: dict, labels: list[str] | None) -> list[tuple[tuple[str, str], list[Path]]]:
+def results(runs: list[SweepRun]) -> list[Result]:
+    """The complete runs among ``runs`` (finished, of the stated budget)."""
+    return [res for res in (r.result() for r in runs) if res.excluded is None]
+
+
+def _pick(groups: dict, labels: list[str] | None) -> list[tuple[tuple[str, str], list[SweepRun]]]:
     """The groups of ``labels`` in that order (all, sorted, when None)."""
     if labels is None:
         return sorted(groups.items())
@@ -86,35 +81,33 @@ def _pick(groups: dict, labels: list[str] | None) -> list[tuple[tuple[str, str],
 
 
 def logged_metrics() -> tuple[str, ...]:
-    """Every column of evaluations.csv that holds a number: the evaluation metrics and the
-    training-side figures (``y``, ``critic_loss``, ...)."""
-    return tuple(h for h in HEADER if h not in ("step", "kind"))
+    """The evaluation metrics and the usual training statistics (any ``train/<name>`` is
+    accepted as well)."""
+    return (*METRIC_NAMES, *rundir.TRAIN_FIELDS)
 
 
 def check_metric(metric: str) -> None:
-    if metric not in logged_metrics():
-        raise ValueError(f"unknown metric {metric!r}; accepted (any logged metric): {', '.join(logged_metrics())}")
+    rundir.column(metric)
 
 
 def left_out(sweep_dirs: Dirs) -> list[str]:
-    """The runs of a sweep that figures and tables cannot use, each with why."""
+    """The runs of a sweep that figures and tables leave out (not complete runs of the stated
+    budget), each with why."""
     out = []
-    for dirs in _groups(sweep_dirs).values():
-        for d in dirs:
-            if read_rows(d):
-                continue
-            why = ("failed, see error.txt" if (d / "error.txt").exists() else
-                   "no evaluations yet" if (d / "config.json").exists() else "not run")
-            out.append(f"{d.name} ({why})")
+    for runs in groups(sweep_dirs).values():
+        for r in runs:
+            res = r.result()
+            if res.excluded is not None:
+                out.append(f"{r.name} ({res.excluded})")
     return sorted(out)
 
 
-def _curves(dirs: list[Path], metric: str) -> list[tuple[np.ndarray, np.ndarray]]:
+def _curves(runs: list[SweepRun], metric: str) -> list[tuple[np.ndarray, np.ndarray]]:
     curves = []
-    for d in dirs:
-        rows = [r for r in read_rows(d) if r["kind"] == "periodic"]
+    for res in results(runs):
+        rows = res.periodic
         if rows:
-            curves.append((np.array([int(r["step"]) for r in rows]), metric_values(rows, metric, d)))
+            curves.append((np.array([r.step for r in rows]), metric_values(rows, metric, res.run_dir)))
     return curves
 
 
@@ -140,7 +133,7 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     import matplotlib.pyplot as plt
 
     check_metric(metric)
-    chosen = _pick(_groups(sweep_dir), labels)
+    chosen = _pick(groups(sweep_dir), labels)
     envs = sorted({e for (e, _), _ in chosen})
     if not envs:
         raise ValueError(f"no runs to draw in {', '.join(map(str, _dirs(sweep_dir)))}")
@@ -149,17 +142,20 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4 * rows), squeeze=False)
     for ax in axes.flat[len(envs):]:
         ax.set_visible(False)
+    log = metric in VARIANCES or rundir.column(metric)[len(rundir.EVAL):] in VARIANCES
     for ax, env in zip(axes.flat, envs):
-        for (e, label), dirs in chosen:
-            curves = _curves(dirs, metric) if e == env else []
+        for (e, label), runs in chosen:
+            curves = _curves(runs, metric) if e == env else []
             if curves:
                 mean_band(ax, curves, f"{label} ({len(curves)} seeds)")
         ax.set_title(env)
         ax.set_xlabel("environment steps")
-        ax.set_ylabel(LABELS.get(metric, metric))
+        ax.set_ylabel(LABELS.get(metric, metric) + (" (log scale)" if log else ""))
+        if log:
+            ax.set_yscale("symlog", linthresh=1e-3)  # variances can be 0 at the start
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds, shaded: standard error")
+    fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds; {BAND}")
     fig.tight_layout()
     out = Path(out) if out is not None else _dirs(sweep_dir)[0] / f"{metric}.png"
     fig.savefig(out, dpi=110)
@@ -177,16 +173,11 @@ def bootstrap_ci(x: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int
     return float(lo), float(hi)
 
 
-def _final_rows(sweep_dirs: Dirs) -> list[tuple[str, str, list[tuple[Path, dict]]]]:
-    """``(env, label, [(run dir, row)])``: each run's final evaluation, or its last periodic one."""
+def _final_rows(sweep_dirs: Dirs) -> list[tuple[str, str, list[tuple[Path, Row]]]]:
+    """``(env, label, [(run dir, final row)])`` of the complete runs."""
     out = []
-    for (env, label), dirs in sorted(_groups(sweep_dirs).items()):
-        finals = []
-        for d in dirs:
-            rows = read_rows(d)
-            if rows:
-                fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
-                finals.append((d, fin[-1]))
+    for (env, label), runs in sorted(groups(sweep_dirs).items()):
+        finals = [(res.run_dir, res.final) for res in results(runs)]
         if finals:
             out.append((env, label, finals))
     return out
@@ -219,23 +210,23 @@ def _record(env: str, label: str, columns: dict[str, np.ndarray]) -> dict:
 
 def final_table(sweep_dir: Dirs, out_dir: str | Path | None = None) -> tuple[Path, Path]:
     """Final performance per env and contender (mean over seeds, 95% bootstrap CI), as Markdown
-    and CSV (``final_table.md``/``.csv`` in ``out_dir``, default the first sweep). Uses each run's
-    final evaluation, or its last periodic one if it has none.
+    and CSV (``final_table.md``/``.csv`` in ``out_dir``, default the first sweep). Only complete runs
+    of the stated budget count (``tops.experiments.rundir.result``); the others are listed under it.
 
     A ``TABLE_METRICS`` column that some run lacks (one written by an older tops) is left out of
     the table and named under it, so ``tops plot`` still reads old sweeps."""
-    groups = _final_rows(sweep_dir)
-    rows = [r for _, _, finals in groups for _, r in finals]
-    metrics = [m for m in TABLE_METRICS if all(m in r for r in rows)]
-    records = [_record(env, label, {m: np.array([float(r[m]) for _, r in finals]) for m in metrics})
-               for env, label, finals in groups]
+    finals_by = _final_rows(sweep_dir)
+    rows = [r for _, _, finals in finals_by for _, r in finals]
+    metrics = [m for m in TABLE_METRICS if all(m in r.eval for r in rows)]
+    records = [_record(env, label, {m: np.array([r.eval[m] for _, r in finals]) for m in metrics})
+               for env, label, finals in finals_by]
     note = "\n\nMean over seeds of the final evaluation, [95% bootstrap CI].\n"
     missing = [m for m in TABLE_METRICS if m not in metrics]
     if missing:
         note += f"Left out, missing from runs written by an older tops: {', '.join(missing)}.\n"
     skipped = left_out(sweep_dir)
     if skipped:
-        note += f"Runs left out (no evaluations): {', '.join(skipped)}.\n"
+        note += f"Runs left out (only complete runs of the stated budget count): {', '.join(skipped)}.\n"
     md_path = Path(out_dir or _dirs(sweep_dir)[0]) / "final_table.md"
     return md_path, _write_table(records, metrics, md_path, note)
 
@@ -250,13 +241,13 @@ def learning_table(sweep_dir: Dirs, out_dir: str | Path | None = None, early: fl
     the return's variance (variance during learning); ``late_return``, the mean return over the
     last ``early`` of the budget (steady state). Written as ``learning_table.md``/``.csv``."""
     records = []
-    for (env, label), dirs in sorted(_groups(sweep_dir).items()):
+    for (env, label), runs in sorted(groups(sweep_dir).items()):
         cols: dict[str, list[float]] = {m: [] for m in LEARNING_METRICS}
-        for d in dirs:
-            rows = [r for r in read_rows(d) if r["kind"] == "periodic"]
+        for res in results(runs):
+            rows, d = res.periodic, res.run_dir
             if len(rows) < 2:
                 continue
-            steps = np.array([int(r["step"]) for r in rows])
+            steps = np.array([r.step for r in rows])
             ret, var = metric_values(rows, "return_mean", d), metric_values(rows, "return_var", d)
             cut = early * steps[-1]
             cols["early_return"].append(float(ret[steps <= cut].mean()))

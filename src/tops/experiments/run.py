@@ -1,30 +1,22 @@
 """One training run -> one run directory, the single source of truth of that run.
 
-    RUN_DIR/config.json        resolved config, package version, git commit, exact command,
-                               the versions of the numerical packages and the machine
-    RUN_DIR/evaluations.csv    one row per evaluation (every metric + training-side figures)
-    RUN_DIR/final.json         the final evaluation's metrics: written last but one, it marks a
-                               finished run (with config.json and evaluations.csv, the run's
-                               small result, fit to commit without the weights); on a task with
-                               Discrete observations and actions also the final policy's table
-                               ``pi(a|s)`` (``policy``), so exact tools can score it later
-    RUN_DIR/checkpoints/       full-state checkpoints (the newest two), written atomically
-    RUN_DIR/model.pt           the final model
-    RUN_DIR/tensorboard/       TensorBoard events (optional, ``tensorboard=True``)
-    RUN_DIR/.lock              held (``fcntl.flock``) by the one process training the run
+The files and their formats belong to ``tops.experiments.rundir``; this module trains into them:
+config.json first, then evaluations.csv and timing.csv at every evaluation, a checkpoint every
+``checkpoint_every`` evaluations (the newest two kept), and at the end the final row, final.json
+(which marks a finished run) and model.pt. ``RUN_DIR/.lock`` is held by the one process
+training the run.
 
-A run killed at any moment resumes from its newest readable checkpoint (``resume``): the
-evaluation rows are restored from the checkpoint itself, so none are lost or duplicated, and
-evaluation envs are seeded by evaluation index, so a resumed run evaluates as an uninterrupted
-one would. Environment episodes in progress at the checkpoint are restarted. The final row is
-written before final.json and final.json before model.pt, so either marks a complete run.
+A run killed at any moment resumes from its newest readable checkpoint (``resume``) and then
+writes the same evaluations.csv and final.json as an uninterrupted run: a checkpoint holds the
+full training state (``Agent.state``: weights, optimisers, statistics, every RNG, the last
+training statistics) with the training envs' running episodes (``tops.envs.state``) and the
+evaluation rows so far; evaluation envs are seeded by evaluation index. Where an env's state
+cannot be saved (an envpool pool, an attribute of a user's env that is no plain data), its
+episodes restart on resume; config.json then records under ``"inexact_resumes"`` where and why.
 """
 
 from __future__ import annotations
 
-import csv
-import io
-import json
 import os
 import subprocess
 import sys
@@ -36,11 +28,10 @@ import numpy as np
 
 from .. import __version__
 from ..agent import Agent, agent_from_payload, make
-from ..objective import METRIC_NAMES
-from ..persist import atomic_write, read_model, run_lock
+from ..persist import read_model, run_lock
+from . import rundir
+from .rundir import Row, read_config, read_rows, write_config, write_rows
 
-TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "train_return_mean", "train_episodes")
-HEADER = ["step", "kind", *METRIC_NAMES, *TRAIN_FIELDS, "steps_per_second"]
 KEEP_CHECKPOINTS = 2
 RUN_DEFAULTS = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=100, checkpoint_every=1,
                     tensorboard=False)
@@ -81,9 +72,10 @@ def default_run_dir(algo: str, env: str, lam: float, seed: int) -> Path:
     return Path("runs") / f"{algo}_{safe_env}_lam{lam:g}_s{seed}_{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def _check_positive(**values: int) -> None:
+def check_run_options(**values: int) -> None:
+    """Refuse run options that no run can have (``steps`` and ``final_eval_episodes`` may be 0)."""
     for name, v in values.items():
-        minimum = 0 if name in ("steps", "final_eval_episodes") else 1
+        minimum = rundir.RUN_OPTIONS.get(name, 1)
         if not isinstance(v, int) or isinstance(v, bool) or v < minimum:
             raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
 
@@ -114,37 +106,32 @@ def train(
     training. The run directory is locked for the whole run: a second writer is refused
     (``tops.persist.RunBusy``). ``fingerprint`` is stored in config.json (sweeps use it to
     recognise their runs)."""
-    _check_positive(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
+    run_args = dict(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
                     final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every)
+    check_run_options(**run_args)
     run_dir = Path(run_dir)
     _refuse_existing(run_dir)
     agent = make(algo, env, lam=lam, seed=seed, **settings)  # refuses bad settings before any file is made
     try:
         with run_lock(run_dir):
-            return _train(agent, env, run_dir, dict(steps=steps, eval_interval=eval_interval,
-                          eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
-                          checkpoint_every=checkpoint_every, tensorboard=bool(tensorboard)),
-                          command, progress, fingerprint)
+            return train_locked(agent, env, run_dir, {**run_args, "tensorboard": bool(tensorboard)}, command,
+                                progress, fingerprint)
     finally:
         agent.close()
-
-
-def is_finished(run_dir: str | os.PathLike) -> bool:
-    """Whether a run directory holds a finished run (its final.json, or an older run's model.pt)."""
-    return (Path(run_dir) / "final.json").exists() or (Path(run_dir) / "model.pt").exists()
 
 
 def _refuse_existing(run_dir: Path) -> None:
     if run_dir.exists() and not run_dir.is_dir():
         raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
-    if (run_dir / "config.json").exists():
+    if (run_dir / rundir.CONFIG).exists():
         raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
 
 
-def _train(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
-           progress: bool, fingerprint: str | None = None) -> Path:
-    """``train`` once the run directory's lock is held."""
+def train_locked(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
+                 progress: bool, fingerprint: str | None = None) -> Path:
+    """``train`` of a built agent, by a caller that holds the run directory's lock."""
     _refuse_existing(run_dir)  # again under the lock: another writer may have started meanwhile
+    check_run_options(**{k: v for k, v in run_args.items() if k in rundir.RUN_OPTIONS})
     meta = {
         "tops_version": __version__,
         "git_commit": git_commit(),
@@ -157,25 +144,11 @@ def _train(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[
     }
     if fingerprint is not None:
         meta["fingerprint"] = fingerprint
-    atomic_write(run_dir / "config.json", json.dumps(meta, indent=2))
-    return _loop(agent, run_dir, meta, rows=[], progress=progress)
+    write_config(run_dir, meta)
+    return _loop(agent, run_dir, meta, rows=[], timing=[], progress=progress)
 
 
 RESUMABLE_CHANGES = ("steps",)  # the only option a resume may change: a larger budget
-
-
-def read_meta(run_dir: Path) -> dict:
-    """``RUN_DIR/config.json``; ``ValueError`` naming the file if it is missing or damaged."""
-    path = run_dir / "config.json"
-    if not path.exists():
-        raise ValueError(f"{run_dir} is not a run directory (no config.json)")
-    try:
-        meta = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"{path} is damaged ({exc}); the run cannot be resumed from it") from None
-    if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict) or "steps" not in meta:
-        raise ValueError(f"{path} is not a tops run config (no 'config' or 'steps' key)")
-    return meta
 
 
 def resume(run_dir: str | os.PathLike, env: Any = None, progress: bool = True, steps: int | None = None,
@@ -184,20 +157,22 @@ def resume(run_dir: str | os.PathLike, env: Any = None, progress: bool = True, s
 
     ``env``: the env of a run whose env was a callable (runs on a Gymnasium id rebuild it from
     the config). ``steps``: a larger budget to continue to (a finished run continues from its
-    final state). ``report`` (default: stderr) hears what resume decided."""
+    last checkpoint; one that kept none is refused, its result untouched). ``report`` (default:
+    stderr) hears what resume decided."""
     run_dir = Path(run_dir)
-    read_meta(run_dir)
+    read_config(run_dir)
     with run_lock(run_dir):
-        return _resume(run_dir, env, progress, steps, report)
+        return resume_locked(run_dir, env, progress, steps, report)
 
 
 def _say(report, text: str) -> None:
     (report or (lambda t: print(t, file=sys.stderr)))(text)
 
 
-def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, report=None) -> Path:
-    """``resume`` once the run directory's lock is held."""
-    meta = read_meta(run_dir)
+def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: int | None = None,
+                  report=None) -> Path:
+    """``resume``, by a caller that holds the run directory's lock."""
+    meta = read_config(run_dir)
     if env is None and not meta.get("env_is_id", not str(meta["env"]).startswith("<")):
         raise ValueError(
             f"{run_dir} was trained on an env-building callable ({meta['env']}), which a run directory "
@@ -206,14 +181,14 @@ def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, r
     env = env if env is not None else meta["env"]
     if steps is not None and steps != meta["steps"]:
         _extend(run_dir, meta, steps, report)
-    if (run_dir / "model.pt").exists():
+    if (run_dir / rundir.MODEL).exists():
         _rebuild_rows(run_dir)
         return run_dir  # finished
-    if is_finished(run_dir):
+    if rundir.is_finished(run_dir):
         return run_dir  # finished, its weights not kept (a committed result)
     found = latest_checkpoint(run_dir)
     if found is None:  # killed before the first checkpoint: start over with the same settings
-        _say(report, f"warning: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
+        _say(report, f"note: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
         cfg = dict(meta["config"])
         algo, lam, seed = cfg.pop("algo"), cfg.pop("lam"), cfg.pop("seed")
         from ..algorithms import REGISTRY
@@ -221,42 +196,68 @@ def _resume(run_dir: Path, env: Any, progress: bool, steps: int | None = None, r
         settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
         agent = make(algo, env, lam=None if REGISTRY[algo].fixed else lam,
                      seed=seed, gamma=cfg["gamma"], **settings)
-        return _loop(agent, run_dir, meta, rows=[], progress=progress)
-    payload, _ = found
+        return _loop(agent, run_dir, meta, rows=[], timing=[], progress=progress)
+    payload, path = found
     agent = agent_from_payload(payload, env)
-    return _loop(agent, run_dir, meta, rows=list(payload["extra"]["rows"]), progress=progress)
+    if agent.resume_gaps:
+        _record_inexact(run_dir, meta, agent.num_timesteps, agent.resume_gaps, report)
+    extra = payload["extra"]
+    rows = [Row.from_dict(r, rundir.LegacyContext.of(run_dir)) for r in extra["rows"]]
+    timing = [tuple(t) for t in extra.get("timing", [])]
+    return _loop(agent, run_dir, meta, rows=rows, timing=timing, progress=progress)
+
+
+def _record_inexact(run_dir: Path, meta: dict, step: int, gaps: list[str], report) -> None:
+    """A resume whose envs restart their episodes: said, and kept in config.json."""
+    _say(report, f"warning: {run_dir} resumes at step {step} with its envs' episodes restarted, so it will not "
+                 f"match an uninterrupted run exactly: {'; '.join(gaps[:3])}{' ...' if len(gaps) > 3 else ''}")
+    meta.setdefault("inexact_resumes", []).append({"step": step, "not_saved": gaps})
+    write_config(run_dir, meta)
 
 
 def _extend(run_dir: Path, meta: dict, steps: int, report) -> None:
     """Raise the run's budget to ``steps``; a finished run is reopened at its last checkpoint
-    (written at the end of training, so nothing is retrained)."""
-    _check_positive(steps=steps)
+    (written at the end of training, so nothing is retrained). A finished run that kept no
+    checkpoint is refused: its result is never deleted."""
+    check_run_options(steps=steps)
     if steps < meta["steps"]:
         raise ValueError(f"--steps {steps} is below the run's budget of {meta['steps']} steps "
-                         f"({run_dir / 'config.json'}); a resume can only continue to a larger budget")
+                         f"({run_dir / rundir.CONFIG}); a resume can only continue to a larger budget")
+    if rundir.is_finished(run_dir) and not checkpoint_files(run_dir):
+        raise ValueError(
+            f"{run_dir} is a finished run of {meta['steps']} steps that kept no checkpoint (as a committed "
+            f"result keeps only config.json, evaluations.csv and final.json), so it cannot continue to {steps} "
+            f"steps; its result is left as it is. Train a new run with --steps {steps} in another directory")
     _say(report, f"continuing {run_dir} to {steps} steps (its budget was {meta['steps']})")
+    old = meta["steps"]
     meta["steps"] = steps
-    atomic_write(run_dir / "config.json", json.dumps(meta, indent=2))
-    for marker in ("final.json", "model.pt"):  # config.json now says the run is unfinished
-        (run_dir / marker).unlink(missing_ok=True)
+    # the shorter run's result is kept beside the run under its budget, never deleted
+    for marker in (rundir.FINAL, rundir.MODEL):
+        if (run_dir / marker).exists():
+            stem, dot, ext = marker.partition(".")
+            os.replace(run_dir / marker, run_dir / f"{stem}-{old}-steps{dot}{ext}")
+    write_config(run_dir, meta)
 
 
 def check_unchanged(run_dir: str | os.PathLike, given: dict[str, Any]) -> None:
     """Refuse options that would change a run being resumed (its config.json decides them)."""
-    meta = read_meta(Path(run_dir))
+    meta = read_config(Path(run_dir))
     stored = {**meta["config"], **{k: v for k, v in meta.items() if k != "config"}}
     changed = []
     for key, value in given.items():
         have = stored.get(key, "<not set>")
-        if key in RESUMABLE_CHANGES or _same(value, have):
+        if key in RESUMABLE_CHANGES or same_value(value, have):
             continue
         changed.append(f"{key}={value!r} (the run has {have!r})")
     if changed:
-        raise ValueError(f"--resume continues {run_dir} as {Path(run_dir) / 'config.json'} configures it; "
+        raise ValueError(f"--resume continues {run_dir} as {Path(run_dir) / rundir.CONFIG} configures it; "
                          f"refused: {'; '.join(changed)}. Only a larger --steps may be given")
 
 
-def _same(a: Any, b: Any) -> bool:
+def same_value(a: Any, b: Any) -> bool:
+    """Whether two settings are equal as config.json would store them (tuples as lists)."""
+    import json
+
     norm = lambda x: json.loads(json.dumps(list(x) if isinstance(x, tuple) else x))  # noqa: E731
     try:
         return norm(a) == norm(b)
@@ -267,22 +268,14 @@ def _same(a: Any, b: Any) -> bool:
 def _rebuild_rows(run_dir: Path) -> None:
     """A finished run's evaluations.csv, rewritten from the rows saved in model.pt when it lacks
     some (a crash between the two writes, or a deleted file)."""
-    rows = read_model(run_dir / "model.pt")["extra"].get("rows", [])
+    extra = read_model(run_dir / rundir.MODEL)["extra"]
+    rows = [Row.from_dict(r, rundir.LegacyContext.of(run_dir)) for r in extra.get("rows", [])]
     if len(read_rows(run_dir)) != len(rows):
-        _write_rows(run_dir, rows)
-
-
-def read_rows(run_dir: str | os.PathLike) -> list[dict]:
-    """The rows of ``RUN_DIR/evaluations.csv`` as strings, by column (none if the file is missing)."""
-    path = Path(run_dir) / "evaluations.csv"
-    if not path.exists():
-        return []
-    with open(path) as f:
-        return list(csv.DictReader(f))
+        write_rows(run_dir, rows)
 
 
 def checkpoint_files(run_dir: Path) -> list[Path]:
-    return sorted((run_dir / "checkpoints").glob("ckpt-*.pt"))
+    return sorted((run_dir / rundir.CHECKPOINTS).glob("ckpt-*.pt"))
 
 
 def latest_checkpoint(run_dir: Path) -> tuple[dict, Path] | None:
@@ -296,21 +289,13 @@ def latest_checkpoint(run_dir: Path) -> tuple[dict, Path] | None:
             errors.append(str(exc))
             print(f"warning: {exc}; trying the previous checkpoint", file=sys.stderr)
     if files:
-        raise ValueError(f"no readable checkpoint in {run_dir / 'checkpoints'}: " + "; ".join(errors))
+        raise ValueError(f"no readable checkpoint in {run_dir / rundir.CHECKPOINTS}: " + "; ".join(errors))
     return None
 
 
-def _write_rows(run_dir: Path, rows: list[dict]) -> None:
-    buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=HEADER, extrasaction="ignore")
-    w.writeheader()
-    w.writerows(rows)
-    atomic_write(run_dir / "evaluations.csv", buf.getvalue())
-
-
-def _checkpoint(agent: Agent, run_dir: Path, rows: list[dict]) -> None:
-    path = run_dir / "checkpoints" / f"ckpt-{agent.num_timesteps:012d}.pt"
-    agent.save(path, extra={"rows": rows})
+def _checkpoint(agent: Agent, run_dir: Path, rows: list[Row], timing: list) -> None:
+    path = run_dir / rundir.CHECKPOINTS / f"ckpt-{agent.num_timesteps:012d}.pt"
+    agent.save(path, extra={"rows": [r.to_dict() for r in rows], "timing": [list(t) for t in timing]})
     for old in checkpoint_files(run_dir)[:-KEEP_CHECKPOINTS]:
         old.unlink(missing_ok=True)
 
@@ -322,31 +307,38 @@ def _next_eval_step(step: int, interval: int, steps: int) -> int:
     return min((step // interval + 1) * interval, steps)
 
 
-def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: bool) -> Path:
+def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[Row], timing: list, progress: bool) -> Path:
     steps, interval = meta["steps"], meta["eval_interval"]
-    _write_rows(run_dir, rows)  # rows written after the checkpoint we resumed from are dropped
+    write_rows(run_dir, rows)  # rows written after the checkpoint we resumed from are dropped
+    rundir.write_timing(run_dir, timing)
     bar = _progress(steps, agent.num_timesteps, progress)
     t0, start_steps = time.perf_counter(), agent.num_timesteps
+    before = timing[-1][1] if timing else 0.0  # seconds of the sessions before this one
     writer = _tensorboard(run_dir, agent.num_timesteps) if meta.get("tensorboard") else None
 
-    def evaluate(kind: str, episodes: int) -> dict:
+    def evaluate(kind: str, episodes: int) -> Row:
         # seeded by evaluation index: a resumed run evaluates exactly as an uninterrupted one
         m = agent.evaluate(episodes, seed=agent.cfg.seed + 10_000 + 7919 * len(rows))
-        sps = (agent.num_timesteps - start_steps) / max(time.perf_counter() - t0, 1e-9)
-        row = {"step": agent.num_timesteps, "kind": kind, **m, **agent.last_stats, "steps_per_second": sps}
+        row = Row(agent.num_timesteps, kind, eval=m, train=dict(agent.last_stats))
         rows.append(row)
+        dt = time.perf_counter() - t0
+        timing.append((row.step, before + dt, (row.step - start_steps) / max(dt, 1e-9)))
         if writer is not None:
-            for k, v in row.items():
-                if isinstance(v, (int, float)) and k != "step":
-                    writer.add_scalar(f"{kind}/{k}", v, agent.num_timesteps)
+            for ns, values in (("eval", row.eval), ("train", row.train)):
+                for k, v in values.items():
+                    writer.add_scalar(f"{ns}/{k}" if kind == "periodic" else f"final/{k}", v, row.step)
             writer.flush()
         return row
 
+    def record() -> None:
+        write_rows(run_dir, rows)
+        rundir.write_timing(run_dir, timing)
+
     if not rows:
         evaluate("periodic", meta["eval_episodes"])
-        _checkpoint(agent, run_dir, rows)
-        _write_rows(run_dir, rows)
-    periodic = sum(r["kind"] == "periodic" for r in rows)
+        _checkpoint(agent, run_dir, rows, timing)
+        record()
+    periodic = sum(r.kind == "periodic" for r in rows)
     while agent.num_timesteps < steps:
         # learn rounds up to whole batches: this stops at the first batch boundary at or after
         # the target, and a batch that crosses several multiples is evaluated once
@@ -354,20 +346,16 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[dict], progress: b
         row = evaluate("periodic", meta["eval_episodes"])
         periodic += 1
         if periodic % meta.get("checkpoint_every", 1) == 0 or agent.num_timesteps >= steps:
-            _checkpoint(agent, run_dir, rows)
-        _write_rows(run_dir, rows)
+            _checkpoint(agent, run_dir, rows, timing)
+        record()
         if bar is not None:
             bar.update(agent.num_timesteps - bar.n)
-            bar.set_postfix(ret=f"{row['return_mean']:.3g}", J=f"{row['j_lambda_sigma']:.3g}")
+            bar.set_postfix(ret=f"{row.eval['return_mean']:.3g}", J=f"{row.eval['j_lambda_sigma']:.3g}")
     if meta["final_eval_episodes"]:
         evaluate("final", meta["final_eval_episodes"])
-    _write_rows(run_dir, rows)  # before final.json and model.pt, which mark a run complete
-    final = {"steps": agent.num_timesteps, "seconds": time.perf_counter() - t0, "metrics": rows[-1]}
-    table = policy_table(agent)
-    if table is not None:
-        final["policy"] = table
-    atomic_write(run_dir / "final.json", json.dumps(final, indent=2, default=float))
-    agent.save(run_dir / "model.pt", extra={"rows": rows})
+    record()  # before final.json and model.pt, which mark a run complete
+    rundir.write_final(run_dir, rows[-1], policy_table(agent))
+    agent.save(run_dir / rundir.MODEL, extra={"rows": [r.to_dict() for r in rows], "timing": [list(t) for t in timing]})
     if bar is not None:
         bar.close()
     if writer is not None:
@@ -409,8 +397,8 @@ def _progress(total: int, initial: int, enabled: bool):
 def load_run(run_dir: str | os.PathLike) -> Agent:
     """The final model of a run directory (or its newest checkpoint if unfinished)."""
     run_dir = Path(run_dir)
-    if (run_dir / "model.pt").exists():
-        return agent_from_payload(read_model(run_dir / "model.pt"))
+    if (run_dir / rundir.MODEL).exists():
+        return agent_from_payload(read_model(run_dir / rundir.MODEL))
     found = latest_checkpoint(run_dir)
     if found is None:
         raise ValueError(f"{run_dir} has neither model.pt nor a checkpoint")

@@ -47,6 +47,7 @@ traceback and never stops the others; a run another process holds (its lock) is 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import itertools
@@ -56,12 +57,14 @@ import os
 import re
 import time
 import traceback
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+
+from . import rundir
+from .rundir import run_path
 
 @dataclass
 class RunSpec:
@@ -128,15 +131,6 @@ def fingerprint(algo: str, env: str, seed: int, steps: int, settings: dict, run_
 def run_name(algo: str, env: str, point: dict, seed: int, digest: str) -> str:
     tag = "_".join(f"{k}{json.dumps(v, sort_keys=True)}" for k, v in point.items())
     return "__".join(_slug(x) for x in (algo, env, tag, f"s{seed}", digest) if x and _slug(x))
-
-
-def run_path(sweep_dir: str | os.PathLike, name: str) -> Path:
-    """``SWEEP_DIR/runs/<name>``, refused unless it resolves to a direct child of ``runs``."""
-    runs = (Path(sweep_dir) / "runs").resolve()
-    path = (runs / name).resolve()
-    if path.parent != runs or name in ("", ".", ".."):
-        raise ValueError(f"run name {name!r} would leave {runs}; run names are plain file names")
-    return path
 
 
 def _is_int(v: Any, minimum: int) -> bool:
@@ -430,18 +424,6 @@ def _refuse_duplicates(runs: list[RunSpec]) -> None:
                          "(repeated seeds or grid values?); every run must differ in algo, env, seed or settings")
 
 
-def run_status(run_dir: Path) -> str:
-    from .run import is_finished
-
-    if is_finished(run_dir):
-        return "done"
-    if (run_dir / "error.txt").exists():
-        return "failed"
-    if (run_dir / "config.json").exists():
-        return "unfinished"
-    return "new"
-
-
 def run_one(run: dict, sweep_dir: str) -> dict:
     """Run (or resume) one run in its own directory; never raises: failures are recorded, and a
     run that another process holds is skipped (status "busy")."""
@@ -461,7 +443,7 @@ def run_one(run: dict, sweep_dir: str) -> dict:
                 _train_or_resume(spec, run_dir)
                 status = "done"
             except Exception:  # noqa: BLE001 - a failing run must not stop its sweep
-                _record_failure(run_dir, traceback.format_exc())
+                rundir.write_error(run_dir, traceback.format_exc())
     except RunBusy:
         status = "busy"
     except Exception:  # noqa: BLE001 - e.g. a run directory that cannot be made
@@ -469,30 +451,25 @@ def run_one(run: dict, sweep_dir: str) -> dict:
     return {"name": spec.name, "status": status, "seconds": time.perf_counter() - t0, "steps": spec.steps}
 
 
-def _record_failure(run_dir: Path, text: str) -> None:
-    from ..persist import atomic_write
-
-    atomic_write(run_dir / "error.txt", text)
-
-
 def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
     """Train a new run or resume this sweep's own run; a directory holding a run of other
     settings (same name, other fingerprint) is refused, never mixed into the sweep."""
-    from . import run as R
+    from ..agent import make
+    from .run import RUN_DEFAULTS, check_run_options, resume_locked, train_locked
 
-    if (run_dir / "config.json").exists():
-        have = R.read_meta(run_dir).get("fingerprint")
+    if (run_dir / rundir.CONFIG).exists():
+        have = rundir.read_config(run_dir).get("fingerprint")
         if have != spec.fingerprint:
             raise ValueError(f"{run_dir} holds a run of other settings (fingerprint {have}, this sweep's run "
                              f"is {spec.fingerprint}); move it away or use another sweep directory")
-        R._resume(run_dir, None, progress=False)
+        resume_locked(run_dir, None, progress=False)
         return
+    check_run_options(steps=spec.steps, **spec.run_args)
     lam, settings = _lam_and_settings(spec)
-    agent = R.make(spec.algo, spec.env, lam=lam, seed=spec.seed, **settings)
+    agent = make(spec.algo, spec.env, lam=lam, seed=spec.seed, **settings)
     try:
-        R._check_positive(steps=spec.steps, **spec.run_args)
-        args = {**R.RUN_DEFAULTS, **spec.run_args, "steps": spec.steps}
-        R._train(agent, spec.env, run_dir, args, ["tops", "sweep"], progress=False, fingerprint=spec.fingerprint)
+        args = {**RUN_DEFAULTS, **spec.run_args, "steps": spec.steps}
+        train_locked(agent, spec.env, run_dir, args, ["tops", "sweep"], progress=False, fingerprint=spec.fingerprint)
     finally:
         agent.close()
 
@@ -508,13 +485,13 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     contender, env and setting, checked on the first finished run of each group of seeds."""
     from ..agent import configure
     from ..algorithms import REGISTRY
-    from .run import _same, read_meta
+    from .run import same_value
 
     lines, seen = {}, set()  # a dict keeps the first of identical lines, in order
     for r in runs:
         group = (r.algo, r.env, json.dumps(r.settings, sort_keys=True, default=repr))
         run_dir = sweep_dir / "runs" / r.name
-        if group in seen or run_status(run_dir) != "done":
+        if group in seen or rundir.status(run_dir) != "done":
             continue
         seen.add(group)
         lam, settings = _lam_and_settings(r)
@@ -522,12 +499,12 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
             now = configure(r.algo, r.env, lam=lam, seed=r.seed, **settings)[0].to_dict()
         except Exception:  # noqa: BLE001 - such a run fails on its own, with its own error
             continue
-        meta = read_meta(run_dir)
+        meta = rundir.read_config(run_dir)
         was = meta["config"]
         # a field the run predates is left out (a new setting's default keeps the old behaviour),
         # and so is one the algorithm does not read
         for key in sorted(set(was) & set(now) & REGISTRY[r.algo].accepts):
-            if not _same(was[key], now[key]):
+            if not same_value(was[key], now[key]):
                 lines[f"{r.label} on {r.env}: {key} was {was[key]!r} "
                       f"(commit {str(meta.get('git_commit'))[:7]}), now {now[key]!r}"] = None
     return list(lines)
@@ -536,13 +513,13 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
 def software_changes(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     """The packages (and machine) whose versions differ between this process and the finished
     runs of the sweep that recorded them."""
-    from .run import read_meta, software
+    from .run import software
 
     now, seen = software(), {}
     for r in runs:
         run_dir = sweep_dir / "runs" / r.name
-        if run_status(run_dir) == "done":
-            for name, was in read_meta(run_dir).get("software", {}).items():
+        if rundir.status(run_dir) == "done":
+            for name, was in rundir.read_config(run_dir).get("software", {}).items():
                 if now.get(name) != was:
                     seen.setdefault(f"{name} {was} there, {now.get(name, 'not installed')} here", None)
     return list(seen)
@@ -572,11 +549,41 @@ def run_sweep(
     runs = expand(spec)
     sweep_dir = Path(sweep_dir)
     (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
-    from ..persist import atomic_write
+    record = {"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}
+    with _sweep_lock(sweep_dir, record):
+        rundir.write_sweep(sweep_dir, record)
+        return _run_all(spec, runs, sweep_dir, workers, backend, address, report, allow_drift)
 
-    atomic_write(sweep_dir / "sweep.json", json.dumps({"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}, indent=2))
+
+@contextlib.contextmanager
+def _sweep_lock(sweep_dir: Path, record: dict):
+    """Hold ``SWEEP_DIR/.sweep.lock`` while the sweep runs. A second process of the same sweep
+    joins in (each run has its own lock); one of another definition is refused, since it would
+    replace the sweep.json the first one reads."""
+    import fcntl
+
+    fd = os.open(sweep_dir / ".sweep.lock", os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            try:
+                running = rundir.read_sweep(sweep_dir)
+            except rundir.RunFileError:
+                running = None
+            if running is None or json.loads(json.dumps(running.get("spec"))) != json.loads(json.dumps(record["spec"])):
+                raise ValueError(f"another tops sweep of another definition is running in {sweep_dir} (it holds "
+                                 f"{sweep_dir / '.sweep.lock'}); wait for it to end, or give this sweep another --out") from None
+        yield
+    finally:
+        os.close(fd)
+
+
+def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int, backend: str,
+             address: str | None, report: Callable[[str], None], allow_drift: bool) -> list[dict]:
+    """``run_sweep`` once the sweep's record is written."""
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
-    todo = sorted((r for r in runs if run_status(sweep_dir / "runs" / r.name) != "done"),
+    todo = sorted((r for r in runs if rundir.status(sweep_dir / "runs" / r.name) != "done"),
                   key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
     if todo and len(todo) < len(runs):
         drift = drifted_defaults(runs, sweep_dir)
@@ -621,13 +628,69 @@ def run_sweep(
         for p in payloads:
             progress(run_one(p, str(sweep_dir)))
     else:
-        with ProcessPoolExecutor(workers) as pool:
-            pending = {pool.submit(run_one, p, str(sweep_dir)) for p in payloads}
-            while pending:
-                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    progress(f.result())
+        _run_processes(payloads, str(sweep_dir), workers, progress)
     return results
+
+
+def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress) -> None:
+    """Each run in a worker process of its own, ``workers`` at a time. A worker that dies (an
+    out-of-memory kill, a crash in native code) fails its run alone, with an error.txt; the
+    others go on. Workers die with the sweep's process (``PR_SET_PDEATHSIG`` on Linux)."""
+    import multiprocessing
+    from multiprocessing.connection import wait as wait_any
+
+    ctx = multiprocessing.get_context()
+    queue, running = list(payloads), {}
+    while queue or running:
+        while queue and len(running) < workers:
+            payload = queue.pop(0)
+            recv, send = ctx.Pipe(duplex=False)
+            proc = ctx.Process(target=_worker, args=(payload, sweep_dir, send, os.getpid()), daemon=True)
+            proc.start()
+            send.close()
+            running[proc.sentinel] = (proc, payload, recv)
+        for sentinel in wait_any(list(running)):
+            proc, payload, recv = running.pop(sentinel)
+            proc.join()
+            result = recv.recv() if recv.poll() else None
+            recv.close()
+            progress(result if result is not None else _worker_died(payload, sweep_dir, proc.exitcode))
+
+
+def _worker(payload: dict, sweep_dir: str, conn, parent: int) -> None:
+    _die_with_parent(parent)
+    conn.send(run_one(payload, sweep_dir))
+    conn.close()
+
+
+def _die_with_parent(parent: int) -> None:
+    """Have the kernel kill this process when its parent dies (Linux), so a killed sweep leaves
+    no workers behind training on; elsewhere a no-op."""
+    import ctypes
+    import signal
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent:  # the parent died before the request took effect
+        os._exit(1)
+
+
+def _worker_died(payload: dict, sweep_dir: str, exitcode: int | None) -> dict:
+    how = (f"was killed by signal {-exitcode}" + (" (SIGKILL, as an out-of-memory kill does)" if exitcode == -9 else "")
+           if exitcode is not None and exitcode < 0 else f"exited with code {exitcode} without a result")
+    text = (f"the worker process training this run {how}. The other runs of the sweep went on; rerunning the "
+            f"sweep resumes this run from its last checkpoint.\n")
+    try:
+        rundir.write_error(run_path(sweep_dir, payload["name"]), text)
+    except OSError:
+        pass
+    return {"name": payload["name"], "status": "failed", "seconds": 0.0, "steps": payload["steps"]}
 
 
 def _run_ray(payloads: list[dict], sweep_dir: str, address: str | None, progress) -> None:
@@ -657,50 +720,36 @@ def _ray_result(ray, ref, payload: dict, sweep_dir: str) -> dict:
     try:
         return ray.get(ref)
     except Exception:  # noqa: BLE001 - e.g. ray.exceptions.WorkerCrashedError
-        _record_failure(run_path(sweep_dir, payload["name"]), "the Ray task of this run failed past its retries:\n"
+        rundir.write_error(run_path(sweep_dir, payload["name"]), "the Ray task of this run failed past its retries:\n"
                         + traceback.format_exc())
         return {"name": payload["name"], "status": "failed", "seconds": 0.0, "steps": payload["steps"]}
 
 
-def _score(run_dir: Path, metric: str) -> float | None:
-    """The run's final ``metric``; None if it has none or it is not finite (NaN never wins)."""
-    from .plot import metric_values
-    from .run import read_rows
-
-    rows = read_rows(run_dir)
-    if not rows:
-        return None
-    fin = [r for r in rows if r["kind"] == "final"] or rows[-1:]
-    value = float(metric_values(fin[-1:], metric, run_dir)[0])
-    return value if math.isfinite(value) else None
-
-
-def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False) -> dict:
+def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
+                runs: list[RunSpec] | None = None) -> dict:
     """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
-    over seeds (each run's final evaluation); saved to ``SWEEP_DIR/selection.json`` and returned."""
-    from ..persist import atomic_write
+    over seeds (each complete run's final evaluation; runs that failed, are unfinished or were
+    extended past the sweep's budget do not count); saved to ``SWEEP_DIR/selection.json`` and
+    returned. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
     from .plot import check_metric
 
     check_metric(metric)
     sweep_dir = Path(sweep_dir)
-    from .plot import read_sweep_json
-
-    meta = read_sweep_json(sweep_dir)
+    stated = rundir.sweep_runs(sweep_dir) if runs is None else [
+        rundir.SweepRun(sweep_dir, r.name, r.algo, r.label, r.env, r.seed, r.steps, r.grid_point) for r in runs]
     scores: dict[tuple[str, str, str], list[float]] = {}
-    for r in meta["runs"]:
-        s = _score(run_path(sweep_dir, r["name"]), metric)
-        if s is not None:
-            scores.setdefault((r.get("label") or r["algo"], r["env"], json.dumps(r["grid_point"], sort_keys=True)),
-                              []).append(s)
+    for r in stated:
+        res = r.result()
+        value = res.final.value(metric) if res.excluded is None else math.nan
+        if math.isfinite(value):  # NaN never wins
+            scores.setdefault((r.label, r.env, json.dumps(r.grid_point, sort_keys=True)), []).append(value)
     selection: dict[str, dict[str, dict]] = {}
     for (algo, env, point), vals in sorted(scores.items()):
         mean = float(np.mean(vals))
-        if not math.isfinite(mean):
-            continue
         best = selection.setdefault(algo, {}).get(env)
         if best is None or (mean < best["score"] if minimize else mean > best["score"]):
             selection[algo][env] = {"settings": json.loads(point), "score": mean, "seeds": len(vals)}
-    atomic_write(sweep_dir / "selection.json", json.dumps({"metric": metric, "selection": selection}, indent=2))
+    rundir.write_selection(sweep_dir, metric, selection)
     return selection
 
 
@@ -712,6 +761,12 @@ def selected_spec(spec: dict | SweepSpec, selection: dict, seeds: int | None = N
     seeds = seeds or (chosen.seeds if chosen is not None else None)
     if not seeds:
         raise ValueError("how many fresh seeds? give final_seeds (--final-seeds) or select.seeds in the sweep")
+    missing = [f"{label} on {env}" for label in spec.algos for env in spec.envs
+               if env not in selection.get(label, {})]
+    if missing:
+        raise ValueError(f"no grid point of {', '.join(missing)} has a complete run to select from (every one "
+                         f"failed or is unfinished: see their error.txt); nothing of these is trained with "
+                         f"untuned defaults. Fix the failures and rerun the sweep, or drop these contenders")
     used = spec.seeds
     first = used if isinstance(used, int) else max(used) + 1
     pairs: dict[str, dict[str, dict]] = {}

@@ -48,6 +48,7 @@ class Sampler:
         seed: int,
         gamma: float = 0.99,
         segment_cut: str = "fixed",
+        state: dict | None = None,
     ):
         self.envs, n_envs = envs, envs.num_envs
         self.n_envs, self.obs_spec, self.act_spec = n_envs, obs_spec, act_spec
@@ -55,6 +56,9 @@ class Sampler:
         if segment_cut not in ("fixed", "geometric"):
             raise ValueError(f"segment_cut must be 'fixed' or 'geometric', got {segment_cut!r}")
         self.cut_rng = np.random.default_rng([seed, 0x5E6]) if segment_cut == "geometric" else None
+        if state is not None and state.get("envs") is not None:
+            self.load_state_dict(state)  # continue the saved episodes: no reset, no statistics update
+            return
         raw = self.envs.reset(seed=seed)
         self.norm.update(encode_obs(raw, obs_spec))
         self.current = self.norm(encode_obs(raw, obs_spec))
@@ -177,6 +181,29 @@ class Sampler:
                     self.ep_discounted[i] += disc[-1]
                 start = stop
         return clock, past
+
+    STATE = ("current", "seg_steps", "fresh", "ep_return", "ep_length", "ep_discounted")
+
+    def state_dict(self) -> tuple[dict, list[str]]:
+        """``(state, missing)``: everything the next ``collect`` depends on (the envs' running
+        episodes, the open episodes' sums, the segment clock and its generator); ``missing``
+        names what of the envs could not be saved (their episodes then restart on resume)."""
+        envs, missing = self.envs.state_dict()
+        state = {k: torch.from_numpy(np.array(getattr(self, k))) for k in self.STATE}
+        state |= {"finished": [list(f) for f in self.finished], "total_steps": self.total_steps, "envs": envs,
+                  "cut_rng": None if self.cut_rng is None else self.cut_rng.bit_generator.state}
+        return state, missing
+
+    def load_state_dict(self, state: dict) -> None:
+        self.envs.load_state_dict(state["envs"])
+        for k in self.STATE:
+            setattr(self, k, state[k].numpy().copy())
+        self.finished = [(float(r), int(n), bool(t)) for r, n, t in state["finished"]]
+        self.total_steps = int(state["total_steps"])
+        if (state["cut_rng"] is None) != (self.cut_rng is None):
+            raise ValueError("the saved sampler state is of another segment_cut")
+        if self.cut_rng is not None:
+            self.cut_rng.bit_generator.state = state["cut_rng"]
 
     def pop_finished(self) -> list[tuple[float, int, bool]]:
         out, self.finished = self.finished, []
