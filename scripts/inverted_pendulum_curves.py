@@ -9,7 +9,6 @@ Each run is an ordinary `tops train` run directory; the figure is mean +- standa
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -37,10 +36,10 @@ def one(args) -> str:
 
 def read(run_dir: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
     from tops.experiments.plot import metric_values
+    from tops.experiments.rundir import read_rows
 
-    with open(run_dir / "evaluations.csv") as f:
-        rows = [r for r in csv.DictReader(f) if r["kind"] == "periodic"]
-    return np.array([int(r["step"]) for r in rows]), metric_values(rows, metric, run_dir)
+    rows = [r for r in read_rows(run_dir) if r.kind == "periodic"]
+    return np.array([r.step for r in rows]), metric_values(rows, metric, run_dir)
 
 
 def plot(out: Path, seeds: int) -> None:

@@ -12,19 +12,19 @@ the per-seed values, from each run's ``final.json``.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
+
+from tops.experiments.rundir import sweep_runs
 
 
 def finals(sweep_dir: Path, label: str) -> dict[tuple[str, int], dict]:
-    meta = json.loads((sweep_dir / "sweep.json").read_text())
     out = {}
-    for r in meta["runs"]:
-        if (r.get("label") or r["algo"]) != label:
+    for r in sweep_runs(sweep_dir):
+        if r.label != label:
             continue
-        f = sweep_dir / "runs" / r["name"] / "final.json"
-        if f.exists():
-            out[(r["env"], int(r["seed"]))] = json.loads(f.read_text())["metrics"]
+        res = r.result()  # complete runs of the stated budget only
+        if res.excluded is None:
+            out[(r.env, int(r.seed))] = res.final.eval
     return out
 
 

@@ -22,7 +22,7 @@ import gymnasium as gym
 import numpy as np
 
 import tops
-from tops.experiments.plot import _groups
+from tops.experiments.plot import groups
 
 
 def play(run_dir: Path, episodes: int) -> tuple[float, float, float, float]:
@@ -53,10 +53,11 @@ def main() -> None:
     args = ap.parse_args()
     cells: dict[tuple, list[tuple[float, float, float, float]]] = defaultdict(list)
     missing = 0
-    for (env, label), dirs in _groups(args.sweep_dirs).items():
-        for d in dirs:
-            if not (d / "final.json").exists():
-                continue  # not finished
+    for (env, label), runs in groups(args.sweep_dirs).items():
+        for r in runs:
+            d = r.dir
+            if r.result().excluded is not None:
+                continue  # not a complete run
             if not (d / "model.pt").exists():
                 missing += 1
                 continue

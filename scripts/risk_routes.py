@@ -12,15 +12,13 @@ candidate routes (the deterministic route policies of each task), exactly by
 
 from __future__ import annotations
 
-import json
 import sys
 from collections import defaultdict
-from pathlib import Path
 
 import numpy as np
 
 from tops import tabular as T
-from tops.experiments.sweep import run_path
+from tops.experiments import rundir
 from tops.tasks import maze as M
 
 CHAIN = "tops/RiskChain-v0"
@@ -40,14 +38,14 @@ def tasks():
 
 
 def main(sweep_dir: str) -> None:
-    runs = json.loads((Path(sweep_dir) / "sweep.json").read_text())["runs"]
+    runs = rundir.read_sweep(sweep_dir)["runs"]
     defs = tasks()
     got: dict[tuple, list[str]] = defaultdict(list)
     for r in runs:
-        final = run_path(sweep_dir, r["name"]) / "final.json"
-        if r["env"] not in defs or not final.exists():
+        run_dir = rundir.run_path(sweep_dir, r["name"])
+        if r["env"] not in defs or rundir.result(run_dir, r.get("steps")).excluded is not None:
             continue
-        pi = np.array(json.loads(final.read_text())["policy"])
+        pi = np.array(rundir.read_final(run_dir)["policy"])
         got[(r["env"], r.get("label") or r["algo"], float(r["settings"].get("lam", 1.0)))].append(defs[r["env"]][5](pi))
     for env, (P, R, mu0, gamma, routes, _) in defs.items():
         lams = sorted({k[2] for k in got if k[0] == env})

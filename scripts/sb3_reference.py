@@ -64,42 +64,44 @@ def run(job: dict) -> dict:
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from tops.persist import atomic_write
     from tops.envs.factory import env_factory
-    from tops.experiments.run import HEADER, _write_rows
+    from tops.experiments import rundir
 
     run_dir = Path(job["run_dir"])
     run_dir.mkdir(parents=True, exist_ok=True)
+    from tops.persist import atomic_write
+
     atomic_write(run_dir / "config.json", json.dumps({"contender": LABEL, **job}, indent=2))
-    rows: list[dict] = []
+    rows: list = []
+    timing: list = []
     t0 = time.perf_counter()
 
     def evaluate(model, kind: str, episodes: int) -> None:
         seed = job["seed"] + 10_000 + 7919 * len(rows)  # tops' evaluation seeds
         m = _evaluate(model, job["env"], job["action_noise"], episodes, seed, job["lam"], job["gamma"])
-        rows.append({"step": model.num_timesteps, "kind": kind, **m,
-                     "steps_per_second": model.num_timesteps / max(time.perf_counter() - t0, 1e-9)})
-        _write_rows(run_dir, rows)
+        rows.append(rundir.Row(model.num_timesteps, kind, eval=m))
+        dt = time.perf_counter() - t0
+        timing.append((model.num_timesteps, dt, model.num_timesteps / max(dt, 1e-9)))
+        rundir.write_rows(run_dir, rows)
+        rundir.write_timing(run_dir, timing)
 
     class Every(BaseCallback):
         def _on_step(self) -> bool:
             return True
 
         def _on_rollout_end(self) -> None:
-            if self.num_timesteps // job["eval_interval"] > (rows[-1]["step"] // job["eval_interval"]):
+            if self.num_timesteps // job["eval_interval"] > (rows[-1].step // job["eval_interval"]):
                 evaluate(self.model, "periodic", job["eval_episodes"])
 
     env = env_factory(job["env"], {}, job["action_noise"])()
     model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"])
     evaluate(model, "periodic", job["eval_episodes"])
     model.learn(job["steps"], callback=Every())
-    if rows[-1]["step"] != model.num_timesteps:
+    if rows[-1].step != model.num_timesteps:
         evaluate(model, "periodic", job["eval_episodes"])
     evaluate(model, "final", job["final_episodes"])
-    assert set(rows[-1]) <= set(HEADER)
-    final = {"steps": model.num_timesteps, "seconds": time.perf_counter() - t0, "metrics": rows[-1]}
-    atomic_write(run_dir / "final.json", json.dumps(final, indent=2, default=float))
-    return {"name": run_dir.name, "return_mean": rows[-1]["return_mean"], "seconds": final["seconds"]}
+    rundir.write_final(run_dir, rows[-1])
+    return {"name": run_dir.name, "return_mean": rows[-1].eval["return_mean"], "seconds": timing[-1][1]}
 
 
 def main() -> None:

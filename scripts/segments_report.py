@@ -15,27 +15,22 @@ from collections import defaultdict
 
 import numpy as np
 
-from tops.experiments.plot import _groups
-from tops.experiments.run import read_rows
+from tops.experiments.plot import groups, results
 
 
-def _last_third(rows: list[dict], key: str) -> float:
-    vals = [float(r[key]) for r in rows if r.get(key) not in ("", None)]
+def _last_third(rows, key: str) -> float:
+    vals = [v for v in (r.value(key) for r in rows) if np.isfinite(v)]
     return float(np.mean(vals[-max(1, len(vals) // 3):])) if vals else float("nan")
 
 
 def main(sweep_dir: str) -> None:
     table: dict[tuple, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    for (env, label), dirs in _groups(sweep_dir).items():
-        for d in dirs:
-            rows = read_rows(d)
-            periodic = [r for r in rows if r["kind"] == "periodic"]
-            final = [r for r in rows if r["kind"] == "final"]
-            if not final:
-                continue
+    for (env, label), runs in groups(sweep_dir).items():
+        for res in results(runs):  # complete runs only
+            periodic = res.periodic
             cell = table[(env, label)]
-            cell["return"].append(float(final[-1]["return_mean"]))
-            cell["j"].append(float(final[-1]["j_lambda_sigma"]))
+            cell["return"].append(res.final.eval["return_mean"])
+            cell["j"].append(res.final.eval["j_lambda_sigma"])
             cell["y"].append(_last_third(periodic, "y"))
             cell["sigma_mean"].append(_last_third(periodic, "reward_mean_sigma"))
     print("| task | contender | seeds | final return | final J_lambda (sigma) | training y (last third) | "

@@ -14,7 +14,7 @@ from .algorithms import lookup
 from .algorithms.snapshot import optimizers_of
 from .config import Config
 from .envs.factory import EnvSpec, make_vector_env, spaces_of
-from .envs.spaces import SpaceSpec, decode_actions, encode_obs
+from .envs.spaces import SpaceSpec, decode_actions, describe, encode_obs
 from .objective import episode_metrics
 from .persist import read_model, write_model
 from .sampling.evaluate import run_episodes
@@ -62,7 +62,15 @@ class Agent:
                 "this agent has no env (it was loaded from a model saved with a callable env): "
                 "pass env= to tops.load to train or evaluate it"
             )
-        return make_vector_env(self.env, self.cfg, n)
+        envs = make_vector_env(self.env, self.cfg, n)
+        have = {"observation": describe(envs.observation_space, "observation"),
+                "action": describe(envs.action_space, "action")}
+        for role, spec in (("observation", self.obs_spec), ("action", self.act_spec)):
+            if have[role] != spec:
+                envs.close()
+                raise ValueError(f"this agent was built for the {role} space {spec.describe()}; the env "
+                                 f"{self.env!r} has {have[role].describe()}: give the env it was trained on")
+        return envs
 
     @property
     def sampler(self) -> Sampler:
@@ -136,6 +144,8 @@ class Agent:
         obs = np.asarray(obs)
         single = obs.shape == tuple(self.obs_spec.shape) if not self.obs_spec.discrete else obs.ndim == 0
         x = encode_obs(obs[None] if single else obs, self.obs_spec)
+        if not np.isfinite(x).all():
+            raise ValueError(f"observations must be finite numbers; got {obs.tolist()!r}")
         return torch.from_numpy(self.normalizer(x)), single
 
     def act(self, obs, deterministic: bool = False) -> np.ndarray:

@@ -143,7 +143,7 @@ def evaluate(
     from .experiments.run import load_run
 
     try:
-        agent = load_run(run_dir)
+        agent = load_run(run_dir, report=lambda t: typer.echo(t, err=True))
         metrics = agent.evaluate(episodes, deterministic=deterministic)
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         _fail(exc)
@@ -179,6 +179,9 @@ def verify(
                    f"(exact iteration {r.exact_gap:.4f})")
 
     try:
+        parent = Path(plot).resolve().parent
+        if not parent.is_dir():  # found now, not after every run
+            raise ValueError(f"--plot {plot}: the directory {parent} does not exist")
         settings = parse_settings(set_)
         results = V.run_many(algo, lam, instances, workers=workers, progress=progress, out_dir=out, steps=steps,
                              gamma=gamma, n_states=states, n_actions=actions, reward=reward,
@@ -213,6 +216,7 @@ def sweep(
     minimize: bool = typer.Option(False, help="With --select: lower is better."),
     final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected; default: the sweep's select.seeds)."),
     allow_drift: bool = typer.Option(False, help="Run the missing runs even where a default has changed since the finished ones ran (refused otherwise)."),
+    max_runs: int = typer.Option(10_000, help="Refuse a sweep that expands to more runs than this."),
 ) -> None:
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
@@ -231,7 +235,7 @@ def sweep(
         source = f"sweep file {config}" if config is not None else "the sweep given by --algo/--env/--grid/--set"
         try:
             spec = SweepSpec.parse(raw)
-            expand(spec)
+            runs = expand(spec, max_runs)
         except ValueError as exc:
             raise ValueError(f"{source}: {exc}") from None
         chosen = spec.select
@@ -246,16 +250,17 @@ def sweep(
 
             check_metric(select)
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
-                            allow_drift=allow_drift)
+                            allow_drift=allow_drift, max_runs=max_runs)
         if select:
-            selection = select_best(out, select, minimize, runs=expand(spec))
+            selection = select_best(out, select, minimize, runs=runs)
             typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")
             for algo, by_env in selection.items():
                 for env, c in by_env.items():
                     typer.echo(f"  {algo:>10s} {env:>24s}: {c['settings']}  ({select} = {c['score']:.4g}, {c['seeds']} seeds)")
             if final_seeds:
                 results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
-                                     backend=backend, address=address, report=typer.echo, allow_drift=allow_drift)
+                                     backend=backend, address=address, report=typer.echo, allow_drift=allow_drift,
+                                     max_runs=max_runs)
     except (ValueError, OSError) as exc:
         _fail(exc)
     failed = [r["name"] for r in results if r["status"] == "failed"]

@@ -53,6 +53,11 @@ def setting(default: Any = dataclasses.MISSING, *, factory: Callable[[], Any] | 
     return field(default=default, metadata=meta)
 
 
+MAX_SEED = 2**32 - 1
+MAX_ENVS = 1024  # envs side by side in one process
+MAX_BATCH = 10_000_000  # transitions per batch, n_envs * n_steps: beyond it the buffers alone take GBs
+MAX_WIDTH = 65_536  # units per layer
+ENV_KWARGS_REFUSED = {"render_mode": "tops trains and evaluates headless; record videos from a saved model instead"}
 DEFAULT_NPG_STEP = 5.0  # also the exact iteration's default (tops.tabular.exact_tops)
 
 
@@ -64,14 +69,15 @@ class Config:
     """Risk aversion lambda >= 0 of ``J_lambda = E[R] - lambda Var(R)``; 0 is risk-neutral."""
     gamma: float = setting(0.99, above=0, below=1)
     """Discount factor in (0, 1)."""
-    seed: int = setting(0, at_least=0)
-    """Seed of networks, action sampling, minibatch order and env resets."""
+    seed: int = setting(0, at_least=0, at_most=MAX_SEED)
+    """Seed of networks, action sampling, minibatch order and env resets, in [0, 2**32 - 1]
+    (the range NumPy and Gymnasium seeds share)."""
 
     # --- sampling -------------------------------------------------------------------------
-    n_envs: int | None = setting(None, above=0, applies="common")
+    n_envs: int | None = setting(None, above=0, at_most=MAX_ENVS, applies="common")
     """Parallel training envs, stepped side by side in one process. Default: 8 (Discrete
     actions), 1 (Box)."""
-    n_steps: int | None = setting(None, above=0, applies="common")
+    n_steps: int | None = setting(None, above=0, at_most=MAX_BATCH, applies="common")
     """Steps per env per iteration; batch size T = n_envs * n_steps. Default: 256 / 2048."""
     segment_length: int | None = setting(None, above=0, applies="common")
     """Cut every env's stream into segments of this many steps (forced restart, bootstrapped):
@@ -100,7 +106,7 @@ class Config:
     net: str = setting("overparam", choices=("overparam", "mlp"), applies="common")
     """"overparam": the two-layer ReLU network of Eq. 4-5 (fixed output signs, projection);
     "mlp": a tanh MLP as in the released code."""
-    width: int = setting(256, above=0, applies="common")
+    width: int = setting(256, above=0, at_most=MAX_WIDTH, applies="common")
     """Width m of the two-layer network (actor and critic)."""
     hidden: tuple[int, ...] = setting((64, 64), applies="common")
     """Hidden sizes of the MLP variant."""
@@ -309,12 +315,26 @@ def _type_ok(kind: str, v: Any) -> bool:
 
 
 def check_types(cfg: Config) -> None:
-    """Refuse any field whose value is not of its declared type (floats must be finite)."""
+    """Refuse any field whose value is not of its declared type (floats must be finite), and
+    ``env_kwargs`` that no training env may have."""
     for f in dataclasses.fields(cfg):
         kind, optional = _kind(f.type)
         v = getattr(cfg, f.name)
         if not (v is None and optional) and not _type_ok(kind, v):
             raise ValueError(f"{f.name} must be {_DESCRIBE[kind]}{' or null' if optional else ''}, got {v!r}")
+    check_env_kwargs(cfg.env_kwargs)
+    check_ranges(cfg)
+
+
+def check_env_kwargs(kwargs: dict) -> None:
+    """Refuse the ``gymnasium.make`` keywords that would break training (a window, a fractional
+    time limit), before any env is built from them."""
+    for key, why in ENV_KWARGS_REFUSED.items():
+        if kwargs.get(key) is not None:
+            raise ValueError(f"env_kwargs {key}={kwargs[key]!r} is refused: {why}")
+    steps = kwargs.get("max_episode_steps")
+    if steps is not None and (not isinstance(steps, int) or isinstance(steps, bool) or steps < 1):
+        raise ValueError(f"env_kwargs max_episode_steps must be a positive integer, got {steps!r}")
 
 
 def _describe_range(kind: str, above, at_least, below, at_most) -> str:
@@ -359,5 +379,8 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
         )
     if cfg.width % 2:
         raise ValueError(f"width must be even (symmetric initialisation), got {cfg.width}")
-    if not cfg.hidden or any(not isinstance(h, int) or h <= 0 for h in cfg.hidden):
-        raise ValueError(f"hidden must be a non-empty tuple of positive integers, got {cfg.hidden!r}")
+    if not cfg.hidden or any(not isinstance(h, int) or isinstance(h, bool) or not 0 < h <= MAX_WIDTH for h in cfg.hidden):
+        raise ValueError(f"hidden must be a non-empty tuple of integers in [1, {MAX_WIDTH}], got {cfg.hidden!r}")
+    if cfg.n_envs is not None and cfg.n_steps is not None and cfg.n_envs * cfg.n_steps > MAX_BATCH:
+        raise ValueError(f"a batch of n_envs * n_steps = {cfg.n_envs * cfg.n_steps} transitions is more than "
+                         f"{MAX_BATCH} (its buffers alone would not fit in memory); lower n_envs or n_steps")

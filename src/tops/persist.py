@@ -29,8 +29,8 @@ import numpy as np
 
 LOCK_NAME = ".lock"
 FORMAT = "tops-agent"
-FORMAT_VERSION = 2  # 2: NumPy-kernel optimiser states (tops.models.fast); 1 is read without them
-READABLE_VERSIONS = (1, 2)
+FORMAT_VERSION = 3  # 3: the sampler's and envs' running state, rows by namespace; 2: NumPy-kernel optimiser states; 1 is read without them
+READABLE_VERSIONS = (1, 2, 3)
 
 
 class RunBusy(ValueError):
@@ -150,12 +150,34 @@ def _load_error(exc: Exception) -> str:
     return " ".join(str(exc).splitlines()[:1]) or type(exc).__name__
 
 
+PAYLOAD_KEYS = {"config": dict, "obs_spec": dict, "act_spec": dict, "state": dict, "extra": dict}
+MAX_EXPANSION = 20  # torch stores tensors uncompressed: a file that declares far more is a zip bomb
+MIN_SIZE_CHECKED = 64 * 2**20
+
+
+def _check_declared_size(path: Path) -> None:
+    """Refuse a model file whose entries declare far more bytes than the file holds, before
+    anything is decompressed (a few hundred KB of deflated zeros can declare gigabytes)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            declared = sum(i.file_size for i in z.infolist())
+    except (zipfile.BadZipFile, OSError):
+        return  # not a zip: torch.load says what it is
+    on_disk = path.stat().st_size
+    if declared > max(MIN_SIZE_CHECKED, MAX_EXPANSION * on_disk):
+        raise ValueError(f"{path} declares {declared / 2**20:.0f} MiB of contents in a {on_disk / 2**20:.1f} MiB "
+                         f"file; tops writes its tensors uncompressed, so this is no tops model (refused unread)")
+
+
 def read_model(path: str | os.PathLike) -> dict:
     """The payload of a model or checkpoint file, read with ``weights_only=True`` (a model file
     can never run code); ``ValueError`` naming the file if it is damaged or not a tops model."""
     import torch
 
     path = Path(path)
+    _check_declared_size(path)
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError:
@@ -169,6 +191,10 @@ def read_model(path: str | os.PathLike) -> dict:
             f"{path} has model format version {payload.get('format_version')}; this tops reads "
             f"versions {', '.join(map(str, READABLE_VERSIONS))}"
         )
+    missing = [k for k, kind in PAYLOAD_KEYS.items() if not isinstance(payload.get(k), kind)]
+    if missing:
+        raise ValueError(f"{path} is not a complete tops model: it lacks {', '.join(missing)} "
+                         f"(a model file holds {', '.join(PAYLOAD_KEYS)})")
     if "sha256" in payload and payload["sha256"] != content_hash(payload):
         raise ValueError(f"{path} is damaged: its contents do not match the hash saved with them")
     if payload["format_version"] == 1:

@@ -49,7 +49,7 @@ def assert_one_error_line(res, *words: str) -> None:
 
 
 # --- 1. run names ---------------------------------------------------------------------------
-@pytest.mark.parametrize("axis", [{"env_kwargs": [{"render_mode": "/../../../../ESCAPED_RUN"}]},
+@pytest.mark.parametrize("axis", [{"env_kwargs": [{"no_such_kwarg": "/../../../../ESCAPED_RUN"}]},
                                   {"critic": ["/../../../../ESCAPED_RUN"]}])
 def test_grid_values_cannot_write_outside_the_sweep(tmp_path, axis):
     spec = {**SPEC, "grid": axis}

@@ -39,6 +39,11 @@ class SpaceSpec:
             return None
         return np.asarray(self.low, np.float32), np.asarray(self.high, np.float32)
 
+    def describe(self) -> str:
+        if self.discrete:
+            return f"Discrete({self.dim}, start={self.start})"
+        return f"Box of shape {tuple(self.shape)}"
+
     def to_dict(self) -> dict:
         return {
             "kind": self.kind,
@@ -82,11 +87,22 @@ def describe(space: spaces.Space, role: str) -> SpaceSpec:
 def encode_obs(obs: np.ndarray, spec: SpaceSpec) -> np.ndarray:
     """Batch of raw observations -> float32 array ``(batch, dim)`` (Discrete is one-hot)."""
     if spec.discrete:
-        idx = np.asarray(obs, dtype=np.int64).reshape(-1) - spec.start
+        raw = np.asarray(obs)
+        if raw.dtype.kind not in "iub" and not (raw.dtype.kind == "f" and np.array_equal(raw, np.floor(raw))):
+            raise ValueError(f"a Discrete observation is a state index (an integer), got {raw.tolist()!r}")
+        idx = raw.astype(np.int64).reshape(-1) - spec.start
+        if idx.size and (idx.min() < 0 or idx.max() >= spec.dim):
+            bad = int(raw.reshape(-1)[(idx < 0) | (idx >= spec.dim)][0])
+            raise ValueError(f"state {bad!r} is outside the observation space Discrete({spec.dim}, start={spec.start}): "
+                             f"states are {spec.start}..{spec.start + spec.dim - 1}")
         out = np.zeros((idx.shape[0], spec.dim), dtype=np.float32)
         out[np.arange(idx.shape[0]), idx] = 1.0
         return out
     obs = np.asarray(obs, dtype=np.float32)
+    shape = tuple(spec.shape)
+    if obs.shape[-len(shape):] != shape if shape else obs.ndim > 1:
+        raise ValueError(f"an observation of shape {obs.shape[-len(shape):] if obs.ndim >= len(shape) else obs.shape} "
+                         f"where the observation space has shape {shape} (a batch is (n, *{shape}))")
     return obs.reshape(obs.shape[0] if obs.ndim > len(spec.shape) else 1, spec.dim)
 
 

@@ -57,12 +57,20 @@ class VectorEnv:
             if active is not None and not active[i]:
                 continue
             o, r, te, tr, _ = env.step(actions[i])
-            rew[i], term[i], trunc[i] = r, te, tr
+            try:
+                rew[i] = r
+            except (TypeError, ValueError):  # only on a bad reward: the happy path pays nothing
+                raise ValueError(f"env {i} returned the reward {r!r}; a reward is one number (a float)") from None
+            term[i], trunc[i] = te, tr
             if te or tr:
                 self.any_done = True
                 final[i] = o
                 o, _ = env.reset()
-            obs[i] = o
+            try:
+                obs[i] = o
+            except (TypeError, ValueError):
+                raise ValueError(f"env {i} returned an observation of shape {np.shape(o)} where its observation "
+                                 f"space has shape {self.obs.shape[1:]}") from None
         return obs, rew, term, trunc, final
 
     def state_dict(self) -> tuple[dict, list[str]]:

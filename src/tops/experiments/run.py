@@ -394,12 +394,17 @@ def _progress(total: int, initial: int, enabled: bool):
     return tqdm(total=total, initial=initial, unit="step", dynamic_ncols=True)
 
 
-def load_run(run_dir: str | os.PathLike) -> Agent:
-    """The final model of a run directory (or its newest checkpoint if unfinished)."""
+def load_run(run_dir: str | os.PathLike, report=None) -> Agent:
+    """The final model of a run directory, or, for an unfinished run, its newest checkpoint
+    (``report``, default stderr, hears which)."""
     run_dir = Path(run_dir)
     if (run_dir / rundir.MODEL).exists():
         return agent_from_payload(read_model(run_dir / rundir.MODEL))
     found = latest_checkpoint(run_dir)
     if found is None:
-        raise ValueError(f"{run_dir} has neither model.pt nor a checkpoint")
-    return agent_from_payload(found[0])
+        what = "a finished run that kept no weights" if rundir.is_finished(run_dir) else "no model.pt nor a checkpoint"
+        raise ValueError(f"{run_dir} has {what}; nothing to evaluate")
+    payload, path = found
+    _say(report, f"note: {run_dir} is unfinished; using its newest checkpoint {path.name} "
+                 f"(step {payload['state']['num_timesteps']})")
+    return agent_from_payload(payload)

@@ -101,14 +101,51 @@ def read_sweep_file(path: str | os.PathLike) -> dict:
         raise ValueError(f"no sweep file {path} (presets: {names})")
     try:
         with open(path) as f:
-            spec = yaml.safe_load(f)
+            spec = yaml.load(f, Loader=_loader())
     except yaml.YAMLError as exc:  # one line: where the file stops being YAML
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         raise ValueError(f"{path} is not valid YAML{where}: {getattr(exc, 'problem', None) or exc}") from None
     if not isinstance(spec, dict):
         raise ValueError(f"{path}: a sweep file is a YAML mapping with keys {', '.join(sorted(SWEEP_KEYS))}")
+    _bounded(spec, str(path))
     return spec
+
+
+def _loader():
+    """YAML's safe loader, reading ``1e-3`` as the number it is (YAML 1.1 wants ``1.0e-3``
+    and would give the string "1e-3")."""
+    import re as _re
+
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        pass
+
+    Loader.add_implicit_resolver(
+        "tag:yaml.org,2002:float",
+        _re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"), list("-+0123456789"))
+    return Loader
+
+
+MAX_SWEEP_VALUES = 100_000  # nodes of a sweep file, aliases expanded
+
+
+def _bounded(value: Any, where: str, limit: int = MAX_SWEEP_VALUES) -> None:
+    """Refuse a sweep whose values, with YAML aliases expanded, number more than ``limit``: a
+    few hundred bytes of nested aliases can stand for gigabytes."""
+    count, stack = 0, [value]
+    while stack:
+        v = stack.pop()
+        count += 1
+        if count > limit:
+            raise ValueError(f"{where} expands to more than {limit} values (nested YAML aliases?); a sweep "
+                             f"file is refused beyond that")
+        if isinstance(v, dict):
+            stack.extend(v.keys())
+            stack.extend(v.values())
+        elif isinstance(v, (list, tuple)):
+            stack.extend(v)
 
 
 def load_sweep(path: str | os.PathLike) -> SweepSpec:
@@ -283,6 +320,7 @@ class SweepSpec:
             return spec
         if not isinstance(spec, dict):
             raise ValueError(f"a sweep is a mapping with keys {', '.join(sorted(SWEEP_KEYS))}, got {spec!r}")
+        _bounded(spec, "the sweep")
         unknown = set(spec) - SWEEP_KEYS
         if unknown:
             raise ValueError(f"unknown sweep key(s) {', '.join(sorted(unknown))}; accepted: {', '.join(sorted(SWEEP_KEYS))}")
@@ -360,6 +398,32 @@ def _contenders(spec: SweepSpec, registry: dict) -> dict[str, tuple[str, dict]]:
     return out
 
 
+def _refuse_unknown_keys(spec: SweepSpec, contenders: dict, registry: dict) -> None:
+    """Blocks keyed by env, algorithm or actor family must name ones the sweep has: a typo
+    would leave its settings silently unused."""
+    import difflib
+
+    envs, labels = list(spec.envs), list(contenders)
+    algos = sorted({*labels, *(algo for algo, _ in contenders.values())})
+    actors = sorted({registry[algo].actor for algo, _ in contenders.values()})
+
+    def check(where: str, keys, accepted: list[str], what: str) -> None:
+        for k in keys:
+            if k not in accepted:
+                close = difflib.get_close_matches(str(k), accepted, n=3, cutoff=0.5)
+                raise ValueError(f"{where} names {what} {k!r}, which the sweep does not run"
+                                 + (f" (did you mean {', '.join(close)}?)" if close else "")
+                                 + f"; the sweep's {what}s: {', '.join(accepted)}")
+
+    check("env_settings", spec.env_settings, envs, "env")
+    check("algo_settings", spec.algo_settings, algos, "algorithm")
+    check("pair_settings", spec.pair_settings, labels, "algorithm")
+    check("actor_env_settings", spec.actor_env_settings, actors, "actor family")
+    for block in ("pair_settings", "actor_env_settings"):
+        for outer, by_env in getattr(spec, block).items():
+            check(f"{block}.{outer}", by_env, envs, "env")
+
+
 def _points(spec: SweepSpec, actor: str, base: dict, where: str) -> list[dict]:
     """The grid points of one run's settings: ``grid`` crossed with its actor's ``scale_grid``."""
     axes = {k: list(v) for k, v in spec.grid.items()}
@@ -372,20 +436,41 @@ def _points(spec: SweepSpec, actor: str, base: dict, where: str) -> list[dict]:
     return [dict(zip(keys, vals)) for vals in itertools.product(*(axes[k] for k in keys))] or [{}]
 
 
-def expand(spec: dict | SweepSpec) -> list[RunSpec]:
-    """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``."""
+MAX_RUNS = 10_000  # runs a sweep may expand to unless its caller raises the bound (--max-runs)
+
+
+def run_count(spec: SweepSpec) -> int:
+    """How many runs a sweep expands to, counted without expanding it."""
+    per_point = len(spec.algos) * len(spec.envs) * len(spec.seed_list)
+    axes = [len(v) for v in spec.grid.values()]
+    scaled = max((math.prod(len(f) for k, f in axes_of.items() if k not in spec.grid)
+                  for axes_of in spec.scale_grid.values()), default=1)
+    return per_point * math.prod(axes) * scaled
+
+
+def expand(spec: dict | SweepSpec, max_runs: int = MAX_RUNS) -> list[RunSpec]:
+    """All runs of a sweep, validated: unknown keys, algorithms and envs raise ``ValueError``, and
+    so does a sweep of more than ``max_runs`` runs."""
     from ..algorithms import REGISTRY
     from ..config import check_names, check_types, config_from_settings
     from ..envs.factory import check_env_id
 
     spec = SweepSpec.parse(spec)
+    count = run_count(spec)
+    if count > max_runs:
+        raise ValueError(f"the sweep expands to {count} runs, more than the bound of {max_runs}; raise it "
+                         f"(--max-runs) if you mean it")
     contenders = _contenders(spec, REGISTRY)
     for e in spec.envs:
         check_env_id(e)
+    _refuse_unknown_keys(spec, contenders, REGISTRY)
     nested = [v for by_env in (spec.actor_env_settings | spec.pair_settings).values() for v in by_env.values()]
     for block in [spec.settings, spec.grid, *spec.env_settings.values(), *spec.algo_settings.values(), *nested,
                   *((v.get("settings") or {}) for v in spec.variants.values()), *spec.scale_grid.values()]:
-        check_names({k: v for k, v in block.items() if k not in ("lam", "gamma")})
+        check_names(block)
+        for key, where in (("seed", "the sweep's seeds key"), ("algo", "algos (or a variant's algo)")):
+            if key in block:
+                raise ValueError(f"{key} is not a setting of a sweep: it is given by {where}")
     by_algo, by_pair = spec.algo_settings, spec.pair_settings
     runs = []
     for (label, (algo, own)), env in itertools.product(contenders.items(), spec.envs):
@@ -533,6 +618,7 @@ def run_sweep(
     address: str | None = None,
     report: Callable[[str], None] = print,
     allow_drift: bool = False,
+    max_runs: int = MAX_RUNS,
 ) -> list[dict]:
     """Run every unfinished run of ``spec`` under ``sweep_dir`` with the chosen backend.
 
@@ -546,7 +632,7 @@ def run_sweep(
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     spec = SweepSpec.parse(spec)
-    runs = expand(spec)
+    runs = expand(spec, max_runs)
     sweep_dir = Path(sweep_dir)
     (sweep_dir / "runs").mkdir(parents=True, exist_ok=True)
     record = {"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}
