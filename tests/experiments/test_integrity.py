@@ -181,7 +181,7 @@ def test_an_env_that_cannot_be_saved_is_recorded_as_an_inexact_resume(tmp_path, 
         pass
 
     def env_fn():
-        e = count_env(max_steps=20)
+        e = count_env(max_steps=20)()
         e.unwrapped.handle = Opaque()
         return e
 
@@ -381,7 +381,7 @@ def test_bad_sweep_files_are_refused_before_anything_trains(tmp_path, body, word
 def test_a_yaml_alias_bomb_is_refused_unexpanded(tmp_path):
     bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
         f"{c}: &{c} [*{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}, *{p}]\n" for p, c in zip("abcdefg", "bcdefgh"))
-    res = _cli("sweep", _sweep_file(tmp_path, BASE + "settings:\n  env_kwargs:\n    big: *h\n" + bomb.replace("\n", "\n  ")),
+    res = _cli("sweep", _sweep_file(tmp_path, bomb + BASE + "settings:\n  env_kwargs:\n    big: *h\n"),
                "--out", tmp_path / "sw")
     assert res.exit_code == 2 and "expands to more than" in res.output, res.output
 
@@ -470,7 +470,7 @@ def test_a_model_file_declaring_far_more_than_it_holds_is_refused_unread(tmp_pat
 def test_a_model_on_an_env_of_other_spaces_is_named(tmp_path):
     agent = tops.make("tops-ppo", "InvertedPendulum-v5", n_steps=64)
     agent.save(tmp_path / "m.pt")
-    with pytest.raises(ValueError, match=r"observation space Box of shape \(4,\).*\(11,\)"):
+    with pytest.raises(ValueError, match=r"observation space Box of shape \(4,\).*\(9,\)"):
         tops.load(tmp_path / "m.pt", env="InvertedDoublePendulum-v5").evaluate(1)
 
 
@@ -488,7 +488,7 @@ def test_an_env_that_never_ends_an_evaluation_episode_is_named(monkeypatch):
     from tops.sampling import evaluate as E
 
     monkeypatch.setattr(E, "MAX_EPISODE_STEPS", 300)
-    agent = tops.make("tops-npg", lambda: count_env(), n_envs=2, n_steps=16)
+    agent = tops.make("tops-npg", count_env(), n_envs=2, n_steps=16)
     with pytest.raises(ValueError, match="has not ended an evaluation episode in 300 steps.*time limit"):
         agent.evaluate(2)
 
@@ -508,7 +508,7 @@ def test_an_env_returning_a_bad_reward_or_observation_is_named(bad, words):
                 return np.zeros(2, np.float32), r, te, tr, i
             return o, (bad() if callable(bad) else bad), te, tr, i
 
-    agent = tops.make("tops-npg", lambda: Bad(count_env(max_steps=10)), n_envs=1, n_steps=16)
+    agent = tops.make("tops-npg", lambda: Bad(count_env(max_steps=10)()), n_envs=1, n_steps=16)
     with pytest.raises(ValueError, match=words.replace("(", r"\(").replace(")", r"\)").replace("[", r"\[").replace("]", r"\]")):
         agent.learn(16)
 
@@ -523,7 +523,7 @@ def test_nan_observations_in_evaluation_and_in_act_are_refused():
         def observation(self, o):
             return np.full_like(o, np.nan) if o[0] >= 3 else o
 
-    agent = tops.make("tops-npg", lambda: NanObs(count_env(max_steps=10)), n_envs=1, n_steps=16)
+    agent = tops.make("tops-npg", lambda: NanObs(count_env(max_steps=10)()), n_envs=1, n_steps=16)
     with pytest.raises(ValueError, match="non-finite observation"):
         agent.evaluate(1)
     with pytest.raises(ValueError, match="finite"):

@@ -184,7 +184,7 @@ def test_training_episodes_are_tracked_across_batches():
     collect(agent, 4)  # the carried-over episodes end at the 2nd step of this batch
     assert agent.sampler.pop_finished() == [(6.0, 3, False)] * 2
     agent.learn(8)
-    assert agent.last_stats["train_return_mean"] == 6.0 and agent.last_stats["train_episodes"] >= 2
+    assert agent.last_stats["episode_return_mean"] == 6.0 and agent.last_stats["episodes"] >= 2
 
 
 def test_batch_carries_each_transitions_clock_and_discounted_past_across_batches():

@@ -58,6 +58,8 @@ class VectorEnv:
                 continue
             o, r, te, tr, _ = env.step(actions[i])
             try:
+                if r is None:  # NumPy would store it as NaN
+                    raise TypeError
                 rew[i] = r
             except (TypeError, ValueError):  # only on a bad reward: the happy path pays nothing
                 raise ValueError(f"env {i} returned the reward {r!r}; a reward is one number (a float)") from None

@@ -69,6 +69,11 @@ class Row:
     train: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        # one type for every value, so a row written live and one restored from a checkpoint
+        # are written alike (an int 10 would be "10" in one and "10.0" in the other)
+        self.step = int(self.step)
+        self.eval = {k: float(v) for k, v in self.eval.items()}
+        self.train = {k: float(v) for k, v in self.train.items()}
         if self.kind not in KINDS:
             raise ValueError(f"a row's kind is one of {', '.join(KINDS)}, got {self.kind!r}")
         bad = [k for k in (*self.eval, *self.train) if "/" in k]

@@ -738,7 +738,10 @@ def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress)
         for sentinel in wait_any(list(running)):
             proc, payload, recv = running.pop(sentinel)
             proc.join()
-            result = recv.recv() if recv.poll() else None
+            try:
+                result = recv.recv() if recv.poll() else None
+            except EOFError:  # the worker died before it sent a result
+                result = None
             recv.close()
             progress(result if result is not None else _worker_died(payload, sweep_dir, proc.exitcode))
 
