@@ -76,3 +76,45 @@ def test_aggregates_of_a_dominant_contender(tmp_path):
     assert "| good | 3 | 1.000 |" in text  # IQM of 10/11, 11/11, 12/11 is the middle one
     assert "| good | bad | 1.000 |" in text and "| bad | good | 0.000 |" in text
     assert png.stat().st_size > 10_000
+
+
+def test_each_profile_legend_entry_has_its_contenders_colour(tmp_path):
+    pytest.importorskip("rliable")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.colors import to_rgba
+
+    from tops.experiments.aggregate import profile_figure
+
+    names = ["a", "b", "c"]
+    tau = np.linspace(0, 1, 5)
+    profiles = {n: np.linspace(1, 0, 5) * (i + 1) / 3 for i, n in enumerate(names)}
+    cis = {n: (p - 0.05, p + 0.05) for n, p in profiles.items()}
+    ax = profile_figure(profiles, cis, tau, names, "t").axes[0]
+    legend = ax.get_legend()
+    lines = {tuple(np.round(line.get_ydata(), 6)): to_rgba(line.get_color()) for line in ax.lines}
+    for text, handle in zip(legend.get_texts(), legend.legend_handles):
+        curve = tuple(np.round(profiles[text.get_text()], 6))
+        assert to_rgba(handle.get_color()) == lines[curve], text.get_text()  # the entry's colour is its line's
+
+
+def test_variance_curves_are_drawn_on_a_log_scale_and_captions_name_the_band(tmp_path, monkeypatch):
+    import matplotlib.pyplot as plt
+
+    from tops.experiments import plot as P
+
+    d = fake_sweep(tmp_path, {("good", e): [10.0, 12.0] for e in ENVS})
+    seen = {}
+    real = plt.Figure.savefig
+
+    def keep(fig, *a, **kw):
+        seen["scale"] = fig.axes[0].get_yscale()
+        seen["title"] = fig._suptitle.get_text()
+        return real(fig, *a, **kw)
+
+    monkeypatch.setattr(plt.Figure, "savefig", keep)
+    P.plot_sweep(d, "return_var", tmp_path / "v.png")
+    assert seen["scale"] == "symlog" and "standard error" in seen["title"]
+    P.plot_sweep(d, "return_mean", tmp_path / "m.png")
+    assert seen["scale"] == "linear"

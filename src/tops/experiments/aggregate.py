@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..persist import atomic_write
-from .plot import Dirs, _dirs, check_metric, groups, results
+from .plot import Dirs, as_dirs, check_metric, groups, results
 
 
 def _rliable():
@@ -60,12 +60,30 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
     return tasks, out, notes
 
 
+def profile_figure(profiles: dict, cis: dict, thresholds: np.ndarray, names: list[str], title: str):
+    """rliable's performance profiles, one colour per contender, with a legend whose every entry
+    carries its contender's colour (rliable draws a line and a band per contender, so a legend
+    of names alone would label the first artists drawn, not each contender's line)."""
+    _, _, plot_utils = _rliable()
+    import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    colors = dict(zip(names, plt.cm.tab20(np.linspace(0, 1, len(names)))))
+    plot_utils.plot_performance_profiles(profiles, thresholds, performance_profile_cis=cis, colors=colors,
+                                         xlabel=r"normalised score $\tau$", ax=ax)
+    ax.legend([Line2D([], [], color=colors[n], lw=2) for n in names], names, fontsize=7, loc="lower left")
+    ax.set_title(f"{title}\nshaded: 95% stratified-bootstrap CI", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *, labels: list[str] | None = None,
               pairs: list[tuple[str, str]] | None = None, reps: int = 2000, seed: int = 0) -> list[Path]:
     """IQM and probability-of-improvement tables (``aggregate_<metric>.md``) and a performance
     profile figure (``profile_<metric>.png``). ``pairs``: ``(X, Y)`` contenders for P(X > Y);
     default every pair. Returns the written paths."""
-    rly, metrics, plot_utils = _rliable()
+    rly, metrics, _ = _rliable()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -73,8 +91,8 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
 
     tasks, scores, notes = normalised_scores(sweep_dir, metric, labels)
     if len(scores) < 1:
-        raise ValueError(f"no contender has finished runs on every task of {', '.join(map(str, _dirs(sweep_dir)))}")
-    out_dir = Path(out_dir or _dirs(sweep_dir)[0])
+        raise ValueError(f"no contender has finished runs on every task of {', '.join(map(str, as_dirs(sweep_dir)))}")
+    out_dir = Path(out_dir or as_dirs(sweep_dir)[0])
     np.random.seed(seed)  # rliable's bootstrap draws from NumPy's global generator
     iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
     point, ci = rly.get_interval_estimates(scores, iqm, reps=reps)
@@ -103,18 +121,8 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
     atomic_write(md, "\n".join(lines) + "\n")
     thresholds = np.linspace(-0.25, 1.25, 61)
     profiles, profile_cis = rly.create_performance_profile(scores, thresholds, reps=reps)
-    fig, ax = plt.subplots(figsize=(7, 4.5))
-    colors = dict(zip(names, plt.cm.tab20(np.linspace(0, 1, len(names)))))
-    plot_utils.plot_performance_profiles(profiles, thresholds, performance_profile_cis=profile_cis,
-                                         colors=colors, xlabel=r"normalised score $\tau$", ax=ax)
-    # rliable draws a line and a band per contender: a legend of names alone would label the
-    # first artists drawn, not each contender's line, so each entry is given its own colour
-    from matplotlib.lines import Line2D
-
-    ax.legend([Line2D([], [], color=colors[n], lw=2) for n in names], names, fontsize=7, loc="lower left")
-    ax.set_title(f"performance profile of {metric} over {len(tasks)} tasks (fraction of runs with score > tau)\n"
-                 "shaded: 95% stratified-bootstrap CI", fontsize=9)
-    fig.tight_layout()
+    fig = profile_figure(profiles, profile_cis, thresholds, names, f"performance profile of {metric} over "
+                         f"{len(tasks)} tasks (fraction of runs with score > tau)")
     png = out_dir / f"profile_{metric}.png"
     fig.savefig(png, dpi=110)
     plt.close(fig)

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..persist import atomic_write
 from . import rundir
-from .plot import Dirs, _dirs
+from .plot import Dirs, as_dirs
 
 AXES = ("return_mean", "return_std", "step_mean", "step_var", "gap")
 
@@ -75,7 +75,7 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
     and its ``AXES``."""
     mdps: dict[tuple, object] = {}
     out = []
-    for r in rundir.sweep_runs(_dirs(sweep_dirs)):
+    for r in rundir.sweep_runs(as_dirs(sweep_dirs)):
         res = r.result()
         if res.excluded is not None:
             continue
@@ -92,7 +92,7 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
         out.append({"env": r.env, "algo": label, "lam": float(cfg["lam"]), "seed": r.seed,
                     "env_kwargs": kwargs, **_point(res, mdps[key], float(cfg["lam"]))})
     if not out:
-        raise ValueError(f"no complete runs in {', '.join(map(str, _dirs(sweep_dirs)))}")
+        raise ValueError(f"no complete runs in {', '.join(map(str, as_dirs(sweep_dirs)))}")
     return out
 
 
@@ -259,7 +259,7 @@ def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None) -> tuple[
             ax.legend(fontsize=7)
     fig.suptitle("lam frontier: mean over seeds at each lam (labels), bars: standard error")
     fig.tight_layout()
-    out = Path(out_dir) if out_dir is not None else _dirs(sweep_dirs)[0]
+    out = Path(out_dir) if out_dir is not None else as_dirs(sweep_dirs)[0]
     out.mkdir(parents=True, exist_ok=True)
     png = out / "frontier.png"
     fig.savefig(png, dpi=110)

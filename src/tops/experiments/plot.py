@@ -49,7 +49,7 @@ def metric_values(rows: list[Row], metric: str, run_dir: Path) -> np.ndarray:
 Dirs = "str | Path | list[str | Path] | tuple[str | Path, ...]"
 
 
-def _dirs(sweep_dirs) -> list[Path]:
+def as_dirs(sweep_dirs) -> list[Path]:
     return [Path(d) for d in (sweep_dirs if isinstance(sweep_dirs, (list, tuple)) else [sweep_dirs])]
 
 
@@ -57,7 +57,7 @@ def groups(sweep_dirs: Dirs) -> dict[tuple[str, str], list[SweepRun]]:
     """``(env, label) -> runs`` (one per seed) over one or more sweeps; the label is the
     contender (algorithm or variant) plus its grid point."""
     out: dict[tuple[str, str], list[SweepRun]] = defaultdict(list)
-    for r in rundir.sweep_runs(_dirs(sweep_dirs)):
+    for r in rundir.sweep_runs(as_dirs(sweep_dirs)):
         out[(r.env, r.group)].append(r)
     return out
 
@@ -135,7 +135,7 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     chosen = _pick(groups(sweep_dir), labels)
     envs = sorted({e for (e, _), _ in chosen})
     if not envs:
-        raise ValueError(f"no runs to draw in {', '.join(map(str, _dirs(sweep_dir)))}")
+        raise ValueError(f"no runs to draw in {', '.join(map(str, as_dirs(sweep_dir)))}")
     cols = min(len(envs), 3)
     rows = -(-len(envs) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(5.2 * cols, 4 * rows), squeeze=False)
@@ -150,13 +150,14 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
         ax.set_title(env)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(LABELS.get(metric, metric) + (" (log scale)" if log else ""))
-        if log:
-            ax.set_yscale("symlog", linthresh=1e-3)  # variances can be 0 at the start
+        top = max((float(np.nanmax(np.abs(line.get_ydata()))) for line in ax.lines), default=0.0)
+        if log and top > 0:  # symlog: a variance can be 0 (every episode alike); linear below top / 1e4
+            ax.set_yscale("symlog", linthresh=top * 1e-4)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
     fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds; {BAND}")
     fig.tight_layout()
-    out = Path(out) if out is not None else _dirs(sweep_dir)[0] / f"{metric}.png"
+    out = Path(out) if out is not None else as_dirs(sweep_dir)[0] / f"{metric}.png"
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
@@ -226,7 +227,7 @@ def final_table(sweep_dir: Dirs, out_dir: str | Path | None = None) -> tuple[Pat
     skipped = left_out(sweep_dir)
     if skipped:
         note += f"Runs left out (only complete runs of the stated budget count): {', '.join(skipped)}.\n"
-    md_path = Path(out_dir or _dirs(sweep_dir)[0]) / "final_table.md"
+    md_path = Path(out_dir or as_dirs(sweep_dir)[0]) / "final_table.md"
     return md_path, _write_table(records, metrics, md_path, note)
 
 
@@ -257,5 +258,5 @@ def learning_table(sweep_dir: Dirs, out_dir: str | Path | None = None, early: fl
     note = (f"\n\nFrom the periodic evaluations: early_return, mean return over the first {early:.0%} of the "
             f"budget; learning_return_var, mean over all evaluations of the return variance; late_return, mean "
             f"return over the last {early:.0%}. Mean over seeds, [95% bootstrap CI].\n")
-    md_path = Path(out_dir or _dirs(sweep_dir)[0]) / "learning_table.md"
+    md_path = Path(out_dir or as_dirs(sweep_dir)[0]) / "learning_table.md"
     return md_path, _write_table(records, list(LEARNING_METRICS), md_path, note)

@@ -820,9 +820,7 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     over seeds (each complete run's final evaluation; runs that failed, are unfinished or were
     extended past the sweep's budget do not count); saved to ``SWEEP_DIR/selection.json`` and
     returned. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
-    from .plot import check_metric
-
-    check_metric(metric)
+    rundir.column(metric)  # an unknown metric is refused by name
     sweep_dir = Path(sweep_dir)
     stated = rundir.sweep_runs(sweep_dir) if runs is None else [
         rundir.SweepRun(sweep_dir, r.name, r.algo, r.label, r.env, r.seed, r.steps, r.grid_point) for r in runs]

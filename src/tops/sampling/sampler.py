@@ -57,8 +57,14 @@ class Sampler:
             raise ValueError(f"segment_cut must be 'fixed' or 'geometric', got {segment_cut!r}")
         self.cut_rng = np.random.default_rng([seed, 0x5E6]) if segment_cut == "geometric" else None
         if state is not None and state.get("envs") is not None:
-            self.load_state_dict(state)  # continue the saved episodes: no reset, no statistics update
-            return
+            try:
+                self.load_state_dict(state)  # continue the saved episodes: no reset, no statistics update
+                return
+            except ValueError as exc:  # other envs than the saved ones (a model trained on further)
+                import warnings
+
+                warnings.warn(f"the saved episodes do not fit these envs ({exc}); they start new episodes",
+                              stacklevel=3)
         raw = self.envs.reset(seed=seed)
         self.norm.update(encode_obs(raw, obs_spec))
         self.current = self.norm(encode_obs(raw, obs_spec))
