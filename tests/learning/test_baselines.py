@@ -218,3 +218,30 @@ def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
 def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):
     with pytest.raises(ValueError, match=match):
         tops.make("mvpi-ppo", "InvertedPendulum-v5", **settings)
+
+
+# Sampled MVPI against the exact MVPI iteration (tabular.exact_mvpi: exact y, exact solve of the
+# augmented MDP, from the uniform policy). The exact iteration settles in 2-5 rounds on these
+# instances, so a sampled MVPI whose inner loops do their job is near its end after a few batches
+# (instance 32 at lam = 3: the exact iteration stops at a local optimum, gap 0.10). Measured gaps
+# minus the exact iteration's: 0.026, 0.036, 0.031; with y held at 0 instead of Eq. 10's estimate
+# the last two are 0.79 and 1.06 (docs/algorithms.md, MVPI).
+@pytest.mark.parametrize("algo, lam, instance, steps", [
+    ("mvpi-npg", 0.0, 91, 8192), ("mvpi-ppo", 1.0, 91, 6144), ("mvpi-npg", 3.0, 32, 8192),
+])
+def test_mvpi_follows_the_exact_mvpi_iteration(algo, lam, instance, steps):
+    from tops.tabular import verify
+
+    res = verify.run_instance(algo, lam, instance, steps=steps)
+    assert res.final_gap - res.exact_mvpi_gap <= 0.05, (res.final_gap, res.exact_mvpi_gap)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
+@pytest.mark.parametrize("lam", [0.0, 1.0, 3.0])
+def test_mvpi_follows_the_exact_mvpi_iteration_on_many_instances(algo, lam):
+    from tops.tabular import verify
+
+    results = [verify.run_instance(algo, lam, 6000 + i, seed=i, steps=100_000) for i in range(12)]
+    diffs = np.array([r.final_gap - r.exact_mvpi_gap for r in results])
+    assert np.mean(diffs <= 0.05) >= 0.9, diffs

@@ -449,3 +449,63 @@ def test_exact_global_tops_refuses_bad_settings(kw, match):
     P, R, mu0 = T.risk_chain(0.9)
     with pytest.raises(ValueError, match=match):
         T.exact_global_tops(P, R, mu0, 0.9, 1.0, **kw)
+
+
+# --------------------------------------------------------------------------- exact MVPI
+
+
+@pytest.mark.parametrize("lam", [0.0, 1.0, 3.0])
+def test_exact_mvpi_climbs_to_a_stationary_point(lam):
+    for instance in range(10):
+        P, R, mu0 = T.random_mdp(6, 3, rng=instance)
+        out = T.exact_mvpi(P, R, mu0, GAMMA, lam)
+        assert out["converged"]
+        assert np.all(np.diff(out["j"]) >= -1e-12)  # J(pi_{k+1}) >= J^{y_k}(pi_{k+1}) >= J(pi_k) (Eq. 8)
+        pi, y = out["pi"], out["y"][-1]
+        assert y == pytest.approx(T.reward_moments(P, R, mu0, GAMMA, pi)[0], abs=1e-12)  # Eq. 10, exact
+        assert out["j"][-1] == pytest.approx(T.j_lambda(P, R, mu0, GAMMA, pi, lam), abs=1e-12)
+        # the fixed point is optimal for the augmented MDP of its own y: no policy step improves J^y
+        best, _ = T.augmented_optimum(P, R, mu0, GAMMA, lam, y)
+        assert T.j_y(P, R, mu0, GAMMA, pi, lam, y) == pytest.approx(best, abs=1e-10)
+
+
+def test_exact_mvpi_at_lam_0_is_policy_iteration():
+    # at lam = 0 the augmented reward is r whatever y is: the first exact solve is the optimum
+    for instance in range(10):
+        P, R, mu0 = T.random_mdp(6, 3, rng=instance)
+        out = T.exact_mvpi(P, R, mu0, GAMMA, 0.0)
+        assert len(out["j"]) == 2 and out["j"][-1] == pytest.approx(T.optimum(P, R, mu0, GAMMA, 0.0)[0], abs=1e-12)
+
+
+@pytest.mark.parametrize("lam, best", [(0.0, 0), (1.0, 0), (2.0, 0), (2.2, 1), (5.0, 1)])
+def test_exact_mvpi_finds_the_risk_chain_optimum(lam, best):
+    # a1 (the sure loss) is optimal iff lam > (1 + gamma) / gamma = 2.11 (tabular.risk_chain)
+    P, R, mu0 = T.risk_chain(GAMMA)
+    out = T.exact_mvpi(P, R, mu0, GAMMA, lam)
+    assert out["pi"][0].argmax() == best
+    assert out["j"][-1] == pytest.approx(T.optimum(P, R, mu0, GAMMA, lam)[0], abs=1e-12)
+
+
+def test_exact_mvpi_can_stop_at_a_local_optimum_and_starts_where_told():
+    # instance 32 at lam = 3: the iteration from the uniform policy ends at gap 0.1; started at
+    # the optimum it stays there (the optimum is a fixed point, Eq. 8)
+    P, R, mu0 = T.random_mdp(6, 3, rng=32)
+    j_star, pi_star = T.optimum(P, R, mu0, GAMMA, 3.0)
+    out = T.exact_mvpi(P, R, mu0, GAMMA, 3.0)
+    assert T.normalized_gap(P, R, mu0, GAMMA, 3.0, out["pi"], J_star=j_star) > 0.05
+    again = T.exact_mvpi(P, R, mu0, GAMMA, 3.0, pi0=pi_star)
+    assert again["converged"] and len(again["j"]) == 1 and again["j"][0] == pytest.approx(j_star, abs=1e-12)
+
+
+@pytest.mark.parametrize("kw, match", [({"max_rounds": 0}, "max_rounds"), ({"pi0": np.ones((6, 3))}, "pi"),
+                                       ({"pi0": np.ones((2, 3)) / 3}, "pi must have shape")])
+def test_exact_mvpi_refuses_bad_settings(kw, match):
+    P, R, mu0 = T.random_mdp(6, 3, rng=0)
+    with pytest.raises(ValueError, match=match):
+        T.exact_mvpi(P, R, mu0, GAMMA, 1.0, **kw)
+
+
+def test_exact_mvpi_stops_after_max_rounds():
+    P, R, mu0 = T.random_mdp(6, 3, rng=32)
+    out = T.exact_mvpi(P, R, mu0, GAMMA, 3.0, max_rounds=1)
+    assert not out["converged"] and len(out["j"]) == 2

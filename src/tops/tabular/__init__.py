@@ -1,5 +1,5 @@
 """Exact tools for small finite MDPs (``exact``: occupancy, values, moments, the global optimum,
-the exact TOPS iteration), the finite MDPs and their Gymnasium env (``mdps``), and the check of
+the exact TOPS and MVPI iterations), the finite MDPs and their Gymnasium env (``mdps``), and the check of
 the global-optimality claim against them (``verify``, imported on its own: it trains agents).
 """
 
@@ -21,6 +21,7 @@ from .exact import (  # noqa: F401
     optimum,
     exact_tops,
     exact_global_tops,
+    exact_mvpi,
     normalized_gap,
 )
 from .mdps import (  # noqa: F401
@@ -50,6 +51,7 @@ __all__ = [
     "optimum",
     "exact_tops",
     "exact_global_tops",
+    "exact_mvpi",
     "normalized_gap",
     "RISK_CHAIN_ID",
     "random_mdp",

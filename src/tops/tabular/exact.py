@@ -575,6 +575,52 @@ def exact_global_tops(
     return out | {"grid_y": ys, "grid_j": np.array(js), "cost": grid * frozen_iterations + iterations}
 
 
+# --------------------------------------------------------------------------- exact MVPI
+
+
+def _mvpi_run(P, R, mu0, gamma, lam, pi, max_rounds) -> dict[str, Any]:
+    """Unchecked ``exact_mvpi`` from ``pi``."""
+    js, ys, converged = [], [], False
+    for k in range(max_rounds + 1):
+        mean, var = _moments(_occupancy(P, mu0, gamma, pi), R)
+        js.append(mean - lam * var)
+        ys.append(mean)
+        if k == max_rounds:
+            break
+        best = _one_hot(_policy_iteration(P, augmented_reward(R, mean, lam)[None], gamma)[0], R.shape[1])
+        if np.array_equal(best, pi):  # pi is optimal for the augmented MDP of its own y: a fixed point
+            converged = True
+            break
+        pi = best
+    return {"pi": pi, "j": np.array(js), "y": np.array(ys), "converged": converged}
+
+
+def exact_mvpi(P: Any, R: Any, mu0: Any, gamma: float, lam: float, max_rounds: int = 100,
+               *, pi0: Any = None) -> dict[str, Any]:
+    """Run MVPI (Algorithm 3) with exact expectations and an exact inner maximisation.
+
+    Round k: ``y_k = E_{sigma_k}[R]`` (Eq. 10 with the exact expectation), then ``pi_{k+1}`` the
+    exact maximiser of ``J^{y_k}`` (``augmented_optimum``: the augmented MDP of Eq. 9 solved by
+    policy iteration). It starts from ``pi0`` (default: the uniform policy, the learners' start)
+    and stops when the maximiser repeats, i.e. ``pi_k`` is optimal for the augmented MDP of its
+    own ``y_k``: a stationary point of ``J_lambda``. ``J_lambda(pi_k)`` never decreases, since
+    ``J(pi_{k+1}) = max_y J^y(pi_{k+1}) >= J^{y_k}(pi_{k+1}) >= J^{y_k}(pi_k) = J(pi_k)`` (Eq. 8),
+    and deterministic policies are finitely many, so it ends unless exact ties make it cycle among
+    policies of equal ``J_lambda`` (``max_rounds`` bounds that). Like exact TOPS it can end at a
+    local optimum when ``lam > 0``.
+
+    Returns a dict: ``pi`` the final policy (one-hot unless no round ran), ``j`` and ``y``
+    arrays holding ``J_lambda(pi_k)`` and ``y_k`` for k = 0, 1, ... (index 0 is ``pi0``, the last
+    the returned policy), and ``converged``: whether the maximiser repeated within
+    ``max_rounds`` rounds.
+    """
+    P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
+    lam = _check_lam(lam)
+    max_rounds = _check_count("max_rounds", max_rounds, 1)
+    pi = np.full(R.shape, 1.0 / R.shape[1]) if pi0 is None else _check_policy(pi0, R.shape)
+    return _mvpi_run(P, R, mu0, gamma, lam, pi, max_rounds)
+
+
 def normalized_gap(
     P: Any,
     R: Any,

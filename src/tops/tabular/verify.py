@@ -3,7 +3,8 @@
 For each instance: the exact global optimum ``J*`` (enumeration of deterministic policies), the
 normalised optimality gap ``(J* - J(pi_k)) / (J* - J(uniform))`` of the learning agent after every
 iteration (exact ``J`` of its current policy), and where the exact TOPS iteration (exact ``Q~``
-and ``y``, same step, same uniform start) ends. The exact iteration can stop at a local optimum
+and ``y``, same step, same uniform start) and the exact MVPI iteration (exact ``y``, exact solve of
+the augmented MDP, same uniform start) end. The exact iteration can stop at a local optimum
 when ``lam > 0`` (``J_lambda`` is not concave in the occupancy), so the agent is judged both
 against the global optimum and against that exact iteration.
 """
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .exact import exact_tops, normalized_gap, optimum
+from .exact import exact_mvpi, exact_tops, normalized_gap, optimum
 from .mdps import make_env_fn, random_mdp
 
 
@@ -31,6 +32,7 @@ class InstanceResult:
     steps: list[int] = field(default_factory=list)
     gaps: list[float] = field(default_factory=list)
     exact_gap: float = float("nan")
+    exact_mvpi_gap: float = float("nan")  # where the exact MVPI iteration (exact_mvpi) ends
 
     @property
     def final_gap(self) -> float:
@@ -71,6 +73,7 @@ def run_instance(
     agent.close()
     ex = exact_tops(P, R, mu0, gamma, lam, step=_exact_step(agent))
     res.exact_gap = normalized_gap(P, R, mu0, gamma, lam, ex["pi"], J_star=j_star)
+    res.exact_mvpi_gap = normalized_gap(P, R, mu0, gamma, lam, exact_mvpi(P, R, mu0, gamma, lam)["pi"], J_star=j_star)
     return res
 
 
