@@ -226,6 +226,7 @@ def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):
 # (instance 32 at lam = 3: the exact iteration stops at a local optimum, gap 0.10). Measured gaps
 # minus the exact iteration's: 0.026, 0.036, 0.031; with y held at 0 instead of Eq. 10's estimate
 # the last two are 0.79 and 1.06 (docs/algorithms.md, MVPI).
+@pytest.mark.slow  # 80 s on one core: beyond the default suite's budget
 @pytest.mark.parametrize("algo, lam, instance, steps", [
     ("mvpi-npg", 0.0, 91, 8192), ("mvpi-ppo", 1.0, 91, 6144), ("mvpi-npg", 3.0, 32, 8192),
 ])
