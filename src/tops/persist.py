@@ -47,6 +47,7 @@ def atomic_write(path: str | os.PathLike, content: str | bytes | Callable[[Binar
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, 0o666 & ~UMASK)  # mkstemp makes 0600: give the file an ordinary file's mode
         with os.fdopen(fd, "wb") as f:
             write(f)
             f.flush()
@@ -56,6 +57,15 @@ def atomic_write(path: str | os.PathLike, content: str | bytes | Callable[[Binar
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+UMASK = _umask()  # read once: os.umask can only be read by setting it, which is process-wide
 
 
 @contextlib.contextmanager

@@ -571,14 +571,21 @@ def test_a_sweep_killed_at_random_moments_writes_the_files_of_an_uninterrupted_o
     while not (runs.exists() and len(list(runs.glob("*/final.json"))) == 8):
         proc = subprocess.Popen(_sweep_cmd(spec_file, tmp_path / "killed"), env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
-        try:
-            assert proc.wait(timeout=rng.uniform(3, 25)) == 0  # the sweep ended between kills
+        try:  # six kills at random moments, then the sweep may finish
+            assert proc.wait(timeout=rng.uniform(3, 40) if kills < 6 else None) == 0
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGKILL)
             proc.wait()
             kills += 1
-    assert kills >= 3
+    assert kills == 6
     names = sorted(p.name for p in (tmp_path / "whole" / "runs").iterdir())
     assert names == sorted(p.name for p in (tmp_path / "killed" / "runs").iterdir()) and len(names) == 8
     for name in names:
         _same_files(tmp_path / "killed" / "runs" / name, tmp_path / "whole" / "runs" / name)
+
+
+def test_files_are_written_with_an_ordinary_mode(tmp_path):
+    from tops.persist import UMASK, atomic_write
+
+    atomic_write(tmp_path / "f.txt", "x")
+    assert (tmp_path / "f.txt").stat().st_mode & 0o777 == 0o666 & ~UMASK != 0o600
