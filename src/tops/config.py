@@ -339,8 +339,9 @@ def check_env_kwargs(kwargs: dict) -> None:
 
 def _describe_range(kind: str, above, at_least, below, at_most) -> str:
     number = "an integer" if kind == "int" else "a finite number"
-    if above == 0 and below is None and at_most is None:
-        return "a positive integer" if kind == "int" else "a positive finite number"
+    if above == 0 and below is None:
+        positive = "a positive integer" if kind == "int" else "a positive finite number"
+        return positive if at_most is None else f"{positive} <= {at_most}"
     if below is None and at_most is None:
         return f"{number} > {above}" if above is not None else f"{number} >= {at_least}"
     lo = f"({above}" if above is not None else f"[{at_least}"
