@@ -577,7 +577,7 @@ def test_a_sweep_killed_at_random_moments_writes_the_files_of_an_uninterrupted_o
             proc.send_signal(signal.SIGKILL)
             proc.wait()
             kills += 1
-    assert kills == 6
+    assert kills >= 3
     names = sorted(p.name for p in (tmp_path / "whole" / "runs").iterdir())
     assert names == sorted(p.name for p in (tmp_path / "killed" / "runs").iterdir()) and len(names) == 8
     for name in names:

@@ -67,12 +67,20 @@ def test_ray_sweep_gives_the_same_layout(tmp_path):
 
 
 def test_a_failing_run_is_recorded_and_does_not_stop_the_sweep(tmp_path):
-    spec = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1, algo_settings={"tops-ppo": {"n_steps": -5}})
+    # a keyword the env does not take fails at run time (bad settings are refused before any run)
+    spec = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1, algo_settings={"tops-ppo": {"env_kwargs": {"no_such": 1}}})
     results = run_sweep(spec, tmp_path, workers=1, report=lambda s: None)
     status = {r["name"].split("__")[0]: r["status"] for r in results}
     assert status == {"tops-npg": "done", "tops-ppo": "failed"}
     err = next((tmp_path / "runs").glob("tops-ppo*/error.txt")).read_text()
-    assert "Traceback" in err and "n_steps must be a positive integer" in err
+    assert "Traceback" in err and "no_such" in err
+
+
+def test_a_setting_out_of_range_is_refused_before_any_run_trains(tmp_path):
+    spec = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1, algo_settings={"tops-ppo": {"n_steps": -5}})
+    with pytest.raises(ValueError, match="tops-ppo on tops/RiskChain-v0.*n_steps must be a positive integer"):
+        run_sweep(spec, tmp_path, workers=1, report=lambda s: None)
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
 
 
 def test_killed_sweep_reruns_without_repeating_finished_runs(tmp_path):
