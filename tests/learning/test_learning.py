@@ -90,7 +90,7 @@ def _gain_check(algo, objective, steps, **settings):
 
 @pytest.mark.parametrize("algo, objective, settings", [
     ("tops-npg", "per-step", {}),
-    ("varac-npg", "return", {"varac_critics": "return"}),
+    pytest.param("varac-npg", "return", {"varac_critics": "return"}, marks=pytest.mark.slow),  # 100 s
 ])
 def test_noisy_gain_risk_averse_optimum(algo, objective, settings):
     _gain_check(algo, objective, 100_000 if objective == "per-step" else 200_000, **settings)
@@ -120,6 +120,7 @@ def test_guarded_maze_risk_neutral_agents_take_the_short_path(algo):
     assert maze.route(pi) == "short"
 
 
+@pytest.mark.slow  # 140 s; the exact search's escape is checked by tests/unit/test_tabular.py in the default suite
 def test_global_tops_escapes_the_local_optimum_where_tops_stalls():
     # random instance 14 of the N(0, 1) family at lam = 3: the exact TOPS iteration stops at
     # normalised gap 0.45 (a policy optimal for the augmented MDP of its own y, not globally)
