@@ -202,7 +202,7 @@ def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: 
     if agent.resume_gaps:
         _record_inexact(run_dir, meta, agent.num_timesteps, agent.resume_gaps, report)
     extra = payload["extra"]
-    rows = [Row.from_dict(r, rundir.LegacyContext.of(run_dir)) for r in extra["rows"]]
+    rows = _saved_rows(extra, run_dir)
     timing = [tuple(t) for t in extra.get("timing", [])]
     return _loop(agent, run_dir, meta, rows=rows, timing=timing, progress=progress)
 
@@ -269,9 +269,19 @@ def _rebuild_rows(run_dir: Path) -> None:
     """A finished run's evaluations.csv, rewritten from the rows saved in model.pt when it lacks
     some (a crash between the two writes, or a deleted file)."""
     extra = read_model(run_dir / rundir.MODEL)["extra"]
-    rows = [Row.from_dict(r, rundir.LegacyContext.of(run_dir)) for r in extra.get("rows", [])]
+    rows = _saved_rows(extra, run_dir)
     if len(read_rows(run_dir)) != len(rows):
         write_rows(run_dir, rows)
+
+
+def _history(rows: list[Row], timing: list) -> dict:
+    """The evaluation rows and timings as a model file keeps them beside the agent."""
+    return {"rows": [r.to_dict() for r in rows], "timing": [list(t) for t in timing]}
+
+
+def _saved_rows(extra: dict, run_dir: Path) -> list[Row]:
+    """The rows a checkpoint or model file keeps (flat format-1 rows read as ``rundir`` reads them)."""
+    return [Row.from_dict(r, rundir.LegacyContext.of(run_dir)) for r in extra.get("rows", [])]
 
 
 def checkpoint_files(run_dir: Path) -> list[Path]:
@@ -295,7 +305,7 @@ def latest_checkpoint(run_dir: Path) -> tuple[dict, Path] | None:
 
 def _checkpoint(agent: Agent, run_dir: Path, rows: list[Row], timing: list) -> None:
     path = run_dir / rundir.CHECKPOINTS / f"ckpt-{agent.num_timesteps:012d}.pt"
-    agent.save(path, extra={"rows": [r.to_dict() for r in rows], "timing": [list(t) for t in timing]})
+    agent.save(path, extra=_history(rows, timing))
     for old in checkpoint_files(run_dir)[:-KEEP_CHECKPOINTS]:
         old.unlink(missing_ok=True)
 
@@ -355,7 +365,7 @@ def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[Row], timing: list
         evaluate("final", meta["final_eval_episodes"])
     record()  # before final.json and model.pt, which mark a run complete
     rundir.write_final(run_dir, rows[-1], policy_table(agent))
-    agent.save(run_dir / rundir.MODEL, extra={"rows": [r.to_dict() for r in rows], "timing": [list(t) for t in timing]})
+    agent.save(run_dir / rundir.MODEL, extra=_history(rows, timing))
     if bar is not None:
         bar.close()
     if writer is not None:

@@ -173,7 +173,7 @@ LEGACY_REPAIRS = {"mvp": ("return_mean", "episodes")}
 
 
 def _legacy_row(flat: dict, ctx: LegacyContext) -> Row:
-    num = lambda k: _number(flat[k]) if flat.get(k, "") != "" else math.nan  # noqa: E731
+    num = lambda k: float(flat[k]) if flat.get(k, "") != "" else math.nan  # noqa: E731
     ev = {m: num(m) for m in METRIC_NAMES if m in flat}
     train = {new: num(old) for old, new in LEGACY_TRAIN.items() if old in flat and flat[old] != ""}
     kind = str(flat["kind"])
@@ -185,10 +185,6 @@ def _legacy_row(flat: dict, ctx: LegacyContext) -> Row:
             if n:
                 ev[metric] = float(n)
     return Row(int(float(flat["step"])), kind, ev, train)
-
-
-def _number(text: Any) -> float:
-    return float(text)
 
 
 def read_rows(run_dir: str | os.PathLike) -> list[Row]:
