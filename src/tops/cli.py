@@ -176,7 +176,7 @@ def verify(
     def progress(r):
         done[0] += 1
         typer.echo(f"[{done[0]}/{total}] {r.algo} lam={r.lam:g} mdp={r.instance}: gap {r.final_gap:.4f} "
-                   f"(exact iteration {r.exact_gap:.4f})")
+                   f"(exact TOPS iteration {r.exact_gap:.4f}, exact MVPI iteration {r.exact_mvpi_gap:.4f})")
 
     try:
         parent = Path(plot).resolve().parent
@@ -190,10 +190,10 @@ def verify(
         _fail(exc)
     rows = V.summarize(results, tol)
     typer.echo(f"\n{'algo':>9s} {'lam':>4s} {'runs':>4s} {'median gap':>10s} {'gap<=tol':>8s} "
-               f"{'<=exact+tol':>11s} {'exact gap':>9s} {'exact misses':>12s}")
+               f"{'<=exact+tol':>11s} {'<=mvpi+tol':>10s} {'exact gap':>9s} {'exact misses':>12s}")
     for r in rows:
         typer.echo(f"{r['algo']:>9s} {r['lam']:>4g} {r['runs']:>4d} {r['median_gap']:>10.4f} "
-                   f"{r['share_gap_ok']:>8.0%} {r['share_within_exact']:>11.0%} "
+                   f"{r['share_gap_ok']:>8.0%} {r['share_within_exact']:>11.0%} {r['share_within_exact_mvpi']:>10.0%} "
                    f"{r['median_exact_gap']:>9.4f} {r['exact_misses']:>12.0%}")
     V.plot(results, str(plot))
     typer.echo(f"plot: {plot}")

@@ -52,7 +52,8 @@ def test_verify_prints_both_gaps_and_plots(tmp_path):
     res = runner.invoke(app, ["verify", "--instances", "1", "--lam", "1", "--algo", "tops-npg", "--steps", "4096",
                               "--workers", "1", "--plot", str(png)])
     assert res.exit_code == 0, res.output
-    assert "exact iteration" in res.output and "exact misses" in res.output
+    assert "exact TOPS iteration" in res.output and "exact MVPI iteration" in res.output
+    assert "exact misses" in res.output and "<=mvpi+tol" in res.output
     assert png.stat().st_size > 10_000
 
 

@@ -202,6 +202,26 @@ def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo):
         assert max(rounds) > 1, rounds  # the loop did take several rounds on one batch
 
 
+@pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
+@pytest.mark.parametrize("max_kl", [None, 0.05])
+def test_mvpi_inner_loop_on_discrete_actions_stays_in_its_trust_region(algo, max_kl):
+    # the energy policies need no ratios, but their rounds beyond the first are held near the
+    # sampling policy all the same (without it MVPI stalled on random MDPs: docs/algorithms.md)
+    from tops.actors.common import ENERGY_INNER_KL
+    from tops.tabular.mdps import make_env_fn, random_mdp
+
+    extra = {} if max_kl is None else {"mvpi_max_kl": max_kl}
+    agent = tops.make(algo, make_env_fn(*random_mdp(6, 3, rng=2, reward="normal"), 0.9), lam=1.0, gamma=0.9,
+                      seed=0, n_envs=4, n_steps=128, **extra)
+    limit = ENERGY_INNER_KL if max_kl is None else max_kl
+    stats = []
+    agent.learn(6 * 512, callback=lambda a: stats.append(dict(a.last_stats)))
+    several = [s["kl_to_sampling"] for s in stats if s["inner_iterations"] > 1]
+    assert several and max(several) <= limit * (1 + 1e-6), stats
+    if max_kl is None:
+        assert max(s["inner_iterations"] for s in stats) > 2  # the loop did go on inside the region
+
+
 def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
     agent = tops.make("mvpi-ppo", "InvertedPendulum-v5", critic="v", mvpi_inner_iters=3, n_steps=256, seed=0)
     assert agent.cfg.mvpi_inner == "fresh"
@@ -213,6 +233,7 @@ def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
 @pytest.mark.parametrize("settings, match", [
     ({"critic": "v", "mvpi_inner": "batch"}, "critic='q'"),
     ({"critic": "v", "mvpi_tol": 1e-3}, "mvpi_tol applies to mvpi_inner='batch'"),
+    ({"critic": "v", "mvpi_max_kl": 0.1}, "mvpi_max_kl applies to mvpi_inner='batch'"),
     ({"critic": "q", "target_kl": None}, "set target_kl"),
 ])
 def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):

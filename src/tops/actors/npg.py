@@ -13,7 +13,7 @@ from __future__ import annotations
 import torch
 
 from ..models.nets import project_all
-from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
+from .common import ENERGY_INNER_KL, Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
 
 
 class EnergyNPG:
@@ -32,10 +32,12 @@ class EnergyNPG:
         self.cfg = cfg
         self.params = [p for p in policy.parameters() if p.requires_grad]
 
-    def anchor(self, policy, batch) -> None:
-        return None  # every-action advantages: exact under the current policy, no ratio to correct
+    def anchor(self, policy, batch) -> Anchor:
+        # every-action advantages, exact under the current policy: no ratio to correct, only the
+        # trust region of MVPI's inner rounds (ENERGY_INNER_KL)
+        return anchor_of(policy, batch, ENERGY_INNER_KL)
 
-    def update(self, policy, batch, adv: torch.Tensor, anchor: None = None) -> dict[str, float]:
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs
         alpha = float(policy.alpha)
         old = policy.snapshot(obs)

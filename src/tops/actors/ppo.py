@@ -16,7 +16,7 @@ from ..models import fast
 from ..models.nets import joint_inputs, project_all
 from ..models.policies import GaussianPolicy
 from ..sampling.batch import minibatches
-from .common import Anchor, anchor_of, policy_stats
+from .common import ENERGY_INNER_KL, Anchor, anchor_of, policy_stats
 
 
 class EnergyPPO:
@@ -33,10 +33,12 @@ class EnergyPPO:
         self.cfg, self.gen = cfg, generator
         self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr)
 
-    def anchor(self, policy, batch) -> None:
-        return None  # every-action advantages: exact under the current policy, no ratio to correct
+    def anchor(self, policy, batch) -> Anchor:
+        # every-action advantages, exact under the current policy: no ratio to correct, only the
+        # trust region of MVPI's inner rounds (ENERGY_INNER_KL)
+        return anchor_of(policy, batch, ENERGY_INNER_KL)
 
-    def update(self, policy, batch, adv: torch.Tensor, anchor: None = None) -> dict[str, float]:
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs
         old = policy.snapshot(obs)
         alpha = float(policy.alpha)

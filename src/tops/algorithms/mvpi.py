@@ -23,11 +23,15 @@ class MVPI(TOPS):
     * "batch" (Algorithm 3 as written): repeat critic update (Eq. 13) + actor step (Eq. 11 / 12) on
       the batch that set ``y``, until the refitted critic scores the last step's gain below
       ``mvpi_tol`` or ``mvpi_inner_iters`` rounds ran. The Q critic evaluates each inner policy
-      from the fixed transitions (its bootstrap draws come from the current policy). Actors that
-      learn from the taken action (Box) are anchored to the sampling policy: ratios, clip and KL
-      from it, and a trust region around it (``npg_max_kl``; ``1.5 target_kl`` for PPO) that the
-      whole inner loop respects: a round that leaves it is pulled back along its step until it is
-      inside, and ends the loop.
+      from the fixed transitions (its bootstrap draws come from the current policy), so the
+      inner loop stays in a trust region around the sampling policy (``mvpi_max_kl``; by default
+      the actor's own: ``npg_max_kl``, ``1.5 target_kl`` for PPO, ``ENERGY_INNER_KL``): a round
+      after the first that leaves it is pulled back along its step until it is inside, and ends
+      the loop (the first round is TOPS's own step, on-policy, and is kept). Actors that learn
+      from the taken action (Box) also take their ratios, clip and KL from the sampling policy.
+      Without a trust region for Discrete actions the rounds made the policy deterministic on the
+      values of actions the batch barely held, before ``y`` had settled, and MVPI stalled where
+      the exact MVPI iteration (``tops.tabular.exact_mvpi``) does not.
     * "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected by the
       current policy, with one critic + actor step per batch (any critic).
 
@@ -51,6 +55,9 @@ class MVPI(TOPS):
             )
         if inner == "fresh" and cfg.mvpi_tol is not None:
             raise ValueError("mvpi_tol applies to mvpi_inner='batch' only; 'fresh' runs mvpi_inner_iters batches")
+        if inner == "fresh" and cfg.mvpi_max_kl is not None:
+            raise ValueError("mvpi_max_kl applies to mvpi_inner='batch' only: 'fresh' takes one on-policy step per "
+                             "batch, with nothing to hold near the sampling policy")
         if inner == "batch" and cfg.ppo_loss in ("clip", "kl") and cfg.algo.endswith("ppo") and cfg.target_kl is None:
             raise ValueError(
                 "mvpi-ppo's inner rounds re-use one batch and are held within 1.5 x target_kl of the "
@@ -80,6 +87,8 @@ class MVPI(TOPS):
         self.y = self.estimate_y(batch)  # Eq. 10, fixed for the whole inner loop
         r_aug = augmented_reward(batch.rewards, self.y, cfg.lam)  # Eq. 9
         anchor = self.actor.anchor(policy, batch)
+        if cfg.mvpi_max_kl is not None:
+            anchor = dataclasses.replace(anchor, limit=cfg.mvpi_max_kl)
         obs = batch.obs.numpy()
         before, gain, stats = None, float("nan"), {}
         for inner in range(1, cfg.mvpi_inner_iters + 1):
@@ -93,7 +102,8 @@ class MVPI(TOPS):
             saved = {k: v.clone() for k, v in policy.state_dict().items()}
             stats = self.actor.update(policy, batch, signal, anchor)  # Eq. 11 / Eq. 12
             if anchor is not None and anchor.kl(policy, batch.obs) > anchor.limit:
-                self._pull_back(saved, anchor, batch)  # this round left the trust region
+                if inner > 1:  # the first round is TOPS's on-policy step: MVPI never moves less
+                    self._pull_back(saved, anchor, batch)  # this round left the trust region
                 break
             if stats.get("kl_stop") or stats.get("step_fraction", 1.0) == 0.0:
                 break  # the actor reached the trust region's edge

@@ -147,14 +147,16 @@ def run_many(
 
 
 def summarize(results: list[InstanceResult], tol: float = 0.05) -> list[dict]:
-    """One row per (algo, lam): share of runs within ``tol`` of the optimum and of the exact
-    iteration, median gaps, and how often the exact iteration itself misses the optimum."""
+    """One row per (algo, lam): share of runs within ``tol`` of the optimum, of the exact TOPS
+    iteration and of the exact MVPI iteration, median gaps, and how often the exact TOPS iteration
+    itself misses the optimum."""
     rows = []
     keys = sorted({(r.algo, r.lam) for r in results})
     for algo, lam in keys:
         rs = [r for r in results if r.algo == algo and r.lam == lam]
         final = np.array([r.final_gap for r in rs])
         exact = np.array([r.exact_gap for r in rs])
+        exact_mvpi = np.array([r.exact_mvpi_gap for r in rs])
         rows.append({
             "algo": algo,
             "lam": lam,
@@ -162,6 +164,7 @@ def summarize(results: list[InstanceResult], tol: float = 0.05) -> list[dict]:
             "median_gap": float(np.median(final)),
             "share_gap_ok": float(np.mean(final <= tol)),
             "share_within_exact": float(np.mean(final - exact <= tol)),
+            "share_within_exact_mvpi": float(np.mean(final - exact_mvpi <= tol)),
             "median_exact_gap": float(np.median(exact)),
             "exact_misses": float(np.mean(exact > tol)),
         })
