@@ -184,6 +184,19 @@ def test_bench_prints_medians_and_ratios():
     assert res.exit_code == 2 and "n_envs must be a positive integer" in res.output
 
 
+def test_bench_protocol_run_counts_training_and_evaluation_steps(monkeypatch):
+    import tops.experiments.bench as bench
+    from tops.tabular import make_env_fn, random_mdp
+
+    monkeypatch.setattr(bench, "PROTOCOL_STEPS", 2048)
+    monkeypatch.setattr(bench, "PROTOCOL_EVAL", dict(eval_interval=1024, eval_episodes=3, final_eval_episodes=5))
+    env = make_env_fn(*random_mdp(4, 2, rng=0), 0.9, restart=False, max_episode_steps=10)  # 10-step episodes
+    steps, seconds = bench._protocol("tops-ppo-q", env, 0)
+    # 2048 training steps; evaluations at 0 and 1024 (3 episodes each), the final one at 2048 (5)
+    assert steps == 2048 + 10 * (3 + 3 + 5) and seconds > 0
+    assert {f"protocol-{v}" for v in bench.PROTOCOL} <= set(bench.CONTENDERS)
+
+
 def test_bench_vector_settings_and_envpool_contenders(tmp_path):
     pytest.importorskip("envpool")
     out = tmp_path / "bench.json"

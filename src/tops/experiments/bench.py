@@ -15,6 +15,12 @@ Contenders (``CONTENDERS``):
   sweep-2w        the same sweep with 2 workers (the scaling is sweep-2w / sweep-1w)
   envpool-random  the raw rate of envpool's implementation of the task (1 env, random actions)
   tops-ppo-envpool / tops-npg-envpool   the defaults on ``env_backend="envpool"``
+  protocol-<variant>   a whole run of the paper's protocol through ``tops.experiments.run.train``:
+                  ``max(steps, 1e5)`` training steps, 20 evaluation episodes every 1e4 steps and
+                  at the end, its files and checkpoints; its rate counts training and evaluation
+                  env steps, so ``env-random``'s rate over it is the run's cost in raw env time.
+                  Variants (``PROTOCOL``): tops-npg-q, tops-npg-v, tops-ppo-q, tops-ppo-v (the Q~
+                  critic of Eq. 13 or the V~ critic), mvpi-npg, varac-ppo
   contention      3 processes side by side, each training tops-ppo on a small tabular MDP
                   (``random_mdp(6, 3, rng=0)``, gamma 0.9, 8192 steps) with tops' thread limits
                   (``tops.threads``): per-process steps/s, and its ratio to the same run alone
@@ -37,8 +43,14 @@ import time
 
 import numpy as np
 
+PROTOCOL = {"tops-npg-q": ("tops-npg", {"critic": "q"}), "tops-npg-v": ("tops-npg", {"critic": "v"}),
+            "tops-ppo-q": ("tops-ppo", {"critic": "q"}), "tops-ppo-v": ("tops-ppo", {"critic": "v"}),
+            "mvpi-npg": ("mvpi-npg", {}), "varac-ppo": ("varac-ppo", {})}
+PROTOCOL_STEPS = 100_000  # at least: the paper evaluates every 1e4 steps
+PROTOCOL_EVAL = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=20)
 CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
-              "envpool-random", "tops-ppo-envpool", "tops-npg-envpool", "contention", "contention-unlimited")
+              "envpool-random", "tops-ppo-envpool", "tops-npg-envpool", "contention", "contention-unlimited",
+              *(f"protocol-{v}" for v in PROTOCOL))
 ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
 CONTENTION = ("contention", "contention-unlimited")
 SWEEP_RUNS = 4
@@ -172,6 +184,26 @@ def _contention(name: str) -> dict:
             "cores": os.cpu_count(), "rss_mb": max(r["rss_mb"] for r in [alone, *together]), "numpy": np.__version__}
 
 
+def _protocol(variant: str, env: str, steps: int) -> tuple[int, float]:
+    """Time one protocol run (training, evaluations, files); its env steps, training and
+    evaluation together, and its seconds."""
+    import tempfile
+
+    from . import rundir
+    from .run import train
+
+    algo, settings = PROTOCOL[variant]
+    steps = max(steps, PROTOCOL_STEPS)
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        run_dir = train(algo, env, steps, f"{d}/run", lam=1.0, seed=0, progress=False, **PROTOCOL_EVAL, **settings)
+        dt = time.perf_counter() - t0
+        rows = rundir.read_rows(run_dir)
+        eval_steps = sum(round(r.eval["episode_length"] * r.eval["episodes"]) for r in rows)
+        trained = rundir.read_final(run_dir)["steps"]
+    return trained + eval_steps, dt
+
+
 def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
     """Runs inside the subprocess: warm up, then time ``steps`` environment steps. ``n_envs``
     (with ``n_steps = 2048 / n_envs``) applies to the raw rates and to tops' own defaults."""
@@ -192,6 +224,8 @@ def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
         from tops.envs.envpool import EnvpoolVectorEnv
 
         steps, dt = _random_rate(EnvpoolVectorEnv(env, n_envs or 1, {}), steps)
+    elif name.startswith("protocol-"):
+        steps, dt = _protocol(name.removeprefix("protocol-"), env, steps)
     elif name.startswith("sweep-"):
         import tempfile
 
@@ -288,6 +322,9 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         x_env = med[c] / med["env-random"] if "env-random" in med and not other_task else float("nan")
         x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med and not other_task else float("nan")
         report(f"{c:>16s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
+    for c in (c for c in contenders if c.startswith("protocol-") and "env-random" in med):
+        report(f"{c}: a paper-protocol run costs {med['env-random'] / med[c]:.2f}x the raw env time of its "
+               f"{statistics.median(x['steps'] for x in results[c]):.0f} env steps (training and evaluation)")
     if "sweep-1w" in med and "sweep-2w" in med:
         report(f"sweep scaling, 2 workers / 1 worker: {med['sweep-2w'] / med['sweep-1w']:.2f}x")
     for c in (c for c in contenders if c in CONTENTION):
