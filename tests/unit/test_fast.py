@@ -90,8 +90,10 @@ def test_numpy_adam_is_torch_adam():
     other = fast.NumpyAdam(fast.ParamViews([torch.nn.Parameter(torch.zeros(10))]), lr=0.5)
     other.load_state_dict(state)
     assert other.t == 20 and other.lr == 0.01 and np.array_equal(other.m, opt.m)
+    other.load_state_dict(ref.state_dict())  # torch's Adam over the same parameters: the same state
+    assert other.t == 20 and np.allclose(other.m, opt.m, atol=1e-7) and np.allclose(other.v, opt.v, atol=1e-7)
     with pytest.raises(ValueError, match="NumpyAdam"):
-        other.load_state_dict(ref.state_dict())
+        other.load_state_dict({"kind": "rmsprop"})
 
 
 def _batch(n=256, obs_dim=4, act_dim=2, seed=0):
@@ -263,15 +265,69 @@ def test_kernel_optimiser_state_survives_save_and_load(tmp_path):
     assert b.critic.opt.m.any()
 
 
-def test_a_torch_adam_state_from_older_files_loads_with_a_warning(tmp_path):
-    # older tops could switch a critic to torch.optim.Adam; its state must not break loading
+def test_a_torch_adam_state_from_older_files_is_read_and_another_loads_with_a_warning(tmp_path):
+    # older tops trained the energy PPO's regression with torch.optim.Adam: its state is read exactly;
+    # any other optimiser state must not break loading
     a = tops.make("tops-ppo", "Pendulum-v1", critic="v", n_steps=64, actor_minibatch=16, critic_minibatch=16)
     a.learn(64)
     state = a.state()
-    state["optimizers"]["critic"] = torch.optim.Adam(a.critic.net.parameters()).state_dict()
+    net = a.critic.net
+    torch_adam = torch.optim.Adam(net.parameters(), lr=3e-3)
+    for _ in range(3):
+        torch_adam.zero_grad()
+        net(torch.ones(2, 3)).sum().backward()
+        torch_adam.step()
+    flat = fast.ParamViews(list(net.parameters()))
+    mine = fast.NumpyAdam(flat, lr=1.0)
+    mine.load_state_dict(torch_adam.state_dict())
+    moments = [torch_adam.state[p]["exp_avg"].reshape(-1) for p in net.parameters()]
+    assert mine.t == 3 and mine.lr == 3e-3 and np.array_equal(mine.m, torch.cat(moments).numpy())
+    with pytest.raises(ValueError, match="nor by a plain torch.optim.Adam"):
+        other = torch.nn.Parameter(torch.zeros(3))
+        other_adam = torch.optim.Adam([other])
+        other.grad = torch.ones(3)
+        other_adam.step()
+        mine.load_state_dict(other_adam.state_dict())  # other parameters
+    state["optimizers"]["critic"] = torch.optim.SGD(a.critic.net.parameters(), lr=0.1).state_dict()
     b = tops.make("tops-ppo", "Pendulum-v1", critic="v", n_steps=64, actor_minibatch=16, critic_minibatch=16)
     with pytest.warns(UserWarning, match="critic optimiser state in this file has another format"):
         b.load_state(state)
     assert b.actor.opt.t == a.actor.opt.t > 0 and b.critic.opt.t == 0
     obs = np.random.default_rng(0).standard_normal((4, 3)).astype(np.float32)
     np.testing.assert_array_equal(a.act(obs, deterministic=True), b.act(obs, deterministic=True))
+
+
+@pytest.mark.parametrize("every_action", [True, False])
+def test_energy_ppo_regression_kernel_matches_a_torch_reference(every_action):
+    """Eq. 12 for the energy policy: Adam (step actor_lr / alpha_{k+1}) on 0.5 mean((f - target)^2)
+    with target = (alpha f_k + A / beta) / alpha_{k+1}, through autograd and torch.optim.Adam."""
+    import copy
+
+    from tops.actors.ppo import EnergyPPO
+    from tops.models.policies import EnergyPolicy
+    from tops.sampling.batch import minibatches
+
+    nk = dict(kind="mlp", width=64, hidden=(16, 16), radius=None, output_gain=1.0)
+    policy = EnergyPolicy(4, 3, nk, torch.Generator().manual_seed(0))
+    ref = copy.deepcopy(policy)
+    cfg = Config(algo="tops-ppo", actor_lr=1e-2, actor_minibatch=32, actor_epochs=3, ppo_beta=0.5)
+    g = torch.Generator().manual_seed(1)
+    obs, actions = torch.randn(96, 4, generator=g), torch.randint(0, 3, (96,), generator=g)
+    adv = torch.randn(96, 3, generator=g) if every_action else torch.randn(96, generator=g)
+    batch = _batch(96, 4, 1)
+    batch.obs, batch.actions = obs, actions.float()
+    EnergyPPO(policy, cfg, torch.Generator().manual_seed(2)).update(policy, batch, adv)
+
+    alpha_new = 1.0 + 1.0 / cfg.ppo_beta
+    opt = torch.optim.Adam(ref.f.parameters(), lr=cfg.actor_lr / alpha_new)
+    pick = (lambda f, i: f) if every_action else (lambda f, i: f.gather(-1, actions[i, None]).squeeze(-1))  # noqa: E731
+    with torch.no_grad():
+        target = (pick(ref.energies(obs), slice(None)) + adv / cfg.ppo_beta) / alpha_new
+    for idx in minibatches(96, cfg.actor_minibatch, cfg.actor_epochs, torch.Generator().manual_seed(2)):
+        loss = 0.5 * (pick(ref.energies(obs[idx]), idx) - target[idx]).pow(2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    assert float(policy.alpha) == alpha_new
+    for a, b in zip(policy.f.parameters(), ref.f.parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)

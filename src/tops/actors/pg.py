@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import torch
-from torch import nn
 
+from ..models.fast import clip_grad_norm
 from ..models.nets import project_all
 
 
@@ -30,7 +30,7 @@ class EpisodicPG:
         loss = -(w * logp).sum() / len(episodes) - self.cfg.ent_coef * entropy
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        nn.utils.clip_grad_norm_(policy.parameters(), self.cfg.max_grad_norm)
+        clip_grad_norm([p.grad for p in policy.parameters() if p.grad is not None], self.cfg.max_grad_norm)
         self.opt.step()
         project_all(policy)
         return {"entropy": float(entropy.detach())}

@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from ..models import fast
-from ..models.nets import joint_inputs, project_all
+from ..models import distributions as D
+from ..models import fast, losses
+from ..models.nets import joint_inputs
 from ..models.policies import GaussianPolicy
 from ..sampling.batch import minibatches
 from .common import ENERGY_INNER_KL, Anchor, anchor_of, policy_stats
@@ -23,15 +24,16 @@ class EnergyPPO:
     """Eq. 12 with ``pi ∝ exp(alpha f)`` (the paper's ``exp(f / tau)``, ``alpha = 1 / tau``).
 
     ``alpha_{k+1} f_{k+1} = alpha_k f_k + A / beta`` is the KL-penalised closed form (Eq. 3);
-    the regression runs ``actor_epochs`` passes of Adam with step ``actor_lr / alpha_{k+1}``;
-    growing ``alpha`` keeps the regression target a bounded average. With every-action advantages
-    the regression covers every action of each sampled state; with taken-action advantages only
-    the sampled pairs, as in the paper.
+    the regression (``losses.squared_error`` on the NumPy kernel) runs ``actor_epochs`` passes of
+    Adam with step ``actor_lr / alpha_{k+1}``; growing ``alpha`` keeps the regression target a
+    bounded average. With every-action advantages the regression covers every action of each
+    sampled state; with taken-action advantages only the sampled pairs, as in the paper.
     """
 
     def __init__(self, policy, cfg, generator):
         self.cfg, self.gen = cfg, generator
-        self.opt = torch.optim.Adam(policy.parameters(), lr=cfg.actor_lr)
+        self.trainer = fast.trainer(policy.f, cfg.actor_lr)
+        self.opt = self.trainer.opt
 
     def anchor(self, policy, batch) -> Anchor:
         # every-action advantages, exact under the current policy: no ratio to correct, only the
@@ -43,25 +45,19 @@ class EnergyPPO:
         old = policy.snapshot(obs)
         alpha = float(policy.alpha)
         alpha_new = alpha + 1.0 / cfg.ppo_beta
-        with torch.no_grad():
-            f_k = policy.energies(obs)
-            if adv.dim() == 1:
-                f_k = f_k.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
-            target = (alpha * f_k + adv / cfg.ppo_beta) / alpha_new  # Eq. 12
+        x = joint_inputs(obs.numpy(), policy.eye.numpy())  # (B, A, d): every (s, a) pair
+        if adv.dim() == 1:  # the sampled pairs only
+            x = x[np.arange(len(batch)), batch.actions.numpy().astype(np.int64)][:, None, :]
+        rows, width, d = x.shape
+        f_k = self.trainer.forward(x.reshape(rows * width, d)).reshape(rows, width)
+        target = ((alpha * f_k + adv.numpy().reshape(rows, width) / cfg.ppo_beta) / alpha_new).astype(np.float32)  # Eq. 12
         # The target moves f by (A - f_k) / (beta alpha_{k+1}): shrinking with alpha, while the logits
         # amplify any fitting error by alpha. Scaling Adam's step by 1/alpha keeps the fit's relative
         # precision constant (a fixed step would leave noise of size lr * alpha in the logits).
-        for group in self.opt.param_groups:
-            group["lr"] = cfg.actor_lr / alpha_new
+        self.opt.lr = cfg.actor_lr / alpha_new
         for idx in minibatches(len(batch), cfg.actor_minibatch, cfg.actor_epochs, self.gen):
-            pred = policy.energies(obs[idx])
-            if adv.dim() == 1:
-                pred = pred.gather(-1, batch.actions[idx].long().unsqueeze(-1)).squeeze(-1)
-            loss = (pred - target[idx]).pow(2).mean()
-            self.opt.zero_grad(set_to_none=True)
-            loss.backward()
-            self.opt.step()
-            project_all(policy)
+            idx = idx.numpy()
+            self.trainer.fit(x[idx].reshape(-1, d), target[idx].reshape(-1), losses.squared_error)
         policy.alpha.fill_(alpha_new)
         return policy_stats(policy, old, obs) | {"alpha": alpha_new}
 
@@ -102,7 +98,6 @@ def surrogate_epochs(head, opt, cfg, generator, n_rows: int, adv: np.ndarray, ol
     """``actor_epochs`` passes of minibatch Adam steps on the clipped (or KL-penalised, Eq. 3)
     surrogate with ratios to ``old_logp``; returns the epochs run and whether ``target_kl``
     stopped them (checked before a minibatch's step, as in Stable-Baselines3)."""
-    lo, hi = 1 - cfg.clip_range, 1 + cfg.clip_range
     for epoch in range(1, cfg.actor_epochs + 1):
         for idx in minibatches(n_rows, cfg.actor_minibatch, 1, generator):
             idx = idx.numpy()
@@ -116,11 +111,10 @@ def surrogate_epochs(head, opt, cfg, generator, n_rows: int, adv: np.ndarray, ol
                 return epoch, True
             n = a.shape[0]
             if cfg.ppo_loss == "clip":
-                # min(r a, clip(r) a): the gradient flows through whichever is smaller
-                # (on a tie, inside the clip range, both branches carry the same gradient)
-                g_ratio = np.where(ratio * a <= np.clip(ratio, lo, hi) * a, -a / n, 0.0)
+                _, g_ratio = losses.clipped_surrogate(ratio, a, cfg.clip_range)
             else:  # Eq. 3: -mean(r a) + beta mean KL(old || new); the KL's gradient is the head's
-                g_ratio = -a / n
+                _, g_ratio = losses.ratio_surrogate(ratio, a)
+            # d ratio / d logp = ratio
             head.backward(state, g_ratio * ratio, cfg.ppo_beta / n if cfg.ppo_loss == "kl" else 0.0, cfg.ent_coef)
             head.trainer.params.clip_grad(cfg.max_grad_norm)
             opt.step()
@@ -129,8 +123,8 @@ def surrogate_epochs(head, opt, cfg, generator, n_rows: int, adv: np.ndarray, ol
 
 
 class GaussianHead:
-    """``log pi(a|s)`` of the diagonal Gaussian and its backward pass on the NumPy kernel:
-    ``d logp / d mu = z / std`` and ``d logp / d log_std = z^2 - 1`` for ``z = (a - mu) / std``."""
+    """``log pi(a|s)`` of the diagonal Gaussian and its backward pass on the NumPy kernel
+    (``tops.models.distributions``' log-probability, KL and entropy with their gradients)."""
 
     def __init__(self, policy: GaussianPolicy, lr: float):
         self.trainer = fast.trainer(policy.mean, lr, 1e-5, (policy.log_std,))
@@ -140,32 +134,31 @@ class GaussianHead:
         params = self.trainer.params.refresh()
         self.log_std, self.g_log_std = params.views[-1], params.grad_views[-1]
         self.obs, self.actions = batch.obs.numpy(), batch.actions.numpy()
-        self.mu0, self.var0 = old[0].numpy(), np.exp(2 * old[1].numpy())
+        self.mu0, self.log_std0 = old[0].numpy(), old[1].numpy()
 
     def log_prob(self, idx: np.ndarray):
         mu, cache = self.trainer.net.forward(self.obs[idx])
-        inv_std = np.exp(-self.log_std)
-        z = (self.actions[idx] - mu) * inv_std
-        logp = (-0.5 * z * z - self.log_std).sum(1) - 0.5 * fast.LOG_2PI * z.shape[1]
-        return logp, (idx, mu, cache, z, inv_std)
+        z = D.gaussian_z(self.actions[idx], mu, self.log_std)
+        return D.gaussian_log_prob_z(z, self.log_std), (idx, mu, cache, z)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
         """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
-        idx, mu, cache, z, inv_std = state
+        idx, mu, cache, z = state
         g = g_logp[:, None]
-        g_mu = g * z * inv_std
-        g_log_std = (g * (z * z - 1.0)).sum(0) - ent_coef  # H = sum(log_std) + const in every state
+        d_mu, d_log_std = D.gaussian_log_prob_grad(z, self.log_std)
+        g_mu = g * d_mu
+        g_log_std = (g * d_log_std).sum(0) - ent_coef * D.gaussian_entropy_grad(self.log_std)  # H: same in every state
         if kl_coef:
-            var1, diff = np.exp(2 * self.log_std), self.mu0[idx] - mu
-            g_mu = g_mu - kl_coef * diff / var1
-            g_log_std = g_log_std + kl_coef * (1.0 - (self.var0 + diff * diff) / var1).sum(0)
+            k_mu, k_log_std = D.gaussian_kl_grad(self.mu0[idx], self.log_std0, mu, self.log_std)
+            g_mu = g_mu + kl_coef * k_mu
+            g_log_std = g_log_std + kl_coef * k_log_std.sum(0)
         self.trainer.net.backward(cache, g_mu.astype(np.float32))
         self.g_log_std[:] = g_log_std
 
 
 class EnergyHead:
     """``log pi(a|s)`` of the energy policy, ``log_softmax(alpha f(s, .))[a]``, and its backward
-    pass on the NumPy kernel: ``d logp_a / d logits = onehot(a) - pi``."""
+    pass on the NumPy kernel (``tops.models.distributions``' softmax, KL and entropy gradients)."""
 
     def __init__(self, policy, lr: float):
         self.policy = policy
@@ -176,26 +169,21 @@ class EnergyHead:
         self.trainer.params.refresh()
         self.alpha, self.eye = float(self.policy.alpha), self.policy.eye.numpy()
         self.obs, self.actions = batch.obs.numpy(), batch.actions.numpy().astype(np.int64)
-        self.p0 = np.exp(old.numpy())
+        self.log_p0 = old.numpy()
 
     def log_prob(self, idx: np.ndarray):
         n, n_actions = idx.size, self.eye.shape[0]
         f, cache = self.trainer.net.forward(joint_inputs(self.obs[idx], self.eye).reshape(n * n_actions, -1))
-        logits = self.alpha * f.reshape(n, n_actions)
-        logits = logits - logits.max(-1, keepdims=True)
-        log_pi = logits - np.log(np.exp(logits).sum(-1, keepdims=True))
+        log_pi = D.log_softmax(self.alpha * f.reshape(n, n_actions))
         rows, taken = np.arange(n), self.actions[idx]
         return log_pi[rows, taken], (idx, cache, log_pi, rows, taken)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
         """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
         idx, cache, log_pi, rows, taken = state
-        pi = np.exp(log_pi)
-        g = -g_logp[:, None] * pi
-        g[rows, taken] += g_logp
+        g = D.log_softmax_grad(log_pi, rows, taken, g_logp)
         if kl_coef:
-            g += kl_coef * (pi - self.p0[idx])
-        if ent_coef:  # dH/d logits = -pi (log pi + H)
-            entropy = -(pi * log_pi).sum(-1, keepdims=True)
-            g += (ent_coef / rows.size) * pi * (log_pi + entropy)
+            g += kl_coef * D.categorical_kl_grad(self.log_p0[idx], log_pi)
+        if ent_coef:
+            g -= (ent_coef / rows.size) * D.categorical_entropy_grad(log_pi)
         self.trainer.net.backward(cache, (self.alpha * g).reshape(-1, 1).astype(np.float32))

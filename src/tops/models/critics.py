@@ -24,6 +24,7 @@ import torch
 from torch import nn
 
 from . import fast
+from .losses import squared_error
 from ..objective import augmented_reward
 from ..sampling.batch import Batch, minibatches
 from .nets import build_net, joint_inputs
@@ -143,7 +144,7 @@ class QCritic(nn.Module):
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             idx = idx.numpy()
-            losses.append(self.fast.regress(x[idx], target_fn(idx)))
+            losses.append(self.fast.fit(x[idx], target_fn(idx), squared_error))  # Eq. 13, semi-gradient
         return float(np.mean(losses)) if losses else float("nan")
 
     def td_target(self, batch: Batch, rewards: np.ndarray, nxt):
@@ -224,7 +225,7 @@ class VCritic(nn.Module):
         losses = []
         for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
             idx = idx.numpy()
-            losses.append(self.fast.regress(obs[idx], returns[idx], self.cfg.max_grad_norm))
+            losses.append(self.fast.fit(obs[idx], returns[idx], squared_error, self.cfg.max_grad_norm))
         return float(np.mean(losses)) if losses else float("nan")
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:

@@ -1,7 +1,9 @@
 """NumPy twins of the networks and training kernels for the hot minibatch loops: the PPO surrogate
-of both policies (Gaussian and energy-based), the V critic's regression and the Q critics' TD fits
-(TOPS, MVPI and VARAC's moment critics), and the forward passes of the sampling and evaluation
-loops.
+of both policies (Gaussian and energy-based), the energy PPO's regression (Eq. 12), the V critic's
+regression and the Q critics' TD fits (TOPS, MVPI and VARAC's moment critics), and the forward
+passes of the sampling and evaluation loops. The losses they minimise are ``tops.models.losses``,
+the distributions ``tops.models.distributions``; here are the network's backward pass, gradient
+clipping and Adam, each defined once.
 
 A minibatch step of a 64x64 network on 64 rows is a few dozen tiny array operations. Through
 torch autograd and ``torch.optim`` each one pays several microseconds of dispatch, and one
@@ -12,23 +14,34 @@ saving, loading, ``deepcopy``, the NPG actors and everything else keep using the
 unchanged. The forward passes are the networks' own (``tops.models.nets``), on NumPy arrays.
 
 These kernels are the only production path of those loops (so an agent's numerics and its
-checkpoint format never depend on a switch); ``tests/unit/test_fast.py`` holds torch reference
-losses and checks the kernels' gradients against autograd and the optimiser against
-``torch.optim.Adam``.
+checkpoint format never depend on a switch). The engine was chosen by measurement: one PPO
+minibatch step of a 64x64 policy and critic took about 150 us here on these kernels, 180 us
+through ``torch.func`` with ``torch.compile`` (after 29 s of compilation cold, 4 s warm) and 900 us
+in eager torch. ``tests/unit/test_fast.py`` holds torch reference losses and checks the kernels'
+gradients against autograd and the optimiser against ``torch.optim.Adam``.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import numpy as np
 import torch
 from torch import nn
 
-from .nets import MLP, NUMPY, TwoLayerReLU, mlp_forward, mlp_rest, relu_forward, relu_rest
+from .nets import MLP, NUMPY, TwoLayerReLU, mlp_forward, mlp_rest, project_to_ball, relu_forward, relu_rest
 
-LOG_2PI = math.log(2 * math.pi)
+
+def clip_grad_norm(grads: list, max_norm: float | None) -> None:
+    """Scale ``grads`` (NumPy arrays or torch tensors, in place) so that their joint norm is at
+    most ``max_norm``, as ``torch.nn.utils.clip_grad_norm_`` does (``max_norm / (norm + 1e-6)``)."""
+    if max_norm is None:
+        return
+    norm = float(sum(float((g * g).sum()) for g in grads)) ** 0.5
+    coef = max_norm / (norm + 1e-6)
+    if coef < 1.0:
+        for g in grads:
+            g *= coef
 
 
 class ParamViews:
@@ -37,7 +50,7 @@ class ParamViews:
 
     Nothing is re-pointed: the views are re-read by ``refresh`` whenever a parameter's storage
     changed (a ``deepcopy`` of the module, ``.to()``, an assigned ``.data``), so a kernel always
-    trains the module's own tensors. Every kernel entry point (``Trainer.regress``,
+    trains the module's own tensors. Every kernel entry point (``Trainer.fit``,
     ``Trainer.forward``, an actor's update) refreshes first."""
 
     def __init__(self, params: list[nn.Parameter]):
@@ -72,13 +85,8 @@ class ParamViews:
         return self
 
     def clip_grad(self, max_norm: float | None) -> None:
-        """``nn.utils.clip_grad_norm_`` on the flat gradient."""
-        if max_norm is None:
-            return
-        norm = float(np.sqrt(self.grad @ self.grad))
-        coef = max_norm / (norm + 1e-6)
-        if coef < 1.0:
-            self.grad *= coef
+        """``clip_grad_norm`` on the flat gradient."""
+        clip_grad_norm([self.grad], max_norm)
 
 
 class NumpyAdam:
@@ -120,11 +128,38 @@ class NumpyAdam:
                 "m": torch.from_numpy(self.m.copy()), "v": torch.from_numpy(self.v.copy())}
 
     def load_state_dict(self, d: dict) -> None:
+        """Load a ``state_dict``, or the equivalent state of a ``torch.optim.Adam`` over the same
+        parameters in the same order (older tops trained the energy PPO's regression with it)."""
         if d.get("kind") != "numpy-adam":
-            raise ValueError("this optimiser state was not written by tops.models.fast.NumpyAdam")
+            d = _from_torch_adam(d, self.p)
         self.t, self.lr = int(d["t"]), float(d["lr"])
         self.m[:] = d["m"].numpy()
         self.v[:] = d["v"].numpy()
+
+
+def _from_torch_adam(d: dict, params: ParamViews) -> dict:
+    """A ``torch.optim.Adam`` state over ``params`` as ``NumpyAdam``'s (flat moments, one step
+    count); ValueError for anything else."""
+    try:
+        (group,) = d["param_groups"]
+        ids, state = group["params"], d["state"]
+        plain = "betas" in group and not (group.get("amsgrad") or group.get("weight_decay") or group.get("maximize"))
+        if not plain or len(ids) != len(params.params):
+            raise ValueError
+        if not state:  # never stepped
+            zeros = torch.zeros(params.grad.size)
+            return {"t": 0, "lr": group["lr"], "m": zeros, "v": zeros}
+        steps = {int(state[i]["step"]) for i in ids}
+        if len(steps) != 1:
+            raise ValueError
+        m = torch.cat([state[i]["exp_avg"].reshape(-1) for i in ids])
+        v = torch.cat([state[i]["exp_avg_sq"].reshape(-1) for i in ids])
+        if m.numel() != params.grad.size:
+            raise ValueError
+        return {"t": steps.pop(), "lr": group["lr"], "m": m, "v": v}
+    except (KeyError, TypeError, ValueError):
+        raise ValueError("this optimiser state was written neither by tops.models.fast.NumpyAdam nor by a "
+                         "plain torch.optim.Adam over the same parameters") from None
 
 
 class NumpyNet:
@@ -209,13 +244,8 @@ class NumpyNet:
 
     def project(self) -> None:
         """``TwoLayerReLU.project`` on the views."""
-        if not self.relu or self.net.radius is None:
-            return
-        theta = self.w[0]
-        delta = theta - self.theta_init
-        norm = float(np.sqrt((delta * delta).sum()))
-        if norm > self.net.radius:
-            theta[:] = self.theta_init + delta * (self.net.radius / norm)
+        if self.relu:
+            project_to_ball(self.w[0], self.theta_init, self.net.radius)
 
 
 class Trainer:
@@ -236,16 +266,17 @@ class Trainer:
         self.params.refresh()
         return self.net.forward_concat(a, bs)
 
-    def regress(self, x: np.ndarray, target: np.ndarray, max_norm: float | None = None) -> float:
-        """One step on ``0.5 * mean((net(x) - target)^2)`` (one output); returns the loss."""
+    def fit(self, x: np.ndarray, target: np.ndarray, loss_fn: Callable, max_norm: float | None = None) -> float:
+        """One Adam step on ``loss_fn(net(x), target)`` (one output; ``loss_fn`` returns the loss
+        and its gradient in the prediction, as ``tops.models.losses`` does); returns the loss."""
         self.params.refresh()
         out, cache = self.net.forward(x)
-        err = (out[:, 0] - target).astype(np.float32)
-        self.net.backward(cache, (err / err.shape[0])[:, None])
+        loss, grad = loss_fn(out[:, 0], target)
+        self.net.backward(cache, grad[:, None])
         self.params.clip_grad(max_norm)
         self.opt.step()
         self.net.project()
-        return 0.5 * float(err @ err) / err.shape[0]
+        return loss
 
 
 def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer:

@@ -69,15 +69,9 @@ class TwoLayerReLU(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return relu_forward(x, self.theta, self.b, self.input_bias, TORCH)
 
-    @torch.no_grad()
     def project(self) -> None:
         """Project ``theta`` onto the ball of radius ``radius`` around its initialisation."""
-        if self.radius is None:
-            return
-        delta = self.theta - self.theta_init
-        norm = delta.norm()
-        if norm > self.radius:
-            self.theta.copy_(self.theta_init + delta * (self.radius / norm))
+        project_to_ball(self.theta.detach().numpy(), self.theta_init.numpy(), self.radius)
 
     def distance_from_init(self) -> float:
         return float((self.theta.detach() - self.theta_init).norm())
@@ -225,6 +219,17 @@ def mlp_forward(x, layers: list, ops, keep: list | None = None):
         keep.append(x)
     w, c = layers[0]
     return mlp_rest(ops.linear(x, w, c), layers[1:], ops, keep)
+
+
+def project_to_ball(theta: np.ndarray, theta_init: np.ndarray, radius: float | None) -> None:
+    """Project ``theta`` (in place) onto the ball ``D = {||theta - theta_init|| <= radius}`` (Sec. 2);
+    ``radius=None``: no constraint. ``theta`` may be a view of a module's parameter memory."""
+    if radius is None:
+        return
+    delta = theta - theta_init
+    norm = float(np.sqrt((delta * delta).sum()))
+    if norm > radius:
+        theta[...] = theta_init + delta * (radius / norm)
 
 
 def project_all(module: nn.Module) -> None:

@@ -3,23 +3,22 @@
 Both take encoded observations (float tensors ``(B, obs_dim)``) and share one small interface:
 ``sample``, ``mode``, ``log_prob``, ``snapshot`` (the distribution's parameters, detached),
 ``kl(snapshot, obs)`` (mean ``KL(old || new)``), ``entropy`` and ``numpy_actor`` (the same
-sampling rule in NumPy for the sampling loop, drawing from the same torch generator). Distributions are written out by
-hand rather than through ``torch.distributions`` to avoid argument validation in the hot loop.
+sampling rule in NumPy for the sampling loop, drawing from the same torch generator). Every
+log-probability, KL, entropy and draw is ``tops.models.distributions``' one definition, on tensors
+here and on arrays in the sampling loop and the PPO kernels.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import numpy as np
 import torch
 from torch import nn
 
+from . import distributions as D
 from .fast import NumpyNet
 from .nets import build_net, joint_inputs, net_kwargs
-
-LOG_2PI = math.log(2 * math.pi)
 
 
 class EnergyPolicy(nn.Module):
@@ -47,13 +46,14 @@ class EnergyPolicy(nn.Module):
 
     def log_probs(self, obs: torch.Tensor) -> torch.Tensor:
         """``log pi(.|s)``, ``(B, A)``."""
-        return torch.log_softmax(self.logits(obs), dim=-1)
+        return D.log_softmax(self.logits(obs))
 
     def probs(self, obs: torch.Tensor) -> torch.Tensor:
-        return torch.softmax(self.logits(obs), dim=-1)
+        return self.log_probs(obs).exp()
 
     def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        return torch.multinomial(self.probs(obs), 1, generator=generator).squeeze(-1)
+        uniforms = torch.rand(obs.shape[0], generator=generator, dtype=torch.float64)
+        return D.categorical_sample(self.logits(obs), uniforms)
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         return self.logits(obs).argmax(-1)
@@ -71,8 +71,7 @@ class EnergyPolicy(nn.Module):
             logits = alpha * f(joint_inputs(obs, eye))[..., 0]
             if deterministic:
                 return logits.argmax(-1)
-            cdf = np.cumsum(np.exp(logits - logits.max(-1, keepdims=True)), -1)
-            return np.minimum((cdf < (noise * cdf[:, -1])[:, None]).sum(-1), self.n_actions - 1)
+            return D.categorical_sample(logits, noise)
 
         return act
 
@@ -85,11 +84,10 @@ class EnergyPolicy(nn.Module):
 
     def kl(self, old: torch.Tensor, obs: torch.Tensor) -> torch.Tensor:
         """Mean ``KL(pi_old || pi)`` over states, exact sum over actions."""
-        return (old.exp() * (old - self.log_probs(obs))).sum(-1).mean()
+        return D.categorical_kl(old, self.log_probs(obs)).mean()
 
     def entropy(self, obs: torch.Tensor) -> torch.Tensor:
-        lp = self.log_probs(obs)
-        return -(lp.exp() * lp).sum(-1)
+        return D.categorical_entropy(self.log_probs(obs))
 
 
 class GaussianPolicy(nn.Module):
@@ -110,8 +108,7 @@ class GaussianPolicy(nn.Module):
 
     def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
         mu = self.mean(obs)
-        noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
-        return mu + noise * self.log_std.exp()
+        return D.gaussian_sample(mu, self.log_std, torch.randn(mu.shape, generator=generator, dtype=mu.dtype))
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         return self.mean(obs)
@@ -129,14 +126,12 @@ class GaussianPolicy(nn.Module):
             mu = f(obs)
             if deterministic:
                 return mu
-            return mu + noise * np.exp(log_std)
+            return D.gaussian_sample(mu, log_std, noise)
 
         return act
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        mu = self.mean(obs)
-        z = (actions - mu) * torch.exp(-self.log_std)
-        return (-0.5 * z.pow(2) - self.log_std - 0.5 * LOG_2PI).sum(-1)
+        return D.gaussian_log_prob(actions, self.mean(obs), self.log_std)
 
     def snapshot(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         with torch.no_grad():
@@ -144,14 +139,10 @@ class GaussianPolicy(nn.Module):
 
     def kl(self, old: tuple[torch.Tensor, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
         mu0, ls0 = old
-        mu1, ls1 = self.mean(obs), self.log_std
-        var0, var1 = torch.exp(2 * ls0), torch.exp(2 * ls1)
-        kl = ls1 - ls0 + (var0 + (mu0 - mu1).pow(2)) / (2 * var1) - 0.5
-        return kl.sum(-1).mean()
+        return D.gaussian_kl(mu0, ls0, self.mean(obs), self.log_std).mean()
 
     def entropy(self, obs: torch.Tensor) -> torch.Tensor:
-        ent = (self.log_std + 0.5 * (1.0 + LOG_2PI)).sum()
-        return ent.expand(obs.shape[0])
+        return D.gaussian_entropy(self.log_std).expand(obs.shape[0])
 
 
 def build_policy(obs_dim: int, act_spec, cfg, generator: torch.Generator) -> EnergyPolicy | GaussianPolicy:

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..config import DEFAULT_NPG_STEP
+from ..models.distributions import log_softmax
 from ..objective import _check_lam, augmented_reward
 
 ENUMERATE_LIMIT = 200_000  # "auto" enumerates when A**S is at most this
@@ -438,9 +439,8 @@ def optimum(
 
 
 def _softmax(logits: np.ndarray) -> np.ndarray:
-    """Row-wise softmax, shifted by the row maximum so large logits cannot overflow."""
-    z = np.exp(logits - logits.max(axis=1, keepdims=True))
-    return z / z.sum(axis=1, keepdims=True)
+    """Row-wise softmax: the energy policy's own (``tops.models.distributions.log_softmax``)."""
+    return np.exp(log_softmax(logits))
 
 
 def _policy_step(logits: np.ndarray, adv: np.ndarray, step: float) -> np.ndarray:
