@@ -190,17 +190,19 @@ class Config:
     that set ``y`` (Algorithm 3 as written); the Q critic evaluates each inner policy off-policy
     (its TD target draws from the current policy) and every actor is held in a trust region
     around the sampling policy (``mvpi_max_kl``; Box actors also take their importance ratios
-    from it). "fresh": ``y`` is held for
-    ``mvpi_inner_iters`` consecutive batches, each collected by the current policy (every step
-    counted), with one critic + actor step per batch. Default: "batch" with the Q critic,
+    from it). "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected
+    by the current policy (every step counted), with one critic + actor step per batch, or until
+    the policy has moved ``mvpi_max_kl`` from where ``y`` was set. Default: "batch" with the Q critic,
     "fresh" with the V critic (which can only evaluate the policy that collected its data)."""
     mvpi_inner_iters: int = setting(10, above=0, applies="mvpi")
     """Cap on the inner rounds per fixed y of MVPI (rounds on one batch, or batches)."""
     mvpi_max_kl: float | None = setting(None, above=0, applies="mvpi")
-    """Trust region of MVPI's inner rounds on one batch (``mvpi_inner="batch"``): the largest mean
-    ``KL(sampling policy || pi)`` over the batch's states. Default (None): the actor's own,
+    """Trust region of MVPI's inner loop for a fixed ``y``. "batch": the largest mean
+    ``KL(sampling policy || pi)`` over the batch's states; default (None) the actor's own,
     ``npg_max_kl`` for the Gaussian NPG, 1.5 ``target_kl`` for the Gaussian PPO, 0.3 for the
-    energy policies (Discrete actions). Without it the energy policies' rounds turned
+    energy policies (Discrete actions). "fresh": ``y`` is re-estimated once the policy has moved
+    this far (mean KL over the states of the batch that set ``y``); default 0.3 for the energy
+    policies, no limit for Box actions. Without it the energy policies' rounds turned
     deterministic on values of actions the batch barely held, and MVPI stalled on small exact
     MDPs where the exact MVPI iteration does not (docs/algorithms.md)."""
     mvpi_tol: float | None = setting(None, at_least=0, applies="mvpi")

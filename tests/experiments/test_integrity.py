@@ -132,6 +132,8 @@ CASES = {
     "mvp-open-episodes": ("mvp", "CartPole-v1", dict(n_envs=2, n_steps=64)),
     "geometric-segments": ("mvpi-npg", "tops/RiskChain-v0",
                            dict(n_envs=2, n_steps=64, gamma=0.9, segment_length=5, segment_cut="geometric")),
+    "mvpi-fresh-held-y": ("mvpi-ppo", "tops/GuardedMaze-v0",  # y and the region where it was set
+                          dict(n_envs=2, n_steps=64, gamma=0.95, mvpi_inner="fresh", mvpi_max_kl=0.02)),
 }
 
 

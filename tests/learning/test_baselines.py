@@ -222,6 +222,22 @@ def test_mvpi_inner_loop_on_discrete_actions_stays_in_its_trust_region(algo, max
         assert max(s["inner_iterations"] for s in stats) > 2  # the loop did go on inside the region
 
 
+def test_mvpi_fresh_mode_on_discrete_actions_sets_a_new_y_once_the_policy_has_moved():
+    from tops.tabular.mdps import make_env_fn, random_mdp
+
+    agent = tops.make("mvpi-npg", make_env_fn(*random_mdp(6, 3, rng=2, reward="normal"), 0.9), lam=1.0, gamma=0.9,
+                      seed=0, n_envs=4, n_steps=64, mvpi_inner="fresh", mvpi_max_kl=0.05)
+    seen = []
+    agent.learn(40 * 256, callback=lambda a: seen.append((a.algorithm.y, a.last_stats["kl_since_y"],
+                                                         a.last_stats["inner_rounds_left"])))
+    for (y, moved, left), (y_next, _, _) in zip(seen, seen[1:]):
+        if moved > 0.05 or left == 0:
+            assert left == 0  # the period ends: the next batch sets a new y
+        else:
+            assert y_next == y  # inside the region and rounds left: y is held
+    assert any(m > 0.05 for _, m, left in seen if left < 9)  # the region, not the cap, ended some periods
+
+
 def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
     agent = tops.make("mvpi-ppo", "InvertedPendulum-v5", critic="v", mvpi_inner_iters=3, n_steps=256, seed=0)
     assert agent.cfg.mvpi_inner == "fresh"
@@ -233,7 +249,6 @@ def test_mvpi_fresh_mode_holds_y_for_inner_iters_batches():
 @pytest.mark.parametrize("settings, match", [
     ({"critic": "v", "mvpi_inner": "batch"}, "critic='q'"),
     ({"critic": "v", "mvpi_tol": 1e-3}, "mvpi_tol applies to mvpi_inner='batch'"),
-    ({"critic": "v", "mvpi_max_kl": 0.1}, "mvpi_max_kl applies to mvpi_inner='batch'"),
     ({"critic": "q", "target_kl": None}, "set target_kl"),
 ])
 def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):

@@ -6,6 +6,8 @@ import dataclasses
 
 import torch
 
+from ..actors.common import ENERGY_INNER_KL
+from ..models.policies import EnergyPolicy
 from ..objective import augmented_reward
 from .tops import TOPS
 
@@ -33,7 +35,11 @@ class MVPI(TOPS):
       values of actions the batch barely held, before ``y`` had settled, and MVPI stalled where
       the exact MVPI iteration (``tops.tabular.exact_mvpi``) does not.
     * "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected by the
-      current policy, with one critic + actor step per batch (any critic).
+      current policy, with one critic + actor step per batch (any critic), or until the policy
+      has moved ``mvpi_max_kl`` from where ``y`` was set (mean KL over that batch's states;
+      default ``ENERGY_INNER_KL`` for the energy policies, no limit for Box actions). Holding
+      ``y`` for all ten batches fixed the energy policies on a stale ``y`` just as the unbounded
+      rounds on one batch did.
 
     Only real environment steps are counted; the "batch" rounds take none.
     """
@@ -55,9 +61,6 @@ class MVPI(TOPS):
             )
         if inner == "fresh" and cfg.mvpi_tol is not None:
             raise ValueError("mvpi_tol applies to mvpi_inner='batch' only; 'fresh' runs mvpi_inner_iters batches")
-        if inner == "fresh" and cfg.mvpi_max_kl is not None:
-            raise ValueError("mvpi_max_kl applies to mvpi_inner='batch' only: 'fresh' takes one on-policy step per "
-                             "batch, with nothing to hold near the sampling policy")
         if inner == "batch" and cfg.ppo_loss in ("clip", "kl") and cfg.algo.endswith("ppo") and cfg.target_kl is None:
             raise ValueError(
                 "mvpi-ppo's inner rounds re-use one batch and are held within 1.5 x target_kl of the "
@@ -69,6 +72,7 @@ class MVPI(TOPS):
     def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
         super().__init__(policy, critic, actor, cfg, generator)
         self.rounds_left = 0  # "fresh": batches left at the current y
+        self.held = None  # "fresh": (states, policy there, KL limit) where the current y was set
 
     def update(self, batch) -> dict[str, float]:
         if self.cfg.mvpi_inner == "fresh":
@@ -76,11 +80,23 @@ class MVPI(TOPS):
         return self._on_batch(batch)
 
     def _fresh(self, batch) -> dict[str, float]:
+        cfg, policy = self.cfg, self.policy
         if self.rounds_left == 0:
-            self.y = self.estimate_y(batch)  # Eq. 10, then fixed for mvpi_inner_iters batches
-            self.rounds_left = self.cfg.mvpi_inner_iters
+            self.y = self.estimate_y(batch)  # Eq. 10, then fixed for up to mvpi_inner_iters batches
+            self.rounds_left = cfg.mvpi_inner_iters
+            limit = cfg.mvpi_max_kl if cfg.mvpi_max_kl is not None else (
+                ENERGY_INNER_KL if isinstance(policy, EnergyPolicy) else None)
+            self.held = None if limit is None else (batch.obs, policy.snapshot(batch.obs), limit)
         self.rounds_left -= 1
-        return self.step(batch, self.y) | {"inner_rounds_left": float(self.rounds_left)}
+        stats = self.step(batch, self.y)
+        if self.held is not None:
+            obs, snap, limit = self.held
+            with torch.no_grad():
+                moved = float(policy.kl(snap, obs))
+            if moved > limit:  # the policy left the region where y was set: a new y next batch
+                self.rounds_left = 0
+            stats["kl_since_y"] = moved
+        return stats | {"inner_rounds_left": float(self.rounds_left)}
 
     def _on_batch(self, batch) -> dict[str, float]:
         cfg, policy = self.cfg, self.policy
@@ -124,8 +140,9 @@ class MVPI(TOPS):
         policy.load_state_dict(saved)
 
     def state_dict(self) -> dict:
-        return {"y": self.y, "rounds_left": self.rounds_left}
+        return {"y": self.y, "rounds_left": self.rounds_left, "held": self.held}
 
     def load_state_dict(self, d: dict) -> None:
         self.y = float(d["y"])
         self.rounds_left = int(d.get("rounds_left", 0))
+        self.held = d.get("held")
