@@ -257,28 +257,42 @@ def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):
 
 
 # Sampled MVPI against the exact MVPI iteration (tabular.exact_mvpi: exact y, exact solve of the
-# augmented MDP, from the uniform policy). The exact iteration settles in 2-5 rounds on these
-# instances, so a sampled MVPI whose inner loops do their job is near its end after a few batches
-# (instance 32 at lam = 3: the exact iteration stops at a local optimum, gap 0.10). Measured gaps
-# minus the exact iteration's: 0.026, 0.036, 0.031; with y held at 0 instead of Eq. 10's estimate
-# the last two are 0.79 and 1.06 (docs/algorithms.md, MVPI).
-@pytest.mark.slow  # 80 s on one core: beyond the default suite's budget
-@pytest.mark.parametrize("algo, lam, instance, steps", [
-    ("mvpi-npg", 0.0, 91, 8192), ("mvpi-ppo", 1.0, 91, 6144), ("mvpi-npg", 3.0, 32, 8192),
-])
-def test_mvpi_follows_the_exact_mvpi_iteration(algo, lam, instance, steps):
+# augmented MDP, from the uniform policy). random_mdp(6, 3, rng=2, reward="normal") at lam = 1 is
+# where unbounded inner rounds stalled: the policy turned deterministic in 3 batches, on the
+# values of actions the batch barely held, before y had settled, and stayed at gap 0.1665 for
+# 200k steps while the exact iteration reaches 0 (docs/algorithms.md, MVPI). In a trust region
+# around the sampling policy it reaches 0 by 12k steps.
+def test_mvpi_does_not_stall_where_the_exact_mvpi_iteration_reaches_the_optimum():
     from tops.tabular import verify
 
-    res = verify.run_instance(algo, lam, instance, steps=steps)
+    res = verify.run_instance("mvpi-npg", 1.0, 2, steps=12_288, reward="normal")
+    assert res.exact_mvpi_gap < 1e-9 and res.final_gap <= 0.05, res.gaps
+
+
+# The exact iteration settles in 2-5 rounds on these instances, so a sampled MVPI whose inner loops
+# do their job is near its end after a few batches (instance 32 at lam = 3: the exact iteration
+# stops at a local optimum, gap 0.10). Measured gaps minus the exact iteration's (2026-12-18):
+# 0.020, 0.023, 0.019, 0.0.
+@pytest.mark.slow  # about 80 s on one core: beyond the default suite's budget
+@pytest.mark.parametrize("algo, lam, instance, steps, reward", [
+    ("mvpi-npg", 0.0, 91, 8192, "uniform"), ("mvpi-ppo", 1.0, 91, 8192, "uniform"),
+    ("mvpi-npg", 3.0, 32, 8192, "uniform"), ("mvpi-ppo", 1.0, 2, 12_288, "normal"),
+])
+def test_mvpi_follows_the_exact_mvpi_iteration(algo, lam, instance, steps, reward):
+    from tops.tabular import verify
+
+    res = verify.run_instance(algo, lam, instance, steps=steps, reward=reward)
     assert res.final_gap - res.exact_mvpi_gap <= 0.05, (res.final_gap, res.exact_mvpi_gap)
 
 
+# The study of docs/algorithms.md (results/verify-mvpi): 10 N(0, 1)-reward MDPs per lam and algorithm,
+# 50k steps, seed 0; about 40 minutes on 2 cores.
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
 @pytest.mark.parametrize("lam", [0.0, 1.0, 3.0])
 def test_mvpi_follows_the_exact_mvpi_iteration_on_many_instances(algo, lam):
     from tops.tabular import verify
 
-    results = [verify.run_instance(algo, lam, 6000 + i, seed=i, steps=100_000) for i in range(12)]
+    results = [verify.run_instance(algo, lam, i, steps=50_000, reward="normal") for i in range(10)]
     diffs = np.array([r.final_gap - r.exact_mvpi_gap for r in results])
     assert np.mean(diffs <= 0.05) >= 0.9, diffs
