@@ -58,6 +58,16 @@ MAX_ENVS = 1024  # envs side by side in one process
 MAX_BATCH = 10_000_000  # transitions per batch, n_envs * n_steps: beyond it the buffers alone take GBs
 MAX_WIDTH = 65_536  # units per layer
 ENV_KWARGS_REFUSED = {"render_mode": "tops trains and evaluates headless; record videos from a saved model instead"}
+MVPI_DISCRETE_MAX_KL = 0.3
+"""MVPI's trust region with Discrete actions. The energy policies' every-action advantages need no
+ratio, but the Q critic learns an action's value only from the batch: inner rounds that drove the
+policy far from the sampling policy optimised values it never saw and, on a random 6-state MDP,
+fixed the policy before ``y`` had settled. Measured there (docs/algorithms.md): 0.01-0.03 leave
+MVPI little more than TOPS's one step per batch; 0.3 keeps its inner loop and ends the stall."""
+PREDATED = {"mvpi_max_kl": None}
+"""For a setting added with a behaviour change: the value that stands for how runs made before it
+existed behaved (sweeps compare it with today's default, ``drifted_defaults``). A setting not
+listed kept the old behaviour at its default."""
 DEFAULT_NPG_STEP = 5.0  # also the exact iteration's default (tops.tabular.exact_tops)
 
 
@@ -198,11 +208,11 @@ class Config:
     """Cap on the inner rounds per fixed y of MVPI (rounds on one batch, or batches)."""
     mvpi_max_kl: float | None = setting(None, above=0, applies="mvpi")
     """Trust region of MVPI's inner loop for a fixed ``y``. "batch": the largest mean
-    ``KL(sampling policy || pi)`` over the batch's states; default (None) the actor's own,
-    ``npg_max_kl`` for the Gaussian NPG, 1.5 ``target_kl`` for the Gaussian PPO, 0.3 for the
-    energy policies (Discrete actions). "fresh": ``y`` is re-estimated once the policy has moved
-    this far (mean KL over the states of the batch that set ``y``); default 0.3 for the energy
-    policies, no limit for Box actions. Without it the energy policies' rounds turned
+    ``KL(sampling policy || pi)`` over the batch's states. "fresh": ``y`` is re-estimated once
+    the policy has moved this far (mean KL over the states of the batch that set ``y``). Default:
+    0.3 with Discrete actions; with Box actions (None) "batch" keeps the actor's own region
+    (``npg_max_kl``, 1.5 ``target_kl`` for PPO) and "fresh" has no limit. Without it the energy
+    policies' rounds turned
     deterministic on values of actions the batch barely held, and MVPI stalled on small exact
     MDPs where the exact MVPI iteration does not (docs/algorithms.md)."""
     mvpi_tol: float | None = setting(None, at_least=0, applies="mvpi")
@@ -300,6 +310,8 @@ def resolve(cfg: Config, discrete_actions: bool) -> Config:
         else dict(n_envs=1, n_steps=2048, critic="v", critic_lr=1e-3, cg_iters=10, cg_damping=0.1,
                   ppo_loss="clip", actor_lr=3e-4, npg_max_kl=1e-2, global_candidate_batches=10)
     )
+    if discrete_actions and cfg.algo.startswith("mvpi"):
+        defaults["mvpi_max_kl"] = MVPI_DISCRETE_MAX_KL
     filled = {k: v for k, v in defaults.items() if getattr(cfg, k) is None}
     return dataclasses.replace(cfg, **filled)
 

@@ -342,3 +342,21 @@ def test_eval_lam_scores_a_risk_neutral_run_on_the_risk_averse_objective():
     assert a["j_lambda_sigma"] == pytest.approx(a["reward_mean_sigma"])
     assert b["j_lambda_sigma"] == pytest.approx(b["reward_mean_sigma"] - 2.0 * b["reward_var_sigma"])
     assert b["reward_var_sigma"] > 0 and b["mean_variance"] == pytest.approx(b["return_mean"] - 2.0 * b["return_var"])
+
+
+def test_a_run_from_before_a_setting_with_a_behaviour_change_counts_as_drifted(tmp_path):
+    # mvpi_max_kl came with MVPI's trust region on Discrete actions: a finished mvpi run whose
+    # config.json predates the setting behaved as PREDATED says (no region), not as today's 0.3
+    from tops.experiments.sweep import drifted_defaults
+
+    spec = dict(SPEC, algos=["mvpi-npg", "tops-npg"], envs=["tops/RiskChain-v0"], seeds=1, steps=512,
+                eval_interval=512)
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    runs = expand(spec)
+    assert drifted_defaults(runs, tmp_path) == []
+    for run in (tmp_path / "runs").iterdir():
+        meta = json.loads((run / "config.json").read_text())
+        del meta["config"]["mvpi_max_kl"]  # as written before the setting existed
+        (run / "config.json").write_text(json.dumps(meta))
+    drift = drifted_defaults(runs, tmp_path)
+    assert len(drift) == 1 and drift[0].startswith("mvpi-npg on tops/RiskChain-v0: mvpi_max_kl was None"), drift

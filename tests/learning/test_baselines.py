@@ -187,8 +187,11 @@ def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
 
 @pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
 def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo):
-    # Box actions: every inner round on the batch is anchored to the policy that collected it
-    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, critic="q", n_steps=1024, seed=0)
+    # Box actions: every inner round on the batch is anchored to the policy that collected it.
+    # PPO's first round usually ends at its region's edge (its target_kl stop, measured from the
+    # sampling policy), so it is given a wider one to take several rounds.
+    wider = {} if algo == "mvpi-npg" else {"target_kl": 0.2}
+    agent = tops.make(algo, "InvertedPendulum-v5", lam=1.0, critic="q", n_steps=1024, seed=0, **wider)
     limit = agent.cfg.npg_max_kl if algo == "mvpi-npg" else 1.5 * agent.cfg.target_kl
     kls, rounds = [], []
 
@@ -197,9 +200,9 @@ def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo):
         rounds.append(a.last_stats["inner_iterations"])
 
     agent.learn(8 * 1024, callback=record)
-    assert max(kls) <= limit * (1 + 1e-6), kls
-    if algo == "mvpi-npg":  # PPO's first round usually ends at the edge (its target_kl stop)
-        assert max(rounds) > 1, rounds  # the loop did take several rounds on one batch
+    # the first round is TOPS's own step and is kept; every later round ends inside the region
+    assert max(k for k, r in zip(kls, rounds) if r > 1) <= limit * (1 + 1e-6), (kls, rounds)
+    assert max(rounds) > 1, rounds  # the loop did take several rounds on one batch
 
 
 @pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
@@ -207,13 +210,14 @@ def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo):
 def test_mvpi_inner_loop_on_discrete_actions_stays_in_its_trust_region(algo, max_kl):
     # the energy policies need no ratios, but their rounds beyond the first are held near the
     # sampling policy all the same (without it MVPI stalled on random MDPs: docs/algorithms.md)
-    from tops.actors.common import ENERGY_INNER_KL
+    from tops.config import MVPI_DISCRETE_MAX_KL
     from tops.tabular.mdps import make_env_fn, random_mdp
 
     extra = {} if max_kl is None else {"mvpi_max_kl": max_kl}
     agent = tops.make(algo, make_env_fn(*random_mdp(6, 3, rng=2, reward="normal"), 0.9), lam=1.0, gamma=0.9,
                       seed=0, n_envs=4, n_steps=128, **extra)
-    limit = ENERGY_INNER_KL if max_kl is None else max_kl
+    limit = MVPI_DISCRETE_MAX_KL if max_kl is None else max_kl
+    assert agent.cfg.mvpi_max_kl == limit
     stats = []
     agent.learn(6 * 512, callback=lambda a: stats.append(dict(a.last_stats)))
     several = [s["kl_to_sampling"] for s in stats if s["inner_iterations"] > 1]

@@ -58,15 +58,6 @@ def policy_stats(policy, old, obs: torch.Tensor) -> dict[str, float]:
         return {"kl": float(policy.kl(old, obs)), "entropy": float(policy.entropy(obs).mean())}
 
 
-ENERGY_INNER_KL = 0.3
-"""The energy policies' trust region for MVPI's inner rounds on one batch. Their every-action
-advantages need no ratio, but the Q critic learns an action's value only from the batch: rounds
-that drive the policy far from the sampling policy optimise values it never saw, and on random
-6-state MDPs they fixed the policy before ``y`` had settled. Measured there (docs/algorithms.md):
-0.01-0.03 leave MVPI little more than TOPS's one step per batch; 0.3 keeps its inner loop and
-ended every run where the exact MVPI iteration ends."""
-
-
 @dataclass
 class Anchor:
     """The policy that collected a batch, frozen: MVPI's inner rounds on that batch take their

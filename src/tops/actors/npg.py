@@ -10,10 +10,12 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from ..models.nets import project_all
-from .common import ENERGY_INNER_KL, Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
+from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
 
 
 class EnergyNPG:
@@ -33,9 +35,9 @@ class EnergyNPG:
         self.params = [p for p in policy.parameters() if p.requires_grad]
 
     def anchor(self, policy, batch) -> Anchor:
-        # every-action advantages, exact under the current policy: no ratio to correct, only the
-        # trust region of MVPI's inner rounds (ENERGY_INNER_KL)
-        return anchor_of(policy, batch, ENERGY_INNER_KL)
+        # every-action advantages, exact under the current policy: no ratio to correct and no
+        # region of its own (MVPI's inner rounds take theirs from mvpi_max_kl)
+        return anchor_of(policy, batch, math.inf)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs

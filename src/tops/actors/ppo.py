@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import torch
 
@@ -17,7 +19,7 @@ from ..models import fast, losses
 from ..models.nets import joint_inputs
 from ..models.policies import GaussianPolicy
 from ..sampling.batch import minibatches
-from .common import ENERGY_INNER_KL, Anchor, anchor_of, policy_stats
+from .common import Anchor, anchor_of, policy_stats
 
 
 class EnergyPPO:
@@ -36,9 +38,9 @@ class EnergyPPO:
         self.opt = self.trainer.opt
 
     def anchor(self, policy, batch) -> Anchor:
-        # every-action advantages, exact under the current policy: no ratio to correct, only the
-        # trust region of MVPI's inner rounds (ENERGY_INNER_KL)
-        return anchor_of(policy, batch, ENERGY_INNER_KL)
+        # every-action advantages, exact under the current policy: no ratio to correct and no
+        # region of its own (MVPI's inner rounds take theirs from mvpi_max_kl)
+        return anchor_of(policy, batch, math.inf)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
         cfg, obs = self.cfg, batch.obs

@@ -6,8 +6,6 @@ import dataclasses
 
 import torch
 
-from ..actors.common import ENERGY_INNER_KL
-from ..models.policies import EnergyPolicy
 from ..objective import augmented_reward
 from .tops import TOPS
 
@@ -26,8 +24,9 @@ class MVPI(TOPS):
       the batch that set ``y``, until the refitted critic scores the last step's gain below
       ``mvpi_tol`` or ``mvpi_inner_iters`` rounds ran. The Q critic evaluates each inner policy
       from the fixed transitions (its bootstrap draws come from the current policy), so the
-      inner loop stays in a trust region around the sampling policy (``mvpi_max_kl``; by default
-      the actor's own: ``npg_max_kl``, ``1.5 target_kl`` for PPO, ``ENERGY_INNER_KL``): a round
+      inner loop stays in a trust region around the sampling policy (``mvpi_max_kl``, 0.3 for
+      Discrete actions; for Box actions by default the actor's own: ``npg_max_kl``,
+      ``1.5 target_kl`` for PPO): a round
       after the first that leaves it is pulled back along its step until it is inside, and ends
       the loop (the first round is TOPS's own step, on-policy, and is kept). Actors that learn
       from the taken action (Box) also take their ratios, clip and KL from the sampling policy.
@@ -37,7 +36,7 @@ class MVPI(TOPS):
     * "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected by the
       current policy, with one critic + actor step per batch (any critic), or until the policy
       has moved ``mvpi_max_kl`` from where ``y`` was set (mean KL over that batch's states;
-      default ``ENERGY_INNER_KL`` for the energy policies, no limit for Box actions). Holding
+      default 0.3 for Discrete actions, no limit for Box actions). Holding
       ``y`` for all ten batches fixed the energy policies on a stale ``y`` just as the unbounded
       rounds on one batch did.
 
@@ -84,8 +83,7 @@ class MVPI(TOPS):
         if self.rounds_left == 0:
             self.y = self.estimate_y(batch)  # Eq. 10, then fixed for up to mvpi_inner_iters batches
             self.rounds_left = cfg.mvpi_inner_iters
-            limit = cfg.mvpi_max_kl if cfg.mvpi_max_kl is not None else (
-                ENERGY_INNER_KL if isinstance(policy, EnergyPolicy) else None)
+            limit = cfg.mvpi_max_kl
             self.held = None if limit is None else (batch.obs, policy.snapshot(batch.obs), limit)
         self.rounds_left -= 1
         stats = self.step(batch, self.y)

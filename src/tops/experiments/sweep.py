@@ -570,6 +570,7 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     contender, env and setting, checked on the first finished run of each group of seeds."""
     from ..agent import configure
     from ..algorithms import REGISTRY
+    from ..config import PREDATED
     from .run import same_value
 
     lines, seen = {}, set()  # a dict keeps the first of identical lines, in order
@@ -586,11 +587,12 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
             continue
         meta = rundir.read_config(run_dir)
         was = meta["config"]
-        # a field the run predates is left out (a new setting's default keeps the old behaviour),
-        # and so is one the algorithm does not read
-        for key in sorted(set(was) & set(now) & REGISTRY[r.algo].accepts):
-            if not same_value(was[key], now[key]):
-                lines[f"{r.label} on {r.env}: {key} was {was[key]!r} "
+        # a field the run predates is left out (a new setting's default keeps the old behaviour)
+        # unless PREDATED says how such runs behaved; so is one the algorithm does not read
+        known = {**{k: v for k, v in PREDATED.items() if k not in was}, **was}
+        for key in sorted(set(known) & set(now) & REGISTRY[r.algo].accepts):
+            if not same_value(known[key], now[key]):
+                lines[f"{r.label} on {r.env}: {key} was {known[key]!r} "
                       f"(commit {str(meta.get('git_commit'))[:7]}), now {now[key]!r}"] = None
     return list(lines)
 
