@@ -53,18 +53,24 @@ def test_mvpi_inner_loop_maximises_the_augmented_objective_for_fixed_y():
     P6, R6, mu6 = tabular.random_mdp(6, 3, rng=5)
     env = tabular.make_env_fn(P6, R6, mu6, GAMMA)
     lam = 1.0
-    agent = tops.make("mvpi-npg", env, gamma=GAMMA, lam=lam, n_envs=8, n_steps=512,
-                      critic_minibatch=512, mvpi_inner_iters=30)
     uniform = np.full((6, 3), 1 / 3)
-    batch = agent.sampler.collect(agent.policy, 512, agent.gen)
-    agent.algorithm.update(batch)
-    y = agent.algorithm.y
-    assert y == pytest.approx(float(batch.rewards.double().mean()))
-    best, _ = tabular.augmented_optimum(P6, R6, mu6, GAMMA, lam, y)
-    start = tabular.j_y(P6, R6, mu6, GAMMA, uniform, lam, y)
-    pi = agent.action_probabilities(np.arange(6))
-    got = tabular.j_y(P6, R6, mu6, GAMMA, pi, lam, y)
-    assert (best - got) / (best - start) <= 0.05
+    gaps = {}
+    for region in (1e6, None):  # given room, the rounds on one batch solve the augmented MDP of its y
+        extra = {} if region is None else {"mvpi_max_kl": region}
+        agent = tops.make("mvpi-npg", env, gamma=GAMMA, lam=lam, n_envs=8, n_steps=512,
+                          critic_minibatch=512, mvpi_inner_iters=30, **extra)
+        batch = agent.sampler.collect(agent.policy, 512, agent.gen)
+        stats = agent.algorithm.update(batch)
+        y = agent.algorithm.y
+        assert y == pytest.approx(float(batch.rewards.double().mean()))
+        best, _ = tabular.augmented_optimum(P6, R6, mu6, GAMMA, lam, y)
+        start = tabular.j_y(P6, R6, mu6, GAMMA, uniform, lam, y)
+        pi = agent.action_probabilities(np.arange(6))
+        gaps[region] = (best - tabular.j_y(P6, R6, mu6, GAMMA, pi, lam, y)) / (best - start)
+    assert gaps[1e6] <= 0.05, gaps
+    # the default region (mvpi_max_kl = 0.3 from the uniform sampling policy): a partial solve
+    assert stats["inner_iterations"] > 1 and stats["kl_to_sampling"] <= 0.3 + 1e-6, stats
+    assert 0.05 < gaps[None] < 0.9, gaps
 
 
 def _fit_critic_only(agent, batches=25):
