@@ -26,9 +26,9 @@ class MVPI(TOPS):
       from the fixed transitions (its bootstrap draws come from the current policy), so the
       inner loop stays in a trust region around the sampling policy (``mvpi_max_kl``, 0.3 for
       Discrete actions; for Box actions by default the actor's own: ``npg_max_kl``,
-      ``1.5 target_kl`` for PPO): a round
-      after the first that leaves it is pulled back along its step until it is inside, and ends
-      the loop (the first round is TOPS's own step, on-policy, and is kept). Actors that learn
+      ``1.5 target_kl`` for PPO): a round after the first that leaves it is pulled back along its
+      step until it is inside, and ends the loop (the first round is TOPS's own step, on-policy,
+      and is kept). Actors that learn
       from the taken action (Box) also take their ratios, clip and KL from the sampling policy.
       Without a trust region for Discrete actions the rounds made the policy deterministic on the
       values of actions the batch barely held, before ``y`` had settled, and MVPI stalled where
@@ -36,9 +36,9 @@ class MVPI(TOPS):
     * "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected by the
       current policy, with one critic + actor step per batch (any critic), or until the policy
       has moved ``mvpi_max_kl`` from where ``y`` was set (mean KL over that batch's states;
-      default 0.3 for Discrete actions, no limit for Box actions). Holding
-      ``y`` for all ten batches fixed the energy policies on a stale ``y`` just as the unbounded
-      rounds on one batch did.
+      default 0.3 for Discrete actions, no limit for Box actions). Holding ``y`` for all ten
+      batches fixed the energy policies on a stale ``y`` just as the unbounded rounds on one batch
+      did.
 
     Only real environment steps are counted; the "batch" rounds take none.
     """
@@ -71,7 +71,7 @@ class MVPI(TOPS):
     def __init__(self, policy, critic, actor, cfg, generator: torch.Generator):
         super().__init__(policy, critic, actor, cfg, generator)
         self.rounds_left = 0  # "fresh": batches left at the current y
-        self.held = None  # "fresh": (states, policy there, KL limit) where the current y was set
+        self.held = None  # "fresh": (states, the policy there) where the current y was set
 
     def update(self, batch) -> dict[str, float]:
         if self.cfg.mvpi_inner == "fresh":
@@ -83,15 +83,14 @@ class MVPI(TOPS):
         if self.rounds_left == 0:
             self.y = self.estimate_y(batch)  # Eq. 10, then fixed for up to mvpi_inner_iters batches
             self.rounds_left = cfg.mvpi_inner_iters
-            limit = cfg.mvpi_max_kl
-            self.held = None if limit is None else (batch.obs, policy.snapshot(batch.obs), limit)
+            self.held = None if cfg.mvpi_max_kl is None else (batch.obs, policy.snapshot(batch.obs))
         self.rounds_left -= 1
         stats = self.step(batch, self.y)
         if self.held is not None:
-            obs, snap, limit = self.held
+            obs, snap = self.held
             with torch.no_grad():
                 moved = float(policy.kl(snap, obs))
-            if moved > limit:  # the policy left the region where y was set: a new y next batch
+            if moved > cfg.mvpi_max_kl:  # the policy left the region where y was set: a new y next batch
                 self.rounds_left = 0
             stats["kl_since_y"] = moved
         return stats | {"inner_rounds_left": float(self.rounds_left)}
