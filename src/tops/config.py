@@ -202,8 +202,8 @@ class Config:
     around the sampling policy (``mvpi_max_kl``; Box actors also take their importance ratios
     from it). "fresh": ``y`` is held for ``mvpi_inner_iters`` consecutive batches, each collected
     by the current policy (every step counted), with one critic + actor step per batch, or until
-    the policy has moved ``mvpi_max_kl`` from where ``y`` was set. Default: "batch" with the Q critic,
-    "fresh" with the V critic (which can only evaluate the policy that collected its data)."""
+    the policy has moved ``mvpi_max_kl`` from where ``y`` was set. Default: "batch" with the Q
+    critic, "fresh" with the V critic (which can only evaluate the policy that collected its data)."""
     mvpi_inner_iters: int = setting(10, above=0, applies="mvpi")
     """Cap on the inner rounds per fixed y of MVPI (rounds on one batch, or batches)."""
     mvpi_max_kl: float | None = setting(None, above=0, applies="mvpi")
@@ -212,9 +212,8 @@ class Config:
     the policy has moved this far (mean KL over the states of the batch that set ``y``). Default:
     0.3 with Discrete actions; with Box actions (None) "batch" keeps the actor's own region
     (``npg_max_kl``, 1.5 ``target_kl`` for PPO) and "fresh" has no limit. Without it the energy
-    policies' rounds turned
-    deterministic on values of actions the batch barely held, and MVPI stalled on small exact
-    MDPs where the exact MVPI iteration does not (docs/algorithms.md)."""
+    policies' rounds turned deterministic on values of actions the batch barely held, and MVPI
+    stalled on small exact MDPs where the exact MVPI iteration does not (docs/algorithms.md)."""
     mvpi_tol: float | None = setting(None, at_least=0, applies="mvpi")
     """Inner rounds on one batch stop when the critic's estimate of the last policy step's gain
     in ``J^y`` falls below this. Default 1e-5 for ``mvpi_inner="batch"``; "fresh" runs all

@@ -184,9 +184,9 @@ def _contention(name: str) -> dict:
             "cores": os.cpu_count(), "rss_mb": max(r["rss_mb"] for r in [alone, *together]), "numpy": np.__version__}
 
 
-def _protocol(variant: str, env: str, steps: int) -> tuple[int, float]:
-    """Time one protocol run (training, evaluations, files); its env steps, training and
-    evaluation together, and its seconds."""
+def _protocol(variant: str, env, steps: int) -> tuple[int, float]:
+    """Time one protocol run (training, evaluations, files) on ``env`` (an id or a factory); its
+    env steps, training and evaluation together, and its seconds."""
     import tempfile
 
     from . import rundir
