@@ -97,14 +97,18 @@ class Agent:
         self._warn_if_inside_search(target)
         with limit_threads():  # one thread unless the user chose otherwise (tops.threads)
             while self.num_timesteps < target:
-                batch = self.sampler.collect(self.policy, self.cfg.n_steps, self.gen)
-                self.num_timesteps += len(batch)
-                self.iterations += 1
-                self.last_stats = merge_stats(self.algorithm.update(batch), self._training_episodes())
-                self._check_finite(f"after iteration {self.iterations} (step {self.num_timesteps})")
+                self.train_on(self.sampler.collect(self.policy, self.cfg.n_steps, self.gen))
                 if callback is not None and callback(self) is False:
                     break
         return self
+
+    def train_on(self, batch) -> None:
+        """One iteration on a batch this agent's sampler collected (``learn``'s step, and a
+        lockstep loop's, ``tops.lockstep``)."""
+        self.num_timesteps += len(batch)
+        self.iterations += 1
+        self.last_stats = merge_stats(self.algorithm.update(batch), self._training_episodes())
+        self._check_finite(f"after iteration {self.iterations} (step {self.num_timesteps})")
 
     def _warn_if_inside_search(self, target: int) -> None:
         """Once per agent, the algorithm's word on a budget too short for its schedule (the global
@@ -172,6 +176,20 @@ class Agent:
 
         ``seed`` reseeds the eval envs; by default the first call seeds them and later calls
         continue their random streams."""
+        from .threads import limit_threads
+
+        episodes, det, seed = self.eval_setup(episodes, deterministic, seed)
+        with limit_threads():  # evaluation only reads the normaliser: frozen by construction
+            rewards, terminated = run_episodes(
+                self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
+                det, self.eval_gen, seed=seed,
+            )
+        return self.eval_metrics(rewards, terminated)
+
+    def eval_setup(self, episodes: int | None, deterministic: bool | None, seed: int | None
+                   ) -> tuple[int, bool, int | None]:
+        """``evaluate``'s arguments checked and resolved, and its eval envs made ready:
+        ``(episodes, deterministic, seed)``."""
         episodes = self.cfg.eval_episodes if episodes is None else episodes
         det = self.cfg.eval_deterministic if deterministic is None else deterministic
         if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
@@ -181,14 +199,10 @@ class Agent:
             self._eval_envs = self._vector_env(n)
             if seed is None:  # a new set of eval envs starts from a seed of its own
                 seed = self.cfg.seed + 10_000 + n
-        from .threads import limit_threads
+        return episodes, det, seed
 
-        # evaluation only reads the normaliser: frozen by construction (no update call here)
-        with limit_threads():
-            rewards, terminated = run_episodes(
-                self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
-                det, self.eval_gen, seed=seed,
-            )
+    def eval_metrics(self, rewards: list[np.ndarray], terminated: list[bool]) -> dict[str, float]:
+        """The metrics of evaluation episodes (raw rewards) at the configured ``lam``."""
         lam = self.cfg.lam if self.cfg.eval_lam is None else self.cfg.eval_lam
         return episode_metrics(rewards, terminated, lam, self.cfg.gamma)
 

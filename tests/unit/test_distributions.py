@@ -111,5 +111,5 @@ def test_the_policies_use_the_one_definition(fn, monkeypatch):
         p.log_probs(obs)
     else:
         p.sample(obs)
-        p.numpy_actor(False)(obs.numpy(), np.full(2, 0.5))
+        type(p).stacked_actor([p], False)(obs.numpy()[None], np.full((1, 2), 0.5))
     assert calls and isinstance(p, (policies.GaussianPolicy, policies.EnergyPolicy))

@@ -73,14 +73,18 @@ def test_learn_and_evaluate_run_on_one_thread(pools):
     agent = tops.make("tops-npg", "tops/RiskChain-v0", gamma=0.9, n_envs=1, n_steps=64)
     agent.learn(128, callback=lambda a: seen.append((torch.get_num_threads(), _blas_threads())))
     assert seen == [(1, [1] * len(_blas_threads()))] * 2
-    build_actor = agent.policy.numpy_actor  # run_episodes builds its actor inside the block
+    cls = type(agent.policy)
+    build_actor = cls.stacked_actor  # run_episodes builds its actor inside the block
 
     def spy(*args, **kwargs):
         seen.append(("eval", torch.get_num_threads(), _blas_threads()))
         return build_actor(*args, **kwargs)
 
-    agent.policy.numpy_actor = spy
-    agent.evaluate(1)
+    cls.stacked_actor = staticmethod(spy)
+    try:
+        agent.evaluate(1)
+    finally:
+        cls.stacked_actor = staticmethod(build_actor)
     assert seen[2:] == [("eval", 1, [1] * len(_blas_threads()))]
     assert torch.get_num_threads() == 2 and set(_blas_threads()) == {2}
     agent.close()

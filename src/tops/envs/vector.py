@@ -99,3 +99,50 @@ class VectorEnv:
     def close(self) -> None:
         for env in self.envs:
             env.close()
+
+
+class _Concat:
+    """Several vector envs stepped as one (``join`` of backends whose buffers cannot be shared):
+    each steps in turn, the results concatenated."""
+
+    def __init__(self, vectors: list):
+        self.vectors, self.sizes = vectors, [v.num_envs for v in vectors]
+        self.num_envs = sum(self.sizes)
+        self.offsets = np.cumsum([0, *self.sizes])
+        self.any_done = False
+
+    def step(self, actions, active: np.ndarray | None = None):
+        parts = [v.step(actions[a:b], None if active is None else active[a:b])
+                 for v, a, b in zip(self.vectors, self.offsets[:-1], self.offsets[1:])]
+        self.any_done = any(v.any_done for v in self.vectors)
+        return tuple(np.concatenate([p[j] for p in parts]) for j in range(5))
+
+    def reset_one(self, i: int) -> np.ndarray:
+        k = int(np.searchsorted(self.offsets, i, side="right")) - 1
+        return self.vectors[k].reset_one(i - int(self.offsets[k]))
+
+
+def join(vectors: list):
+    """The vector envs of several runs stepped as one vector of all their envs, in order (run
+    ``k``'s env ``i`` is env ``offset_k + i``): one Python call per step for every run in a
+    lockstep loop. ``VectorEnv``s are merged in place: each member's buffers become views of the
+    joined ones, so a member stays valid on its own (its saved state, a later solo run). Each
+    env keeps its own seeding and random streams; one vector is returned as it is."""
+    if len(vectors) == 1:
+        return vectors[0]
+    if not all(type(v) is VectorEnv for v in vectors):
+        return _Concat(vectors)
+    joined = VectorEnv.__new__(VectorEnv)
+    joined.envs = [env for v in vectors for env in v.envs]
+    joined.num_envs = len(joined.envs)
+    joined.observation_space, joined.action_space = vectors[0].observation_space, vectors[0].action_space
+    names = ("obs", "rewards", "terminated", "truncated", "final_obs")
+    for name in names:
+        setattr(joined, name, np.concatenate([getattr(v, name) for v in vectors]))
+    joined.any_done = False
+    start = 0
+    for v in vectors:
+        for name in names:
+            setattr(v, name, getattr(joined, name)[start : start + v.num_envs])
+        start += v.num_envs
+    return joined

@@ -118,7 +118,8 @@ def categorical_entropy_grad(log_pi):
 
 
 def categorical_sample(logits, uniforms):
-    """The inverse-CDF draw of ``softmax(logits)`` per row at ``uniforms`` ``(B,)`` in ``[0, 1)``."""
+    """The inverse-CDF draw of ``softmax(logits)`` per row at ``uniforms`` in ``[0, 1)`` (logits
+    ``(..., A)``, uniforms ``(...)``)."""
     xp = _xp(logits)
     cdf = xp.cumsum(xp.exp(logits - _row_max(logits)), -1)
-    return (cdf < (uniforms * cdf[:, -1])[:, None]).sum(-1).clip(max=logits.shape[-1] - 1)
+    return (cdf < (uniforms * cdf[..., -1])[..., None]).sum(-1).clip(max=logits.shape[-1] - 1)

@@ -29,7 +29,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from .nets import MLP, NUMPY, TwoLayerReLU, mlp_forward, mlp_rest, project_to_ball, relu_forward, relu_rest
+from .nets import (MLP, NUMPY, STACKED, TwoLayerReLU, mlp_forward, mlp_rest, project_to_ball, relu_forward,
+                   relu_rest)
 
 
 def clip_grad_norm(grads: list, max_norm: float | None) -> None:
@@ -198,16 +199,6 @@ class NumpyNet:
             return relu_forward(x, self.w[0], self.b, self.bias, NUMPY, keep), keep
         return mlp_forward(x, self._layers(self.w), NUMPY, keep), keep
 
-    def function(self) -> Callable[[np.ndarray], np.ndarray]:
-        """The forward pass as a plain function on the parameters' memory now (the sampling
-        loop's; take a new one after anything that replaces a parameter tensor)."""
-        self.params.refresh()
-        if self.relu:
-            theta, b, bias = self.w[0], self.b, self.bias
-            return lambda x: relu_forward(x, theta, b, bias, NUMPY)
-        layers = self._layers(self.w)
-        return lambda x: mlp_forward(x, layers, NUMPY)
-
     def forward_concat(self, a: np.ndarray, bs: list[np.ndarray]) -> list[np.ndarray]:
         """``forward(concat(a, b))`` for each ``b``, computing ``a``'s share of the first layer once
         (a critic's state part, shared by several action draws)."""
@@ -277,6 +268,22 @@ class Trainer:
         self.opt.step()
         self.net.project()
         return loss
+
+
+def stacked_function(nets: list[nn.Module]) -> Callable[[np.ndarray], np.ndarray]:
+    """The forward pass of ``K`` networks of one architecture at once, ``(K, B, d) -> (K, B, out)``,
+    on a copy of their weights now, stacked along a leading axis (the sampling and evaluation
+    loops, whose weights are fixed while they run; ``K = 1`` for one run)."""
+    twins = [NumpyNet(n) for n in nets]
+    shapes = {tuple(w.shape for w in t.w) for t in twins}
+    if len(shapes) != 1 or len({t.relu for t in twins}) != 1:
+        raise ValueError("networks stepped in lockstep must share one architecture (kind, widths, inputs)")
+    stack = lambda i: np.stack([t.w[i] for t in twins])  # noqa: E731
+    if twins[0].relu:
+        theta, b, bias = stack(0), np.stack([t.b for t in twins]), twins[0].bias
+        return lambda x: relu_forward(x, theta, b, bias, STACKED)
+    layers = [(stack(i), stack(i + 1)) for i in range(0, twins[0].n, 2)]
+    return lambda x: mlp_forward(x, layers, STACKED)
 
 
 def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer:

@@ -150,11 +150,12 @@ def build_net(
 
 
 def joint_inputs(obs, eye):
-    """``(B, d)`` states -> ``(B, A, d + A)``: every one-hot action (rows of ``eye``) beside its
-    state; NumPy arrays or torch tensors (differentiable in ``obs``)."""
+    """``(..., d)`` states -> ``(..., A, d + A)``: every one-hot action (rows of ``eye``) beside
+    its state; NumPy arrays or torch tensors (differentiable in ``obs``)."""
     xp = torch if isinstance(obs, torch.Tensor) else np
-    b, a = obs.shape[0], eye.shape[0]
-    return xp.concatenate([xp.broadcast_to(obs[:, None, :], (b, a, obs.shape[1])), xp.broadcast_to(eye, (b, a, a))], -1)
+    lead, a = tuple(obs.shape[:-1]), eye.shape[0]
+    return xp.concatenate([xp.broadcast_to(obs[..., None, :], (*lead, a, obs.shape[-1])),
+                           xp.broadcast_to(eye, (*lead, a, a))], -1)
 
 
 # --- the forward passes, once each -----------------------------------------------------------
@@ -175,11 +176,28 @@ NUMPY = SimpleNamespace(
     linear_bias_column=lambda x, theta: _numpy_linear(x, theta[:, :-1], theta[:, -1]),
     matmul=np.dot, relu=lambda z: np.maximum(z, 0.0, out=z), tanh=lambda z: np.tanh(z, out=z),
 )
+
+
+def _stacked_linear(x: np.ndarray, w: np.ndarray, c: np.ndarray | None) -> np.ndarray:
+    out = np.matmul(x, w.transpose(0, 2, 1))
+    if c is not None:
+        out += c[:, None, :]
+    return out
+
+
+STACKED = SimpleNamespace(
+    linear=_stacked_linear,
+    linear_bias_column=lambda x, theta: _stacked_linear(x, theta[:, :, :-1], theta[:, :, -1]),
+    matmul=np.matmul, relu=NUMPY.relu, tanh=NUMPY.tanh,
+)
 """The primitives of each backend: ``linear(x, w, c) = x w^T + c``, ``linear_bias_column(x,
 theta)``, the same with the bias as ``theta``'s last column (the input's constant 1), ``matmul``
 and the activations. NUMPY's activations overwrite their argument, which in the definitions
 below is always a pre-activation just computed (a ReLU's kept ``z`` then holds ``ReLU(z)``: the
-same sign pattern, all its backward pass reads)."""
+same sign pattern, all its backward pass reads). ``STACKED`` runs ``K`` networks of one shape at
+once (several seeds in lockstep, ``tops.lockstep``): inputs ``(K, B, d)``, every weight stacked
+along a leading seed axis; each seed's slice is computed by the same BLAS call on the same shapes
+as alone, so its numbers do not depend on ``K``."""
 
 
 def relu_first(x, theta, input_bias: bool, ops):

@@ -2,8 +2,9 @@
 
 Both take encoded observations (float tensors ``(B, obs_dim)``) and share one small interface:
 ``sample``, ``mode``, ``log_prob``, ``snapshot`` (the distribution's parameters, detached),
-``kl(snapshot, obs)`` (mean ``KL(old || new)``), ``entropy`` and ``numpy_actor`` (the same
-sampling rule in NumPy for the sampling loop, drawing from the same torch generator). Every
+``kl(snapshot, obs)`` (mean ``KL(old || new)``), ``entropy`` and ``stacked_actor`` (the same
+sampling rule in NumPy for the sampling and evaluation loops, for one policy or for the policies
+of several runs in lockstep, at noise drawn by ``draw_noise`` from each run's torch generator). Every
 log-probability, KL, entropy and draw is ``tops.models.distributions``' one definition, on tensors
 here and on arrays in the sampling loop and the PPO kernels.
 """
@@ -17,8 +18,10 @@ import torch
 from torch import nn
 
 from . import distributions as D
-from .fast import NumpyNet
+from .fast import stacked_function
 from .nets import build_net, joint_inputs, net_kwargs
+
+Actor = Callable[[np.ndarray, "np.ndarray | None"], np.ndarray]
 
 
 class EnergyPolicy(nn.Module):
@@ -59,16 +62,20 @@ class EnergyPolicy(nn.Module):
         return self.logits(obs).argmax(-1)
 
     def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None) -> np.ndarray:
-        """Uniforms for ``steps`` calls of ``numpy_actor`` on ``batch`` states, drawn at once."""
+        """Uniforms for ``steps`` calls of a ``stacked_actor`` on ``batch`` states, drawn at once."""
         return torch.rand((steps, batch), generator=generator, dtype=torch.float64).numpy()
 
-    def numpy_actor(self, deterministic: bool) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
-        """``act(obs (B, obs_dim) float32, noise (B,)) -> actions (B,)``: the argmax, or the
-        inverse-CDF draw of ``pi(.|s)`` at the uniforms of ``draw_noise``."""
-        f, alpha, eye = NumpyNet(self.f).function(), self.alpha.numpy(), self.eye.numpy()
+    @staticmethod
+    def stacked_actor(policies: list["EnergyPolicy"], deterministic: bool) -> Actor:
+        """``act(obs (K, B, obs_dim) float32, noise (K, B)) -> actions (K, B)`` for ``K`` policies
+        of one architecture at their weights now: the argmax, or the inverse-CDF draw of
+        ``pi(.|s)`` at the uniforms of ``draw_noise``."""
+        f, eye = stacked_function([p.f for p in policies]), policies[0].eye.numpy()
+        alpha = np.stack([p.alpha.numpy() for p in policies])[:, None, None]
 
         def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
-            logits = alpha * f(joint_inputs(obs, eye))[..., 0]
+            k, b, n = obs.shape[0], obs.shape[1], eye.shape[0]
+            logits = alpha * f(joint_inputs(obs, eye).reshape(k, b * n, -1)).reshape(k, b, n)
             if deterministic:
                 return logits.argmax(-1)
             return D.categorical_sample(logits, noise)
@@ -114,13 +121,16 @@ class GaussianPolicy(nn.Module):
         return self.mean(obs)
 
     def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None) -> np.ndarray:
-        """Standard normals for ``steps`` calls of ``numpy_actor``, drawn at once."""
+        """Standard normals for ``steps`` calls of a ``stacked_actor`` on ``batch`` states, drawn at once."""
         return torch.randn((steps, batch, self.action_dim), generator=generator).numpy()
 
-    def numpy_actor(self, deterministic: bool) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
-        """``act(obs (B, obs_dim) float32, noise (B, action_dim)) -> actions``: the mean, or
-        ``mean + noise * std`` at the normals of ``draw_noise``."""
-        f, log_std = NumpyNet(self.mean).function(), self.log_std.detach().numpy()
+    @staticmethod
+    def stacked_actor(policies: list["GaussianPolicy"], deterministic: bool) -> Actor:
+        """``act(obs (K, B, obs_dim) float32, noise (K, B, action_dim)) -> actions`` for ``K``
+        policies of one architecture at their weights now: the mean, or ``mean + noise * std``
+        at the normals of ``draw_noise``."""
+        f = stacked_function([p.mean for p in policies])
+        log_std = np.stack([p.log_std.detach().numpy() for p in policies])[:, None, :]
 
         def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
             mu = f(obs)

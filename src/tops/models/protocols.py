@@ -39,10 +39,13 @@ class Policy(Protocol):
         """Mean ``KL(old || pi)`` over the states ``obs``."""
 
     def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None, /) -> np.ndarray:
-        """The randomness of ``steps`` calls of ``numpy_actor`` on ``batch`` states, drawn at once."""
+        """The randomness of ``steps`` calls of ``stacked_actor`` on ``batch`` states, drawn at once."""
 
-    def numpy_actor(self, deterministic: bool, /) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
-        """The same sampling rule in NumPy, for the sampling and evaluation loops."""
+    @staticmethod
+    def stacked_actor(policies: list, deterministic: bool, /) -> Callable[[np.ndarray, np.ndarray | None], np.ndarray]:
+        """The same sampling rule in NumPy for the sampling and evaluation loops, for ``K``
+        policies of one architecture at once: observations ``(K, B, obs_dim)``, noise and actions
+        with the same two leading axes."""
 
 
 @runtime_checkable

@@ -8,8 +8,11 @@ import numpy as np
 import torch
 
 from ..envs.spaces import decode_actions, encode_obs
+from ..envs.vector import join
+from .normalize import Stacked
 
 MAX_EPISODE_STEPS = 100_000  # an evaluation episode is refused beyond this many steps
+NOISE_BLOCK = 256  # evaluation draws the noise of this many steps at a time
 
 
 def run_episodes(
@@ -25,50 +28,86 @@ def run_episodes(
     max_steps: int | None = None,
 ) -> tuple[list[np.ndarray], list[bool]]:
     """Play ``episodes`` complete episodes on a ``tops.envs.vector.VectorEnv``, one policy call per
-    step for all envs.
+    step for all envs (``run_episodes_many`` of one run)."""
+    return run_episodes_many([envs], [policy], [normalizer], obs_spec, act_spec, episodes, deterministic,
+                             [generator], [seed], max_steps)[0]
+
+
+def run_episodes_many(
+    envs: list,
+    policies: list,
+    normalizers: list,
+    obs_spec,
+    act_spec,
+    episodes: int,
+    deterministic: bool,
+    generators: list[torch.Generator],
+    seeds: list[int | None],
+    max_steps: int | None = None,
+) -> list[tuple[list[np.ndarray], list[bool]]]:
+    """``episodes`` complete episodes of each run, the runs stepped in lockstep (one policy call
+    and one env call per step for all); run ``k`` plays ``policies[k]`` on ``envs[k]`` (reset with
+    ``seeds[k]``) at noise from ``generators[k]``, so its episodes are those it plays alone.
 
     Each env is given a fixed quota of episodes before any is played, so short episodes are not
     over-represented (the bias of "stop after the first N episodes to finish"); an env that has
-    met its quota stops stepping. Returns the raw per-step rewards of each episode and whether it
-    ended by termination. An episode longer than ``max_steps`` is refused (an env with no time
-    limit would keep evaluation going for ever).
+    met its quota stops stepping. Returns, per run, the raw per-step rewards of each episode and
+    whether it ended by termination. An episode longer than ``max_steps`` is refused (an env with
+    no time limit would keep evaluation going for ever).
     """
     max_steps = MAX_EPISODE_STEPS if max_steps is None else max_steps
-    n = envs.num_envs
+    kk, n = len(envs), envs[0].num_envs
+    if any(v.num_envs != n for v in envs):
+        raise ValueError("runs evaluated in lockstep need the same number of eval envs")
     quota = np.full(n, episodes // n)
     quota[: episodes % n] += 1
-    raw = envs.reset(seed=seed)
-    act = policy.numpy_actor(deterministic)
+    quota = np.tile(quota, kk)
+    raw = np.concatenate([v.reset(seed=s) for v, s in zip(envs, seeds)])
+    joined = join(envs)
+    norm = Stacked(normalizers)
+    act = type(policies[0]).stacked_actor(policies, deterministic)
     noise, step = None, 0
     active = quota > 0
-    rewards = np.zeros((n, 1024))
-    length = np.zeros(n, np.int64)
-    out_rewards: list[np.ndarray] = []
-    out_term: list[bool] = []
-    done_count = np.zeros(n, np.int64)
+    rewards = np.zeros((kk * n, 1024))
+    length = np.zeros(kk * n, np.int64)
+    out: list[tuple[list[np.ndarray], list[bool]]] = [([], []) for _ in range(kk)]
+    done_count = np.zeros(kk * n, np.int64)
     while active.any():
-        if not deterministic and step % 256 == 0:  # draw the noise of 256 steps at a time
-            noise = policy.draw_noise(256, n, generator)
+        if not deterministic and step % NOISE_BLOCK == 0:
+            # a run draws only while it plays: its generator advances as it would alone
+            playing = active.reshape(kk, n).any(1)
+            fresh = [p.draw_noise(NOISE_BLOCK, n, g) if on else None
+                     for p, g, on in zip(policies, generators, playing)]
+            if noise is None:
+                like = next(f for f in fresh if f is not None)
+                noise = np.zeros((NOISE_BLOCK, kk, *like.shape[1:]), like.dtype)
+            for k, f in enumerate(fresh):
+                if f is not None:
+                    noise[:, k] = f
         x = encode_obs(raw, obs_spec)
         if not math.isfinite(float(x.sum())):  # one sum per step; the rows only if it fails
-            i = int(np.flatnonzero(~np.isfinite(x).all(1))[0])
-            raise ValueError(f"eval env {i} returned a non-finite observation {raw[i].tolist()!r} after "
-                             f"{length[i]} steps of an evaluation episode; observations must be finite numbers")
+            j = int(np.flatnonzero(~np.isfinite(x).all(1))[0])
+            raise ValueError(f"eval env {_name(j, n, kk)} returned a non-finite observation {raw[j].tolist()!r} after "
+                             f"{length[j]} steps of an evaluation episode; observations must be finite numbers")
         if length.max() >= max_steps:
-            raise ValueError(f"eval env {int(length.argmax())} has not ended an evaluation episode in {max_steps} "
-                             f"steps; evaluation needs episodes that end: give the env a time limit "
+            raise ValueError(f"eval env {_name(int(length.argmax()), n, kk)} has not ended an evaluation episode in "
+                             f"{max_steps} steps; evaluation needs episodes that end: give the env a time limit "
                              f"(env_kwargs max_episode_steps, or gymnasium.wrappers.TimeLimit)")
-        a = act(normalizer(x), None if noise is None else noise[step % 256])
+        a = act(norm(x.reshape(kk, n, -1)), None if noise is None else noise[step % NOISE_BLOCK])
         step += 1
-        raw, r, term, trunc, _ = envs.step(decode_actions(a, act_spec), active)
+        raw, r, term, trunc, _ = joined.step(decode_actions(a.reshape(kk * n, *a.shape[2:]), act_spec), active)
         if length.max() >= rewards.shape[1]:
             rewards = np.concatenate([rewards, np.zeros_like(rewards)], 1)
         rewards[active, length[active]] = r[active]
         length[active] += 1
-        for i in np.flatnonzero(active & (term | trunc)):
-            out_rewards.append(rewards[i, : length[i]].copy())
-            out_term.append(bool(term[i]))
-            length[i] = 0
-            done_count[i] += 1
-            active[i] = done_count[i] < quota[i]
-    return out_rewards, out_term
+        for j in np.flatnonzero(active & (term | trunc)):
+            out[j // n][0].append(rewards[j, : length[j]].copy())
+            out[j // n][1].append(bool(term[j]))
+            length[j] = 0
+            done_count[j] += 1
+            active[j] = done_count[j] < quota[j]
+    return out
+
+
+def _name(j: int, n: int, runs: int) -> str:
+    return str(j) if runs == 1 else f"{j % n} of run {j // n}"

@@ -8,7 +8,9 @@ step" with a meaningless reward ever enters a batch).
 
 The loop is written for throughput: actions come from the policy's NumPy twin (no per-step
 torch call or tensor bookkeeping), observations go straight into preallocated buffers, and the
-batch becomes tensors once, at the end.
+batch becomes tensors once, at the end. ``collect`` steps several runs of one configuration in
+lockstep (``tops.lockstep``): the per-step Python work is paid once for all of them, and each
+run's batch is bit for bit the batch it collects alone.
 """
 
 from __future__ import annotations
@@ -20,11 +22,105 @@ import torch
 
 from ..envs.envpool import EnvpoolVectorEnv
 from ..envs.spaces import SpaceSpec, decode_actions, encode_obs
-from ..envs.vector import VectorEnv
+from ..envs.vector import VectorEnv, join
 from .batch import Batch
-from .normalize import RunningNormalizer
+from .normalize import RunningNormalizer, Stacked
 
 F32_MAX = float(np.finfo(np.float32).max)  # the batch stores rewards as float32
+
+
+def _bad_reward(samplers: list["Sampler"], r: np.ndarray, t: int) -> None:
+    # a reward beyond float32's range would become inf in the batch (stored as float32)
+    bad = np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))
+    if not bad.size:  # only the sum of the envs' rewards was large: each one is fine
+        return
+    j = int(bad[0])
+    s, i = samplers[j // samplers[0].n_envs], j % samplers[0].n_envs
+    kind = "a non-finite reward" if not math.isfinite(r[j]) else "a reward beyond float32's range,"
+    raise ValueError(
+        f"{s._env_name(i)} returned {kind} {float(r[j])!r} at environment step {s._step_of(t, i)}; rewards "
+        f"must be finite numbers with |r| <= {F32_MAX:.3g}"
+    )
+
+
+def _bad_obs(samplers: list["Sampler"], obs: np.ndarray, t: int) -> None:
+    j = int(np.flatnonzero(~np.isfinite(np.asarray(obs, np.float64).reshape(len(obs), -1)).all(1))[0])
+    s, i = samplers[j // samplers[0].n_envs], j % samplers[0].n_envs
+    raise ValueError(
+        f"{s._env_name(i)} returned a non-finite observation {np.asarray(obs[j]).tolist()!r} at environment "
+        f"step {s._step_of(t, i)}; observations must be finite numbers"
+    )
+
+
+def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators: list[torch.Generator]) -> list[Batch]:
+    """``n_steps`` transitions from each env of each run, the runs stepped in lockstep: one
+    policy call and one env call per step for all of them (``tops.lockstep``). Run ``k`` acts
+    with ``policies[k]`` at noise from ``generators[k]`` on its own envs and normaliser, so its
+    batch is the same as when it is collected alone."""
+    first_s = samplers[0]
+    kk, e, od = len(samplers), first_s.n_envs, first_s.obs_spec.dim
+    obs_spec, act_spec, seg_len = first_s.obs_spec, first_s.act_spec, first_s.segment_length
+    if any((s.n_envs, s.obs_spec, s.act_spec, s.segment_length, s.cut_rng is None) !=
+           (e, obs_spec, act_spec, seg_len, first_s.cut_rng is None) for s in samplers):
+        raise ValueError("runs collected in lockstep need the same envs, spaces and segment settings")
+    disc = act_spec.discrete
+    envs = join([s.envs for s in samplers])
+    norm = Stacked([s.norm for s in samplers])
+    act = type(policies[0]).stacked_actor(policies, False)
+    noise = np.stack([p.draw_noise(n_steps, e, g) for p, g in zip(policies, generators)], 1)  # (T, K, e, ...)
+    shape = (n_steps, kk, e)
+    obs_buf = np.empty((*shape, od), np.float32)
+    next_buf = np.empty((*shape, od), np.float32)
+    act_buf = np.empty(shape if disc else (*shape, act_spec.dim), np.int64 if disc else np.float32)
+    rew_buf = np.empty(shape, np.float64)
+    term_buf = np.empty(shape, bool)
+    end_buf = np.empty(shape, bool)
+    first = np.stack([s.fresh for s in samplers])  # which envs start this batch with a fresh episode
+    current = np.stack([s.current for s in samplers])
+    seg_steps = np.stack([s.seg_steps for s in samplers])
+    for t in range(n_steps):
+        obs = current
+        a = act(obs, noise[t])
+        raw_next, r, term, trunc, final = envs.step(decode_actions(a.reshape(kk * e, *a.shape[2:]), act_spec))
+        if not abs(float(r.sum())) <= F32_MAX:  # NaN, inf or beyond float32; before the statistics see it
+            _bad_reward(samplers, r, t)
+        rew_buf[t], term_buf[t] = r.reshape(kk, e), term.reshape(kk, e)
+        next_enc = encode_obs(raw_next, obs_spec)
+        if not math.isfinite(next_enc.sum()) and not np.isfinite(next_enc).all():  # cheap test first
+            _bad_obs(samplers, next_enc, t)
+        next_enc = next_enc.reshape(kk, e, od)
+        norm.update(next_enc)
+        cur = norm(next_enc)
+        next_buf[t] = cur
+        ends = (term | trunc).reshape(kk, e)
+        if envs.any_done:
+            done = np.flatnonzero(ends)
+            last = encode_obs(final[done], obs_spec)
+            if not np.isfinite(last).all():
+                shown = np.zeros((kk * e, od))
+                shown[done] = last
+                _bad_obs(samplers, shown, t)
+            for j, row in zip(done, last):
+                next_buf[t, j // e, j % e] = norm(row[None], j // e)[0]
+        if seg_len:
+            seg_steps += 1
+            if first_s.cut_rng is None:
+                cut = ~ends & (seg_steps >= seg_len)
+            else:
+                cut = ~ends & (np.stack([s.cut_rng.random(e) for s in samplers]) < 1.0 / seg_len)
+            for k, i in zip(*np.nonzero(cut)):
+                cur[k, i] = norm(encode_obs(envs.reset_one(k * e + i)[None], obs_spec), k)[0]
+            ends = ends | cut
+            seg_steps[ends] = 0
+        obs_buf[t], act_buf[t], end_buf[t] = obs, a, ends
+        current = cur
+    norm.write_back()
+    out = []
+    for k, s in enumerate(samplers):
+        s.current, s.seg_steps = current[k].copy(), seg_steps[k].copy()
+        out.append(s._finish(n_steps, obs_buf[:, k], act_buf[:, k], rew_buf[:, k], next_buf[:, k],
+                             term_buf[:, k], end_buf[:, k], first[k]))
+    return out
 
 
 class Sampler:
@@ -56,6 +152,7 @@ class Sampler:
         if segment_cut not in ("fixed", "geometric"):
             raise ValueError(f"segment_cut must be 'fixed' or 'geometric', got {segment_cut!r}")
         self.cut_rng = np.random.default_rng([seed, 0x5E6]) if segment_cut == "geometric" else None
+        self.label: str | None = None  # names this run in errors when several share a loop
         if state is not None and state.get("envs") is not None:
             try:
                 self.load_state_dict(state)  # continue the saved episodes: no reset, no statistics update
@@ -77,88 +174,28 @@ class Sampler:
         self.total_steps = 0
 
     def collect(self, policy, n_steps: int, generator: torch.Generator) -> Batch:
-        e, od = self.n_envs, self.obs_spec.dim
-        obs_spec, act_spec, norm, envs = self.obs_spec, self.act_spec, self.norm, self.envs
-        disc = act_spec.discrete
-        act = policy.numpy_actor(deterministic=False)
-        noise = policy.draw_noise(n_steps, e, generator)
-        obs_buf = np.empty((n_steps, e, od), np.float32)
-        next_buf = np.empty((n_steps, e, od), np.float32)
-        act_buf = np.empty((n_steps, e) if disc else (n_steps, e, act_spec.dim), np.int64 if disc else np.float32)
-        rew_buf = np.empty((n_steps, e), np.float64)
-        term_buf = np.empty((n_steps, e), bool)
-        end_buf = np.empty((n_steps, e), bool)
-        first = self.fresh  # which envs start this batch with a fresh episode
-        for t in range(n_steps):
-            obs = self.current
-            a = act(obs, noise[t])
-            raw_next, r, term, trunc, final = envs.step(decode_actions(a, act_spec))
-            if not abs(float(r.sum())) <= F32_MAX:  # NaN, inf or beyond float32; before the statistics see it
-                self._bad_reward(r, t)
-            rew_buf[t], term_buf[t] = r, term
-            next_enc = encode_obs(raw_next, obs_spec)
-            if not math.isfinite(next_enc.sum()) and not np.isfinite(next_enc).all():  # cheap test first
-                self._bad_obs(next_enc, t)
-            norm.update(next_enc)
-            cur = norm(next_enc)
-            next_buf[t] = cur
-            ends = term | trunc
-            if envs.any_done:
-                last = encode_obs(final[ends], obs_spec)
-                if not np.isfinite(last).all():
-                    self._bad_obs(np.where(ends[:, None], encode_obs(final, obs_spec), 0.0), t)
-                next_buf[t, ends] = norm(last)
-            if self.segment_length:
-                self.seg_steps += 1
-                if self.cut_rng is None:
-                    cut = ~ends & (self.seg_steps >= self.segment_length)
-                else:
-                    cut = ~ends & (self.cut_rng.random(e) < 1.0 / self.segment_length)
-                for i in np.flatnonzero(cut):
-                    cur[i] = norm(encode_obs(envs.reset_one(i)[None], obs_spec))[0]
-                ends = ends | cut
-                self.seg_steps[ends] = 0
-            obs_buf[t], act_buf[t], end_buf[t] = obs, a, ends
-            self.current = cur
-        self.total_steps += n_steps * e
-        clock, past = self._track(rew_buf, end_buf, term_buf)
-        self.fresh = end_buf[-1].copy()
-        start_buf = np.concatenate([first[None], end_buf[:-1]])  # a start follows every cut
-        flat = lambda x: torch.from_numpy(x.reshape(n_steps * e, *x.shape[2:]))  # noqa: E731
+        """``n_steps`` transitions from each env, as one ``Batch`` (``collect`` of one run)."""
+        return collect([self], [policy], n_steps, [generator])[0]
+
+    def _finish(self, n_steps: int, obs, act, rew, nxt, term, ends, first) -> Batch:
+        """This run's share of a collected block (arrays ``(n_steps, n_envs, ...)``) as a ``Batch``;
+        the running episodes' sums and clocks move on."""
+        self.total_steps += n_steps * self.n_envs
+        clock, past = self._track(rew, ends, term)
+        self.fresh = ends[-1].copy()
+        start = np.concatenate([first[None], ends[:-1]])  # a start follows every cut
+        flat = lambda x: torch.from_numpy(np.ascontiguousarray(x).reshape(n_steps * self.n_envs, *x.shape[2:]))  # noqa: E731
         return Batch(
-            obs=flat(obs_buf),
-            actions=flat(act_buf),
-            rewards=flat(rew_buf).float(),
-            next_obs=flat(next_buf),
-            terminated=flat(term_buf).float(),
-            ends=flat(end_buf).float(),
-            n_envs=e,
-            starts=flat(start_buf),
-            clock=flat(clock),
-            past_return=flat(past),
+            obs=flat(obs), actions=flat(act), rewards=flat(rew).float(), next_obs=flat(nxt),
+            terminated=flat(term).float(), ends=flat(ends).float(), n_envs=self.n_envs,
+            starts=flat(start), clock=flat(clock), past_return=flat(past),
         )
+
+    def _env_name(self, i: int) -> str:
+        return f"env {i}" if self.label is None else f"env {i} of {self.label}"
 
     def _step_of(self, t: int, i: int) -> int:
         return self.total_steps + t * self.n_envs + i + 1
-
-    def _bad_reward(self, r: np.ndarray, t: int) -> None:
-        # a reward beyond float32's range would become inf in the batch (stored as float32)
-        bad = np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))
-        if not bad.size:  # only the sum of the envs' rewards was large: each one is fine
-            return
-        i = int(bad[0])
-        kind = "a non-finite reward" if not math.isfinite(r[i]) else "a reward beyond float32's range,"
-        raise ValueError(
-            f"env {i} returned {kind} {float(r[i])!r} at environment step {self._step_of(t, i)}; rewards must "
-            f"be finite numbers with |r| <= {F32_MAX:.3g}"
-        )
-
-    def _bad_obs(self, obs: np.ndarray, t: int) -> None:
-        i = int(np.flatnonzero(~np.isfinite(np.asarray(obs, np.float64).reshape(len(obs), -1)).all(1))[0])
-        raise ValueError(
-            f"env {i} returned a non-finite observation {np.asarray(obs[i]).tolist()!r} at environment "
-            f"step {self._step_of(t, i)}; observations must be finite numbers"
-        )
 
     def _track(self, rew: np.ndarray, ends: np.ndarray, term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Returns and lengths of the episodes that ended in this batch (cuts included), per env
