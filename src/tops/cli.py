@@ -60,13 +60,27 @@ def _given(ctx: typer.Context, name: str) -> bool:
     return source is not None and source.name not in ("DEFAULT", "DEFAULT_MAP")
 
 
-def _resume(ctx: typer.Context, resume: Path, settings: dict, quiet: bool) -> Path:
-    from .experiments.run import check_unchanged
-    from .experiments.run import resume as run_resume
+def _resume(ctx: typer.Context, resume: list[Path], settings: dict, quiet: bool) -> list[Path]:
+    from .experiments.run import check_unchanged, resume_many
 
     given = {k: ctx.params[k] for k in RUN_OPTIONS if _given(ctx, k)} | settings
-    check_unchanged(resume, given)
-    return run_resume(resume, progress=not quiet, steps=given.get("steps"), report=typer.echo)
+    for run in resume:
+        check_unchanged(run, given)
+    return resume_many(resume, progress=not quiet, steps=given.get("steps"), report=typer.echo)
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-9"``, ``"0,3,7"`` or ``"0-4,10"`` -> the seeds, in order (each at most once)."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        lo, dash, hi = part.strip().partition("-")
+        try:
+            seeds += list(range(int(lo), int(hi) + 1)) if dash else [int(lo)]
+        except ValueError:
+            raise ValueError(f"--seeds takes integers and ranges such as 0-9 or 0,3,7 or 0-4,10; got {text!r}") from None
+    if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
+        raise ValueError(f"--seeds must name distinct seeds >= 0 (such as 0-9), got {text!r}")
+    return seeds
 
 
 @app.command()
@@ -77,6 +91,9 @@ def train(
     lam: Optional[float] = typer.Option(None, help="Risk aversion lambda (default 1; npg/ppo fix 0)."),
     steps: int = typer.Option(50_000, help="Environment steps."),
     seed: int = typer.Option(0, help="Random seed."),
+    seeds: Optional[str] = typer.Option(
+        None, help="Several seeds in one process, trained in lockstep (e.g. 0-9 or 0,3,7): one run "
+        "directory per seed, OUT/seed-<s>, each the same as a run of that --seed alone."),
     out: Optional[Path] = typer.Option(None, help="Run directory (default runs/<algo>_<env>_...)."),
     eval_interval: int = typer.Option(10_000, help="Evaluate every this many steps."),
     eval_episodes: int = typer.Option(20, help="Episodes per periodic evaluation."),
@@ -84,39 +101,53 @@ def train(
     set_: list[str] = typer.Option([], "--set", help="Any config field, KEY=VALUE (repeatable)."),
     checkpoint_every: int = typer.Option(1, help="Checkpoint every this many evaluations."),
     tensorboard: bool = typer.Option(False, help="Also write TensorBoard events (needs tops[tensorboard])."),
-    resume: Optional[Path] = typer.Option(
-        None, help="Continue the run in this directory. Options that would change the run are refused; "
-        "a larger --steps continues to that budget."),
+    resume: list[Path] = typer.Option(
+        [], help="Continue the run in this directory (repeatable: several runs of one configuration "
+        "continue in lockstep). Options that would change the run are refused; a larger --steps "
+        "continues to that budget."),
     quiet: bool = typer.Option(False, help="No progress bar."),
 ) -> None:
-    """Train one agent and write a run directory: config.json, evaluations.csv, checkpoints, model.pt."""
-    from .experiments.run import default_run_dir
+    """Train one agent (or one per seed of --seeds) and write a run directory: config.json,
+    evaluations.csv, checkpoints, model.pt."""
+    from .experiments.run import default_run_dir, train_seeds
     from .experiments.run import train as run_train
 
-    if resume is not None:
+    if resume:
         try:
-            if out is not None and Path(out).resolve() != Path(resume).resolve():
-                raise ValueError(f"--resume continues {resume} in its own directory; --out {out} is refused "
-                                 f"(to continue a copy, copy {resume} to {out} and --resume {out})")
-            path = _resume(ctx, resume, parse_settings(set_), quiet)
+            if out is not None and (len(resume) > 1 or Path(out).resolve() != Path(resume[0]).resolve()):
+                raise ValueError(f"--resume continues {resume[0]} in its own directory; --out {out} is refused "
+                                 f"(to continue a copy, copy {resume[0]} to {out} and --resume {out})")
+            if seeds is not None:
+                raise ValueError("--resume continues runs as their config.json says; --seeds is refused with it")
+            paths = _resume(ctx, resume, parse_settings(set_), quiet)
         except (ValueError, OSError) as exc:
             _fail(exc)
-        typer.echo(f"run directory: {path}")
+        for path in paths:
+            typer.echo(f"run directory: {path}")
         return
     try:
         settings = parse_settings(set_)
         named = _named_in_settings(ctx, settings)
         lam, seed = named.get("lam", lam), named.get("seed", seed)
         eval_episodes = named.get("eval_episodes", eval_episodes)
-        run_dir = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed)
-        path = run_train(
-            algo, env, steps, run_dir, lam=lam, seed=seed, eval_interval=eval_interval,
-            eval_episodes=eval_episodes, final_eval_episodes=final_eval_episodes,
-            checkpoint_every=checkpoint_every, tensorboard=tensorboard, progress=not quiet, command=["tops", *sys.argv[1:]], **settings,
-        )
+        run_args = dict(lam=lam, eval_interval=eval_interval, eval_episodes=eval_episodes,
+                        final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every,
+                        tensorboard=tensorboard, progress=not quiet, command=["tops", *sys.argv[1:]])
+        if seeds is not None:
+            if _given(ctx, "seed") or "seed" in named:
+                raise ValueError("give --seed for one run or --seeds for several, not both")
+            seed_list = parse_seeds(seeds)
+            base = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed_list[0]).with_name(
+                f"{algo}_{env.replace('/', '_')}_lam{1.0 if lam is None else lam:g}_seeds{seeds.replace(',', '_')}")
+            paths = train_seeds(algo, env, steps, seed_list, [base / f"seed-{s}" for s in seed_list],
+                                **run_args, **settings)
+        else:
+            run_dir = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed)
+            paths = [run_train(algo, env, steps, run_dir, seed=seed, **run_args, **settings)]
     except (ValueError, OSError) as exc:
         _fail(exc)
-    typer.echo(f"run directory: {path}")
+    for path in paths:
+        typer.echo(f"run directory: {path}")
 
 
 def _named_in_settings(ctx: typer.Context, settings: dict) -> dict:

@@ -18,8 +18,17 @@ from __future__ import annotations
 
 from .agent import Agent
 from .sampling.evaluate import run_episodes_many
-from .sampling.sampler import collect
+from .sampling.sampler import RunFailure, collect
 from .threads import limit_threads
+
+
+class LockstepError(Exception):
+    """Run ``index`` of a lockstep loop failed (the cause is chained); the others' state is
+    mid-step and should be reloaded from their checkpoints."""
+
+    def __init__(self, index: int, seed: int):
+        super().__init__(f"the run of seed {seed} (run {index} of the loop) failed")
+        self.index = index
 
 
 def check_lockstep(agents: list[Agent]) -> None:
@@ -54,15 +63,35 @@ def learn(agents: list[Agent], total_steps: int) -> list[Agent]:
     target = first.num_timesteps + total_steps
     for a in agents:
         a._warn_if_inside_search(target)
-        if a._sampler is not None or len(agents) > 1:
-            a.sampler.label = f"the run of seed {a.cfg.seed}" if len(agents) > 1 else None
+        a.sampler.label = f"the run of seed {a.cfg.seed}" if len(agents) > 1 else None
     with limit_threads():
         while first.num_timesteps < target:
-            batches = collect([a.sampler for a in agents], [a.policy for a in agents], first.cfg.n_steps,
-                              [a.gen for a in agents])
-            for a, batch in zip(agents, batches):
-                a.train_on(batch)
+            with _blame(agents):
+                batches = collect([a.sampler for a in agents], [a.policy for a in agents], first.cfg.n_steps,
+                                  [a.gen for a in agents])
+            for k, (a, batch) in enumerate(zip(agents, batches)):
+                with _blame(agents, k):
+                    a.train_on(batch)
     return agents
+
+
+class _blame:
+    """Turns a failure of one run into ``LockstepError`` naming it (run ``k``, or the run a
+    ``RunFailure`` names); with one agent the failure passes unchanged."""
+
+    def __init__(self, agents: list[Agent], k: int | None = None):
+        self.agents, self.k = agents, k
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        if exc is None or len(self.agents) == 1 or not isinstance(exc, ValueError):
+            return False
+        k = exc.run if isinstance(exc, RunFailure) else self.k
+        if k is None:
+            return False
+        raise LockstepError(k, self.agents[k].cfg.seed) from exc
 
 
 def evaluate(agents: list[Agent], episodes: int | None = None, deterministic: bool | None = None,
@@ -74,7 +103,7 @@ def evaluate(agents: list[Agent], episodes: int | None = None, deterministic: bo
         raise ValueError(f"one eval seed per agent: {len(agents)} agents, {len(seeds)} seeds")
     setups = [a.eval_setup(episodes, deterministic, s) for a, s in zip(agents, seeds)]
     first = agents[0]
-    with limit_threads():
+    with limit_threads(), _blame(agents):
         played = run_episodes_many(
             [a._eval_envs for a in agents], [a.policy for a in agents], [a.normalizer for a in agents],
             first.obs_spec, first.act_spec, setups[0][0], setups[0][1], [a.eval_gen for a in agents],

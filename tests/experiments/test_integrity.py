@@ -30,13 +30,13 @@ TINY = dict(n_envs=2, n_steps=64, eval_interval=128, eval_episodes=2, final_eval
 @pytest.mark.parametrize("algo", sorted(REGISTRY))
 def test_every_logged_evaluation_metric_is_what_evaluate_returned(algo, tmp_path, monkeypatch):
     returned = []
-    real = Agent.evaluate
+    real = Agent.eval_metrics
 
     def recording(self, *a, **kw):
         returned.append(real(self, *a, **kw))
         return returned[-1]
 
-    monkeypatch.setattr(Agent, "evaluate", recording)
+    monkeypatch.setattr(Agent, "eval_metrics", recording)
     run = R.train(algo, "tops/RiskChain-v0", 256, tmp_path / "run", gamma=0.9, **TINY)
     rows = rundir.read_rows(run)
     assert len(rows) == len(returned) >= 3
@@ -111,18 +111,15 @@ class Killed(BaseException):
 
 
 def _kill_at_batch(monkeypatch, n: int) -> None:
-    real, count = Agent.learn, [0]
+    real, count = Agent.train_on, [0]
 
-    def learn(self, total_steps, callback=None):
-        def stop(agent):
-            count[0] += 1
-            if count[0] == n:
-                raise Killed
-            return None if callback is None else callback(agent)
+    def train_on(self, batch):
+        real(self, batch)
+        count[0] += 1
+        if count[0] == n:
+            raise Killed
 
-        return real(self, total_steps, callback=stop)
-
-    monkeypatch.setattr(Agent, "learn", learn)
+    monkeypatch.setattr(Agent, "train_on", train_on)
 
 
 CASES = {

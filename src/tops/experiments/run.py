@@ -120,6 +120,59 @@ def train(
         agent.close()
 
 
+def train_seeds(
+    algo: str,
+    env: Any,
+    steps: int,
+    seeds: list[int],
+    run_dirs: list[str | os.PathLike],
+    *,
+    lam: float | None = None,
+    eval_interval: int = RUN_DEFAULTS["eval_interval"],
+    eval_episodes: int = RUN_DEFAULTS["eval_episodes"],
+    final_eval_episodes: int = RUN_DEFAULTS["final_eval_episodes"],
+    checkpoint_every: int = RUN_DEFAULTS["checkpoint_every"],
+    tensorboard: bool = RUN_DEFAULTS["tensorboard"],
+    progress: bool = True,
+    command: list[str] | None = None,
+    **settings: Any,
+) -> list[Path]:
+    """``train`` of one configuration on several seeds, ``run_dirs[k]`` for ``seeds[k]``, in one
+    process and in lockstep (``tops.lockstep``): each run directory is the one ``train`` writes
+    for its seed, bit for bit, and each resumes on its own (``tops train --resume``). A run that
+    fails stops; the others finish, and then the failures are raised together."""
+    from contextlib import ExitStack
+
+    run_args = dict(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
+                    final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every)
+    check_run_options(**run_args)
+    seeds, run_dirs = list(seeds), [Path(d) for d in run_dirs]
+    if not seeds or len(seeds) != len(run_dirs):
+        raise ValueError(f"one run directory per seed: {len(seeds)} seeds, {len(run_dirs)} directories")
+    if len(set(seeds)) != len(seeds) or len({d.resolve() for d in run_dirs}) != len(run_dirs):
+        raise ValueError(f"seeds and run directories must be distinct, got seeds {seeds}")
+    for d in run_dirs:
+        _refuse_existing(d)
+    agents = [make(algo, env, lam=lam, seed=s, **settings) for s in seeds]  # bad settings refused first
+    with ExitStack() as stack:
+        for a in agents:
+            stack.callback(a.close)
+        for d in run_dirs:
+            stack.enter_context(run_lock(d))
+        prepared = [prepare_new(a, env, d, {**run_args, "tensorboard": bool(tensorboard)}, command)
+                    for a, d in zip(agents, run_dirs)]
+        done = _loop_many(prepared, progress)
+    return _all_or_raise(done)
+
+
+def _all_or_raise(done: dict[Path, BaseException | None]) -> list[Path]:
+    errors = {d: e for d, e in done.items() if e is not None}
+    if errors:
+        listed = "; ".join(f"{d}: {e}" for d, e in errors.items())
+        raise ValueError(f"{len(errors)} of {len(done)} runs failed (the others finished): {listed}")
+    return list(done)
+
+
 def _refuse_existing(run_dir: Path) -> None:
     if run_dir.exists() and not run_dir.is_dir():
         raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
@@ -130,6 +183,12 @@ def _refuse_existing(run_dir: Path) -> None:
 def train_locked(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
                  progress: bool, fingerprint: str | None = None) -> Path:
     """``train`` of a built agent, by a caller that holds the run directory's lock."""
+    return _single(_loop_many([prepare_new(agent, env, run_dir, run_args, command, fingerprint)], progress))
+
+
+def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
+                fingerprint: str | None = None) -> "LiveRun":
+    """A new run's config.json written and its loop made ready (the caller holds the lock)."""
     _refuse_existing(run_dir)  # again under the lock: another writer may have started meanwhile
     check_run_options(**{k: v for k, v in run_args.items() if k in rundir.RUN_OPTIONS})
     meta = {
@@ -145,7 +204,15 @@ def train_locked(agent: Agent, env: Any, run_dir: Path, run_args: dict, command:
     if fingerprint is not None:
         meta["fingerprint"] = fingerprint
     write_config(run_dir, meta)
-    return _loop(agent, run_dir, meta, rows=[], timing=[], progress=progress)
+    return LiveRun(agent, run_dir, meta, rows=[], timing=[])
+
+
+def _single(done: dict[Path, BaseException | None]) -> Path:
+    """The one run of a loop: its directory, or its failure raised."""
+    ((run_dir, error),) = done.items()
+    if error is not None:
+        raise error
+    return run_dir
 
 
 RESUMABLE_CHANGES = ("steps",)  # the only option a resume may change: a larger budget
@@ -165,6 +232,27 @@ def resume(run_dir: str | os.PathLike, env: Any = None, progress: bool = True, s
         return resume_locked(run_dir, env, progress, steps, report)
 
 
+def resume_many(run_dirs: list[str | os.PathLike], env: Any = None, progress: bool = True,
+                steps: int | None = None, report=None) -> list[Path]:
+    """``resume`` of several runs in one process; those of one configuration that stand at the
+    same step continue in lockstep (``tops.lockstep``), each as it would alone."""
+    from contextlib import ExitStack
+
+    run_dirs = [Path(d) for d in run_dirs]
+    for d in run_dirs:
+        read_config(d)
+    with ExitStack() as stack:
+        for d in run_dirs:
+            stack.enter_context(run_lock(d))
+        prepared = [prepare_resume(d, env, steps, report) for d in run_dirs]
+        for p in prepared:
+            if isinstance(p, LiveRun):
+                stack.callback(p.close)
+        done = _loop_many([p for p in prepared if isinstance(p, LiveRun)], progress)
+    _all_or_raise(done)
+    return [p if isinstance(p, Path) else p.run_dir for p in prepared]
+
+
 def _say(report, text: str) -> None:
     (report or (lambda t: print(t, file=sys.stderr)))(text)
 
@@ -172,6 +260,13 @@ def _say(report, text: str) -> None:
 def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: int | None = None,
                   report=None) -> Path:
     """``resume``, by a caller that holds the run directory's lock."""
+    prepared = prepare_resume(run_dir, env, steps, report)
+    return prepared if isinstance(prepared, Path) else _single(_loop_many([prepared], progress))
+
+
+def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, report=None) -> "LiveRun | Path":
+    """A run's loop made ready to continue from its newest checkpoint (the caller holds the lock),
+    or its directory when it is finished."""
     meta = read_config(run_dir)
     if env is None and not meta.get("env_is_id", not str(meta["env"]).startswith("<")):
         raise ValueError(
@@ -196,7 +291,7 @@ def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: 
         settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
         agent = make(algo, env, lam=None if REGISTRY[algo].fixed else lam,
                      seed=seed, gamma=cfg["gamma"], **settings)
-        return _loop(agent, run_dir, meta, rows=[], timing=[], progress=progress)
+        return LiveRun(agent, run_dir, meta, rows=[], timing=[], env=env)
     payload, path = found
     agent = agent_from_payload(payload, env)
     if agent.resume_gaps:
@@ -204,7 +299,7 @@ def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: 
     extra = payload["extra"]
     rows = _saved_rows(extra, run_dir)
     timing = [tuple(t) for t in extra.get("timing", [])]
-    return _loop(agent, run_dir, meta, rows=rows, timing=timing, progress=progress)
+    return LiveRun(agent, run_dir, meta, rows=rows, timing=timing, env=env)
 
 
 def _record_inexact(run_dir: Path, meta: dict, step: int, gaps: list[str], report) -> None:
@@ -317,61 +412,165 @@ def _next_eval_step(step: int, interval: int, steps: int) -> int:
     return min((step // interval + 1) * interval, steps)
 
 
-def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[Row], timing: list, progress: bool) -> Path:
-    steps, interval = meta["steps"], meta["eval_interval"]
-    write_rows(run_dir, rows)  # rows written after the checkpoint we resumed from are dropped
-    rundir.write_timing(run_dir, timing)
-    bar = _progress(steps, agent.num_timesteps, progress)
-    t0, start_steps = time.perf_counter(), agent.num_timesteps
-    before = timing[-1][1] if timing else 0.0  # seconds of the sessions before this one
-    writer = _tensorboard(run_dir, agent.num_timesteps) if meta.get("tensorboard") else None
+class LiveRun:
+    """One run directory in a training loop: its agent, config, rows and timings, and the
+    writes of each evaluation, checkpoint and the end."""
 
-    def evaluate(kind: str, episodes: int) -> Row:
+    def __init__(self, agent: Agent, run_dir: Path, meta: dict, rows: list[Row], timing: list, env: Any = None):
+        self.agent, self.run_dir, self.meta, self.rows, self.timing = agent, run_dir, meta, rows, timing
+        self.env = env if env is not None else agent.env
+        self.before = timing[-1][1] if timing else 0.0  # seconds of the sessions before this one
+        self.start_steps = agent.num_timesteps
+        self.periodic = sum(r.kind == "periodic" for r in rows)
+        self.writer = None
+        self.finished = False
+
+    def open(self) -> None:
+        write_rows(self.run_dir, self.rows)  # rows written after the checkpoint we resumed from are dropped
+        rundir.write_timing(self.run_dir, self.timing)
+        if self.meta.get("tensorboard"):
+            self.writer = _tensorboard(self.run_dir, self.agent.num_timesteps)
+
+    @property
+    def done(self) -> bool:
+        return self.agent.num_timesteps >= self.meta["steps"]
+
+    def group_key(self) -> str:
+        """Runs of one key can share a lockstep loop: one configuration but the seed, one step."""
+        import json
+
+        cfg = {k: v for k, v in self.agent.cfg.to_dict().items() if k != "seed"}
+        opts = {k: self.meta.get(k) for k in ("steps", "eval_interval", "eval_episodes", "final_eval_episodes")}
+        return json.dumps([cfg, opts, self.agent.num_timesteps, self.agent.iterations], sort_keys=True, default=str)
+
+    def eval_seed(self) -> int:
         # seeded by evaluation index: a resumed run evaluates exactly as an uninterrupted one
-        m = agent.evaluate(episodes, seed=agent.cfg.seed + 10_000 + 7919 * len(rows))
-        row = Row(agent.num_timesteps, kind, eval=m, train=dict(agent.last_stats))
-        rows.append(row)
-        dt = time.perf_counter() - t0
-        timing.append((row.step, before + dt, (row.step - start_steps) / max(dt, 1e-9)))
-        if writer is not None:
+        return self.agent.cfg.seed + 10_000 + 7919 * len(self.rows)
+
+    def add(self, kind: str, metrics: dict, elapsed: float) -> Row:
+        row = Row(self.agent.num_timesteps, kind, eval=metrics, train=dict(self.agent.last_stats))
+        self.rows.append(row)
+        self.timing.append((row.step, self.before + elapsed, (row.step - self.start_steps) / max(elapsed, 1e-9)))
+        if self.writer is not None:
             for ns, values in (("eval", row.eval), ("train", row.train)):
                 for k, v in values.items():
-                    writer.add_scalar(f"{ns}/{k}" if kind == "periodic" else f"final/{k}", v, row.step)
-            writer.flush()
+                    self.writer.add_scalar(f"{ns}/{k}" if kind == "periodic" else f"final/{k}", v, row.step)
+            self.writer.flush()
+        if kind == "periodic":
+            self.periodic += 1
         return row
 
-    def record() -> None:
-        write_rows(run_dir, rows)
-        rundir.write_timing(run_dir, timing)
+    def checkpoint_due(self) -> bool:
+        return self.periodic % self.meta.get("checkpoint_every", 1) == 0 or self.done
 
-    if not rows:
-        evaluate("periodic", meta["eval_episodes"])
-        _checkpoint(agent, run_dir, rows, timing)
-        record()
-    periodic = sum(r.kind == "periodic" for r in rows)
-    while agent.num_timesteps < steps:
-        # learn rounds up to whole batches: this stops at the first batch boundary at or after
-        # the target, and a batch that crosses several multiples is evaluated once
-        agent.learn(_next_eval_step(agent.num_timesteps, interval, steps) - agent.num_timesteps)
-        row = evaluate("periodic", meta["eval_episodes"])
-        periodic += 1
-        if periodic % meta.get("checkpoint_every", 1) == 0 or agent.num_timesteps >= steps:
-            _checkpoint(agent, run_dir, rows, timing)
-        record()
+    def checkpoint(self) -> None:
+        _checkpoint(self.agent, self.run_dir, self.rows, self.timing)
+
+    def record(self) -> None:
+        write_rows(self.run_dir, self.rows)
+        rundir.write_timing(self.run_dir, self.timing)
+
+    def finish(self) -> None:
+        self.record()  # before final.json and model.pt, which mark a run complete
+        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent))
+        self.agent.save(self.run_dir / rundir.MODEL, extra=_history(self.rows, self.timing))
+        self.close()
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+        self.agent.close()
+
+
+def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[Row], timing: list, progress: bool) -> Path:
+    return _single(_loop_many([LiveRun(agent, run_dir, meta, rows, timing)], progress))
+
+
+def _loop_many(runs: list[LiveRun], progress: bool = False) -> dict[Path, BaseException | None]:
+    """Train runs to their budgets, the runs of one configuration (seeds apart) that stand at
+    the same step in lockstep (``tops.lockstep``), each writing its own directory exactly as
+    it would alone. A run that fails (a diverged update, a bad reward of its env) stops with its
+    checkpoints as they were; the runs it shared a loop with restart from their newest
+    checkpoint (so their numbers stay those of an uninterrupted run) and go on. Returns each
+    run's directory with its failure, or None."""
+    from .. import lockstep
+
+    failed: dict[Path, BaseException | None] = {r.run_dir: None for r in runs}
+    live = list(runs)
+    for r in live:
+        r.open()
+    bar = _progress(sum(r.meta["steps"] for r in live), sum(r.agent.num_timesteps for r in live), progress)
+    t0 = time.perf_counter()
+
+    def evaluate(group: list[LiveRun], kind: str) -> None:
+        episodes = group[0].meta["eval_episodes" if kind == "periodic" else "final_eval_episodes"]
+        metrics = lockstep.evaluate([r.agent for r in group], episodes, seeds=[r.eval_seed() for r in group])
+        for r, m in zip(group, metrics):
+            r.add(kind, m, time.perf_counter() - t0)
+
+    def fail(group: list[LiveRun], exc: lockstep.LockstepError | BaseException) -> list[LiveRun]:
+        """The culprit out, its partners reloaded from their checkpoints; returns the new live list."""
+        culprit = group[exc.index] if isinstance(exc, lockstep.LockstepError) else None
+        cause = exc.__cause__ if isinstance(exc, lockstep.LockstepError) and exc.__cause__ is not None else exc
+        keep = []
+        for r in live:
+            if r is culprit or (culprit is None and r in group):
+                failed[r.run_dir] = cause
+                r.close()
+            elif r in group:
+                r.close()
+                reloaded = prepare_resume(r.run_dir, r.env)
+                if isinstance(reloaded, LiveRun):
+                    reloaded.open()
+                    keep.append(reloaded)
+            else:
+                keep.append(r)
+        return keep
+
+    def step(group: list[LiveRun]) -> None:
+        """The next stage of a group: its first evaluation, training to its next evaluation, or
+        its final evaluation and files."""
+        if not group[0].rows:
+            evaluate(group, "periodic")
+            for r in group:
+                r.checkpoint()
+                r.record()
+        elif not group[0].done:
+            a0, meta = group[0].agent, group[0].meta
+            # learn rounds up to whole batches: this stops at the first batch boundary at or after
+            # the target, and a batch that crosses several multiples is evaluated once
+            target = _next_eval_step(a0.num_timesteps, meta["eval_interval"], meta["steps"])
+            lockstep.learn([r.agent for r in group], target - a0.num_timesteps)
+            evaluate(group, "periodic")
+            for r in group:
+                if r.checkpoint_due():
+                    r.checkpoint()
+                r.record()
+        else:
+            if group[0].meta["final_eval_episodes"]:
+                evaluate(group, "final")
+            for r in group:
+                r.finish()
+                r.finished = True
+
+    while live:
+        low = min(r.agent.num_timesteps for r in live)
+        key = next(r.group_key() for r in live if r.agent.num_timesteps == low)
+        group = [r for r in live if r.group_key() == key]
+        try:
+            step(group)
+        except (ValueError, lockstep.LockstepError) as exc:
+            live = fail(group, exc)
+            continue
+        live = [r for r in live if not r.finished]
         if bar is not None:
-            bar.update(agent.num_timesteps - bar.n)
+            bar.update(sum(r.agent.num_timesteps for r in runs) - bar.n)
+            row = group[0].rows[-1]
             bar.set_postfix(ret=f"{row.eval['return_mean']:.3g}", J=f"{row.eval['j_lambda_sigma']:.3g}")
-    if meta["final_eval_episodes"]:
-        evaluate("final", meta["final_eval_episodes"])
-    record()  # before final.json and model.pt, which mark a run complete
-    rundir.write_final(run_dir, rows[-1], policy_table(agent))
-    agent.save(run_dir / rundir.MODEL, extra=_history(rows, timing))
     if bar is not None:
         bar.close()
-    if writer is not None:
-        writer.close()
-    agent.close()
-    return run_dir
+    return failed
 
 
 MAX_TABLE_STATES = 4096  # final.json keeps pi(a|s) of tasks with at most this many states

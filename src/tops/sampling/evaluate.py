@@ -10,6 +10,7 @@ import torch
 from ..envs.spaces import decode_actions, encode_obs
 from ..envs.vector import join
 from .normalize import Stacked
+from .sampler import RunFailure
 
 MAX_EPISODE_STEPS = 100_000  # an evaluation episode is refused beyond this many steps
 NOISE_BLOCK = 256  # evaluation draws the noise of this many steps at a time
@@ -87,12 +88,12 @@ def run_episodes_many(
         x = encode_obs(raw, obs_spec)
         if not math.isfinite(float(x.sum())):  # one sum per step; the rows only if it fails
             j = int(np.flatnonzero(~np.isfinite(x).all(1))[0])
-            raise ValueError(f"eval env {_name(j, n, kk)} returned a non-finite observation {raw[j].tolist()!r} after "
-                             f"{length[j]} steps of an evaluation episode; observations must be finite numbers")
+            raise RunFailure(f"eval env {_name(j, n, kk)} returned a non-finite observation {raw[j].tolist()!r} after "
+                             f"{length[j]} steps of an evaluation episode; observations must be finite numbers", j // n)
         if length.max() >= max_steps:
-            raise ValueError(f"eval env {_name(int(length.argmax()), n, kk)} has not ended an evaluation episode in "
+            raise RunFailure(f"eval env {_name(int(length.argmax()), n, kk)} has not ended an evaluation episode in "
                              f"{max_steps} steps; evaluation needs episodes that end: give the env a time limit "
-                             f"(env_kwargs max_episode_steps, or gymnasium.wrappers.TimeLimit)")
+                             f"(env_kwargs max_episode_steps, or gymnasium.wrappers.TimeLimit)", int(length.argmax()) // n)
         a = act(norm(x.reshape(kk, n, -1)), None if noise is None else noise[step % NOISE_BLOCK])
         step += 1
         raw, r, term, trunc, _ = joined.step(decode_actions(a.reshape(kk * n, *a.shape[2:]), act_spec), active)

@@ -29,6 +29,14 @@ from .normalize import RunningNormalizer, Stacked
 F32_MAX = float(np.finfo(np.float32).max)  # the batch stores rewards as float32
 
 
+class RunFailure(ValueError):
+    """A loop of several runs met bad data from run ``run``'s envs (its message says what)."""
+
+    def __init__(self, message: str, run: int):
+        super().__init__(message)
+        self.run = run
+
+
 def _bad_reward(samplers: list["Sampler"], r: np.ndarray, t: int) -> None:
     # a reward beyond float32's range would become inf in the batch (stored as float32)
     bad = np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))
@@ -37,18 +45,18 @@ def _bad_reward(samplers: list["Sampler"], r: np.ndarray, t: int) -> None:
     j = int(bad[0])
     s, i = samplers[j // samplers[0].n_envs], j % samplers[0].n_envs
     kind = "a non-finite reward" if not math.isfinite(r[j]) else "a reward beyond float32's range,"
-    raise ValueError(
+    raise RunFailure(
         f"{s._env_name(i)} returned {kind} {float(r[j])!r} at environment step {s._step_of(t, i)}; rewards "
-        f"must be finite numbers with |r| <= {F32_MAX:.3g}"
+        f"must be finite numbers with |r| <= {F32_MAX:.3g}", j // samplers[0].n_envs
     )
 
 
 def _bad_obs(samplers: list["Sampler"], obs: np.ndarray, t: int) -> None:
     j = int(np.flatnonzero(~np.isfinite(np.asarray(obs, np.float64).reshape(len(obs), -1)).all(1))[0])
     s, i = samplers[j // samplers[0].n_envs], j % samplers[0].n_envs
-    raise ValueError(
+    raise RunFailure(
         f"{s._env_name(i)} returned a non-finite observation {np.asarray(obs[j]).tolist()!r} at environment "
-        f"step {s._step_of(t, i)}; observations must be finite numbers"
+        f"step {s._step_of(t, i)}; observations must be finite numbers", j // samplers[0].n_envs
     )
 
 
