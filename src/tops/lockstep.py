@@ -4,8 +4,9 @@ process.
 A training step of one run is a few dozen small array operations between env steps: on one core
 that Python work costs about as much as a MuJoCo step. Run side by side, ``K`` runs share it:
 one policy call, one env call and one normaliser update per step serve all of them (stacked
-weights, ``tops.models.nets.STACKED``; the runs' envs joined into one vector), and evaluation
-plays every run's episodes in one loop. Each run keeps everything of its own: envs and their
+weights, ``tops.models.nets.STACKED``; the runs' envs joined into one vector), evaluation plays
+every run's episodes in one loop, and each run's update runs in a thread of its own whose
+minibatch loops are served together on stacked weights (``tops.models.batching``). Each run keeps everything of its own: envs and their
 seeds, normaliser, generators, weights, optimisers, run directory and checkpoints. Run ``k``'s
 numbers are the same bit for bit as when it is trained alone (the stacked kernels compute each
 run's slice with the same calls on the same shapes; ``tests/unit/test_lockstep.py``).
@@ -16,7 +17,10 @@ RNG) instead of its own ``np_random`` sees the draws of the other runs' envs.
 
 from __future__ import annotations
 
+from functools import partial
+
 from .agent import Agent
+from .models.batching import Batcher
 from .sampling.evaluate import run_episodes_many
 from .sampling.sampler import RunFailure, collect
 from .threads import limit_threads
@@ -69,9 +73,15 @@ def learn(agents: list[Agent], total_steps: int) -> list[Agent]:
             with _blame(agents):
                 batches = collect([a.sampler for a in agents], [a.policy for a in agents], first.cfg.n_steps,
                                   [a.gen for a in agents])
-            for k, (a, batch) in enumerate(zip(agents, batches)):
-                with _blame(agents, k):
-                    a.train_on(batch)
+            if len(agents) == 1:
+                first.train_on(batches[0])
+                continue
+            # each update in a thread of its own, its training kernels run stacked with the others'
+            done = Batcher().work([partial(a.train_on, b) for a, b in zip(agents, batches)])
+            for k, (_, exc) in enumerate(done):
+                if exc is not None:
+                    with _blame(agents, k):
+                        raise exc
     return agents
 
 

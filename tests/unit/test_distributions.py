@@ -69,7 +69,7 @@ def test_softmax_gradients_are_autograd():
     rows, taken, g = np.arange(5), RNG.integers(0, 4, 5), RNG.standard_normal(5)
     (x,) = _t(logits1)
     (torch.tensor(g) * D.log_softmax(x)[rows, taken]).sum().backward()
-    np.testing.assert_allclose(D.log_softmax_grad(D.log_softmax(logits1), rows, taken, g), x.grad.numpy(), rtol=1e-10)
+    np.testing.assert_allclose(D.log_softmax_grad(D.log_softmax(logits1), taken, g), x.grad.numpy(), rtol=1e-10)
     (x,) = _t(logits1)
     D.categorical_kl(D.log_softmax(torch.tensor(logits0)), D.log_softmax(x)).sum().backward()
     np.testing.assert_allclose(D.categorical_kl_grad(D.log_softmax(logits0), D.log_softmax(logits1)), x.grad.numpy(),

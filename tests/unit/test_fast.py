@@ -5,7 +5,7 @@ import pytest
 import torch
 
 import tops
-from tops.models import fast
+from tops.models import fast, stacked
 from tops.actors.ppo import SurrogatePPO
 from tops.sampling.batch import Batch
 from tops.config import Config
@@ -24,25 +24,48 @@ def _nets():
     ]
 
 
-@pytest.mark.parametrize("net", _nets(), ids=["mlp", "relu", "relu-nobias"])
-def test_numpy_backward_is_autograd(net):
-    with torch.no_grad():  # move away from the symmetric start so every unit matters
-        for p in net.parameters():
-            p.add_(0.3 * torch.randn(p.shape, generator=torch.Generator().manual_seed(1)))
-    flat = fast.ParamViews(list(net.parameters()))
-    kernel = fast.NumpyNet(net, flat)
-    x = torch.randn(7, 5, generator=torch.Generator().manual_seed(2))
-    out, cache = kernel.forward(x.numpy())
-    np.testing.assert_allclose(out, net(x).detach().numpy(), rtol=1e-5, atol=1e-6)
-    parts = kernel.forward_concat(x[:, :3].numpy(), [x[:, 3:].numpy(), 2 * x[:, 3:].numpy()])
-    np.testing.assert_allclose(parts[0], out, rtol=1e-5, atol=1e-6)
-    x2 = torch.cat([x[:, :3], 2 * x[:, 3:]], 1)
-    np.testing.assert_allclose(parts[1], net(x2).detach().numpy(), rtol=1e-5, atol=1e-6)
+@pytest.mark.parametrize("kind", ["mlp", "relu", "relu-nobias"])
+def test_the_stacked_backward_pass_is_autograd_for_each_member(kind):
+    def make(seed):
+        g = torch.Generator().manual_seed(seed)
+        net = {"mlp": lambda: MLP(5, 3, hidden=(16, 8), generator=g),
+               "relu": lambda: TwoLayerReLU(5, 2, width=32, radius=1.0, generator=g),
+               "relu-nobias": lambda: TwoLayerReLU(5, 1, width=32, input_bias=False, generator=g)}[kind]()
+        with torch.no_grad():  # move away from the symmetric start so every unit matters
+            for p in net.parameters():
+                p.add_(0.3 * torch.randn(p.shape, generator=g))
+        return net
+
+    nets = [make(s) for s in range(3)]
+    st = stacked.Stack([fast.trainer(n, 1e-3) for n in nets])
+    x = torch.randn(3, 7, 5, generator=torch.Generator().manual_seed(2))
+    cache: list = []
+    out = st.forward(x.numpy(), cache)
     g_out = np.random.default_rng(3).standard_normal(out.shape).astype(np.float32)
-    kernel.backward(cache, g_out)
-    (net(x) * torch.from_numpy(g_out)).sum().backward()
-    auto = torch.cat([p.grad.reshape(-1) for p in net.parameters()]).numpy()
-    np.testing.assert_allclose(flat.grad, auto, rtol=1e-4, atol=1e-6)
+    st.backward(cache, g_out)
+    for k, net in enumerate(nets):
+        np.testing.assert_allclose(out[k], net(x[k]).detach().numpy(), rtol=1e-5, atol=1e-6)
+        (net(x[k]) * torch.from_numpy(g_out[k])).sum().backward()
+        auto = torch.cat([p.grad.reshape(-1) for p in net.parameters()]).numpy()
+        np.testing.assert_allclose(st.grad[k], auto, rtol=1e-4, atol=1e-6)
+        alone = stacked.Stack([fast.trainer(net, 1e-3)])
+        keep: list = []
+        np.testing.assert_array_equal(alone.forward(x[k : k + 1].numpy(), keep)[0], out[k])  # as alone, bit for bit
+        alone.backward(keep, g_out[k : k + 1])
+        np.testing.assert_array_equal(alone.grad[0], st.grad[k])
+
+
+def test_gradient_clipping_is_torchs_for_each_member():
+    rng = np.random.default_rng(0)
+    grads = rng.standard_normal((3, 40)).astype(np.float32) * np.array([[0.01], [1.0], [10.0]], np.float32)
+    ours = grads.copy()
+    stacked.clip_rows(ours, 0.5)
+    for k in range(3):
+        p = torch.nn.Parameter(torch.zeros(40))
+        p.grad = torch.from_numpy(grads[k].copy())
+        torch.nn.utils.clip_grad_norm_([p], 0.5)
+        np.testing.assert_allclose(ours[k], p.grad.numpy(), rtol=1e-6)
+    assert np.array_equal(ours[0], grads[0])  # below the limit: untouched
 
 
 def test_param_views_share_memory_with_the_module():
@@ -73,21 +96,32 @@ def test_a_deep_copied_critic_trains_its_own_parameters():
         twin.update(batch, batch.rewards, None, torch.Generator().manual_seed(1))
 
 
-def test_numpy_adam_is_torch_adam():
-    w = torch.nn.Parameter(torch.randn(10, generator=torch.Generator().manual_seed(0)))
-    w_ref = torch.nn.Parameter(w.detach().clone())
-    flat = fast.ParamViews([w])
-    opt, ref = fast.NumpyAdam(flat, lr=0.01, eps=1e-5), torch.optim.Adam([w_ref], lr=0.01, eps=1e-5)
+def test_stacked_adam_is_torch_adam_for_each_member():
+    import copy
+
+    nets = [MLP(3, 2, hidden=(4,), generator=torch.Generator().manual_seed(k)) for k in range(2)]
+    refs = [copy.deepcopy(n) for n in nets]
+    trainers = [fast.trainer(n, lr, eps=1e-5) for n, lr in zip(nets, (0.01, 0.03))]  # each its own rate
+    ref_opts = [torch.optim.Adam(r.parameters(), lr=lr, eps=1e-5) for r, lr in zip(refs, (0.01, 0.03))]
     rng = np.random.default_rng(0)
     for _ in range(20):
-        g = rng.standard_normal(10).astype(np.float32)
-        flat.grad[:] = g
-        opt.step()
-        w_ref.grad = torch.from_numpy(g.copy())
-        ref.step()
-    np.testing.assert_allclose(w.detach().numpy(), w_ref.detach().numpy(), rtol=1e-5, atol=1e-6)
+        st = stacked.Stack(trainers)
+        g = rng.standard_normal(st.grad.shape).astype(np.float32)
+        st.grad[:] = g
+        st.adam()
+        st.scatter()
+        for k, (r, o) in enumerate(zip(refs, ref_opts)):
+            off = 0
+            for p in r.parameters():
+                p.grad = torch.from_numpy(g[k, off : off + p.numel()].copy()).view_as(p)
+                off += p.numel()
+            o.step()
+    for n, r in zip(nets, refs):
+        for a, b in zip(n.parameters(), r.parameters()):
+            np.testing.assert_allclose(a.detach().numpy(), b.detach().numpy(), rtol=1e-5, atol=1e-6)
+    opt, ref = trainers[0].opt, ref_opts[0]
     state = opt.state_dict()
-    other = fast.NumpyAdam(fast.ParamViews([torch.nn.Parameter(torch.zeros(10))]), lr=0.5)
+    other = fast.NumpyAdam(fast.ParamViews(list(MLP(3, 2, hidden=(4,)).parameters())), lr=0.5)
     other.load_state_dict(state)
     assert other.t == 20 and other.lr == 0.01 and np.array_equal(other.m, opt.m)
     other.load_state_dict(ref.state_dict())  # torch's Adam over the same parameters: the same state

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
-from ..models.fast import clip_grad_norm
 from ..models.nets import project_all
+from ..models.stacked import clip_rows
 
 
 class EpisodicPG:
@@ -30,7 +31,13 @@ class EpisodicPG:
         loss = -(w * logp).sum() / len(episodes) - self.cfg.ent_coef * entropy
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        clip_grad_norm([p.grad for p in policy.parameters() if p.grad is not None], self.cfg.max_grad_norm)
+        grads = [p.grad for p in policy.parameters() if p.grad is not None]
+        flat = np.concatenate([g.numpy().reshape(-1) for g in grads])[None]
+        clip_rows(flat, self.cfg.max_grad_norm)
+        off = 0
+        for g in grads:
+            g.copy_(torch.from_numpy(flat[0, off : off + g.numel()]).view_as(g))
+            off += g.numel()
         self.opt.step()
         project_all(policy)
         return {"entropy": float(entropy.detach())}

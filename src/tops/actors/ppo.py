@@ -4,7 +4,7 @@
   onto the closed-form maximiser of the KL-penalised objective (Eq. 3),
   ``f* = (alpha_k f_k + A / beta) / alpha_{k+1}``, ``alpha_{k+1} = alpha_k + 1/beta``.
 * ``SurrogatePPO`` - the clipped surrogate (Schulman et al. 2017, as in the released code) or the
-  KL-penalty form of Eq. 3, for either policy (Gaussian or energy-based), on NumPy kernels.
+  KL-penalty form of Eq. 3, for either policy (Gaussian or energy-based), on stacked NumPy kernels.
 """
 
 from __future__ import annotations
@@ -14,11 +14,10 @@ import math
 import numpy as np
 import torch
 
+from ..models import batching, fast, losses, stacked
 from ..models import distributions as D
-from ..models import fast, losses
 from ..models.nets import joint_inputs
 from ..models.policies import GaussianPolicy
-from ..sampling.batch import minibatches
 from .common import Anchor, anchor_of, policy_stats
 
 
@@ -26,7 +25,7 @@ class EnergyPPO:
     """Eq. 12 with ``pi ∝ exp(alpha f)`` (the paper's ``exp(f / tau)``, ``alpha = 1 / tau``).
 
     ``alpha_{k+1} f_{k+1} = alpha_k f_k + A / beta`` is the KL-penalised closed form (Eq. 3);
-    the regression (``losses.squared_error`` on the NumPy kernel) runs ``actor_epochs`` passes of
+    the regression (``tops.models.stacked.fit``, ``losses.squared_error``) runs ``actor_epochs`` passes of
     Adam with step ``actor_lr / alpha_{k+1}``; growing ``alpha`` keeps the regression target a
     bounded average. With every-action advantages the regression covers every action of each
     sampled state; with taken-action advantages only the sampled pairs, as in the paper.
@@ -57,9 +56,7 @@ class EnergyPPO:
         # amplify any fitting error by alpha. Scaling Adam's step by 1/alpha keeps the fit's relative
         # precision constant (a fixed step would leave noise of size lr * alpha in the logits).
         self.opt.lr = cfg.actor_lr / alpha_new
-        for idx in minibatches(len(batch), cfg.actor_minibatch, cfg.actor_epochs, self.gen):
-            idx = idx.numpy()
-            self.trainer.fit(x[idx].reshape(-1, d), target[idx].reshape(-1), losses.squared_error)
+        stacked.fit(stacked.Fit(self.trainer, x, target, cfg.actor_minibatch, cfg.actor_epochs, self.gen))
         policy.alpha.fill_(alpha_new)
         return policy_stats(policy, old, obs) | {"alpha": alpha_new}
 
@@ -67,10 +64,11 @@ class EnergyPPO:
 class SurrogatePPO:
     """Clipped surrogate (``ppo_loss="clip"``) or KL penalty ``beta KL(pi_old || pi)`` (``"kl"``).
 
-    The minibatch loop (``surrogate_epochs``) runs as a NumPy kernel (``tops.models.fast``) for
-    both policies, with the loss's gradient in the log-probability written out once; each policy
-    supplies its log-probability and its backward pass (``GaussianHead``, ``EnergyHead``). As in
-    Stable-Baselines3, the ``target_kl`` stop is checked on each minibatch before its optimiser step.
+    The minibatch loop (``surrogate_many``) runs on the stacked kernels of
+    ``tops.models.stacked`` for both policies, with the loss's gradient in the log-probability
+    written out once; each policy supplies its log-probability and its backward pass
+    (``GaussianHeads``, ``EnergyHeads``). As in Stable-Baselines3, the ``target_kl`` stop is
+    checked on each minibatch before its optimiser step.
 
     With an ``anchor`` (MVPI's inner rounds) the ratios, the clip, the KL penalty and the
     ``target_kl`` stop are measured from the policy that collected the batch, not from the policy
@@ -78,9 +76,11 @@ class SurrogatePPO:
     to the sampling policy."""
 
     def __init__(self, policy, cfg, generator):
-        self.cfg, self.gen = cfg, generator
-        self.head = (GaussianHead if isinstance(policy, GaussianPolicy) else EnergyHead)(policy, cfg.actor_lr)
-        self.opt = self.head.trainer.opt
+        self.cfg, self.gen, self.policy = cfg, generator, policy
+        gaussian = isinstance(policy, GaussianPolicy)
+        net = policy.mean if gaussian else policy.f
+        self.trainer = fast.trainer(net, cfg.actor_lr, 1e-5, (policy.log_std,) if gaussian else ())
+        self.opt = self.trainer.opt
 
     def anchor(self, policy, batch) -> Anchor:
         return anchor_of(policy, batch, 1.5 * self.cfg.target_kl)
@@ -90,102 +90,147 @@ class SurrogatePPO:
             adv = adv.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
         if anchor is None:
             anchor = anchor_of(policy, batch, float("inf"))
-        self.head.begin(batch, anchor.snapshot)
-        epochs, stopped = surrogate_epochs(self.head, self.opt, self.cfg, self.gen, len(batch),
-                                           adv.numpy().astype(np.float32), anchor.logp.numpy())
+        request = Surrogate(self, batch.obs.numpy(), batch.actions.numpy(), anchor.snapshot,
+                            adv.numpy().astype(np.float32), anchor.logp.numpy())
+        epochs, stopped = batching.run(surrogate_many, request.key, request)
         return policy_stats(policy, anchor.snapshot, batch.obs) | {"actor_epochs_run": epochs, "kl_stop": float(stopped)}
 
 
-def surrogate_epochs(head, opt, cfg, generator, n_rows: int, adv: np.ndarray, old_logp: np.ndarray) -> tuple[int, bool]:
+class Surrogate:
+    """One ``SurrogatePPO`` update's data: the batch, the anchor policy (its snapshot and
+    log-probabilities of the taken actions) and the advantages."""
+
+    def __init__(self, actor: SurrogatePPO, obs, actions, old, adv: np.ndarray, old_logp: np.ndarray):
+        self.actor, self.obs, self.actions, self.adv, self.old_logp = actor, obs, actions, adv, old_logp
+        self.old = (old[0].numpy(), old[1].numpy()) if isinstance(old, tuple) else old.numpy()
+        cfg = actor.cfg
+        self.key = (type(actor.policy).__name__, tuple(p.shape for p in actor.trainer.params.params), obs.shape,
+                    cfg.actor_epochs, cfg.actor_minibatch, cfg.ppo_loss, cfg.clip_range, cfg.ppo_beta,
+                    cfg.ent_coef, cfg.target_kl, cfg.max_grad_norm, cfg.normalize_advantage)
+
+
+def surrogate_many(requests: list[Surrogate]) -> list[tuple[int, bool]]:
     """``actor_epochs`` passes of minibatch Adam steps on the clipped (or KL-penalised, Eq. 3)
-    surrogate with ratios to ``old_logp``; returns the epochs run and whether ``target_kl``
-    stopped them (checked before a minibatch's step, as in Stable-Baselines3)."""
+    surrogate with ratios to each request's ``old_logp``, for requests of one shape on stacked
+    weights; returns each one's epochs run and whether ``target_kl`` stopped it (checked before a
+    minibatch's step, as in Stable-Baselines3)."""
+    cfg = requests[0].actor.cfg
+    heads = (GaussianHeads if isinstance(requests[0].actor.policy, GaussianPolicy) else EnergyHeads)(requests)
+    adv, old_logp = np.stack([r.adv for r in requests]), np.stack([r.old_logp for r in requests])
+    live = np.arange(len(requests))  # the requests still stepping
+    result: list[tuple[int, bool] | None] = [None] * len(requests)
+    n = adv.shape[1]
+    size = min(cfg.actor_minibatch, n)
     for epoch in range(1, cfg.actor_epochs + 1):
-        for idx in minibatches(n_rows, cfg.actor_minibatch, 1, generator):
-            idx = idx.numpy()
-            a = adv[idx]
-            if cfg.normalize_advantage and a.size > 1:
-                a = (a - a.mean()) / (a.std(ddof=1) + 1e-8)
-            logp, state = head.log_prob(idx)
-            log_ratio = logp - old_logp[idx]
+        perm = stacked.permutations([requests[k].actor.gen for k in live], n)
+        for i in range(0, n - size + 1, size):
+            idx = perm[:, i : i + size]
+            a = stacked.take(adv[live], idx)
+            if cfg.normalize_advantage and size > 1:
+                a = (a - a.mean(-1, keepdims=True)) / (a.std(-1, ddof=1, keepdims=True) + 1e-8)
+            logp, state = heads.log_prob(idx)
+            log_ratio = logp - stacked.take(old_logp[live], idx)
             ratio = np.exp(log_ratio)
-            if cfg.target_kl is not None and float(((ratio - 1) - log_ratio).mean()) > 1.5 * cfg.target_kl:
-                return epoch, True
-            n = a.shape[0]
+            if cfg.target_kl is not None:
+                stop = ((ratio - 1) - log_ratio).mean(-1) > 1.5 * cfg.target_kl
+                if stop.any():
+                    for k in live[stop]:
+                        result[k] = (epoch, True)
+                    go = ~stop
+                    live, perm, idx, a, ratio = live[go], perm[go], idx[go], a[go], ratio[go]
+                    state = heads.keep(go, state)
+                    if not live.size:
+                        return result
             if cfg.ppo_loss == "clip":
                 _, g_ratio = losses.clipped_surrogate(ratio, a, cfg.clip_range)
-            else:  # Eq. 3: -mean(r a) + beta mean KL(old || new); the KL's gradient is the head's
+            else:  # Eq. 3: -mean(r a) + beta mean KL(old || new); the KL's gradient is the heads'
                 _, g_ratio = losses.ratio_surrogate(ratio, a)
             # d ratio / d logp = ratio
-            head.backward(state, g_ratio * ratio, cfg.ppo_beta / n if cfg.ppo_loss == "kl" else 0.0, cfg.ent_coef)
-            head.trainer.params.clip_grad(cfg.max_grad_norm)
-            opt.step()
-            head.trainer.net.project()
-    return cfg.actor_epochs, False
+            heads.backward(state, g_ratio * ratio, cfg.ppo_beta / size if cfg.ppo_loss == "kl" else 0.0, cfg.ent_coef)
+            heads.stack.step(cfg.max_grad_norm)
+    heads.stack.scatter()
+    for k in live:
+        result[k] = (cfg.actor_epochs, False)
+    return result
 
 
-class GaussianHead:
-    """``log pi(a|s)`` of the diagonal Gaussian and its backward pass on the NumPy kernel
+class _Heads:
+    """The requests' policies on one ``tops.models.stacked.Stack``, with their batches stacked."""
+
+    def __init__(self, requests: list[Surrogate]):
+        self.stack = stacked.Stack([r.actor.trainer for r in requests])
+        self.obs = np.stack([r.obs for r in requests])
+        self.actions = np.stack([r.actions for r in requests])
+        self.live = np.arange(len(requests))
+
+    def keep(self, go: np.ndarray, state: tuple) -> tuple:
+        """Drop the members where ``go`` is False (their weights written back)."""
+        self.stack.keep(go)
+        self.live = self.live[go]
+        return tuple(x[go] if isinstance(x, np.ndarray) else [c[go] for c in x] for x in state)
+
+
+class GaussianHeads(_Heads):
+    """``log pi(a|s)`` of diagonal Gaussians and its backward pass on stacked weights
     (``tops.models.distributions``' log-probability, KL and entropy with their gradients)."""
 
-    def __init__(self, policy: GaussianPolicy, lr: float):
-        self.trainer = fast.trainer(policy.mean, lr, 1e-5, (policy.log_std,))
-
-    def begin(self, batch, old) -> None:
-        """The batch and the anchor policy's ``(mean, log_std)`` for this update."""
-        params = self.trainer.params.refresh()
-        self.log_std, self.g_log_std = params.views[-1], params.grad_views[-1]
-        self.obs, self.actions = batch.obs.numpy(), batch.actions.numpy()
-        self.mu0, self.log_std0 = old[0].numpy(), old[1].numpy()
+    def __init__(self, requests: list[Surrogate]):
+        super().__init__(requests)
+        self.mu0 = np.stack([r.old[0] for r in requests])
+        self.log_std0 = np.stack([r.old[1] for r in requests])[:, None, :]
 
     def log_prob(self, idx: np.ndarray):
-        mu, cache = self.trainer.net.forward(self.obs[idx])
-        z = D.gaussian_z(self.actions[idx], mu, self.log_std)
-        return D.gaussian_log_prob_z(z, self.log_std), (idx, mu, cache, z)
+        live = self.live
+        cache: list = []
+        mu = self.stack.forward(stacked.take(self.obs[live], idx), cache)
+        log_std = self.stack.views[-1][:, None, :]
+        z = D.gaussian_z(stacked.take(self.actions[live], idx), mu, log_std)
+        return D.gaussian_log_prob_z(z, log_std), (idx, mu, z, cache)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
         """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
-        idx, mu, cache, z = state
-        g = g_logp[:, None]
-        d_mu, d_log_std = D.gaussian_log_prob_grad(z, self.log_std)
+        idx, mu, z, cache = state
+        log_std = self.stack.views[-1]
+        g = g_logp[..., None]
+        d_mu, d_log_std = D.gaussian_log_prob_grad(z, log_std[:, None, :])
         g_mu = g * d_mu
-        g_log_std = (g * d_log_std).sum(0) - ent_coef * D.gaussian_entropy_grad(self.log_std)  # H: same in every state
+        g_log_std = (g * d_log_std).sum(1) - ent_coef * D.gaussian_entropy_grad(log_std)  # H: same in every state
         if kl_coef:
-            k_mu, k_log_std = D.gaussian_kl_grad(self.mu0[idx], self.log_std0, mu, self.log_std)
+            k_mu, k_log_std = D.gaussian_kl_grad(stacked.take(self.mu0[self.live], idx), self.log_std0[self.live],
+                                                 mu, log_std[:, None, :])
             g_mu = g_mu + kl_coef * k_mu
-            g_log_std = g_log_std + kl_coef * k_log_std.sum(0)
-        self.trainer.net.backward(cache, g_mu.astype(np.float32))
-        self.g_log_std[:] = g_log_std
+            g_log_std = g_log_std + kl_coef * k_log_std.sum(1)
+        self.stack.backward(cache, g_mu.astype(np.float32))
+        self.stack.grad_views[-1][...] = g_log_std
 
 
-class EnergyHead:
-    """``log pi(a|s)`` of the energy policy, ``log_softmax(alpha f(s, .))[a]``, and its backward
-    pass on the NumPy kernel (``tops.models.distributions``' softmax, KL and entropy gradients)."""
+class EnergyHeads(_Heads):
+    """``log pi(a|s)`` of energy policies, ``log_softmax(alpha f(s, .))[a]``, and its backward
+    pass on stacked weights (``tops.models.distributions``' softmax, KL and entropy gradients)."""
 
-    def __init__(self, policy, lr: float):
-        self.policy = policy
-        self.trainer = fast.trainer(policy.f, lr, 1e-5)
-
-    def begin(self, batch, old) -> None:
-        """The batch and the anchor policy's log-probabilities ``(B, A)`` for this update."""
-        self.trainer.params.refresh()
-        self.alpha, self.eye = float(self.policy.alpha), self.policy.eye.numpy()
-        self.obs, self.actions = batch.obs.numpy(), batch.actions.numpy().astype(np.int64)
-        self.log_p0 = old.numpy()
+    def __init__(self, requests: list[Surrogate]):
+        super().__init__(requests)
+        self.alpha = np.stack([r.actor.policy.alpha.numpy() for r in requests])[:, None, None]
+        self.eye = requests[0].actor.policy.eye.numpy()
+        self.log_p0 = np.stack([r.old for r in requests])
+        self.actions = self.actions.astype(np.int64)
 
     def log_prob(self, idx: np.ndarray):
-        n, n_actions = idx.size, self.eye.shape[0]
-        f, cache = self.trainer.net.forward(joint_inputs(self.obs[idx], self.eye).reshape(n * n_actions, -1))
-        log_pi = D.log_softmax(self.alpha * f.reshape(n, n_actions))
-        rows, taken = np.arange(n), self.actions[idx]
-        return log_pi[rows, taken], (idx, cache, log_pi, rows, taken)
+        live, n_actions = self.live, self.eye.shape[0]
+        k, b = idx.shape
+        cache: list = []
+        x = joint_inputs(stacked.take(self.obs[live], idx), self.eye).reshape(k, b * n_actions, -1)
+        log_pi = D.log_softmax(self.alpha[live] * self.stack.forward(x, cache).reshape(k, b, n_actions))
+        taken = stacked.take(self.actions[live], idx)
+        return np.take_along_axis(log_pi, taken[..., None], -1)[..., 0], (idx, log_pi, taken, cache)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
         """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
-        idx, cache, log_pi, rows, taken = state
-        g = D.log_softmax_grad(log_pi, rows, taken, g_logp)
+        idx, log_pi, taken, cache = state
+        g = D.log_softmax_grad(log_pi, taken, g_logp)
         if kl_coef:
-            g += kl_coef * D.categorical_kl_grad(self.log_p0[idx], log_pi)
+            g += kl_coef * D.categorical_kl_grad(stacked.take(self.log_p0[self.live], idx), log_pi)
         if ent_coef:
-            g -= (ent_coef / rows.size) * D.categorical_entropy_grad(log_pi)
-        self.trainer.net.backward(cache, (self.alpha * g).reshape(-1, 1).astype(np.float32))
+            g -= (ent_coef / idx.shape[1]) * D.categorical_entropy_grad(log_pi)
+        k = g.shape[0]
+        self.stack.backward(cache, (self.alpha[self.live] * g).reshape(k, -1, 1).astype(np.float32))

@@ -21,6 +21,8 @@ Contenders (``CONTENDERS``):
                   env steps, so ``env-random``'s rate over it is the run's cost in raw env time.
                   Variants (``PROTOCOL``): tops-npg-q, tops-npg-v, tops-ppo-q, tops-ppo-v (the Q~
                   critic of Eq. 13 or the V~ critic), mvpi-npg, varac-ppo
+  protocol-<variant>-k10   the same for seeds 0-9 of the variant in one process, in lockstep
+                  (``tops train --seeds 0-9``); its rate counts the env steps of all ten runs
   contention      3 processes side by side, each training tops-ppo on a small tabular MDP
                   (``random_mdp(6, 3, rng=0)``, gamma 0.9, 8192 steps) with tops' thread limits
                   (``tops.threads``): per-process steps/s, and its ratio to the same run alone
@@ -48,9 +50,10 @@ PROTOCOL = {"tops-npg-q": ("tops-npg", {"critic": "q"}), "tops-npg-v": ("tops-np
             "mvpi-npg": ("mvpi-npg", {}), "varac-ppo": ("varac-ppo", {})}
 PROTOCOL_STEPS = 100_000  # at least: the paper evaluates every 1e4 steps
 PROTOCOL_EVAL = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=20)
+PROTOCOL_SEEDS = 10  # the -k10 contenders: the paper's seeds of one configuration in one process
 CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
               "envpool-random", "tops-ppo-envpool", "tops-npg-envpool", "contention", "contention-unlimited",
-              *(f"protocol-{v}" for v in PROTOCOL))
+              *(f"protocol-{v}" for v in PROTOCOL), *(f"protocol-{v}-k{PROTOCOL_SEEDS}" for v in PROTOCOL))
 ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
 CONTENTION = ("contention", "contention-unlimited")
 SWEEP_RUNS = 4
@@ -185,23 +188,29 @@ def _contention(name: str) -> dict:
 
 
 def _protocol(variant: str, env, steps: int) -> tuple[int, float]:
-    """Time one protocol run (training, evaluations, files) on ``env`` (an id or a factory); its
-    env steps, training and evaluation together, and its seconds."""
+    """Time one protocol run (training, evaluations, files) on ``env`` (an id or a factory), or
+    ``PROTOCOL_SEEDS`` of them in lockstep for a ``-k10`` variant; the env steps of all its runs,
+    training and evaluation together, and its seconds."""
     import tempfile
 
     from . import rundir
-    from .run import train
+    from .run import train_seeds
 
-    algo, settings = PROTOCOL[variant]
+    base = variant.removesuffix(f"-k{PROTOCOL_SEEDS}")
+    seeds = list(range(PROTOCOL_SEEDS if base != variant else 1))
+    algo, settings = PROTOCOL[base]
     steps = max(steps, PROTOCOL_STEPS)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        run_dir = train(algo, env, steps, f"{d}/run", lam=1.0, seed=0, progress=False, **PROTOCOL_EVAL, **settings)
+        run_dirs = train_seeds(algo, env, steps, seeds, [f"{d}/seed-{s}" for s in seeds], lam=1.0, progress=False,
+                               **PROTOCOL_EVAL, **settings)
         dt = time.perf_counter() - t0
-        rows = rundir.read_rows(run_dir)
-        eval_steps = sum(round(r.eval["episode_length"] * r.eval["episodes"]) for r in rows)
-        trained = rundir.read_final(run_dir)["steps"]
-    return trained + eval_steps, dt
+        total = 0
+        for run_dir in run_dirs:
+            rows = rundir.read_rows(run_dir)
+            total += rundir.read_final(run_dir)["steps"]
+            total += sum(round(r.eval["episode_length"] * r.eval["episodes"]) for r in rows)
+    return total, dt
 
 
 def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:

@@ -24,9 +24,9 @@ import torch
 from torch import nn
 
 from . import fast
-from .losses import squared_error
+from .stacked import Bootstrap, Fit, fit
 from ..objective import augmented_reward
-from ..sampling.batch import Batch, minibatches
+from ..sampling.batch import Batch
 from .nets import build_net, joint_inputs
 
 
@@ -93,12 +93,6 @@ class QCritic(nn.Module):
         b, a = obs.shape[0], self.n_actions
         return self.fast.forward(joint_inputs(obs, self.eye).reshape(b * a, -1)).reshape(b, a)
 
-    def q_draws(self, obs: np.ndarray, draws: list[np.ndarray]) -> np.ndarray:
-        """``Q(s, a_k)`` for several action draws, ``(K, B)``; the state part of the first layer
-        is computed once."""
-        qs = self.fast.forward_concat(obs, [self.encode_actions(a) for a in draws])
-        return np.stack(qs)[..., 0]
-
     def action_snapshot(self, obs: np.ndarray, policy, generator, single_sample: bool = False):
         """The policy's action distribution at ``obs``, frozen: ``("sample", a)`` (one draw),
         ``("probs", pi)`` (Discrete) or ``("draws", [a_1..a_K])`` (``critic_action_samples``)."""
@@ -109,15 +103,25 @@ class QCritic(nn.Module):
                 return "probs", policy.probs(torch.from_numpy(obs)).numpy()
         return "draws", [_draw(policy, obs, generator) for _ in range(self.cfg.critic_action_samples)]
 
+    def snapshot_inputs(self, snap, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """A snapshot's actions beside their states, ``(B, J, d)``, with their weights ``(B, J)``:
+        ``E_{a~pi} Q(s, a) = sum_j w_j Q(s, a_j)`` (one draw, every discrete action weighted by
+        ``pi``, or ``J`` draws weighted alike)."""
+        kind, data = snap
+        if kind == "probs":
+            return joint_inputs(obs, self.eye), np.asarray(data, np.float32)
+        draws = [data] if kind == "sample" else data
+        inputs = np.stack([np.concatenate([obs, self.encode_actions(a)], -1) for a in draws], 1)
+        return inputs, np.full(inputs.shape[:2], 1.0 / len(draws), np.float32)
+
     def value(self, snap, obs: np.ndarray, idx: np.ndarray | None = None) -> np.ndarray:
         """``Q(s, a)`` or ``E_{a~pi} Q(s, a)`` under a snapshot, on the snapshot's rows ``idx``."""
         kind, data = snap
-        pick = (lambda x: x) if idx is None else (lambda x: x[idx])  # noqa: E731
-        if kind == "sample":
-            return self.q(obs, pick(data))
-        if kind == "probs":
-            return (pick(data) * self.q_all(obs)).sum(-1)
-        return self.q_draws(obs, [pick(a) for a in data]).mean(0)
+        if idx is not None:
+            data = data[idx] if kind != "draws" else [a[idx] for a in data]
+        inputs, weights = self.snapshot_inputs((kind, data), obs)
+        q = self.fast.forward(inputs.reshape(-1, inputs.shape[-1]))[:, 0].reshape(weights.shape)
+        return (q * weights).sum(-1)
 
     def state_value(self, obs: np.ndarray, policy, generator) -> np.ndarray:
         """``E_{a~pi(s)} Q(s, a)``: exact for Discrete, ``critic_action_samples`` draws for Box."""
@@ -137,29 +141,21 @@ class QCritic(nn.Module):
         Discrete actions / ``critic_action_samples`` draws for Box actions."""
         return self.action_snapshot(batch.next_obs.numpy(), policy, generator, self.cfg.td_target == "sample")
 
-    def td_fit(self, batch: Batch, target_fn, generator: torch.Generator) -> float:
-        """Semi-gradient TD: regress ``Q(s, a)`` on ``target_fn(idx)``, re-evaluated with the
-        current weights at every minibatch."""
+    def td_fit(self, batch: Batch, target: np.ndarray | Bootstrap, generator: torch.Generator) -> float:
+        """Semi-gradient TD (Eq. 13): regress ``Q(s, a)`` on ``target``, a ``Bootstrap``
+        re-evaluated with the current weights at every minibatch (or fixed returns)."""
         x = np.concatenate([batch.obs.numpy(), self.encode_actions(batch.actions.numpy())], -1)
-        losses = []
-        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
-            idx = idx.numpy()
-            losses.append(self.fast.fit(x[idx], target_fn(idx), squared_error))  # Eq. 13, semi-gradient
-        return float(np.mean(losses)) if losses else float("nan")
+        return fit(Fit(self.fast, x, target, self.cfg.critic_minibatch, self.cfg.critic_epochs, generator))
 
-    def td_target(self, batch: Batch, rewards: np.ndarray, nxt):
-        """Eq. 13's target ``(1-gamma) r + gamma Q(s', a')`` on rows ``idx``, no bootstrap after a
-        termination; the lambda-return for ``td_target="lambda"``."""
+    def td_target(self, batch: Batch, rewards: np.ndarray, nxt) -> np.ndarray | Bootstrap:
+        """Eq. 13's target ``(1-gamma) r + gamma Q(s', a')``, no bootstrap after a termination;
+        the lambda-return for ``td_target="lambda"``."""
         gamma = self.cfg.gamma
-        alive, next_obs = 1.0 - batch.terminated.numpy(), batch.next_obs.numpy()
+        alive, next_obs = 1.0 - batch.terminated.numpy().astype(np.float64), batch.next_obs.numpy()
         if self.cfg.td_target == "lambda":
-            returns = self.lambda_returns(batch, rewards, self.value(nxt, next_obs))
-            return lambda idx: returns[idx]
-
-        def target(idx):
-            return (1.0 - gamma) * rewards[idx] + gamma * alive[idx] * self.value(nxt, next_obs[idx], idx)
-
-        return target
+            return self.lambda_returns(batch, rewards, self.value(nxt, next_obs))
+        inputs, weights = self.snapshot_inputs(nxt, next_obs)
+        return Bootstrap((1.0 - gamma) * np.asarray(rewards, np.float64), gamma * alive, inputs, weights)
 
     def lambda_returns(self, batch: Batch, rewards: np.ndarray, boot: np.ndarray) -> np.ndarray:
         """``G_t = (1-gamma) r_t + gamma [(1 - lam) B_t + lam G_{t+1}]`` along each env's sequence
@@ -222,11 +218,8 @@ class VCritic(nn.Module):
         adv = self.gae(batch, r_aug)
         returns = adv + self.v(obs)
         self._adv = adv
-        losses = []
-        for idx in minibatches(len(batch), self.cfg.critic_minibatch, self.cfg.critic_epochs, generator):
-            idx = idx.numpy()
-            losses.append(self.fast.fit(obs[idx], returns[idx], squared_error, self.cfg.max_grad_norm))
-        return float(np.mean(losses)) if losses else float("nan")
+        return fit(Fit(self.fast, obs, returns, self.cfg.critic_minibatch, self.cfg.critic_epochs, generator,
+                       self.cfg.max_grad_norm))
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
         """GAE advantages of the taken actions, computed before this batch's critic fit (on ``r~``
@@ -291,16 +284,12 @@ class ReturnMomentCritic(MomentCritic):
         g = self.cfg.gamma
         nxt = self.first.next_actions(batch, policy, generator)
         r = rewards.numpy().astype(np.float64)
-        alive, next_obs = 1.0 - batch.terminated.numpy(), batch.next_obs.numpy()
-
-        def second_target(idx):
-            nobs = next_obs[idx]
-            q_next = self.first.value(nxt, nobs, idx)
-            m_next = self.second.value(nxt, nobs, idx)
-            return (1 - g) ** 2 * r[idx] ** 2 + alive[idx] * (2 * g * (1 - g) * r[idx] * q_next + g**2 * m_next)
-
+        alive, next_obs = 1.0 - batch.terminated.numpy().astype(np.float64), batch.next_obs.numpy()
         loss_q = self.first.td_fit(batch, self.first.td_target(batch, r, nxt), generator)
-        loss_m = self.second.td_fit(batch, second_target, generator)
+        q_next = self.first.value(nxt, next_obs)  # the first critic is fixed while the second is fit
+        inputs, weights = self.second.snapshot_inputs(nxt, next_obs)
+        second = Bootstrap((1 - g) ** 2 * r**2 + alive * 2 * g * (1 - g) * r * q_next, alive * g**2, inputs, weights)
+        loss_m = self.second.td_fit(batch, second, generator)
         return loss_q + loss_m
 
     def q_moments(self, obs: np.ndarray, actions: np.ndarray | None = None):

@@ -89,10 +89,12 @@ def log_softmax(logits):
     return shifted - xp.log(_row_sum(xp.exp(shifted)))
 
 
-def log_softmax_grad(log_pi, rows, taken, g_logp):
-    """``d (sum_i g_i log pi(a_i|s_i)) / d logits`` ``(B, A)``: ``g_i (onehot(a_i) - pi_i)``."""
-    g = -g_logp[:, None] * np.exp(log_pi)
-    g[rows, taken] += g_logp
+def log_softmax_grad(log_pi, taken, g_logp):
+    """``d (sum_i g_i log pi(a_i|s_i)) / d logits`` ``(..., A)``: ``g_i (onehot(a_i) - pi_i)``
+    (``taken`` and ``g_logp`` of shape ``(...)``)."""
+    g = -g_logp[..., None] * np.exp(log_pi)
+    at = taken[..., None]
+    np.put_along_axis(g, at, np.take_along_axis(g, at, -1) + g_logp[..., None], -1)
     return g
 
 
@@ -114,7 +116,7 @@ def categorical_entropy(log_pi):
 def categorical_entropy_grad(log_pi):
     """``d H / d logits`` ``(B, A)``: ``-pi (log pi + H)``."""
     pi = np.exp(log_pi)
-    return -pi * (log_pi + categorical_entropy(log_pi)[:, None])
+    return -pi * (log_pi + categorical_entropy(log_pi)[..., None])
 
 
 def categorical_sample(logits, uniforms):

@@ -1,24 +1,20 @@
-"""NumPy twins of the networks and training kernels for the hot minibatch loops: the PPO surrogate
-of both policies (Gaussian and energy-based), the energy PPO's regression (Eq. 12), the V critic's
-regression and the Q critics' TD fits (TOPS, MVPI and VARAC's moment critics), and the forward
-passes of the sampling and evaluation loops. The losses they minimise are ``tops.models.losses``,
-the distributions ``tops.models.distributions``; here are the network's backward pass, gradient
-clipping and Adam, each defined once.
+"""NumPy twins of the networks for the hot loops, on the torch modules' own parameter memory.
+
+``ParamViews`` are NumPy views of a module's parameters (no parameter is re-pointed, so saving,
+loading, ``deepcopy``, the NPG actors and everything else keep using the torch modules
+unchanged); ``NumpyNet`` runs the network's own forward pass (``tops.models.nets``) on them, for
+the critics' evaluations; ``NumpyAdam`` holds a network's Adam state; ``Trainer`` bundles the
+three for a network. The training steps themselves (backward pass, clipping, Adam, projection)
+are ``tops.models.stacked``'s, over one run or the runs of a lockstep loop.
 
 A minibatch step of a 64x64 network on 64 rows is a few dozen tiny array operations. Through
 torch autograd and ``torch.optim`` each one pays several microseconds of dispatch, and one
 clipped-surrogate step of actor plus critic cost about 2.5 ms here; the same arithmetic written
-out in NumPy costs a fraction of that. The kernels run on the *same* parameter memory as the
-torch modules (NumPy views of each parameter, ``ParamViews``; no parameter is re-pointed), so
-saving, loading, ``deepcopy``, the NPG actors and everything else keep using the torch modules
-unchanged. The forward passes are the networks' own (``tops.models.nets``), on NumPy arrays.
-
-These kernels are the only production path of those loops (so an agent's numerics and its
-checkpoint format never depend on a switch). The engine was chosen by measurement: one PPO
-minibatch step of a 64x64 policy and critic took about 150 us here on these kernels, 180 us
-through ``torch.func`` with ``torch.compile`` (after 29 s of compilation cold, 4 s warm) and 900 us
-in eager torch. ``tests/unit/test_fast.py`` holds torch reference losses and checks the kernels'
-gradients against autograd and the optimiser against ``torch.optim.Adam``.
+out in NumPy costs a fraction of that. The engine was chosen by measurement: one PPO minibatch
+step of a 64x64 policy and critic took about 150 us here on NumPy kernels, 180 us through
+``torch.func`` with ``torch.compile`` (after 29 s of compilation cold, 4 s warm) and 900 us in
+eager torch. These kernels are the only production path of those loops (so an agent's numerics
+and its checkpoint format never depend on a switch).
 """
 
 from __future__ import annotations
@@ -29,30 +25,16 @@ import numpy as np
 import torch
 from torch import nn
 
-from .nets import (MLP, NUMPY, STACKED, TwoLayerReLU, mlp_forward, mlp_rest, project_to_ball, relu_forward,
-                   relu_rest)
-
-
-def clip_grad_norm(grads: list, max_norm: float | None) -> None:
-    """Scale ``grads`` (NumPy arrays or torch tensors, in place) so that their joint norm is at
-    most ``max_norm``, as ``torch.nn.utils.clip_grad_norm_`` does (``max_norm / (norm + 1e-6)``)."""
-    if max_norm is None:
-        return
-    norm = float(sum(float((g * g).sum()) for g in grads)) ** 0.5
-    coef = max_norm / (norm + 1e-6)
-    if coef < 1.0:
-        for g in grads:
-            g *= coef
+from .nets import MLP, NUMPY, STACKED, TwoLayerReLU, mlp_forward, relu_forward
 
 
 class ParamViews:
-    """NumPy views of ``params``' own memory (``views``) and one flat float32 gradient buffer of
-    the same layout (``grad``, with per-parameter ``grad_views``).
+    """NumPy views of ``params``' own memory (``views``) and their places in one flat vector
+    (``slices``, the layout of ``NumpyAdam``'s moments and of a stacked kernel's rows).
 
     Nothing is re-pointed: the views are re-read by ``refresh`` whenever a parameter's storage
     changed (a ``deepcopy`` of the module, ``.to()``, an assigned ``.data``), so a kernel always
-    trains the module's own tensors. Every kernel entry point (``Trainer.fit``,
-    ``Trainer.forward``, an actor's update) refreshes first."""
+    trains the module's own tensors. Every kernel entry point refreshes first."""
 
     def __init__(self, params: list[nn.Parameter]):
         self.params = list(params)
@@ -60,18 +42,17 @@ class ParamViews:
         for p in self.params:
             self.slices.append(slice(off, off + p.numel()))
             off += p.numel()
-        self.grad = np.zeros(off, np.float32)
-        self.grad_views = [self.grad[s].reshape(p.shape) for s, p in zip(self.slices, self.params)]
+        self.size = off
         self._key: tuple[int, ...] | None = None
         self.views: list[np.ndarray] = []
         self.refresh()
 
     def __getstate__(self) -> dict:  # a copy (deepcopy, pickle) gets views of its own, never copies of views
-        return {"params": self.params, "slices": self.slices, "grad": self.grad}
+        return {"params": self.params, "slices": self.slices, "size": self.size}
 
     def __setstate__(self, state: dict) -> None:
-        self.params, self.slices, self.grad = state["params"], state["slices"], state["grad"]
-        self.grad_views = [self.grad[s].reshape(p.shape) for s, p in zip(self.slices, self.params)]
+        self.params, self.slices = state["params"], state["slices"]
+        self.size = state.get("size", sum(s.stop - s.start for s in self.slices))
         self._key, self.views = None, []
 
     def refresh(self) -> "ParamViews":
@@ -85,44 +66,19 @@ class ParamViews:
             self._key = key
         return self
 
-    def clip_grad(self, max_norm: float | None) -> None:
-        """``clip_grad_norm`` on the flat gradient."""
-        clip_grad_norm([self.grad], max_norm)
-
 
 class NumpyAdam:
-    """``torch.optim.Adam`` (no weight decay, no amsgrad) on ``ParamViews``: flat moments, the
-    step applied to each parameter's view.
+    """The state of ``torch.optim.Adam`` (no weight decay, no amsgrad) over ``ParamViews``: flat
+    moments, one step count, the learning rate; ``tops.models.stacked.Stack.adam`` takes the steps.
 
     Its ``state_dict`` holds the step count and both moment vectors as tensors, so checkpoints
     keep it with ``weights_only`` loading."""
 
     def __init__(self, params: ParamViews, lr: float, betas=(0.9, 0.999), eps: float = 1e-8):
         self.p, self.lr, self.betas, self.eps = params, float(lr), betas, float(eps)
-        self.m = np.zeros_like(params.grad)
-        self.v = np.zeros_like(params.grad)
+        self.m = np.zeros(params.size, np.float32)
+        self.v = np.zeros(params.size, np.float32)
         self.t = 0
-        self._tmp = np.empty_like(params.grad)
-
-    def step(self) -> None:
-        self.p.refresh()
-        b1, b2 = self.betas
-        g, m, v, tmp = self.p.grad, self.m, self.v, self._tmp
-        self.t += 1
-        m *= b1
-        m += (1 - b1) * g
-        v *= b2
-        np.multiply(g, g, out=tmp)
-        tmp *= 1 - b2
-        v += tmp
-        step_size = self.lr / (1 - b1**self.t)
-        np.sqrt(v, out=tmp)
-        tmp /= np.sqrt(1 - b2**self.t)
-        tmp += self.eps
-        np.divide(m, tmp, out=tmp)
-        tmp *= step_size
-        for view, s in zip(self.p.views, self.p.slices):
-            view -= tmp[s].reshape(view.shape)
 
     def state_dict(self) -> dict:
         return {"kind": "numpy-adam", "t": self.t, "lr": self.lr,
@@ -148,14 +104,14 @@ def _from_torch_adam(d: dict, params: ParamViews) -> dict:
         if not plain or len(ids) != len(params.params):
             raise ValueError
         if not state:  # never stepped
-            zeros = torch.zeros(params.grad.size)
+            zeros = torch.zeros(params.size)
             return {"t": 0, "lr": group["lr"], "m": zeros, "v": zeros}
         steps = {int(state[i]["step"]) for i in ids}
         if len(steps) != 1:
             raise ValueError
         m = torch.cat([state[i]["exp_avg"].reshape(-1) for i in ids])
         v = torch.cat([state[i]["exp_avg_sq"].reshape(-1) for i in ids])
-        if m.numel() != params.grad.size:
+        if m.numel() != params.size:
             raise ValueError
         return {"t": steps.pop(), "lr": group["lr"], "m": m, "v": v}
     except (KeyError, TypeError, ValueError):
@@ -164,10 +120,9 @@ def _from_torch_adam(d: dict, params: ParamViews) -> dict:
 
 
 class NumpyNet:
-    """A ``MLP`` or ``TwoLayerReLU`` on NumPy views of its parameters: its own forward pass
-    (``tops.models.nets``) keeping what backward needs, and the backward pass, whose gradients go
-    into ``ParamViews.grad_views``. ``params`` (default: views of the net's own parameters) may
-    hold further parameters after the net's (a policy's log-std)."""
+    """A ``MLP`` or ``TwoLayerReLU`` on NumPy views of its parameters, running its own forward
+    pass (``tops.models.nets``). ``params`` (default: views of the net's own parameters) may hold
+    further parameters after the net's (a policy's log-std)."""
 
     def __init__(self, net: nn.Module, params: ParamViews | None = None):
         if not isinstance(net, (MLP, TwoLayerReLU)):
@@ -185,63 +140,16 @@ class NumpyNet:
     def w(self) -> list[np.ndarray]:
         return self.params.views[: self.n]
 
-    @property
-    def g(self) -> list[np.ndarray]:
-        return self.params.grad_views[: self.n]
-
-    def _layers(self, w: list[np.ndarray]) -> list[tuple[np.ndarray, np.ndarray]]:
-        return list(zip(w[0::2], w[1::2]))
-
-    def forward(self, x: np.ndarray):
-        """``(net(x), cache)`` on the current views (refreshed by the caller's entry point)."""
-        keep: list = []
+    def forward(self, x: np.ndarray) -> np.ndarray:
+        """``net(x)`` on the current views (refreshed by the caller's entry point)."""
         if self.relu:
-            return relu_forward(x, self.w[0], self.b, self.bias, NUMPY, keep), keep
-        return mlp_forward(x, self._layers(self.w), NUMPY, keep), keep
-
-    def forward_concat(self, a: np.ndarray, bs: list[np.ndarray]) -> list[np.ndarray]:
-        """``forward(concat(a, b))`` for each ``b``, computing ``a``'s share of the first layer once
-        (a critic's state part, shared by several action draws)."""
-        da, linear = a.shape[1], NUMPY.linear
-        if self.relu:  # theta = [state part | action part | bias column]
-            theta = self.w[0]
-            base = linear(a, theta[:, :da], theta[:, -1] if self.bias else None)
-            wb = theta[:, da : theta.shape[1] - int(self.bias)]
-            return [relu_rest(base + linear(b, wb, None), self.b, NUMPY) for b in bs]
-        (w0, c0), *rest = self._layers(self.w)
-        base = linear(a, w0[:, :da], c0)
-        return [mlp_rest(base + linear(b, w0[:, da:], None), rest, NUMPY) for b in bs]
-
-    def backward(self, cache, g_out: np.ndarray) -> None:
-        """Write ``d loss / d params`` for ``g_out = d loss / d output`` (rows summed)."""
-        if self.relu:
-            x, z = cache
-            gz = (g_out @ self.b.T) * (z > 0)
-            gt = self.g[0]
-            if self.bias:
-                np.matmul(gz.T, x, out=gt[:, :-1])
-                gt[:, -1] = gz.sum(0)
-            else:
-                np.matmul(gz.T, x, out=gt)
-            return
-        hs, w, g = cache, self.w, self.g
-        gz = g_out
-        for i in range(len(w) - 2, -1, -2):
-            h_in = hs[i // 2]
-            np.matmul(gz.T, h_in, out=g[i])
-            g[i + 1][:] = gz.sum(0)
-            if i:
-                gz = (gz @ w[i]) * (1.0 - h_in * h_in)
-
-    def project(self) -> None:
-        """``TwoLayerReLU.project`` on the views."""
-        if self.relu:
-            project_to_ball(self.w[0], self.theta_init, self.net.radius)
+            return relu_forward(x, self.w[0], self.b, self.bias, NUMPY)
+        return mlp_forward(x, list(zip(self.w[0::2], self.w[1::2])), NUMPY)
 
 
 class Trainer:
     """What a kernelised update needs for ``net`` (plus ``extra`` parameters after its own, such
-    as a policy's log-std): the parameters' views, the NumPy network and its Adam."""
+    as a policy's log-std): the parameters' views, the NumPy network and its Adam state."""
 
     def __init__(self, net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()):
         self.params = ParamViews([*net.parameters(), *extra])
@@ -251,23 +159,7 @@ class Trainer:
     def forward(self, x: np.ndarray) -> np.ndarray:
         """The network's output at ``x``."""
         self.params.refresh()
-        return self.net.forward(x)[0]
-
-    def forward_concat(self, a: np.ndarray, bs: list[np.ndarray]) -> list[np.ndarray]:
-        self.params.refresh()
-        return self.net.forward_concat(a, bs)
-
-    def fit(self, x: np.ndarray, target: np.ndarray, loss_fn: Callable, max_norm: float | None = None) -> float:
-        """One Adam step on ``loss_fn(net(x), target)`` (one output; ``loss_fn`` returns the loss
-        and its gradient in the prediction, as ``tops.models.losses`` does); returns the loss."""
-        self.params.refresh()
-        out, cache = self.net.forward(x)
-        loss, grad = loss_fn(out[:, 0], target)
-        self.net.backward(cache, grad[:, None])
-        self.params.clip_grad(max_norm)
-        self.opt.step()
-        self.net.project()
-        return loss
+        return self.net.forward(x)
 
 
 def stacked_function(nets: list[nn.Module]) -> Callable[[np.ndarray], np.ndarray]:

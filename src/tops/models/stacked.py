@@ -1,0 +1,246 @@
+"""The training kernels, over ``K`` networks of one architecture at once.
+
+Every minibatch loop of training (the critics' fits, the energy PPO's regression, PPO's
+surrogate epochs) runs here, for one run (``K = 1``) or for the runs of a lockstep loop
+(``tops.models.batching``): a loop gathers its members' weights and Adam moments into stacked
+working arrays (``Stack``), runs every minibatch step on them with one call per operation for
+all members, and writes them back at its end. Each member's slice is computed by the same
+operations on the same shapes whatever ``K`` is (BLAS per slice, reductions within a member),
+so a run's numbers do not depend on the company it trains in.
+
+The network's forward pass is ``tops.models.nets``' (``STACKED`` primitives); here are its
+backward pass, gradient clipping (as ``torch.nn.utils.clip_grad_norm_``), Adam (as
+``torch.optim.Adam``) and the projection onto the ball of Sec. 2, each defined once.
+``tests/unit/test_fast.py`` checks them against autograd and ``torch.optim``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import numpy as np
+import torch
+
+from . import batching
+from .losses import squared_error
+from .nets import STACKED, mlp_forward, project_to_ball, relu_forward
+
+
+class Stack:
+    """The parameters, a gradient buffer and the Adam state of ``K`` trainers
+    (``tops.models.fast.Trainer``) of one architecture, as stacked working arrays: ``flat``
+    ``(K, P)`` with a view per parameter (``views``, ``(K, *shape)``), ``grad`` alike, Adam's
+    moments, step counts and learning rates per member. ``scatter`` writes them back."""
+
+    def __init__(self, trainers: list):
+        self.trainers = list(trainers)
+        first = trainers[0]
+        for t in trainers:
+            t.params.refresh()
+        if len({tuple(p.shape for p in t.params.params) for t in trainers}) != 1:
+            raise ValueError("the trainers of one stacked kernel must share one architecture")
+        self.relu, self.n_net = first.net.relu, first.net.n
+        self.slices = first.params.slices
+        self.shapes = [tuple(p.shape) for p in first.params.params]
+        self.flat = np.stack([np.concatenate([v.reshape(-1) for v in t.params.views]) for t in trainers])
+        self.m = np.stack([t.opt.m for t in trainers])
+        self.v = np.stack([t.opt.v for t in trainers])
+        self.t = np.array([t.opt.t for t in trainers], np.int64)
+        self.lr = np.array([t.opt.lr for t in trainers], np.float64)
+        self.betas, self.eps = first.opt.betas, first.opt.eps
+        if self.relu:
+            self.b = np.stack([t.net.b for t in trainers])
+            self.theta_init = np.stack([t.net.theta_init for t in trainers])
+            self.bias, self.radius = first.net.bias, first.net.net.radius
+        self._views()
+
+    def _views(self) -> None:
+        k = self.flat.shape[0]
+        self.grad = np.zeros_like(self.flat)
+        self.views = [self.flat[:, s].reshape(k, *shape) for s, shape in zip(self.slices, self.shapes)]
+        self.grad_views = [self.grad[:, s].reshape(k, *shape) for s, shape in zip(self.slices, self.shapes)]
+
+    def keep(self, mask: np.ndarray) -> None:
+        """Write back the members where ``mask`` is False and go on with the others only."""
+        leaving = [t for t, m in zip(self.trainers, mask) if not m]
+        self._write([i for i, m in enumerate(mask) if not m], leaving)
+        self.trainers = [t for t, m in zip(self.trainers, mask) if m]
+        self.flat, self.m, self.v = self.flat[mask], self.m[mask], self.v[mask]
+        self.t, self.lr = self.t[mask], self.lr[mask]
+        if self.relu:
+            self.b, self.theta_init = self.b[mask], self.theta_init[mask]
+        self._views()
+
+    def scatter(self) -> None:
+        """Write every member's weights and Adam state back to its own trainer."""
+        self._write(list(range(len(self.trainers))), self.trainers)
+
+    def _write(self, rows: list[int], trainers: list) -> None:
+        for k, t in zip(rows, trainers):
+            for view, s, shape in zip(t.params.views, self.slices, self.shapes):
+                view[...] = self.flat[k, s].reshape(shape)
+            t.opt.m[:], t.opt.v[:], t.opt.t = self.m[k], self.v[k], int(self.t[k])
+
+    # --- the network ------------------------------------------------------------------
+    def forward(self, x: np.ndarray, keep: list | None = None) -> np.ndarray:
+        """Each member's network on its inputs, ``(K, B, d) -> (K, B, out)``; ``keep`` collects
+        what ``backward`` needs."""
+        if self.relu:
+            return relu_forward(x, self.views[0], self.b, self.bias, STACKED, keep)
+        w = self.views[: self.n_net]
+        return mlp_forward(x, list(zip(w[0::2], w[1::2])), STACKED, keep)
+
+    def backward(self, cache: list, g_out: np.ndarray) -> None:
+        """``d loss / d weights`` of each member into ``grad`` for ``g_out = d loss / d output``
+        ``(K, B, out)`` (rows summed)."""
+        if self.relu:
+            x, z = cache
+            gz = np.matmul(g_out, self.b.transpose(0, 2, 1)) * (z > 0)
+            gt = self.grad_views[0]
+            if self.bias:
+                gt[:, :, :-1] = np.matmul(gz.transpose(0, 2, 1), x)
+                gt[:, :, -1] = gz.sum(1)
+            else:
+                gt[...] = np.matmul(gz.transpose(0, 2, 1), x)
+            return
+        w, g, gz = self.views, self.grad_views, g_out
+        for i in range(self.n_net - 2, -1, -2):
+            h_in = cache[i // 2]
+            g[i][...] = np.matmul(gz.transpose(0, 2, 1), h_in)
+            g[i + 1][...] = gz.sum(1)
+            if i:
+                gz = np.matmul(gz, w[i]) * (1.0 - h_in * h_in)
+
+    # --- the step ---------------------------------------------------------------------
+    def clip(self, max_norm: float | None) -> None:
+        clip_rows(self.grad, max_norm)
+
+    def adam(self) -> None:
+        """One ``torch.optim.Adam`` step (no weight decay, no amsgrad) of every member."""
+        b1, b2 = self.betas
+        g, m, v = self.grad, self.m, self.v
+        self.t += 1
+        m *= b1
+        m += (1 - b1) * g
+        v *= b2
+        v += (1 - b2) * (g * g)
+        step_size = (self.lr / (1 - b1**self.t))[:, None]
+        tmp = np.sqrt(v)
+        tmp /= np.sqrt(1 - b2**self.t)[:, None]
+        tmp += self.eps
+        np.divide(m, tmp, out=tmp)
+        tmp *= step_size
+        self.flat -= tmp
+
+    def project(self) -> None:
+        """``TwoLayerReLU.project`` of every member (Sec. 2's ball around the initialisation)."""
+        if self.relu:
+            for k in range(self.flat.shape[0]):
+                project_to_ball(self.views[0][k], self.theta_init[k], self.radius)
+
+    def step(self, max_norm: float | None) -> None:
+        """Clip, Adam, project: what follows every minibatch's backward pass."""
+        self.clip(max_norm)
+        self.adam()
+        self.project()
+
+
+def clip_rows(grad: np.ndarray, max_norm: float | None) -> None:
+    """Scale each row of ``grad`` ``(K, P)`` (a member's whole gradient), in place, to a norm of at
+    most ``max_norm``, as ``torch.nn.utils.clip_grad_norm_`` does (``max_norm / (norm + 1e-6)``)."""
+    if max_norm is None:
+        return
+    norm = np.sqrt((grad * grad).sum(1).astype(np.float64))
+    coef = max_norm / (norm + 1e-6)
+    over = coef < 1.0
+    if over.any():
+        grad[over] *= coef[over, None].astype(grad.dtype)
+
+
+def permutations(generators: list[torch.Generator], n: int) -> np.ndarray:
+    """One shuffle of ``n`` rows per member, each from its own generator, ``(K, n)``."""
+    return np.stack([torch.randperm(n, generator=g).numpy() for g in generators])
+
+
+def take(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Rows ``idx[k]`` of each member's ``x[k]``: ``(K, N, ...)``, ``(K, B)`` -> ``(K, B, ...)``."""
+    return x[np.arange(x.shape[0])[:, None], idx]
+
+
+@dataclass
+class Bootstrap:
+    """A TD target re-evaluated with the weights being fit at every minibatch (semi-gradient
+    TD, Eq. 13): ``base + coef * sum_j weights_j Q(inputs_j)`` for each row, ``inputs``
+    ``(N, J, d)`` the next state beside each of ``J`` actions, ``weights`` ``(N, J)``."""
+
+    base: np.ndarray
+    coef: np.ndarray
+    inputs: np.ndarray
+    weights: np.ndarray
+
+
+@dataclass
+class Fit:
+    """A minibatch regression of one trainer's network (one output) onto ``target``: ``epochs``
+    shuffles of the rows of ``x`` (``(N, ..., d)``: every row may hold several inputs), drawn from
+    ``generator``, in minibatches of ``size`` rows; one Adam step on ``squared_error`` per
+    minibatch, gradients clipped to ``max_norm``."""
+
+    trainer: object
+    x: np.ndarray
+    target: np.ndarray | Bootstrap
+    size: int
+    epochs: int
+    generator: torch.Generator
+    max_norm: float | None = None
+    key: tuple = field(init=False)
+
+    def __post_init__(self) -> None:
+        boot = isinstance(self.target, Bootstrap)
+        self.key = (tuple(p.shape for p in self.trainer.params.params), self.x.shape,
+                    self.target.inputs.shape if boot else self.target.shape, self.size, self.epochs, self.max_norm)
+
+
+def fit(request: Fit) -> float:
+    """Run ``request`` (batched with the other runs' of a lockstep loop); returns its mean loss."""
+    return batching.run(fit_many, request.key, request)
+
+
+def fit_many(requests: list[Fit]) -> list[float]:
+    """``Fit`` requests of one shape, run together on stacked weights."""
+    st = Stack([r.trainer for r in requests])
+    first = requests[0]
+    x = np.stack([r.x for r in requests])
+    boot = isinstance(first.target, Bootstrap)
+    if boot:
+        base = np.stack([r.target.base for r in requests])
+        coef = np.stack([r.target.coef for r in requests])
+        inputs = np.stack([r.target.inputs for r in requests])
+        weights = np.stack([r.target.weights for r in requests])
+    else:
+        target = np.stack([r.target for r in requests])
+    k, n = x.shape[0], x.shape[1]
+    size = min(first.size, n)
+    losses = []
+    for _ in range(first.epochs):
+        perm = permutations([r.generator for r in requests], n)
+        for i in range(0, n - size + 1, size):
+            idx = perm[:, i : i + size]
+            if boot:
+                nxt = take(inputs, idx)  # (K, B, J, d)
+                q = st.forward(nxt.reshape(k, -1, nxt.shape[-1]))[..., 0].reshape(k, size, -1)
+                t = take(base, idx) + take(coef, idx) * (q * take(weights, idx)).sum(-1)
+            else:
+                t = take(target, idx).reshape(k, -1)
+            xb = take(x, idx)
+            cache: list = []
+            out = st.forward(xb.reshape(k, -1, xb.shape[-1]), cache)
+            loss, grad = squared_error(out[..., 0], t)  # Eq. 13 (semi-gradient: the target is fixed)
+            st.backward(cache, grad[..., None])
+            st.step(first.max_norm)
+            losses.append(loss)
+    st.scatter()
+    if not losses:
+        return [float("nan")] * k
+    per_member = np.ascontiguousarray(np.array(losses).T)  # a member's mean must not depend on K
+    return [float(v) for v in per_member.mean(1)]
+
