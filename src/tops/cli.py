@@ -235,6 +235,9 @@ def sweep(
     config: Optional[Path] = typer.Argument(None, help="Sweep file (YAML) or preset (reproduction, paper, paper-small); or use the flags."),
     out: Path = typer.Option(Path("sweeps/sweep"), help="Sweep directory."),
     workers: int = typer.Option(1, help="Local worker processes (one torch thread each)."),
+    seeds_per_process: int = typer.Option(
+        1, help="Train up to this many seeds of a grid point in one process, in lockstep (each run's files "
+        "are those it writes alone; see tops train --seeds)."),
     backend: str = typer.Option("local", help="local or ray."),
     address: Optional[str] = typer.Option(None, help="Ray cluster address (default: start a local Ray)."),
     algo: list[str] = typer.Option([], help="Without CONFIG: algorithm (repeatable)."),
@@ -281,7 +284,7 @@ def sweep(
 
             check_metric(select)
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
-                            allow_drift=allow_drift, max_runs=max_runs)
+                            allow_drift=allow_drift, max_runs=max_runs, seeds_per_process=seeds_per_process)
         if select:
             selection = select_best(out, select, minimize, runs=runs)
             typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")
@@ -291,7 +294,7 @@ def sweep(
             if final_seeds:
                 results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
                                      backend=backend, address=address, report=typer.echo, allow_drift=allow_drift,
-                                     max_runs=max_runs)
+                                     max_runs=max_runs, seeds_per_process=seeds_per_process)
     except (ValueError, OSError) as exc:
         _fail(exc)
     failed = [r["name"] for r in results if r["status"] == "failed"]

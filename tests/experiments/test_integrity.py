@@ -288,18 +288,18 @@ def test_a_worker_killed_like_an_out_of_memory_kill_fails_its_run_alone(tmp_path
             "settings": {"gamma": 0.9, "n_envs": 2, "n_steps": 64}, "grid": {"npg_step": [0.5, 1.0]}}
     import tops.experiments.sweep as S
 
-    real = S.run_one
+    real = S.run_group
 
-    def dying(run, sweep_dir):  # the worker of one run is killed as the kernel's OOM killer would
-        if run["seed"] == 1 and run["grid_point"]["npg_step"] == 1.0:
+    def dying(runs, sweep_dir):  # the worker of one run is killed as the kernel's OOM killer would
+        if any(run["seed"] == 1 and run["grid_point"]["npg_step"] == 1.0 for run in runs):
             os.kill(os.getpid(), signal.SIGKILL)
-        return real(run, sweep_dir)
+        return real(runs, sweep_dir)
 
-    S.run_one = dying
+    S.run_group = dying
     try:
         results = run_sweep(spec, tmp_path, workers=2, report=lambda s: None)
     finally:
-        S.run_one = real
+        S.run_group = real
     status = sorted(r["status"] for r in results)
     assert status == ["done", "done", "done", "failed"]
     failed = [r["name"] for r in results if r["status"] == "failed"][0]

@@ -149,3 +149,24 @@ def test_tops_train_seeds_writes_one_run_directory_per_seed(tmp_path):
     assert res.exit_code == 0, res.output
     for s in (0, 1):
         assert rundir.read_final(tmp_path / "g" / f"seed-{s}")["steps"] == 384
+
+
+def test_a_sweep_packing_seeds_into_processes_writes_the_runs_of_one_seed_per_process(tmp_path):
+    from tops.experiments.sweep import expand, pack, run_sweep
+
+    spec = {"algos": ["tops-ppo", "tops-npg"], "envs": ["tops/RiskChain-v0"], "seeds": 3, "steps": 256,
+            "eval_interval": 128, "eval_episodes": 2, "final_eval_episodes": 2,
+            "settings": {"gamma": 0.9, "n_envs": 2, "n_steps": 64}}
+    groups = pack(expand(spec), 2)
+    assert [[r.seed for r in g] for g in groups] == [[0, 1], [2], [0, 1], [2]]
+    assert all(len({(r.algo, r.env) for r in g}) == 1 for g in groups)
+    alone = run_sweep(spec, tmp_path / "one", report=lambda s: None)
+    packed = run_sweep(spec, tmp_path / "packed", workers=2, seeds_per_process=3, report=lambda s: None)
+    assert sorted(r["status"] for r in packed) == ["done"] * 6 == sorted(r["status"] for r in alone)
+    for r in alone:
+        _same_files(tmp_path / "one" / "runs" / r["name"], tmp_path / "packed" / "runs" / r["name"])
+    again = run_sweep(spec, tmp_path / "packed", seeds_per_process=3, report=lambda s: None)
+    assert again == []  # every run is done: nothing to run
+    with pytest.raises(ValueError, match="pack must be a positive integer"):
+        run_sweep(spec, tmp_path / "bad", seeds_per_process=0, report=lambda s: None)
+    assert not (tmp_path / "bad").exists()

@@ -509,54 +509,91 @@ def _refuse_duplicates(runs: list[RunSpec]) -> None:
                          "(repeated seeds or grid values?); every run must differ in algo, env, seed or settings")
 
 
-def run_one(run: dict, sweep_dir: str) -> dict:
-    """Run (or resume) one run in its own directory; never raises: failures are recorded, and a
-    run that another process holds is skipped (status "busy")."""
+def run_group(runs: list[dict], sweep_dir: str) -> list[dict]:
+    """Run (or resume) runs in their own directories in one process, those of one grid point
+    that stand at the same step in lockstep (``tops.lockstep``: each as it would go alone); never
+    raises: failures are recorded per run (``error.txt``), and a run that another process holds
+    is skipped (status "busy")."""
+    from ..persist import RunBusy, run_lock
     from ..threads import one_thread
+    from .run import LiveRun, _loop_many
 
     one_thread()
-    from ..persist import RunBusy, run_lock
-
-    spec = RunSpec(**run)
     t0 = time.perf_counter()
-    status = "failed"
-    try:
-        run_dir = run_path(sweep_dir, spec.name)
-        with run_lock(run_dir):
+    specs = [RunSpec(**r) for r in runs]
+    status = {s.name: "failed" for s in specs}
+    with contextlib.ExitStack() as stack:
+        live: list[LiveRun] = []
+        for spec in specs:
+            try:
+                run_dir = run_path(sweep_dir, spec.name)
+                stack.enter_context(run_lock(run_dir))
+            except RunBusy:
+                status[spec.name] = "busy"
+                continue
+            except Exception:  # noqa: BLE001 - e.g. a run directory that cannot be made
+                continue
             try:
                 (run_dir / "error.txt").unlink(missing_ok=True)
-                _train_or_resume(spec, run_dir)
-                status = "done"
+                prepared = _prepare(spec, run_dir)
             except Exception:  # noqa: BLE001 - a failing run must not stop its sweep
                 rundir.write_error(run_dir, traceback.format_exc())
-    except RunBusy:
-        status = "busy"
-    except Exception:  # noqa: BLE001 - e.g. a run directory that cannot be made
-        pass
-    return {"name": spec.name, "status": status, "seconds": time.perf_counter() - t0, "steps": spec.steps}
+                continue
+            if isinstance(prepared, LiveRun):
+                stack.callback(prepared.close)
+                live.append(prepared)
+            else:
+                status[spec.name] = "done"
+        try:
+            done = _loop_many(live)
+        except Exception:  # noqa: BLE001 - not one run's failure: every run of the group records it
+            text = traceback.format_exc()
+            done = {r.run_dir: RuntimeError(text) for r in live}
+        for r in live:
+            error = done.get(r.run_dir)
+            if error is None:
+                status[r.run_dir.name] = "done"
+            else:
+                rundir.write_error(r.run_dir, "".join(traceback.format_exception(error)))
+    seconds = (time.perf_counter() - t0) / max(len(specs), 1)
+    return [{"name": s.name, "status": status[s.name], "seconds": seconds, "steps": s.steps} for s in specs]
 
 
-def _train_or_resume(spec: RunSpec, run_dir: Path) -> None:
-    """Train a new run or resume this sweep's own run; a directory holding a run of other
-    settings (same name, other fingerprint) is refused, never mixed into the sweep."""
+def _prepare(spec: RunSpec, run_dir: Path):
+    """A new run made ready, or this sweep's own run made ready to resume (or its directory when
+    finished); a directory holding a run of other settings (same name, other fingerprint) is
+    refused, never mixed into the sweep."""
     from ..agent import make
-    from .run import RUN_DEFAULTS, check_run_options, resume_locked, train_locked
+    from .run import RUN_DEFAULTS, check_run_options, prepare_new, prepare_resume
 
     if (run_dir / rundir.CONFIG).exists():
         have = rundir.read_config(run_dir).get("fingerprint")
         if have != spec.fingerprint:
             raise ValueError(f"{run_dir} holds a run of other settings (fingerprint {have}, this sweep's run "
                              f"is {spec.fingerprint}); move it away or use another sweep directory")
-        resume_locked(run_dir, None, progress=False)
-        return
+        return prepare_resume(run_dir, None)
     check_run_options(steps=spec.steps, **spec.run_args)
     lam, settings = _lam_and_settings(spec)
     agent = make(spec.algo, spec.env, lam=lam, seed=spec.seed, **settings)
     try:
         args = {**RUN_DEFAULTS, **spec.run_args, "steps": spec.steps}
-        train_locked(agent, spec.env, run_dir, args, ["tops", "sweep"], progress=False, fingerprint=spec.fingerprint)
-    finally:
+        return prepare_new(agent, spec.env, run_dir, args, ["tops", "sweep"], fingerprint=spec.fingerprint)
+    except BaseException:
         agent.close()
+        raise
+
+
+def pack(runs: list[RunSpec], size: int) -> list[list[RunSpec]]:
+    """The runs in groups of at most ``size`` seeds of one grid point (one contender, env and set
+    of settings), each group one process of seeds in lockstep; groups in the order of their first
+    run."""
+    if not isinstance(size, int) or isinstance(size, bool) or size < 1:
+        raise ValueError(f"pack must be a positive integer (seeds per process), got {size!r}")
+    points: dict[str, list[RunSpec]] = {}
+    for r in runs:
+        key = json.dumps([r.algo, r.label, r.env, r.steps, r.settings, r.run_args], sort_keys=True, default=str)
+        points.setdefault(key, []).append(r)
+    return [group[i : i + size] for group in points.values() for i in range(0, len(group), size)]
 
 
 def _lam_and_settings(spec: RunSpec) -> tuple[float | None, dict[str, Any]]:
@@ -621,8 +658,13 @@ def run_sweep(
     report: Callable[[str], None] = print,
     allow_drift: bool = False,
     max_runs: int = MAX_RUNS,
+    seeds_per_process: int = 1,
 ) -> list[dict]:
     """Run every unfinished run of ``spec`` under ``sweep_dir`` with the chosen backend.
+
+    ``seeds_per_process`` packs up to that many seeds of a grid point into one worker process,
+    trained in lockstep (``tops.lockstep``; each run's files are those it writes alone): fewer,
+    longer work items, and the per-step work of a process shared by its seeds.
 
     Before running any, the finished runs are compared with how this code configures their
     settings: where a default has changed since they ran, the missing runs would silently train
@@ -633,6 +675,7 @@ def run_sweep(
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    pack([], seeds_per_process)  # a bad size is refused before anything is written
     spec = SweepSpec.parse(spec)
     runs = expand(spec, max_runs)
     sweep_dir = Path(sweep_dir)
@@ -640,7 +683,7 @@ def run_sweep(
     record = {"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}
     with _sweep_lock(sweep_dir, record):
         rundir.write_sweep(sweep_dir, record)
-        return _run_all(spec, runs, sweep_dir, workers, backend, address, report, allow_drift)
+        return _run_all(spec, runs, sweep_dir, workers, backend, address, report, allow_drift, seeds_per_process)
 
 
 @contextlib.contextmanager
@@ -668,7 +711,8 @@ def _sweep_lock(sweep_dir: Path, record: dict):
 
 
 def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int, backend: str,
-             address: str | None, report: Callable[[str], None], allow_drift: bool) -> list[dict]:
+             address: str | None, report: Callable[[str], None], allow_drift: bool,
+             seeds_per_process: int = 1) -> list[dict]:
     """``run_sweep`` once the sweep's record is written."""
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if rundir.status(sweep_dir / "runs" / r.name) != "done"),
@@ -709,21 +753,22 @@ def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int
                f"done {len(results) - failed - busy}, running {running}, failed {failed}, skipped {busy}, "
                f"{steps_done / max(time.perf_counter() - t0, 1e-9):.0f} steps/s")
 
-    payloads = [asdict(r) for r in todo]
+    payloads = [[asdict(r) for r in group] for group in pack(todo, seeds_per_process)]
     if backend == "ray":
         _run_ray(payloads, str(sweep_dir), address, progress)
     elif workers == 1:
         for p in payloads:
-            progress(run_one(p, str(sweep_dir)))
+            for res in run_group(p, str(sweep_dir)):
+                progress(res)
     else:
         _run_processes(payloads, str(sweep_dir), workers, progress)
     return results
 
 
 def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress) -> None:
-    """Each run in a worker process of its own, ``workers`` at a time. A worker that dies (an
-    out-of-memory kill, a crash in native code) fails its run alone, with an error.txt; the
-    others go on. Workers die with the sweep's process (``PR_SET_PDEATHSIG`` on Linux)."""
+    """Each group of runs (``pack``) in a worker process of its own, ``workers`` at a time. A
+    worker that dies (an out-of-memory kill, a crash in native code) fails its runs alone, with an
+    error.txt; the others go on. Workers die with the sweep's process (``PR_SET_PDEATHSIG`` on Linux)."""
     import multiprocessing
     from multiprocessing.connection import wait as wait_any
 
@@ -745,12 +790,13 @@ def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress)
             except EOFError:  # the worker died before it sent a result
                 result = None
             recv.close()
-            progress(result if result is not None else _worker_died(payload, sweep_dir, proc.exitcode))
+            for res in result if result is not None else [_worker_died(p, sweep_dir, proc.exitcode) for p in payload]:
+                progress(res)
 
 
-def _worker(payload: dict, sweep_dir: str, conn, parent: int) -> None:
+def _worker(payload: list[dict], sweep_dir: str, conn, parent: int) -> None:
     _die_with_parent(parent)
-    conn.send(run_one(payload, sweep_dir))
+    conn.send(run_group(payload, sweep_dir))
     conn.close()
 
 
@@ -793,27 +839,29 @@ def _run_ray(payloads: list[dict], sweep_dir: str, address: str | None, progress
     if started:
         ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
     try:
-        # one task per run; a task whose worker dies is retried, and run_one resumes from checkpoints
-        remote = ray.remote(num_cpus=1, max_retries=3)(run_one)
+        # one task per group; a task whose worker dies is retried, and run_group resumes from checkpoints
+        remote = ray.remote(num_cpus=1, max_retries=3)(run_group)
         pending = {remote.remote(p, sweep_dir): p for p in payloads}
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
-                progress(_ray_result(ray, ref, pending.pop(ref), sweep_dir))
+                for res in _ray_result(ray, ref, pending.pop(ref), sweep_dir):
+                    progress(res)
     finally:
         if started:
             ray.shutdown()
 
 
-def _ray_result(ray, ref, payload: dict, sweep_dir: str) -> dict:
-    """A task's result; a task that failed past its retries fails its run alone, as a run that
+def _ray_result(ray, ref, payload: list[dict], sweep_dir: str) -> list[dict]:
+    """A task's results; a task that failed past its retries fails its runs alone, as a run that
     raises does on the local backend."""
     try:
         return ray.get(ref)
     except Exception:  # noqa: BLE001 - e.g. ray.exceptions.WorkerCrashedError
-        rundir.write_error(run_path(sweep_dir, payload["name"]), "the Ray task of this run failed past its retries:\n"
-                        + traceback.format_exc())
-        return {"name": payload["name"], "status": "failed", "seconds": 0.0, "steps": payload["steps"]}
+        text = "the Ray task of this run failed past its retries:\n" + traceback.format_exc()
+        for p in payload:
+            rundir.write_error(run_path(sweep_dir, p["name"]), text)
+        return [{"name": p["name"], "status": "failed", "seconds": 0.0, "steps": p["steps"]} for p in payload]
 
 
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
