@@ -166,16 +166,27 @@ def _numpy_linear(x: np.ndarray, w: np.ndarray, c: np.ndarray | None) -> np.ndar
     return out
 
 
-TORCH = SimpleNamespace(
-    linear=F.linear,
-    linear_bias_column=lambda x, theta: torch.cat([x, torch.ones_like(x[..., :1])], dim=-1) @ theta.T,
-    matmul=torch.matmul, relu=torch.relu, tanh=torch.tanh,
-)
-NUMPY = SimpleNamespace(
-    linear=_numpy_linear,
-    linear_bias_column=lambda x, theta: _numpy_linear(x, theta[:, :-1], theta[:, -1]),
-    matmul=np.dot, relu=lambda z: np.maximum(z, 0.0, out=z), tanh=lambda z: np.tanh(z, out=z),
-)
+def _with_one(x):
+    """``x`` with a constant 1 appended to each input (the input bias of Eq. 4's network)."""
+    if isinstance(x, torch.Tensor):
+        return torch.cat([x, torch.ones_like(x[..., :1])], dim=-1)
+    return np.concatenate([x, np.ones((*x.shape[:-1], 1), x.dtype)], -1)
+
+
+BIG = 8192  # from this many elements an activation runs in torch's vectorised kernels
+
+
+def _relu_inplace(z: np.ndarray) -> np.ndarray:
+    # exact either way (a max per element); torch's kernel is about 4x NumPy's on large arrays
+    if z.size >= BIG:
+        torch.from_numpy(z).clamp_min_(0.0)
+        return z
+    return np.maximum(z, 0.0, out=z)
+
+
+TORCH = SimpleNamespace(linear=F.linear, with_one=_with_one, matmul=torch.matmul, relu=torch.relu, tanh=torch.tanh)
+NUMPY = SimpleNamespace(linear=_numpy_linear, with_one=_with_one, matmul=np.dot, relu=_relu_inplace,
+                        tanh=lambda z: np.tanh(z, out=z))
 
 
 def _stacked_linear(x: np.ndarray, w: np.ndarray, c: np.ndarray | None) -> np.ndarray:
@@ -185,25 +196,21 @@ def _stacked_linear(x: np.ndarray, w: np.ndarray, c: np.ndarray | None) -> np.nd
     return out
 
 
-STACKED = SimpleNamespace(
-    linear=_stacked_linear,
-    linear_bias_column=lambda x, theta: _stacked_linear(x, theta[:, :, :-1], theta[:, :, -1]),
-    matmul=np.matmul, relu=NUMPY.relu, tanh=NUMPY.tanh,
-)
-"""The primitives of each backend: ``linear(x, w, c) = x w^T + c``, ``linear_bias_column(x,
-theta)``, the same with the bias as ``theta``'s last column (the input's constant 1), ``matmul``
-and the activations. NUMPY's activations overwrite their argument, which in the definitions
-below is always a pre-activation just computed (a ReLU's kept ``z`` then holds ``ReLU(z)``: the
-same sign pattern, all its backward pass reads). ``STACKED`` runs ``K`` networks of one shape at
-once (several seeds in lockstep, ``tops.lockstep``): inputs ``(K, B, d)``, every weight stacked
-along a leading seed axis; each seed's slice is computed by the same BLAS call on the same shapes
-as alone, so its numbers do not depend on ``K``."""
+STACKED = SimpleNamespace(linear=_stacked_linear, with_one=_with_one, matmul=np.matmul, relu=_relu_inplace,
+                          tanh=NUMPY.tanh)
+"""The primitives of each backend: ``linear(x, w, c) = x w^T + c``, ``with_one(x)`` (a constant
+1 appended to each input), ``matmul`` and the activations. NUMPY's activations overwrite their
+argument, which in the definitions below is always a pre-activation just computed (a ReLU's kept
+``z`` then holds ``ReLU(z)``: the same sign pattern, all its backward pass reads). ``STACKED``
+runs ``K`` networks of one shape at once (several seeds in lockstep, ``tops.lockstep``): inputs
+``(K, B, d)``, every weight stacked along a leading seed axis; each seed's slice is computed by
+the same BLAS call on the same shapes as alone, so its numbers do not depend on ``K``."""
 
 
-def relu_first(x, theta, input_bias: bool, ops):
-    """The pre-activations ``z_v = x . theta_v`` of Eq. 4 (with ``input_bias``, ``x`` carries a
-    constant 1 whose weights are ``theta``'s last column)."""
-    return ops.linear_bias_column(x, theta) if input_bias else ops.linear(x, theta, None)
+def relu_inputs(x, input_bias: bool, ops):
+    """The network's input: ``x``, with a constant 1 appended under ``input_bias`` (its weights are
+    ``theta``'s last column)."""
+    return ops.with_one(x) if input_bias else x
 
 
 def relu_rest(z, b, ops, keep: list | None = None):
@@ -214,10 +221,12 @@ def relu_rest(z, b, ops, keep: list | None = None):
 
 
 def relu_forward(x, theta, b, input_bias: bool, ops, keep: list | None = None):
-    """``TwoLayerReLU``'s forward pass; ``keep`` collects what a backward pass needs (``x``, ``z``)."""
+    """``TwoLayerReLU``'s forward pass; ``keep`` collects what a backward pass needs (the input
+    with its constant 1, ``z``)."""
+    x = relu_inputs(x, input_bias, ops)
     if keep is not None:
         keep.append(x)
-    return relu_rest(relu_first(x, theta, input_bias, ops), b, ops, keep)
+    return relu_rest(ops.linear(x, theta, None), b, ops, keep)
 
 
 def mlp_rest(z, layers: list, ops, keep: list | None = None):

@@ -22,7 +22,7 @@ import torch
 
 from . import batching
 from .losses import squared_error
-from .nets import STACKED, mlp_forward, project_to_ball, relu_forward
+from .nets import BIG, STACKED, mlp_forward, project_to_ball, relu_forward
 
 
 class Stack:
@@ -93,14 +93,12 @@ class Stack:
         """``d loss / d weights`` of each member into ``grad`` for ``g_out = d loss / d output``
         ``(K, B, out)`` (rows summed)."""
         if self.relu:
-            x, z = cache
-            gz = np.matmul(g_out, self.b.transpose(0, 2, 1)) * (z > 0)
-            gt = self.grad_views[0]
-            if self.bias:
-                gt[:, :, :-1] = np.matmul(gz.transpose(0, 2, 1), x)
-                gt[:, :, -1] = gz.sum(1)
-            else:
-                gt[...] = np.matmul(gz.transpose(0, 2, 1), x)
+            x, z = cache  # x with its constant 1 (the bias column's input)
+            b_t = self.b.transpose(0, 2, 1)
+            # one output (a critic, an energy): the outer product as a broadcast, not a BLAS call
+            gz = g_out * b_t if g_out.shape[-1] == 1 else np.matmul(g_out, b_t)
+            gz = _relu_backward(gz, z)
+            self.grad_views[0][...] = np.matmul(gz.transpose(0, 2, 1), x)
             return
         w, g, gz = self.views, self.grad_views, g_out
         for i in range(self.n_net - 2, -1, -2):
@@ -142,6 +140,14 @@ class Stack:
         self.clip(max_norm)
         self.adam()
         self.project()
+
+
+def _relu_backward(g: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """``g`` where ``z > 0``, else 0 (``z`` holds ``ReLU(z)``: the same sign pattern); exact either
+    way, torch's fused kernel on large arrays."""
+    if g.size >= BIG:
+        return torch.ops.aten.threshold_backward(torch.from_numpy(g), torch.from_numpy(z), 0.0).numpy()
+    return g * (z > 0)
 
 
 def clip_rows(grad: np.ndarray, max_norm: float | None) -> None:
