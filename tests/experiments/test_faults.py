@@ -563,9 +563,10 @@ class FakeRay:
         def wrap(fn):
             class Task:
                 @staticmethod
-                def remote(payload, sweep_dir):
-                    tasks[payload["name"]] = payload
-                    return payload["name"]  # refs are hashable, as Ray's are
+                def remote(payload, sweep_dir):  # a payload is a group of runs (seeds in lockstep)
+                    ref = payload[0]["name"]  # refs are hashable, as Ray's are
+                    tasks[ref] = payload
+                    return ref
             return Task
         return wrap
 
@@ -575,7 +576,7 @@ class FakeRay:
     def get(self, ref):
         if ref in self.fail:
             raise RuntimeError("WorkerCrashedError: the worker died 4 times")
-        return {"name": ref, "status": "done", "seconds": 0.0, "steps": self.tasks[ref]["steps"]}
+        return [{"name": p["name"], "status": "done", "seconds": 0.0, "steps": p["steps"]} for p in self.tasks[ref]]
 
 
 def test_a_ray_task_that_exhausts_its_retries_fails_its_run_alone(tmp_path, monkeypatch):
