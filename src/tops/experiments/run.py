@@ -80,44 +80,18 @@ def check_run_options(**values: int) -> None:
             raise ValueError(f"{name} must be an integer >= {minimum}, got {v!r}")
 
 
-def train(
-    algo: str,
-    env: Any,
-    steps: int,
-    run_dir: str | os.PathLike,
-    *,
-    lam: float | None = None,
-    seed: int = 0,
-    eval_interval: int = RUN_DEFAULTS["eval_interval"],
-    eval_episodes: int = RUN_DEFAULTS["eval_episodes"],
-    final_eval_episodes: int = RUN_DEFAULTS["final_eval_episodes"],
-    checkpoint_every: int = RUN_DEFAULTS["checkpoint_every"],
-    tensorboard: bool = RUN_DEFAULTS["tensorboard"],
-    progress: bool = True,
-    command: list[str] | None = None,
-    fingerprint: str | None = None,
-    **settings: Any,
-) -> Path:
+def train(algo: str, env: Any, steps: int, run_dir: str | os.PathLike, *, seed: int = 0, **options: Any) -> Path:
     """Train ``algo`` on ``env`` for ``steps`` steps, evaluating every ``eval_interval`` steps and
     checkpointing every ``checkpoint_every`` evaluations.
 
     Training moves in whole batches, so the evaluation for ``k * eval_interval`` falls at the
     first batch boundary at or after it (never twice at one step); the last one at the end of
     training. The run directory is locked for the whole run: a second writer is refused
-    (``tops.persist.RunBusy``). ``fingerprint`` is stored in config.json (sweeps use it to
-    recognise their runs)."""
-    run_args = dict(steps=steps, eval_interval=eval_interval, eval_episodes=eval_episodes,
-                    final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every)
-    check_run_options(**run_args)
-    run_dir = Path(run_dir)
-    _refuse_existing(run_dir)
-    agent = make(algo, env, lam=lam, seed=seed, **settings)  # refuses bad settings before any file is made
-    try:
-        with run_lock(run_dir):
-            return train_locked(agent, env, run_dir, {**run_args, "tensorboard": bool(tensorboard)}, command,
-                                progress, fingerprint)
-    finally:
-        agent.close()
+    (``tops.persist.RunBusy``). ``options``: ``train_seeds``' run options (``lam``,
+    ``eval_interval``, ``eval_episodes``, ``final_eval_episodes``, ``checkpoint_every``,
+    ``tensorboard``, ``progress``, ``command``, ``fingerprint``, stored in config.json: sweeps use
+    it to recognise their runs) and any ``Config`` field."""
+    return train_seeds(algo, env, steps, [seed], [run_dir], **options)[0]
 
 
 def train_seeds(
@@ -135,6 +109,7 @@ def train_seeds(
     tensorboard: bool = RUN_DEFAULTS["tensorboard"],
     progress: bool = True,
     command: list[str] | None = None,
+    fingerprint: str | None = None,
     **settings: Any,
 ) -> list[Path]:
     """``train`` of one configuration on several seeds, ``run_dirs[k]`` for ``seeds[k]``, in one
@@ -159,14 +134,17 @@ def train_seeds(
             stack.callback(a.close)
         for d in run_dirs:
             stack.enter_context(run_lock(d))
-        prepared = [prepare_new(a, env, d, {**run_args, "tensorboard": bool(tensorboard)}, command)
+        prepared = [prepare_new(a, env, d, {**run_args, "tensorboard": bool(tensorboard)}, command, fingerprint)
                     for a, d in zip(agents, run_dirs)]
         done = _loop_many(prepared, progress)
     return _all_or_raise(done)
 
 
 def _all_or_raise(done: dict[Path, BaseException | None]) -> list[Path]:
+    """The run directories, or the failures raised: one run's as it is, several listed."""
     errors = {d: e for d, e in done.items() if e is not None}
+    if len(done) == 1 and errors:
+        raise next(iter(errors.values()))
     if errors:
         listed = "; ".join(f"{d}: {e}" for d, e in errors.items())
         raise ValueError(f"{len(errors)} of {len(done)} runs failed (the others finished): {listed}")
@@ -178,12 +156,6 @@ def _refuse_existing(run_dir: Path) -> None:
         raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
     if (run_dir / rundir.CONFIG).exists():
         raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
-
-
-def train_locked(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
-                 progress: bool, fingerprint: str | None = None) -> Path:
-    """``train`` of a built agent, by a caller that holds the run directory's lock."""
-    return _single(_loop_many([prepare_new(agent, env, run_dir, run_args, command, fingerprint)], progress))
 
 
 def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
@@ -205,14 +177,6 @@ def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: 
         meta["fingerprint"] = fingerprint
     write_config(run_dir, meta)
     return LiveRun(agent, run_dir, meta, rows=[], timing=[])
-
-
-def _single(done: dict[Path, BaseException | None]) -> Path:
-    """The one run of a loop: its directory, or its failure raised."""
-    ((run_dir, error),) = done.items()
-    if error is not None:
-        raise error
-    return run_dir
 
 
 RESUMABLE_CHANGES = ("steps",)  # the only option a resume may change: a larger budget
@@ -261,7 +225,7 @@ def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: 
                   report=None) -> Path:
     """``resume``, by a caller that holds the run directory's lock."""
     prepared = prepare_resume(run_dir, env, steps, report)
-    return prepared if isinstance(prepared, Path) else _single(_loop_many([prepared], progress))
+    return prepared if isinstance(prepared, Path) else _all_or_raise(_loop_many([prepared], progress))[0]
 
 
 def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, report=None) -> "LiveRun | Path":
@@ -481,10 +445,6 @@ class LiveRun:
             self.writer.close()
             self.writer = None
         self.agent.close()
-
-
-def _loop(agent: Agent, run_dir: Path, meta: dict, rows: list[Row], timing: list, progress: bool) -> Path:
-    return _single(_loop_many([LiveRun(agent, run_dir, meta, rows, timing)], progress))
 
 
 def _loop_many(runs: list[LiveRun], progress: bool = False) -> dict[Path, BaseException | None]:
