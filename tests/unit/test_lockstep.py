@@ -134,3 +134,10 @@ def test_a_bad_reward_names_the_run_whose_env_returned_it():
     alone = tops.make("tops-ppo", env, seed=1, n_envs=1, n_steps=64)
     with pytest.raises(ValueError, match="^env 0 returned a non-finite reward nan at environment step 40"):
         alone.learn(64)
+
+
+@pytest.mark.parametrize("env,settings", [BOX, DISCRETE], ids=["box", "discrete"])
+def test_seeds_whose_kl_stop_ends_their_epochs_at_different_times_are_each_seed_alone(env, settings):
+    # a tight target_kl stops each seed's surrogate epochs at its own minibatch: the stack drops it
+    solo, group = _compare("tops-ppo", env, dict(settings, target_kl=0.002, critic="v", ppo_loss="clip"), seeds=(0, 1, 2, 3))
+    assert any(a.last_stats["kl_stop"] == 1.0 for a, _, _ in solo)  # the stop did happen

@@ -117,7 +117,7 @@ def surrogate_many(requests: list[Surrogate]) -> list[tuple[int, bool]]:
     cfg = requests[0].actor.cfg
     heads = (GaussianHeads if isinstance(requests[0].actor.policy, GaussianPolicy) else EnergyHeads)(requests)
     adv, old_logp = np.stack([r.adv for r in requests]), np.stack([r.old_logp for r in requests])
-    live = np.arange(len(requests))  # the requests still stepping
+    live = np.arange(len(requests))  # the requests still stepping (the arrays hold their rows only)
     result: list[tuple[int, bool] | None] = [None] * len(requests)
     n = adv.shape[1]
     size = min(cfg.actor_minibatch, n)
@@ -125,11 +125,11 @@ def surrogate_many(requests: list[Surrogate]) -> list[tuple[int, bool]]:
         perm = stacked.permutations([requests[k].actor.gen for k in live], n)
         for i in range(0, n - size + 1, size):
             idx = perm[:, i : i + size]
-            a = stacked.take(adv[live], idx)
+            a = stacked.take(adv, idx)
             if cfg.normalize_advantage and size > 1:
                 a = (a - a.mean(-1, keepdims=True)) / (a.std(-1, ddof=1, keepdims=True) + 1e-8)
             logp, state = heads.log_prob(idx)
-            log_ratio = logp - stacked.take(old_logp[live], idx)
+            log_ratio = logp - stacked.take(old_logp, idx)
             ratio = np.exp(log_ratio)
             if cfg.target_kl is not None:
                 stop = ((ratio - 1) - log_ratio).mean(-1) > 1.5 * cfg.target_kl
@@ -138,6 +138,7 @@ def surrogate_many(requests: list[Surrogate]) -> list[tuple[int, bool]]:
                         result[k] = (epoch, True)
                     go = ~stop
                     live, perm, idx, a, ratio = live[go], perm[go], idx[go], a[go], ratio[go]
+                    adv, old_logp = adv[go], old_logp[go]
                     state = heads.keep(go, state)
                     if not live.size:
                         return result
@@ -157,16 +158,18 @@ def surrogate_many(requests: list[Surrogate]) -> list[tuple[int, bool]]:
 class _Heads:
     """The requests' policies on one ``tops.models.stacked.Stack``, with their batches stacked."""
 
+    per_member: tuple[str, ...] = ("obs", "actions")  # arrays with a row per member
+
     def __init__(self, requests: list[Surrogate]):
         self.stack = stacked.Stack([r.actor.trainer for r in requests])
         self.obs = np.stack([r.obs for r in requests])
         self.actions = np.stack([r.actions for r in requests])
-        self.live = np.arange(len(requests))
 
     def keep(self, go: np.ndarray, state: tuple) -> tuple:
         """Drop the members where ``go`` is False (their weights written back)."""
         self.stack.keep(go)
-        self.live = self.live[go]
+        for name in self.per_member:
+            setattr(self, name, getattr(self, name)[go])
         return tuple(x[go] if isinstance(x, np.ndarray) else [c[go] for c in x] for x in state)
 
 
@@ -174,17 +177,18 @@ class GaussianHeads(_Heads):
     """``log pi(a|s)`` of diagonal Gaussians and its backward pass on stacked weights
     (``tops.models.distributions``' log-probability, KL and entropy with their gradients)."""
 
+    per_member = ("obs", "actions", "mu0", "log_std0")
+
     def __init__(self, requests: list[Surrogate]):
         super().__init__(requests)
         self.mu0 = np.stack([r.old[0] for r in requests])
         self.log_std0 = np.stack([r.old[1] for r in requests])[:, None, :]
 
     def log_prob(self, idx: np.ndarray):
-        live = self.live
         cache: list = []
-        mu = self.stack.forward(stacked.take(self.obs[live], idx), cache)
+        mu = self.stack.forward(stacked.take(self.obs, idx), cache)
         log_std = self.stack.views[-1][:, None, :]
-        z = D.gaussian_z(stacked.take(self.actions[live], idx), mu, log_std)
+        z = D.gaussian_z(stacked.take(self.actions, idx), mu, log_std)
         return D.gaussian_log_prob_z(z, log_std), (idx, mu, z, cache)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
@@ -196,8 +200,7 @@ class GaussianHeads(_Heads):
         g_mu = g * d_mu
         g_log_std = (g * d_log_std).sum(1) - ent_coef * D.gaussian_entropy_grad(log_std)  # H: same in every state
         if kl_coef:
-            k_mu, k_log_std = D.gaussian_kl_grad(stacked.take(self.mu0[self.live], idx), self.log_std0[self.live],
-                                                 mu, log_std[:, None, :])
+            k_mu, k_log_std = D.gaussian_kl_grad(stacked.take(self.mu0, idx), self.log_std0, mu, log_std[:, None, :])
             g_mu = g_mu + kl_coef * k_mu
             g_log_std = g_log_std + kl_coef * k_log_std.sum(1)
         self.stack.backward(cache, g_mu.astype(np.float32))
@@ -208,6 +211,8 @@ class EnergyHeads(_Heads):
     """``log pi(a|s)`` of energy policies, ``log_softmax(alpha f(s, .))[a]``, and its backward
     pass on stacked weights (``tops.models.distributions``' softmax, KL and entropy gradients)."""
 
+    per_member = ("obs", "actions", "alpha", "log_p0")
+
     def __init__(self, requests: list[Surrogate]):
         super().__init__(requests)
         self.alpha = np.stack([r.actor.policy.alpha.numpy() for r in requests])[:, None, None]
@@ -216,12 +221,12 @@ class EnergyHeads(_Heads):
         self.actions = self.actions.astype(np.int64)
 
     def log_prob(self, idx: np.ndarray):
-        live, n_actions = self.live, self.eye.shape[0]
+        n_actions = self.eye.shape[0]
         k, b = idx.shape
         cache: list = []
-        x = joint_inputs(stacked.take(self.obs[live], idx), self.eye).reshape(k, b * n_actions, -1)
-        log_pi = D.log_softmax(self.alpha[live] * self.stack.forward(x, cache).reshape(k, b, n_actions))
-        taken = stacked.take(self.actions[live], idx)
+        x = joint_inputs(stacked.take(self.obs, idx), self.eye).reshape(k, b * n_actions, -1)
+        log_pi = D.log_softmax(self.alpha * self.stack.forward(x, cache).reshape(k, b, n_actions))
+        taken = stacked.take(self.actions, idx)
         return np.take_along_axis(log_pi, taken[..., None], -1)[..., 0], (idx, log_pi, taken, cache)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
@@ -229,8 +234,8 @@ class EnergyHeads(_Heads):
         idx, log_pi, taken, cache = state
         g = D.log_softmax_grad(log_pi, taken, g_logp)
         if kl_coef:
-            g += kl_coef * D.categorical_kl_grad(stacked.take(self.log_p0[self.live], idx), log_pi)
+            g += kl_coef * D.categorical_kl_grad(stacked.take(self.log_p0, idx), log_pi)
         if ent_coef:
             g -= (ent_coef / idx.shape[1]) * D.categorical_entropy_grad(log_pi)
         k = g.shape[0]
-        self.stack.backward(cache, (self.alpha[self.live] * g).reshape(k, -1, 1).astype(np.float32))
+        self.stack.backward(cache, (self.alpha * g).reshape(k, -1, 1).astype(np.float32))

@@ -511,8 +511,11 @@ def _loop_many(runs: list[LiveRun], progress: bool = False) -> dict[Path, BaseEx
             if group[0].meta["final_eval_episodes"]:
                 evaluate(group, "final")
             for r in group:
-                r.finish()
                 r.finished = True
+                try:
+                    r.finish()
+                except ValueError as exc:  # its own files only (a model that cannot be saved)
+                    failed[r.run_dir] = exc
 
     while live:
         low = min(r.agent.num_timesteps for r in live)
