@@ -72,3 +72,23 @@ def test_tops_train_on_envpool(tmp_path):
     ])
     assert res.exit_code == 0, res.output
     assert load_run(tmp_path / "run").cfg.env_backend == "envpool"
+
+
+def test_envpool_seeds_in_lockstep_are_each_seed_alone():
+    # envpool pools cannot share buffers: the lockstep loop steps them one after the other
+    import torch
+
+    from tops import lockstep
+
+    kw = dict(env_backend="envpool", n_envs=2, n_steps=64)
+    solo = []
+    for s in (0, 1):
+        a = tops.make("tops-ppo", "CartPole-v1", seed=s, **kw)
+        a.learn(256)
+        solo.append((a, a.evaluate(4, seed=9)))
+    group = [tops.make("tops-ppo", "CartPole-v1", seed=s, **kw) for s in (0, 1)]
+    lockstep.learn(group, 256)
+    for (a, m), b, n in zip(solo, group, lockstep.evaluate(group, 4, seeds=[9, 9])):
+        assert m == n
+        for k, v in a.policy.state_dict().items():
+            assert torch.equal(v, b.policy.state_dict()[k])
