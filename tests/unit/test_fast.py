@@ -142,7 +142,7 @@ def _batch(n=256, obs_dim=4, act_dim=2, seed=0):
 
 def _reference_surrogate(policy, opt, cfg, generator, batch, adv, old, old_logp):
     """The clipped / KL-penalised (Eq. 3) surrogate through torch autograd and torch.optim.Adam,
-    with SB3's ``target_kl`` stop before a minibatch's step: what ``surrogate_epochs`` computes."""
+    with SB3's ``target_kl`` stop before a minibatch's step: what ``surrogate_many`` computes."""
     from tops.models.nets import project_all
     from tops.sampling.batch import minibatches
 

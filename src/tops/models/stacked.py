@@ -17,6 +17,7 @@ backward pass, gradient clipping (as ``torch.nn.utils.clip_grad_norm_``), Adam (
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
 import numpy as np
 import torch
 
