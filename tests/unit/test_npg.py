@@ -5,24 +5,36 @@ import pytest
 import torch
 
 from tops.actors.common import anchor_of, conjugate_gradient, fisher_vector_product, flat_grad
-from tops.actors.npg import EnergyNPG, GaussianNPG
+from tops.actors.npg import EnergyNPG, GaussianNPG, _gradient
 from tops.config import Config
 from tops.models.policies import EnergyPolicy, GaussianPolicy
+from tops.models.stacked import Stack
 from tops.sampling.batch import Batch
 
 MLP = dict(kind="mlp", width=64, hidden=(8, 8), radius=None, output_gain=1.0)
+RELU = dict(kind="overparam", width=16, hidden=(), radius=None, output_gain=1.0)
 
 
-def test_conjugate_gradient_solves_a_positive_definite_system():
-    g = torch.Generator().manual_seed(0)
-    m = torch.randn(12, 12, generator=g, dtype=torch.float64)
-    a = m @ m.T + 0.5 * torch.eye(12, dtype=torch.float64)
-    b = torch.randn(12, generator=g, dtype=torch.float64)
-    x = conjugate_gradient(lambda v: a @ v, b, iters=12)  # n iterations: exact in exact arithmetic
-    torch.testing.assert_close(x, torch.linalg.solve(a, b), rtol=1e-6, atol=1e-8)
-    few = conjugate_gradient(lambda v: a @ v, b, iters=3)
-    assert (a @ few - b).norm() < b.norm()  # fewer iterations: a partial solve that still reduces the residual
-    assert torch.equal(conjugate_gradient(lambda v: a @ v, torch.zeros(12, dtype=torch.float64), 5), torch.zeros(12, dtype=torch.float64))
+def test_conjugate_gradient_solves_each_row_as_alone():
+    rng = np.random.default_rng(0)
+    mats = []
+    for _ in range(3):
+        m = rng.standard_normal((12, 12))
+        mats.append(m @ m.T + 0.5 * np.eye(12))
+    a = np.stack(mats)
+    b = rng.standard_normal((3, 12))
+    b[1] = 0.0  # solved from the start: its row stays at zero while the others iterate
+    matvec = lambda v: np.einsum("kij,kj->ki", a, v)  # noqa: E731
+    x = conjugate_gradient(matvec, b, iters=12)  # n iterations: exact in exact arithmetic
+    for k in range(3):
+        np.testing.assert_allclose(x[k], np.linalg.solve(a[k], b[k]), rtol=1e-6, atol=1e-8)
+        alone = conjugate_gradient(lambda v, k=k: np.einsum("ij,kj->ki", a[k], v), b[k : k + 1], iters=12)
+        assert np.array_equal(alone[0], x[k])  # a row's numbers do not depend on its company
+    assert not x[1].any()
+    few = conjugate_gradient(matvec, b, iters=3)
+    err = lambda e: float(e @ a[0] @ e)  # noqa: E731 - CG shrinks the error in A's norm at every iteration
+    exact = np.linalg.solve(a[0], b[0])
+    assert err(few[0] - exact) < err(exact)
 
 
 def _policies():
@@ -53,17 +65,41 @@ def _explicit_fisher(policy, obs):
     return fisher / len(obs)
 
 
-@pytest.mark.parametrize("policy", _policies(), ids=["gaussian", "energy"])
-def test_fisher_vector_product_is_the_fisher_information(policy):
+def _moved(policy):
     with torch.no_grad():  # away from the symmetric start
         for p in policy.parameters():
             p.add_(0.2 * torch.randn(p.shape, generator=torch.Generator().manual_seed(1)))
+    return policy
+
+
+def test_fisher_vector_product_is_the_fisher_information():
+    # the energy policy's Fisher-vector product, by autograd through the KL
+    policy = _moved(_policies()[1])
     obs = torch.randn(5, 3, generator=torch.Generator().manual_seed(2))
     params = [p for p in policy.parameters() if p.requires_grad]
     fvp = fisher_vector_product(policy, policy.snapshot(obs), obs, params)
     fisher = _explicit_fisher(policy, obs)
     v = torch.randn(fisher.shape[0], generator=torch.Generator().manual_seed(3))
     torch.testing.assert_close(fvp(v).double(), fisher @ v.double(), rtol=1e-4, atol=1e-5)
+
+
+@pytest.mark.parametrize("net", [MLP, RELU], ids=["mlp", "overparam"])
+def test_gaussian_fisher_written_out_is_the_fisher_information(net):
+    # J^T diag(1/std^2) J v / N over the mean's weights and 2 v over the log-std (Stack.jvp and
+    # Stack.backward) against the Fisher of Eq. 1 written out by per-state Jacobians
+    policy = _moved(GaussianPolicy(3, 2, net, torch.Generator().manual_seed(0), log_std_init=-0.3))
+    obs = torch.randn(5, 3, generator=torch.Generator().manual_seed(2))
+    actor = GaussianNPG(policy, Config(algo="tops-npg"))
+    st = Stack([actor.trainer])
+    cache: list = []
+    st.forward(obs.numpy()[None], cache)
+    v = np.random.default_rng(3).standard_normal((1, st.flat.shape[1])).astype(np.float32)
+    inv_var = np.exp(-2.0 * st.views[-1][:, None, :]) / len(obs)
+    fv = _gradient(st, cache, st.jvp(cache, v) * inv_var, 2.0 * st.split(v)[-1])[0]
+    fisher = _explicit_fisher(policy, obs).numpy()
+    k = policy.log_std.numel()  # the explicit Fisher puts the log-std first, the stack last
+    order = np.r_[k : fisher.shape[0], 0:k]
+    np.testing.assert_allclose(fv, fisher[np.ix_(order, order)] @ v[0].astype(np.float64), rtol=1e-4, atol=1e-5)
 
 
 def _batch(policy, obs, actions):

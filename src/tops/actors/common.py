@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable
 
+import numpy as np
 import torch
 
 
@@ -32,25 +33,32 @@ def fisher_vector_product(policy, old, obs: torch.Tensor, params) -> Callable[[t
     return fvp
 
 
-def conjugate_gradient(
-    matvec: Callable[[torch.Tensor], torch.Tensor], b: torch.Tensor, iters: int, tol: float = 1e-10
-) -> torch.Tensor:
-    """Solve ``A x = b`` for symmetric positive-definite ``A`` given only ``v -> A v``."""
-    x = torch.zeros_like(b)
-    r = b.clone()
-    p = b.clone()
-    rr = r @ r
+def conjugate_gradient(matvec: Callable[[np.ndarray], np.ndarray], b: np.ndarray, iters: int,
+                       tol: float = 1e-10) -> np.ndarray:
+    """Solve ``A_k x_k = b_k`` for each row ``k`` of ``b`` ``(K, P)``, each ``A_k`` symmetric
+    positive-definite and given only by ``matvec``, ``(K, P) -> (K, P)`` row by row (a stack of
+    runs' Fisher matrices). A row stops once its residual is below ``tol``; each row's numbers are
+    those of its system solved alone."""
+    x = np.zeros_like(b)
+    r, p = b.copy(), b.copy()
+    rr = _dots(r, r)
     for _ in range(iters):
-        if rr <= tol:
+        go = np.flatnonzero(rr > tol)
+        if not go.size:
             break
-        ap = matvec(p)
-        alpha = rr / (p @ ap)
-        x += alpha * p
-        r -= alpha * ap
-        rr_new = r @ r
-        p = r + (rr_new / rr) * p
-        rr = rr_new
+        ap = matvec(p)[go]
+        alpha = rr[go] / _dots(p[go], ap)
+        x[go] += (alpha[:, None] * p[go]).astype(b.dtype)
+        r[go] -= (alpha[:, None] * ap).astype(b.dtype)
+        rr_new = _dots(r[go], r[go])
+        p[go] = r[go] + ((rr_new / rr[go])[:, None] * p[go]).astype(b.dtype)
+        rr[go] = rr_new
     return x
+
+
+def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise dot products, accumulated in float64."""
+    return (a.astype(np.float64) * b.astype(np.float64)).sum(1)
 
 
 def policy_stats(policy, old, obs: torch.Tensor) -> dict[str, float]:

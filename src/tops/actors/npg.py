@@ -12,8 +12,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import torch
 
+from ..models import batching, fast, stacked
+from ..models import distributions as D
 from ..models.nets import project_all
 from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
 
@@ -60,9 +63,12 @@ class EnergyNPG:
         # the least-squares problem (and its damping) is posed on f, independent of alpha.
         g = flat_grad(surrogate, self.params) / alpha
         fvp = fisher_vector_product(policy, old, obs, self.params)
-        delta = conjugate_gradient(
-            lambda v: fvp(v) / alpha**2 + cfg.cg_damping * v, g, cfg.cg_iters
-        )
+
+        def damped(v: np.ndarray) -> np.ndarray:  # one run: the (1, P) row of conjugate_gradient
+            t = torch.from_numpy(v[0])
+            return (fvp(t) / alpha**2 + cfg.cg_damping * t).numpy()[None]
+
+        delta = torch.from_numpy(conjugate_gradient(damped, g.numpy()[None], cfg.cg_iters)[0])
         eta = cfg.npg_step
         add_to_params(self.params, (eta / (alpha + eta)) * delta)
         policy.alpha.fill_(alpha + eta)
@@ -77,51 +83,113 @@ class GaussianNPG:
     the sampling policy, ``mean(pi / pi_anchor * A)``, and the trust region is centred there: the
     step is halved (up to ``BACKTRACK`` times) until ``KL(anchor || pi_new) <= max_kl`` and the
     surrogate improves, else not taken. Repeated rounds then solve the trust-region problem of one
-    NPG step more exactly instead of walking away from the data."""
+    NPG step more exactly instead of walking away from the data.
+
+    The step runs on the stacked kernels (``natural_step_many``), batched with the other runs of
+    a lockstep loop: the Fisher-vector product is written out, ``F v = J^T diag(1/std^2) J v / N``
+    over the mean's weights (``J`` the Jacobian of the mean, ``Stack.jvp`` and
+    ``Stack.backward``) and ``2 v`` over the log-std, the Hessian of the mean ``KL(pi_old || pi)``
+    at ``pi = pi_old``; ``tests/unit/test_npg.py`` checks it against the Fisher of Eq. 1."""
 
     BACKTRACK = 10
 
     def __init__(self, policy, cfg):
-        self.cfg = cfg
-        self.params = [p for p in policy.parameters() if p.requires_grad]
+        self.cfg, self.policy = cfg, policy
+        self.trainer = fast.trainer(policy.mean, 0.0, extra=(policy.log_std,))  # views only: no Adam here
 
     def anchor(self, policy, batch) -> Anchor:
         return anchor_of(policy, batch, self.cfg.npg_max_kl)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
-        cfg, obs = self.cfg, batch.obs
-        old = policy.snapshot(obs)
-        if anchor is None:
-            surrogate = (adv * policy.log_prob(obs, batch.actions)).mean()
-        else:
-            surrogate = (adv * torch.exp(policy.log_prob(obs, batch.actions) - anchor.logp)).mean()
-        g = flat_grad(surrogate, self.params)
-        fvp = fisher_vector_product(policy, old, obs, self.params)
-        damped = lambda v: fvp(v) + cfg.cg_damping * v  # noqa: E731
-        s = conjugate_gradient(damped, g, cfg.cg_iters)
-        shs = float(s @ damped(s))
-        if not (shs > 0 and torch.isfinite(s).all()):
-            return policy_stats(policy, old, obs) | {"step_fraction": 0.0}
-        step = (2.0 * cfg.npg_max_kl / shs) ** 0.5 * s
-        if anchor is None:
-            add_to_params(self.params, step)
-            project_all(policy)
-            return policy_stats(policy, old, obs) | {"step_fraction": 1.0}
-        return self._backtrack(policy, batch, adv, anchor, step, float(surrogate.detach()), old)
+        old = policy.snapshot(batch.obs)
+        request = NaturalStep(self, batch.obs.numpy(), batch.actions.numpy(), adv.numpy().astype(np.float32), anchor)
+        fraction = batching.run(natural_step_many, request.key, request)
+        return policy_stats(policy, old, batch.obs) | {"step_fraction": fraction}
 
-    def _backtrack(self, policy, batch, adv, anchor: Anchor, step, surrogate0: float, old) -> dict[str, float]:
-        obs = batch.obs
-        start = [p.detach().clone() for p in self.params]
-        fraction = 1.0
-        for _ in range(self.BACKTRACK):
-            add_to_params(self.params, fraction * step)
-            project_all(policy)
-            with torch.no_grad():
-                gain = float((adv * torch.exp(policy.log_prob(obs, batch.actions) - anchor.logp)).mean()) - surrogate0
-            if anchor.kl(policy, obs) <= anchor.limit and gain > 0:
-                return policy_stats(policy, old, obs) | {"step_fraction": fraction}
-            with torch.no_grad():
-                for p, p0 in zip(self.params, start):
-                    p.copy_(p0)
-            fraction *= 0.5
-        return policy_stats(policy, old, obs) | {"step_fraction": 0.0}
+
+class NaturalStep:
+    """One ``GaussianNPG`` step's data: the batch, its advantages and the anchor (or None)."""
+
+    def __init__(self, actor: GaussianNPG, obs: np.ndarray, actions: np.ndarray, adv: np.ndarray,
+                 anchor: Anchor | None):
+        self.actor, self.obs, self.actions, self.adv = actor, obs, actions, adv
+        self.anchor = None if anchor is None else (anchor.snapshot[0].numpy(), anchor.snapshot[1].numpy(),
+                                                   anchor.logp.numpy(), anchor.limit)
+        cfg = actor.cfg
+        self.key = (tuple(p.shape for p in actor.trainer.params.params), obs.shape, anchor is None,
+                    cfg.cg_iters, cfg.cg_damping, cfg.npg_max_kl)
+
+
+def natural_step_many(requests: list[NaturalStep]) -> list[float]:
+    """``GaussianNPG`` steps of one shape on stacked weights; returns each one's step fraction
+    (1 without an anchor, 0 when no step was taken)."""
+    cfg = requests[0].actor.cfg
+    st = stacked.Stack([r.actor.trainer for r in requests])
+    obs, actions = np.stack([r.obs for r in requests]), np.stack([r.actions for r in requests])
+    adv = np.stack([r.adv for r in requests])
+    anchored = requests[0].anchor is not None
+    n = adv.shape[1]
+    cache: list = []
+    mu = st.forward(obs, cache)
+    log_std = st.views[-1][:, None, :].copy()
+    z = D.gaussian_z(actions, mu, log_std)
+    if anchored:
+        mu_a, ls_a, logp_a, limit = (np.stack([r.anchor[i] for r in requests]) for i in range(4))
+        ratio = np.exp(D.gaussian_log_prob_z(z, log_std) - logp_a)
+        surrogate0 = (adv * ratio).mean(1)  # Eq. 2's surrogate, importance-weighted to the anchor
+        w = adv * ratio
+    else:
+        w = adv  # d/d logp of mean(A logp)
+    d_mu, d_log_std = D.gaussian_log_prob_grad(z, log_std)
+    g = _gradient(st, cache, (w / n)[..., None] * d_mu, ((w / n)[..., None] * d_log_std).sum(1))
+    inv_var = np.exp(-2.0 * log_std) / n
+
+    def damped_fisher(v: np.ndarray) -> np.ndarray:
+        fv = _gradient(st, cache, st.jvp(cache, v) * inv_var, 2.0 * st.split(v)[-1])  # KL Hessian at pi_old
+        return fv + cfg.cg_damping * v
+
+    s = conjugate_gradient(damped_fisher, g, cfg.cg_iters)
+    shs = (s.astype(np.float64) * damped_fisher(s)).sum(1)
+    ok = (shs > 0) & np.isfinite(s).all(1)
+    step = (np.sqrt(2.0 * cfg.npg_max_kl / np.where(ok, shs, 1.0))[:, None] * s).astype(s.dtype)
+    fraction = np.where(ok, 1.0, 0.0)
+    if not anchored:
+        st.flat[ok] += step[ok]
+        st.project(ok)
+    else:
+        fraction = _backtrack(st, obs, actions, adv, (mu_a, ls_a, logp_a, limit), step, surrogate0, ok,
+                              GaussianNPG.BACKTRACK)
+    st.scatter()
+    return [float(f) for f in fraction]
+
+
+def _gradient(st, cache: list, g_mu: np.ndarray, g_log_std: np.ndarray) -> np.ndarray:
+    """``(K, P)``: the weights' gradient for ``d/d mu = g_mu`` (rows summed) and ``d/d log_std``."""
+    st.backward(cache, g_mu.astype(np.float32))
+    st.grad_views[-1][...] = g_log_std
+    return st.grad.copy()
+
+
+def _backtrack(st, obs, actions, adv, anchor, step, surrogate0, ok, tries: int) -> np.ndarray:
+    """Halve each member's step from ``start + step`` until ``KL(anchor || pi) <= limit`` and the
+    importance-weighted surrogate gains; members that never get there stay at ``start``."""
+    mu_a, ls_a, logp_a, limit = anchor
+    start = st.flat.copy()
+    fraction = np.ones(len(ok))
+    searching = ok.copy()
+    for _ in range(tries):
+        if not searching.any():
+            break
+        st.flat[searching] = start[searching] + (fraction[searching, None] * step[searching]).astype(step.dtype)
+        st.project(searching)
+        mu = st.forward(obs)
+        log_std = st.views[-1][:, None, :]
+        logp = D.gaussian_log_prob_z(D.gaussian_z(actions, mu, log_std), log_std)
+        gain = (adv * np.exp(logp - logp_a)).mean(1) - surrogate0
+        kl = D.gaussian_kl(mu_a, ls_a[:, None, :], mu, log_std).mean(1)
+        accepted = searching & (kl <= limit) & (gain > 0)
+        searching &= ~accepted
+        st.flat[searching] = start[searching]
+        fraction[searching] *= 0.5
+    fraction[searching | ~ok] = 0.0
+    return fraction

@@ -109,6 +109,27 @@ class Stack:
             if i:
                 gz = np.matmul(gz, w[i]) * (1.0 - h_in * h_in)
 
+    def split(self, flat: np.ndarray) -> list[np.ndarray]:
+        """Views of a ``(K, P)`` array in this stack's layout, one ``(K, *shape)`` per parameter."""
+        k = flat.shape[0]
+        return [flat[:, s].reshape(k, *shape) for s, shape in zip(self.slices, self.shapes)]
+
+    def jvp(self, cache: list, tangent: np.ndarray) -> np.ndarray:
+        """``J t``: the derivative of each member's output at the inputs of ``cache`` along a
+        direction ``tangent`` ``(K, P)`` of its weights (forward mode), ``(K, B, out)``;
+        ``backward`` is its transpose."""
+        t = self.split(tangent)
+        if self.relu:
+            x, z = cache
+            dz = _relu_backward(np.matmul(x, t[0].transpose(0, 2, 1)), z)
+            return np.matmul(dz, self.b)
+        w, dz = self.views, None
+        for i in range(0, self.n_net, 2):
+            h_in = cache[i // 2]
+            d_lin = np.matmul(h_in, t[i].transpose(0, 2, 1)) + t[i + 1][:, None, :]
+            dz = d_lin if dz is None else np.matmul(dz * (1.0 - h_in * h_in), w[i].transpose(0, 2, 1)) + d_lin
+        return dz
+
     # --- the step ---------------------------------------------------------------------
     def clip(self, max_norm: float | None) -> None:
         clip_rows(self.grad, max_norm)
@@ -130,11 +151,13 @@ class Stack:
         tmp *= step_size
         self.flat -= tmp
 
-    def project(self) -> None:
-        """``TwoLayerReLU.project`` of every member (Sec. 2's ball around the initialisation)."""
+    def project(self, rows: np.ndarray | None = None) -> None:
+        """``TwoLayerReLU.project`` of every member, or of the members where ``rows`` is True
+        (Sec. 2's ball around the initialisation)."""
         if self.relu:
             for k in range(self.flat.shape[0]):
-                project_to_ball(self.views[0][k], self.theta_init[k], self.radius)
+                if rows is None or rows[k]:
+                    project_to_ball(self.views[0][k], self.theta_init[k], self.radius)
 
     def step(self, max_norm: float | None) -> None:
         """Clip, Adam, project: what follows every minibatch's backward pass."""
