@@ -388,16 +388,25 @@ def bench(
         None, help="Envs per process for the raw rates and tops' defaults (n_steps = 2048 / n_envs); "
         "SB3-identical settings keep 1."),
     out: Optional[Path] = typer.Option(None, help="Also write the raw results as JSON here."),
+    table: Optional[Path] = typer.Option(
+        None, help="Measure nothing: print the protocol-cost table of the bench results this manifest "
+        "lists (JSON: files with their commit and date, tops.experiments.bench_table)."),
 ) -> None:
     """Training throughput of tops against the raw env rate and SB3 PPO, side by side."""
     from .experiments.bench import CONTENDERS, run
+    from .persist import atomic_write
 
     try:
+        if table is not None:
+            from .experiments.bench_table import protocol_table
+
+            typer.echo(protocol_table(table))
+            return
         res = run(env, steps, rounds, contender or CONTENDERS, report=typer.echo, n_envs=n_envs)
     except (ValueError, RuntimeError) as exc:
         _fail(exc)
     if out is not None:
-        out.write_text(json.dumps(res, indent=2))
+        atomic_write(out, json.dumps(res, indent=2))
 
 
 @app.command()
