@@ -267,3 +267,15 @@ def test_bench_contention_runs_alone_and_reports_the_ratio(tmp_path):
     assert raw["ratio"] == pytest.approx(raw["sps"] / raw["alone_sps"])
     assert 0 < raw["ratio"] <= 1.5  # side by side is not faster than alone (slack for noise)
     assert 0 < raw["share"] <= 1.5
+
+
+def test_bench_side_by_side_contender_sums_both_processes(tmp_path):
+    out = tmp_path / "x2.json"
+    res = runner.invoke(app, ["bench", "--env", "CartPole-v1", "--steps", "2048", "--rounds", "1",
+                              "--contender", "env-random", "--contender", "env-random-x2", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "env-random-x2: 2 processes side by side give" in res.output
+    raw = json.loads(out.read_text())["raw"]["env-random-x2"][0]
+    assert raw["steps"] == 2 * 2048 and raw["sps"] == pytest.approx(raw["steps"] / raw["seconds"])
+    res = runner.invoke(app, ["bench", "--contender", "contention-x2"])
+    assert res.exit_code == 2 and "unknown contender" in res.output

@@ -23,6 +23,9 @@ Contenders (``CONTENDERS``):
                   critic of Eq. 13 or the V~ critic), mvpi-npg, varac-ppo
   protocol-<variant>-k10   the same for seeds 0-9 of the variant in one process, in lockstep
                   (``tops train --seeds 0-9``); its rate counts the env steps of all ten runs
+  <contender>-x2  two processes of a contender side by side (one per core here): their summed
+                  env steps over the longer one's time, so its rate over the contender's alone
+                  (printed when both ran) is how throughput scales from one core to two
   contention      3 processes side by side, each training tops-ppo on a small tabular MDP
                   (``random_mdp(6, 3, rng=0)``, gamma 0.9, 8192 steps) with tops' thread limits
                   (``tops.threads``): per-process steps/s, and its ratio to the same run alone
@@ -54,6 +57,8 @@ PROTOCOL_SEEDS = 10  # the -k10 contenders: the paper's seeds of one configurati
 CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
               "envpool-random", "tops-ppo-envpool", "tops-npg-envpool", "contention", "contention-unlimited",
               *(f"protocol-{v}" for v in PROTOCOL), *(f"protocol-{v}-k{PROTOCOL_SEEDS}" for v in PROTOCOL))
+SIDE_BY_SIDE = 2  # processes of a "-x2" contender
+ACCEPTED = (*CONTENDERS, *(f"{c}-x{SIDE_BY_SIDE}" for c in CONTENDERS if not c.startswith("contention")))
 ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
 CONTENTION = ("contention", "contention-unlimited")
 SWEEP_RUNS = 4
@@ -213,6 +218,27 @@ def _protocol(variant: str, env, steps: int) -> tuple[int, float]:
     return total, dt
 
 
+def _command(name: str, env: str, steps: int, n_envs: int | None) -> list[str]:
+    """The subprocess that measures one contender (``_child``) and prints its result as JSON."""
+    return [sys.executable, "-c", f"import json, tops.experiments.bench as b; "
+            f"print(json.dumps(b._child({name!r}, {env!r}, {steps}, {n_envs!r})))"]
+
+
+def _side_by_side(name: str, env: str, steps: int, n_envs: int | None) -> dict:
+    """``SIDE_BY_SIDE`` processes of contender ``name`` started together: their env steps summed
+    over the longer one's own timed seconds (each times itself after its start-up)."""
+    procs = [subprocess.Popen(_command(name, env, steps, n_envs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              text=True) for _ in range(SIDE_BY_SIDE)]
+    outs = [p.communicate() for p in procs]
+    for p, (_, err) in zip(procs, outs):
+        if p.returncode != 0:
+            raise RuntimeError(f"a side-by-side process of {name} failed:\n{err[-2000:]}")
+    res = [json.loads(out.strip().splitlines()[-1]) for out, _ in outs]
+    total, dt = sum(r["steps"] for r in res), max(r["seconds"] for r in res)
+    return {"name": f"{name}-x{SIDE_BY_SIDE}", "steps": total, "seconds": dt, "sps": total / dt,
+            "rss_mb": max(r["rss_mb"] for r in res), "numpy": np.__version__}
+
+
 def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
     """Runs inside the subprocess: warm up, then time ``steps`` environment steps. ``n_envs``
     (with ``n_steps = 2048 / n_envs``) applies to the raw rates and to tops' own defaults."""
@@ -289,16 +315,17 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         n_envs: int | None = None) -> dict:
     if n_envs is not None and (not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1):
         raise ValueError(f"n_envs must be a positive integer or None, got {n_envs!r}")
-    unknown = [c for c in contenders if c not in CONTENDERS]
+    unknown = [c for c in contenders if c not in ACCEPTED]
     if unknown:
-        raise ValueError(f"unknown contender(s) {unknown}; accepted: {', '.join(CONTENDERS)}")
+        raise ValueError(f"unknown contender(s) {unknown}; accepted: {', '.join(CONTENDERS)}, and any of them but "
+                         f"contention with -x{SIDE_BY_SIDE}")
     if "sb3-ppo" in contenders:
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
             report("stable-baselines3 not installed (pip install 'tops[bench]'): skipping sb3-ppo")
             contenders = [c for c in contenders if c != "sb3-ppo"]
-    if any(c in ENVPOOL for c in contenders):
+    if any(c.removesuffix(f"-x{SIDE_BY_SIDE}") in ENVPOOL for c in contenders):
         from ..envs.envpool import envpool_ids
 
         try:
@@ -307,17 +334,17 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
             missing = str(exc)
         if missing:
             report(f"{missing}: skipping the envpool contenders")
-            contenders = [c for c in contenders if c not in ENVPOOL]
+            contenders = [c for c in contenders if c.removesuffix(f"-x{SIDE_BY_SIDE}") not in ENVPOOL]
     results: dict[str, list[dict]] = {c: [] for c in contenders}
     for r in range(rounds):
         for c in contenders:
-            out = subprocess.run(
-                [sys.executable, "-c", f"import json, tops.experiments.bench as b; print(json.dumps(b._child({c!r}, {env!r}, {steps}, {n_envs!r})))"],
-                capture_output=True, text=True,
-            )
-            if out.returncode != 0:
-                raise RuntimeError(f"benchmark of {c} failed:\n{out.stderr[-2000:]}")
-            res = json.loads(out.stdout.strip().splitlines()[-1])
+            if c.endswith(f"-x{SIDE_BY_SIDE}"):
+                res = _side_by_side(c.removesuffix(f"-x{SIDE_BY_SIDE}"), env, steps, n_envs)
+            else:
+                out = subprocess.run(_command(c, env, steps, n_envs), capture_output=True, text=True)
+                if out.returncode != 0:
+                    raise RuntimeError(f"benchmark of {c} failed:\n{out.stderr[-2000:]}")
+                res = json.loads(out.stdout.strip().splitlines()[-1])
             results[c].append(res)
             side = f" per process of {res['processes']} ({res['ratio']:.2f}x alone)" if c in CONTENTION else ""
             report(f"round {r + 1}/{rounds} {c:>16s}: {res['sps']:8.0f} steps/s{side}, peak RSS {res['rss_mb']:.0f} MB")
@@ -331,9 +358,13 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         x_env = med[c] / med["env-random"] if "env-random" in med and not other_task else float("nan")
         x_sb3 = med[c] / med["sb3-ppo"] if "sb3-ppo" in med and not other_task else float("nan")
         report(f"{c:>16s} {med[c]:9.0f} {x_env:7.2f} {x_sb3:7.2f} {rss[c]:12.0f}")
-    for c in (c for c in contenders if c.startswith("protocol-") and "env-random" in med):
+    for c in (c for c in contenders if c.startswith("protocol-") and not c.endswith(f"-x{SIDE_BY_SIDE}")
+              and "env-random" in med):
         report(f"{c}: a paper-protocol run costs {med['env-random'] / med[c]:.2f}x the raw env time of its "
                f"{statistics.median(x['steps'] for x in results[c]):.0f} env steps (training and evaluation)")
+    for c in (c for c in contenders if c.endswith(f"-x{SIDE_BY_SIDE}") and c.removesuffix(f"-x{SIDE_BY_SIDE}") in med):
+        report(f"{c}: {SIDE_BY_SIDE} processes side by side give {med[c] / med[c.removesuffix(f'-x{SIDE_BY_SIDE}')]:.2f}x "
+               f"the throughput of one")
     if "sweep-1w" in med and "sweep-2w" in med:
         report(f"sweep scaling, 2 workers / 1 worker: {med['sweep-2w'] / med['sweep-1w']:.2f}x")
     for c in (c for c in contenders if c in CONTENTION):

@@ -18,7 +18,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from .bench import PROTOCOL, PROTOCOL_SEEDS
+from .bench import PROTOCOL, PROTOCOL_SEEDS, SIDE_BY_SIDE
 
 
 @dataclass(frozen=True)
@@ -64,8 +64,8 @@ def protocol_costs(manifest_path: str | Path) -> list[Cost]:
         if "env-random" not in sps:
             raise ValueError(f"{result_path} has no env-random rate: its protocol runs have no yardstick")
         for name, rate in sps.items():
-            if not name.startswith("protocol-"):
-                continue
+            if not name.startswith("protocol-") or name.endswith(f"-x{SIDE_BY_SIDE}"):
+                continue  # side-by-side processes measure scaling, not a run's cost
             variant = name.removeprefix("protocol-")
             seeds = 1
             if variant.endswith(f"-k{PROTOCOL_SEEDS}"):
