@@ -25,7 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from .nets import MLP, NUMPY, STACKED, TwoLayerReLU, mlp_forward, relu_forward
+from .nets import MLP, NUMPY, TwoLayerReLU, mlp_forward, relu_forward
 
 
 class ParamViews:
@@ -164,18 +164,12 @@ class Trainer:
 
 def stacked_function(nets: list[nn.Module]) -> Callable[[np.ndarray], np.ndarray]:
     """The forward pass of ``K`` networks of one architecture at once, ``(K, B, d) -> (K, B, out)``,
-    on a copy of their weights now, stacked along a leading axis (the sampling and evaluation
-    loops, whose weights are fixed while they run; ``K = 1`` for one run)."""
-    twins = [NumpyNet(n) for n in nets]
-    shapes = {tuple(w.shape for w in t.w) for t in twins}
-    if len(shapes) != 1 or len({t.relu for t in twins}) != 1:
-        raise ValueError("networks stepped in lockstep must share one architecture (kind, widths, inputs)")
-    stack = lambda i: np.stack([t.w[i] for t in twins])  # noqa: E731
-    if twins[0].relu:
-        theta, b, bias = stack(0), np.stack([t.b for t in twins]), twins[0].bias
-        return lambda x: relu_forward(x, theta, b, bias, STACKED)
-    layers = [(stack(i), stack(i + 1)) for i in range(0, twins[0].n, 2)]
-    return lambda x: mlp_forward(x, layers, STACKED)
+    on a copy of their weights now (``tops.models.stacked.Stack``'s, the training kernels' own),
+    for the sampling and evaluation loops, whose weights are fixed while they run (``K = 1`` for
+    one run)."""
+    from .stacked import Stack  # the kernels build on this module's views
+
+    return Stack([Trainer(n, 0.0) for n in nets]).forward
 
 
 def trainer(net: nn.Module, lr: float, eps: float = 1e-8, extra: tuple[nn.Parameter, ...] = ()) -> Trainer:

@@ -38,7 +38,7 @@ class Stack:
         for t in trainers:
             t.params.refresh()
         if len({tuple(p.shape for p in t.params.params) for t in trainers}) != 1:
-            raise ValueError("the trainers of one stacked kernel must share one architecture")
+            raise ValueError("the networks of one stacked kernel must share one architecture (kind, widths, inputs)")
         self.relu, self.n_net = first.net.relu, first.net.n
         self.slices = first.params.slices
         self.shapes = [tuple(p.shape) for p in first.params.params]
