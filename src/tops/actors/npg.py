@@ -94,7 +94,7 @@ class GaussianNPG:
     BACKTRACK = 10
 
     def __init__(self, policy, cfg):
-        self.cfg, self.policy = cfg, policy
+        self.cfg = cfg
         self.trainer = fast.trainer(policy.mean, 0.0, extra=(policy.log_std,))  # views only: no Adam here
 
     def anchor(self, policy, batch) -> Anchor:
