@@ -224,7 +224,7 @@ def _command(name: str, env: str, steps: int, n_envs: int | None) -> list[str]:
             f"print(json.dumps(b._child({name!r}, {env!r}, {steps}, {n_envs!r})))"]
 
 
-def _side_by_side(name: str, env: str, steps: int, n_envs: int | None) -> dict:
+def _contender_side_by_side(name: str, env: str, steps: int, n_envs: int | None) -> dict:
     """``SIDE_BY_SIDE`` processes of contender ``name`` started together: their env steps summed
     over the longer one's own timed seconds (each times itself after its start-up)."""
     procs = [subprocess.Popen(_command(name, env, steps, n_envs), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -339,7 +339,7 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
     for r in range(rounds):
         for c in contenders:
             if c.endswith(f"-x{SIDE_BY_SIDE}"):
-                res = _side_by_side(c.removesuffix(f"-x{SIDE_BY_SIDE}"), env, steps, n_envs)
+                res = _contender_side_by_side(c.removesuffix(f"-x{SIDE_BY_SIDE}"), env, steps, n_envs)
             else:
                 out = subprocess.run(_command(c, env, steps, n_envs), capture_output=True, text=True)
                 if out.returncode != 0:
