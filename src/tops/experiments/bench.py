@@ -59,6 +59,13 @@ CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops
               *(f"protocol-{v}" for v in PROTOCOL), *(f"protocol-{v}-k{PROTOCOL_SEEDS}" for v in PROTOCOL))
 SIDE_BY_SIDE = 2  # processes of a "-x2" contender
 ACCEPTED = (*CONTENDERS, *(f"{c}-x{SIDE_BY_SIDE}" for c in CONTENDERS if not c.startswith("contention")))
+
+
+def _base(contender: str) -> str:
+    """The contender a ``-x2`` name runs side by side (the name itself otherwise)."""
+    return contender.removesuffix(f"-x{SIDE_BY_SIDE}")
+
+
 ENVPOOL = ("envpool-random", "tops-ppo-envpool", "tops-npg-envpool")
 CONTENTION = ("contention", "contention-unlimited")
 SWEEP_RUNS = 4
@@ -319,13 +326,13 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
     if unknown:
         raise ValueError(f"unknown contender(s) {unknown}; accepted: {', '.join(CONTENDERS)}, and any of them but "
                          f"contention with -x{SIDE_BY_SIDE}")
-    if "sb3-ppo" in contenders:
+    if any(_base(c) == "sb3-ppo" for c in contenders):
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
             report("stable-baselines3 not installed (pip install 'tops[bench]'): skipping sb3-ppo")
-            contenders = [c for c in contenders if c != "sb3-ppo"]
-    if any(c.removesuffix(f"-x{SIDE_BY_SIDE}") in ENVPOOL for c in contenders):
+            contenders = [c for c in contenders if _base(c) != "sb3-ppo"]
+    if any(_base(c) in ENVPOOL for c in contenders):
         from ..envs.envpool import envpool_ids
 
         try:
@@ -334,7 +341,7 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
             missing = str(exc)
         if missing:
             report(f"{missing}: skipping the envpool contenders")
-            contenders = [c for c in contenders if c.removesuffix(f"-x{SIDE_BY_SIDE}") not in ENVPOOL]
+            contenders = [c for c in contenders if _base(c) not in ENVPOOL]
     results: dict[str, list[dict]] = {c: [] for c in contenders}
     for r in range(rounds):
         for c in contenders:
