@@ -185,6 +185,10 @@ def evaluate(
 @app.command()
 def verify(
     instances: int = typer.Option(8, help="Random MDPs per lambda."),
+    seeds: int = typer.Option(1, help="Seeds 0..N-1 of each algorithm on each MDP."),
+    seeds_per_process: int = typer.Option(
+        1, help="Train up to this many seeds of an MDP in one process, in lockstep (each seed's result is "
+        "the one it gets alone)."),
     lam: list[float] = typer.Option([0.0, 1.0, 3.0], help="Lambdas (repeatable)."),
     algo: list[str] = typer.Option(["tops-npg", "tops-ppo"], help="Algorithms (repeatable)."),
     steps: int = typer.Option(200_000, help="Environment steps per run."),
@@ -202,11 +206,11 @@ def verify(
     from .tabular import verify as V
 
     done = [0]
-    total = len(algo) * len(lam) * instances
+    total = len(algo) * len(lam) * instances * seeds
 
     def progress(r):
         done[0] += 1
-        typer.echo(f"[{done[0]}/{total}] {r.algo} lam={r.lam:g} mdp={r.instance}: gap {r.final_gap:.4f} "
+        typer.echo(f"[{done[0]}/{total}] {r.algo} lam={r.lam:g} mdp={r.instance} seed={r.seed}: gap {r.final_gap:.4f} "
                    f"(exact TOPS iteration {r.exact_gap:.4f}, exact MVPI iteration {r.exact_mvpi_gap:.4f})")
 
     try:
@@ -214,7 +218,8 @@ def verify(
         if not parent.is_dir():  # found now, not after every run
             raise ValueError(f"--plot {plot}: the directory {parent} does not exist")
         settings = parse_settings(set_)
-        results = V.run_many(algo, lam, instances, workers=workers, progress=progress, out_dir=out, steps=steps,
+        results = V.run_many(algo, lam, instances, seeds, workers=workers, progress=progress, out_dir=out,
+                             seeds_per_process=seeds_per_process, steps=steps,
                              gamma=gamma, n_states=states, n_actions=actions, reward=reward,
                              **({"settings": settings} if settings else {}))
     except ValueError as exc:

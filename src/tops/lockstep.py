@@ -18,6 +18,7 @@ RNG) instead of its own ``np_random`` sees the draws of the other runs' envs.
 from __future__ import annotations
 
 from functools import partial
+from typing import Any, Callable
 
 from .agent import Agent
 from .models.batching import Batcher
@@ -58,8 +59,10 @@ def check_lockstep(agents: list[Agent]) -> None:
                              f"{a.num_timesteps}, seed {first.cfg.seed} at {first.num_timesteps}")
 
 
-def learn(agents: list[Agent], total_steps: int) -> list[Agent]:
-    """``Agent.learn(total_steps)`` of every agent, in lockstep."""
+def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any] | None = None) -> list[Agent]:
+    """``Agent.learn(total_steps, callback)`` of every agent, in lockstep: ``callback(agent)`` runs
+    for each agent after every iteration; if it returns ``False`` for any of them, all stop there
+    (runs in lockstep stand at one step)."""
     check_lockstep(agents)
     if not isinstance(total_steps, int) or isinstance(total_steps, bool) or total_steps < 0:
         raise ValueError(f"total_steps must be a non-negative integer, got {total_steps!r}")
@@ -75,13 +78,15 @@ def learn(agents: list[Agent], total_steps: int) -> list[Agent]:
                                   [a.gen for a in agents])
             if len(agents) == 1:
                 first.train_on(batches[0])
-                continue
-            # each update in a thread of its own, its training kernels run stacked with the others'
-            done = Batcher().work([partial(a.train_on, b) for a, b in zip(agents, batches)])
-            for k, (_, exc) in enumerate(done):
-                if exc is not None:
-                    with _blame(agents, k):
-                        raise exc
+            else:
+                # each update in a thread of its own, its training kernels run stacked with the others'
+                done = Batcher().work([partial(a.train_on, b) for a, b in zip(agents, batches)])
+                for k, (_, exc) in enumerate(done):
+                    if exc is not None:
+                        with _blame(agents, k):
+                            raise exc
+            if callback is not None and [callback(a) for a in agents].count(False):
+                break
     return agents
 
 

@@ -76,6 +76,23 @@ def test_verify_keeps_each_result_and_a_rerun_reads_them(tmp_path):
     assert len(list((tmp_path / "res").glob("*npg_step1.0*.json"))) == 1  # other settings, other files
 
 
+def test_verify_seeds_in_lockstep_give_the_results_of_each_seed_alone(tmp_path):
+    base = ["verify", "--instances", "1", "--lam", "1", "--algo", "tops-ppo", "--steps", "2048", "--seeds", "3",
+            "--workers", "1"]
+    alone = runner.invoke(app, base + ["--plot", str(tmp_path / "a.png"), "--out", str(tmp_path / "alone")])
+    packed = runner.invoke(app, base + ["--seeds-per-process", "2", "--plot", str(tmp_path / "b.png"),
+                                        "--out", str(tmp_path / "packed")])
+    assert alone.exit_code == 0 and packed.exit_code == 0, alone.output + packed.output
+    files = sorted(p.name for p in (tmp_path / "alone").glob("*.json"))
+    assert len(files) == 3 and files == sorted(p.name for p in (tmp_path / "packed").glob("*.json"))
+    gaps = [json.loads((tmp_path / "alone" / f).read_text())["gaps"] for f in files]
+    assert len({tuple(g) for g in gaps}) == 3  # three seeds, three different runs
+    for f, g in zip(files, gaps):
+        assert json.loads((tmp_path / "packed" / f).read_text())["gaps"] == g  # seeds 0-1 together, 2 alone
+    bad = runner.invoke(app, base + ["--seeds-per-process", "0", "--plot", str(tmp_path / "c.png")])
+    assert bad.exit_code == 2 and "seeds_per_process must be a positive integer" in bad.output
+
+
 def _train_cmd(run, steps=40960):
     import sys
 

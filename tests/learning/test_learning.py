@@ -5,8 +5,11 @@ MDP family at 200k steps, InvertedPendulum-v5)."""
 
 import numpy as np
 import pytest
+import torch
 
 import tops
+from tests.helpers import NoisyGainEnv
+from tops import lockstep
 from tops.tabular import verify
 
 GAMMA = 0.9
@@ -72,20 +75,27 @@ _S2 = sum(GAIN_GAMMA ** (2 * t) for t in range(50))
 GAIN_OPTIMUM = {"per-step": 1 / (2 * GAIN_LAM), "return": _S1 / (2 * GAIN_LAM * _S2)}
 
 
-def _gain_check(algo, objective, steps, **settings):
-    from tests.helpers import NoisyGainEnv, noisy_gain_objectives
+def _gain_check(algo, objective, steps, seeds=(0,), **settings):
+    """Train ``seeds`` (more than one: in lockstep) and judge each against the derived optimum; the
+    agents, trained."""
+    from tests.helpers import noisy_gain_objectives
 
     a_star = GAIN_OPTIMUM[objective]
     best = {"per-step": a_star - GAIN_LAM * a_star**2,
             "return": _S1 * a_star - GAIN_LAM * _S2 * a_star**2}[objective]
-    agent = tops.make(algo, NoisyGainEnv, lam=GAIN_LAM, gamma=GAIN_GAMMA, seed=0, **settings)
+    agents = [tops.make(algo, NoisyGainEnv, lam=GAIN_LAM, gamma=GAIN_GAMMA, seed=s, **settings) for s in seeds]
     pick = 0 if objective == "per-step" else 1
-    start = noisy_gain_objectives(agent, GAIN_LAM, GAIN_GAMMA)[pick]
-    agent.learn(steps)
-    got = noisy_gain_objectives(agent, GAIN_LAM, GAIN_GAMMA)[pick]
-    mean = float(agent.act(np.zeros((1, 1), np.float32), deterministic=True)[0, 0])
-    assert abs(mean - a_star) <= 0.06, (mean, a_star)
-    assert (best - got) / (best - start) <= 0.05, (got, best, start)
+    start = [noisy_gain_objectives(a, GAIN_LAM, GAIN_GAMMA)[pick] for a in agents]
+    if len(agents) == 1:
+        agents[0].learn(steps)
+    else:
+        lockstep.learn(agents, steps)
+    for a, s0 in zip(agents, start):
+        got = noisy_gain_objectives(a, GAIN_LAM, GAIN_GAMMA)[pick]
+        mean = float(a.act(np.zeros((1, 1), np.float32), deterministic=True)[0, 0])
+        assert abs(mean - a_star) <= 0.06, (a.cfg.seed, mean, a_star)
+        assert (best - got) / (best - s0) <= 0.05, (a.cfg.seed, got, best, s0)
+    return agents
 
 
 @pytest.mark.parametrize("algo, objective, settings", [
@@ -106,6 +116,16 @@ def test_noisy_gain_risk_averse_optimum(algo, objective, settings):
 ])
 def test_noisy_gain_risk_averse_optimum_every_algorithm(algo, objective, settings):
     _gain_check(algo, objective, 200_000, **settings)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo, steps", [("tops-npg", 100_000), ("tops-ppo", 200_000)])  # the budgets of K = 1
+def test_noisy_gain_optimum_with_ten_seeds_in_lockstep(algo, steps):
+    # every seed of a ten-seed process reaches the optimum, and seed 0 is the run it is alone
+    group = _gain_check(algo, "per-step", steps, seeds=range(10))
+    alone = tops.make(algo, NoisyGainEnv, lam=GAIN_LAM, gamma=GAIN_GAMMA, seed=0).learn(steps)
+    for k, v in alone.policy.state_dict().items():
+        assert torch.equal(v, group[0].policy.state_dict()[k]), k
 
 
 @pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo", "mvpi-npg", "varac-npg", "mvp"])

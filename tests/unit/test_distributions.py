@@ -113,3 +113,18 @@ def test_the_policies_use_the_one_definition(fn, monkeypatch):
         p.sample(obs)
         type(p).stacked_actor([p], False)(obs.numpy()[None], np.full((1, 2), 0.5))
     assert calls and isinstance(p, (policies.GaussianPolicy, policies.EnergyPolicy))
+
+
+def test_several_draws_from_one_forward_pass_are_the_draws_one_at_a_time():
+    from tops.models.policies import EnergyPolicy, GaussianPolicy
+
+    net = dict(kind="mlp", width=64, hidden=(8,), radius=None, output_gain=1.0)
+    g = torch.Generator().manual_seed(0)
+    obs = torch.randn(5, 3, generator=g)
+    for policy in (GaussianPolicy(3, 2, net, g, log_std_init=-0.3), EnergyPolicy(3, 4, net, g)):
+        one, many = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
+        singles = torch.stack([policy.sample(obs, one) for _ in range(3)])
+        together = policy.sample(obs, many, draws=3)
+        assert together.shape == (3, *singles.shape[1:])
+        assert torch.equal(singles, together) and torch.equal(one.get_state(), many.get_state())
+        assert not torch.equal(together[0], together[1])  # three draws, not one repeated

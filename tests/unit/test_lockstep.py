@@ -141,3 +141,18 @@ def test_seeds_whose_kl_stop_ends_their_epochs_at_different_times_are_each_seed_
     # a tight target_kl stops each seed's surrogate epochs at its own minibatch: the stack drops it
     solo, group = _compare("tops-ppo", env, dict(settings, target_kl=0.002, critic="v", ppo_loss="clip"), seeds=(0, 1, 2, 3))
     assert any(a.last_stats["kl_stop"] == 1.0 for a, _, _ in solo)  # the stop did happen
+
+
+def test_a_callback_sees_every_run_after_every_iteration_and_can_stop_them_all():
+    env, settings = DISCRETE
+    group = [tops.make("tops-npg", env, seed=s, **settings) for s in (0, 1)]
+    seen = []
+
+    def callback(agent):
+        seen.append((agent.cfg.seed, agent.num_timesteps))
+        return agent.iterations < 2
+
+    lockstep.learn(group, 10 * settings["n_steps"] * settings["n_envs"], callback=callback)
+    batch = settings["n_steps"] * settings["n_envs"]
+    assert seen == [(0, batch), (1, batch), (0, 2 * batch), (1, 2 * batch)]
+    assert [a.num_timesteps for a in group] == [2 * batch, 2 * batch]

@@ -30,9 +30,10 @@ from ..sampling.batch import Batch
 from .nets import build_net, joint_inputs
 
 
-def _draw(policy, obs: np.ndarray, generator) -> np.ndarray:
+def _draw(policy, obs: np.ndarray, generator, draws: int | None = None) -> np.ndarray:
+    """One action per state, or ``draws`` of them ``(draws, B, ...)`` from one policy forward pass."""
     with torch.no_grad():
-        return policy.sample(torch.from_numpy(obs), generator).numpy()
+        return policy.sample(torch.from_numpy(obs), generator, draws).numpy()
 
 
 def _backward(now: np.ndarray, decay: np.ndarray, n_steps: int, n_envs: int) -> np.ndarray:
@@ -101,7 +102,7 @@ class QCritic(nn.Module):
         if self.discrete:
             with torch.no_grad():
                 return "probs", policy.probs(torch.from_numpy(obs)).numpy()
-        return "draws", [_draw(policy, obs, generator) for _ in range(self.cfg.critic_action_samples)]
+        return "draws", list(_draw(policy, obs, generator, self.cfg.critic_action_samples))
 
     def snapshot_inputs(self, snap, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """A snapshot's actions beside their states, ``(B, J, d)``, with their weights ``(B, J)``:
@@ -174,15 +175,17 @@ class QCritic(nn.Module):
         nxt = self.next_actions(batch, policy, generator)
         return self.td_fit(batch, self.td_target(batch, r_aug.numpy(), nxt), generator)
 
-    def advantage(self, batch: Batch, policy, generator) -> np.ndarray:
-        """``Q(s, a) - E_pi Q(s, .)``: ``(T, A)`` for Discrete actions (every action), ``(T,)`` else."""
+    def advantage(self, batch: Batch, policy, generator, snap=None) -> np.ndarray:
+        """``Q(s, a) - E_pi Q(s, .)``: ``(T, A)`` for Discrete actions (every action), ``(T,)`` else,
+        ``E_pi`` under ``snap`` (``action_snapshot`` at the batch's states) or a fresh snapshot."""
         obs = batch.obs.numpy()
         if self.discrete:
             q = self.q_all(obs)
             with torch.no_grad():
                 pi = policy.probs(batch.obs).numpy()
             return q - (pi * q).sum(-1, keepdims=True)
-        return self.q(obs, batch.actions.numpy()) - self.state_value(obs, policy, generator)
+        snap = self.action_snapshot(obs, policy, generator) if snap is None else snap
+        return self.q(obs, batch.actions.numpy()) - self.value(snap, obs)
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
         """The advantage ``Q~(s, a) - E_pi Q~(s, .)`` (``y`` and ``lam`` are in ``Q~`` already)."""
@@ -262,10 +265,10 @@ class RewardMomentCritic(MomentCritic):
         return loss_q + loss_w
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
-        state = generator.get_state()  # the same baseline draws for both critics
-        a_q = self.first.advantage(batch, policy, generator)
-        generator.set_state(state)
-        a_w = self.second.advantage(batch, policy, generator)
+        # the same baseline draws for both critics
+        snap = None if self.first.discrete else self.first.action_snapshot(batch.obs.numpy(), policy, generator)
+        a_q = self.first.advantage(batch, policy, generator, snap)
+        a_w = self.second.advantage(batch, policy, generator, snap)
         return torch.from_numpy(((1 + 2 * lam * y) * a_q - lam * a_w).astype(np.float32))
 
 
@@ -336,8 +339,7 @@ class ReturnMomentCritic(MomentCritic):
             adv = s - (pi * s).sum(-1, keepdims=True)
         else:
             s = score(*self.q_moments(obs, batch.actions.numpy()))
-            base = [score(*self.q_moments(obs, _draw(policy, obs, generator)))
-                    for _ in range(self.cfg.critic_action_samples)]
+            base = [score(*self.q_moments(obs, a)) for a in _draw(policy, obs, generator, self.cfg.critic_action_samples)]
             adv = s - np.mean(base, 0)
         return torch.from_numpy(adv.astype(np.float32))
 

@@ -54,9 +54,12 @@ class EnergyPolicy(nn.Module):
     def probs(self, obs: torch.Tensor) -> torch.Tensor:
         return self.log_probs(obs).exp()
 
-    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
-        uniforms = torch.rand(obs.shape[0], generator=generator, dtype=torch.float64)
-        return D.categorical_sample(self.logits(obs), uniforms)
+    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None, draws: int | None = None) -> torch.Tensor:
+        """One action per state, or ``draws`` of them ``(draws, B)`` from one forward pass (the
+        generator advances as for ``draws`` calls)."""
+        logits = self.logits(obs)
+        one = lambda: D.categorical_sample(logits, torch.rand(obs.shape[0], generator=generator, dtype=torch.float64))  # noqa: E731
+        return one() if draws is None else torch.stack([one() for _ in range(draws)])
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         return self.logits(obs).argmax(-1)
@@ -113,9 +116,12 @@ class GaussianPolicy(nn.Module):
         self.mean = build_net(in_dim=obs_dim, out_dim=action_dim, generator=generator, **net_kwargs)
         self.log_std = nn.Parameter(torch.full((action_dim,), float(log_std_init)))
 
-    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None, draws: int | None = None) -> torch.Tensor:
+        """One action per state, or ``draws`` of them ``(draws, B, A)`` from one forward pass (the
+        generator advances as for ``draws`` calls)."""
         mu = self.mean(obs)
-        return D.gaussian_sample(mu, self.log_std, torch.randn(mu.shape, generator=generator, dtype=mu.dtype))
+        one = lambda: D.gaussian_sample(mu, self.log_std, torch.randn(mu.shape, generator=generator, dtype=mu.dtype))  # noqa: E731
+        return one() if draws is None else torch.stack([one() for _ in range(draws)])
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
         return self.mean(obs)

@@ -52,29 +52,54 @@ def run_instance(
     settings: dict | None = None,
 ) -> InstanceResult:
     """Train ``algo`` on random MDP number ``instance`` and record its exact gap per iteration."""
+    return run_seeds(algo, lam, instance, [seed], steps, gamma, n_states, n_actions, reward, settings)[0]
+
+
+def run_seeds(
+    algo: str,
+    lam: float,
+    instance: int,
+    seeds: list[int],
+    steps: int = 200_000,
+    gamma: float = 0.9,
+    n_states: int = 6,
+    n_actions: int = 3,
+    reward: str = "uniform",
+    settings: dict | None = None,
+) -> list[InstanceResult]:
+    """``run_instance`` of each of ``seeds``, trained together in lockstep (``tops.lockstep``): each
+    seed's result is the one it gets alone, bit for bit."""
     import tops
+    from tops import lockstep
     from tops.threads import one_thread
 
     one_thread()
     P, R, mu0 = random_mdp(n_states, n_actions, rng=instance, reward=reward)
     j_star, _ = optimum(P, R, mu0, gamma, lam)
-    agent = tops.make(algo, make_env_fn(P, R, mu0, gamma), lam=lam, gamma=gamma, seed=seed,
-                      **(settings or {}))
+    agents = [tops.make(algo, make_env_fn(P, R, mu0, gamma), lam=lam, gamma=gamma, seed=s, **(settings or {}))
+              for s in seeds]
     states = np.arange(n_states)
-    res = InstanceResult(algo, lam, instance, seed)
+    results = {id(a): InstanceResult(algo, lam, instance, s) for a, s in zip(agents, seeds)}
 
     def record(a) -> None:
         pi = a.action_probabilities(states)
-        res.steps.append(a.num_timesteps)
-        res.gaps.append(normalized_gap(P, R, mu0, gamma, lam, pi, J_star=j_star))
+        results[id(a)].steps.append(a.num_timesteps)
+        results[id(a)].gaps.append(normalized_gap(P, R, mu0, gamma, lam, pi, J_star=j_star))
 
-    record(agent)
-    agent.learn(steps, callback=record)
-    agent.close()
-    ex = exact_tops(P, R, mu0, gamma, lam, step=_exact_step(agent))
-    res.exact_gap = normalized_gap(P, R, mu0, gamma, lam, ex["pi"], J_star=j_star)
-    res.exact_mvpi_gap = normalized_gap(P, R, mu0, gamma, lam, exact_mvpi(P, R, mu0, gamma, lam)["pi"], J_star=j_star)
-    return res
+    try:
+        for a in agents:
+            record(a)
+        lockstep.learn(agents, steps, callback=record)
+    finally:
+        for a in agents:
+            a.close()
+    ex = exact_tops(P, R, mu0, gamma, lam, step=_exact_step(agents[0]))
+    exact_gap = normalized_gap(P, R, mu0, gamma, lam, ex["pi"], J_star=j_star)
+    mvpi_gap = normalized_gap(P, R, mu0, gamma, lam, exact_mvpi(P, R, mu0, gamma, lam)["pi"], J_star=j_star)
+    out = [results[id(a)] for a in agents]
+    for r in out:
+        r.exact_gap, r.exact_mvpi_gap = exact_gap, mvpi_gap
+    return out
 
 
 def _exact_step(agent) -> float:
@@ -82,8 +107,17 @@ def _exact_step(agent) -> float:
     return agent.cfg.npg_step if agent.spec.actor == "npg" else 1.0 / agent.cfg.ppo_beta
 
 
-def _run(args: tuple) -> InstanceResult:
-    return run_instance(*args[:4], **args[4])
+def _run(pack: list[tuple]) -> list[InstanceResult]:
+    algo, lam, instance, _, kw = pack[0]
+    return run_seeds(algo, lam, instance, [j[3] for j in pack], **kw)
+
+
+def _packs(jobs: list[tuple], seeds_per_process: int) -> list[list[tuple]]:
+    """The jobs of one (algo, lam, instance), at most ``seeds_per_process`` seeds to a pack."""
+    groups: dict[tuple, list[tuple]] = {}
+    for j in jobs:
+        groups.setdefault(j[:3], []).append(j)
+    return [g[i : i + seeds_per_process] for g in groups.values() for i in range(0, len(g), seeds_per_process)]
 
 
 def _result_path(out_dir: Path, job: tuple) -> Path:
@@ -108,13 +142,18 @@ def run_many(
     workers: int | None = None,
     progress=None,
     out_dir: str | os.PathLike | None = None,
+    seeds_per_process: int = 1,
     **kw,
 ) -> list[InstanceResult]:
-    """All combinations, in worker processes (one torch thread each). With ``out_dir`` each
+    """All combinations, in worker processes (one torch thread each), the seeds of an instance up
+    to ``seeds_per_process`` to a process, in lockstep (results as alone). With ``out_dir`` each
     result is written there as JSON as soon as it is done, and results already there are read
     instead of run again, so an interrupted study resumes."""
     from ..persist import atomic_write
 
+    for name, v in (("seeds", seeds), ("seeds_per_process", seeds_per_process)):
+        if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+            raise ValueError(f"{name} must be a positive integer, got {v!r}")
     jobs = [(a, l, i, s, kw) for a in algos for l in lams for i in range(instances) for s in range(seeds)]
     out: list[InstanceResult] = []
     todo = jobs
@@ -128,21 +167,23 @@ def run_many(
             if progress:
                 progress(r)
 
-    def keep(job, r: InstanceResult) -> None:
-        out.append(r)
-        if out_dir is not None:
-            atomic_write(_result_path(out_dir, job), json.dumps(asdict(r)))
-        if progress:
-            progress(r)
+    def keep(pack: list[tuple], rs: list[InstanceResult]) -> None:
+        for job, r in zip(pack, rs):
+            out.append(r)
+            if out_dir is not None:
+                atomic_write(_result_path(out_dir, job), json.dumps(asdict(r)))
+            if progress:
+                progress(r)
 
-    workers = workers or max(1, min(len(todo), os.cpu_count() or 1))
-    if workers == 1 or len(todo) <= 1:
-        for j in todo:
-            keep(j, _run(j))
+    packs = _packs(todo, seeds_per_process)
+    workers = workers or max(1, min(len(packs), os.cpu_count() or 1))
+    if workers == 1 or len(packs) <= 1:
+        for p in packs:
+            keep(p, _run(p))
         return out
     with ProcessPoolExecutor(workers) as pool:
-        for j, r in zip(todo, pool.map(_run, todo)):
-            keep(j, r)
+        for p, rs in zip(packs, pool.map(_run, packs)):
+            keep(p, rs)
     return out
 
 
