@@ -2,6 +2,9 @@
 
     python scripts/inverted_pendulum_curves.py --seeds 2 --steps 200000 --out out/inverted_pendulum
 
+With ``--lockstep`` the seeds of a configuration train in one process, in lockstep (``tops train
+--seeds``): each run directory is the one the seed writes alone.
+
 lam = 1, action noise 0.1, default settings otherwise; evaluation every 10k steps, 20 episodes.
 Each run is an ordinary `tops train` run directory; the figure is mean +- standard error over seeds.
 """
@@ -18,20 +21,19 @@ import numpy as np
 CONFIGS = [("tops-ppo", "v"), ("tops-ppo", "q"), ("tops-npg", "v"), ("tops-npg", "q")]
 
 
-def one(args) -> str:
-    algo, critic, seed, steps, out = args
+def one(args) -> list[str]:
+    algo, critic, seeds, steps, out = args
     from tops.threads import one_thread
 
     one_thread()
-    from tops.experiments.run import resume, train
+    from tops.experiments.run import resume_many, train_seeds
 
-    run_dir = Path(out) / f"{algo}_{critic}_s{seed}"
-    if (run_dir / "config.json").exists():  # finished (a no-op) or interrupted: continue it
-        return str(resume(run_dir, progress=False))
-    train(algo, "InvertedPendulum-v5", steps, run_dir, lam=1.0, seed=seed, critic=critic,
-          action_noise=0.1, eval_interval=10_000, eval_episodes=20, final_eval_episodes=0,
-          progress=False)
-    return str(run_dir)
+    run_dirs = [Path(out) / f"{algo}_{critic}_s{seed}" for seed in seeds]
+    if all((d / "config.json").exists() for d in run_dirs):  # finished (a no-op) or interrupted: continue
+        return [str(d) for d in resume_many(run_dirs, progress=False)]
+    train_seeds(algo, "InvertedPendulum-v5", steps, seeds, run_dirs, lam=1.0, critic=critic, action_noise=0.1,
+                eval_interval=10_000, eval_episodes=20, final_eval_episodes=0, progress=False)
+    return [str(d) for d in run_dirs]
 
 
 def read(run_dir: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
@@ -81,11 +83,13 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=200_000)
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", type=Path, default=Path("out/inverted_pendulum"))
+    p.add_argument("--lockstep", action="store_true", help="a configuration's seeds in one process, in lockstep")
     a = p.parse_args()
-    jobs = [(algo, c, s, a.steps, str(a.out)) for algo, c in CONFIGS for s in range(a.seeds)]
+    packs = [[s] for s in range(a.seeds)] if not a.lockstep else [list(range(a.seeds))]
+    jobs = [(algo, c, seeds, a.steps, str(a.out)) for algo, c in CONFIGS for seeds in packs]
     with ProcessPoolExecutor(a.workers) as pool:
-        for d in pool.map(one, jobs):
-            print("done", d, flush=True)
+        for dirs in pool.map(one, jobs):
+            print("done", *dirs, flush=True)
     plot(a.out, a.seeds)
 
 
