@@ -73,7 +73,7 @@ def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any
         a.sampler.label = f"the run of seed {a.cfg.seed}" if len(agents) > 1 else None
     with limit_threads():
         while first.num_timesteps < target:
-            with _blame(agents):
+            with _blame(agents, per_run=first.cfg.n_envs):
                 batches = collect([a.sampler for a in agents], [a.policy for a in agents], first.cfg.n_steps,
                                   [a.gen for a in agents])
             if len(agents) == 1:
@@ -91,19 +91,25 @@ def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any
 
 
 class _blame:
-    """Turns a failure of one run into ``LockstepError`` naming it (run ``k``, or the run a
-    ``RunFailure`` names); with one agent the failure passes unchanged."""
+    """Turns a failure of one run into ``LockstepError`` naming it: run ``k``, the run a
+    ``RunFailure`` names, or the run of the env that raised (``env_index`` in the joined vector
+    of ``per_run`` envs a run, ``tops.envs.vector``); with one agent the failure passes unchanged."""
 
-    def __init__(self, agents: list[Agent], k: int | None = None):
-        self.agents, self.k = agents, k
+    def __init__(self, agents: list[Agent], k: int | None = None, per_run: int | None = None):
+        self.agents, self.k, self.per_run = agents, k, per_run
 
     def __enter__(self) -> None:
         return None
 
     def __exit__(self, kind, exc, tb) -> bool:
-        if exc is None or len(self.agents) == 1 or not isinstance(exc, ValueError):
+        if exc is None or len(self.agents) == 1 or not isinstance(exc, Exception):
             return False
-        k = exc.run if isinstance(exc, RunFailure) else self.k
+        if isinstance(exc, RunFailure):
+            k = exc.run
+        elif self.per_run and isinstance(getattr(exc, "env_index", None), int):
+            k = exc.env_index // self.per_run
+        else:
+            k = self.k if isinstance(exc, ValueError) else None
         if k is None:
             return False
         raise LockstepError(k, self.agents[k].cfg.seed) from exc
@@ -118,7 +124,7 @@ def evaluate(agents: list[Agent], episodes: int | None = None, deterministic: bo
         raise ValueError(f"one eval seed per agent: {len(agents)} agents, {len(seeds)} seeds")
     setups = [a.eval_setup(episodes, deterministic, s) for a, s in zip(agents, seeds)]
     first = agents[0]
-    with limit_threads(), _blame(agents):
+    with limit_threads(), _blame(agents, per_run=first._eval_envs.num_envs):
         played = run_episodes_many(
             [a._eval_envs for a in agents], [a.policy for a in agents], [a.normalizer for a in agents],
             first.obs_spec, first.act_spec, setups[0][0], setups[0][1], [a.eval_gen for a in agents],

@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from tops.cli import app
-from tops.experiments.frontier import frontier_points, frontier_records, frontier_summary, plot_frontier
+from tops.experiments.frontier import frontier_points, frontier_records, frontier_summary
 from tops.experiments.sweep import run_sweep
 
 

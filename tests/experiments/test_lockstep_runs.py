@@ -110,6 +110,41 @@ def test_a_failing_seed_stops_alone_and_the_others_finish_as_alone(tmp_path):
     assert not rundir.is_finished(failed) and R.checkpoint_files(failed)  # its checkpoints are kept as they were
 
 
+class Raising(gym.Wrapper):
+    """An env that raises (not a bad value: an exception of the env's own) from its 30th step on,
+    once reset with one of ``seeds``."""
+
+    seeds: tuple = ()
+    armed, t = False, 0
+
+    def reset(self, **kw):
+        if kw.get("seed") is not None:
+            self.armed, self.t = kw["seed"] in self.seeds, 0
+        return self.env.reset(**kw)
+
+    def step(self, action):
+        self.t += 1
+        if self.armed and self.t >= 30:
+            raise RuntimeError("the simulator blew up")
+        return self.env.step(action)
+
+
+# seed 2's training env (reset with seed 2), or the first of its eval envs (a run's evaluations
+# reset env i with seed + 10000 + i; seeds 0, 2, 4 with two eval envs share none)
+@pytest.mark.parametrize("where, armed", [("training", 2), ("evaluation", 2 + 10_000)])
+def test_an_env_that_raises_fails_its_own_seed_alone(tmp_path, monkeypatch, where, armed):
+    monkeypatch.setattr(Raising, "seeds", (armed,))
+    factory = lambda: Raising(gym.wrappers.TimeLimit(CountEnv(), 50))  # noqa: E731
+    algo, settings, seeds = "tops-ppo", dict(n_envs=1, n_steps=64), [0, 2, 4]
+    with pytest.raises(ValueError, match=r"1 of 3 runs failed \(the others finished\).*seed-2: the simulator blew up"):
+        R.train_seeds(algo, factory, 512, seeds, [tmp_path / "k" / f"seed-{s}" for s in seeds], **OPTS, **settings)
+    for s in (0, 4):
+        _same_files(R.train(algo, factory, 512, tmp_path / f"solo{s}", seed=s, **OPTS, **settings),
+                    tmp_path / "k" / f"seed-{s}")
+    with pytest.raises(RuntimeError, match="blew up"):  # alone, the env's own exception
+        R.train(algo, factory, 512, tmp_path / "solo2", seed=2, **OPTS, **settings)
+
+
 def test_train_seeds_refuses_mismatched_or_repeated_seeds_and_directories(tmp_path):
     with pytest.raises(ValueError, match="one run directory per seed: 2 seeds, 1 directories"):
         R.train_seeds("tops-ppo", "CartPole-v1", 256, [0, 1], [tmp_path / "a"], **OPTS)

@@ -56,23 +56,27 @@ class VectorEnv:
         for i, env in enumerate(self.envs):
             if active is not None and not active[i]:
                 continue
-            o, r, te, tr, _ = env.step(actions[i])
-            try:
-                if r is None:  # NumPy would store it as NaN
-                    raise TypeError
-                rew[i] = r
-            except (TypeError, ValueError):  # only on a bad reward: the happy path pays nothing
-                raise ValueError(f"env {i} returned the reward {r!r}; a reward is one number (a float)") from None
-            term[i], trunc[i] = te, tr
-            if te or tr:
-                self.any_done = True
-                final[i] = o
-                o, _ = env.reset()
-            try:
-                obs[i] = o
-            except (TypeError, ValueError):
-                raise ValueError(f"env {i} returned an observation of shape {np.shape(o)} where its observation "
-                                 f"space has shape {self.obs.shape[1:]}") from None
+            try:  # free unless something raises
+                o, r, te, tr, _ = env.step(actions[i])
+                try:
+                    if r is None:  # NumPy would store it as NaN
+                        raise TypeError
+                    rew[i] = r
+                except (TypeError, ValueError):  # only on a bad reward: the happy path pays nothing
+                    raise ValueError(f"env {i} returned the reward {r!r}; a reward is one number (a float)") from None
+                term[i], trunc[i] = te, tr
+                if te or tr:
+                    self.any_done = True
+                    final[i] = o
+                    o, _ = env.reset()
+                try:
+                    obs[i] = o
+                except (TypeError, ValueError):
+                    raise ValueError(f"env {i} returned an observation of shape {np.shape(o)} where its observation "
+                                     f"space has shape {self.obs.shape[1:]}") from None
+            except Exception as exc:
+                exc.env_index = i  # which env failed: a lockstep loop names the run it belongs to
+                raise
         return obs, rew, term, trunc, final
 
     def state_dict(self) -> tuple[dict, list[str]]:
@@ -112,8 +116,13 @@ class _Concat:
         self.any_done = False
 
     def step(self, actions, active: np.ndarray | None = None):
-        parts = [v.step(actions[a:b], None if active is None else active[a:b])
-                 for v, a, b in zip(self.vectors, self.offsets[:-1], self.offsets[1:])]
+        parts = []
+        for v, a, b in zip(self.vectors, self.offsets[:-1], self.offsets[1:]):
+            try:
+                parts.append(v.step(actions[a:b], None if active is None else active[a:b]))
+            except Exception as exc:  # as VectorEnv.step: the env's index in the whole vector
+                exc.env_index = a + getattr(exc, "env_index", 0)
+                raise
         self.any_done = any(v.any_done for v in self.vectors)
         return tuple(np.concatenate([p[j] for p in parts]) for j in range(5))
 

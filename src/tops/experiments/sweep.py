@@ -407,18 +407,18 @@ def _refuse_unknown_keys(spec: SweepSpec, contenders: dict, registry: dict) -> N
     algos = sorted({*labels, *(algo for algo, _ in contenders.values())})
     actors = sorted({registry[algo].actor for algo, _ in contenders.values()})
 
-    def check(where: str, keys, accepted: list[str], what: str) -> None:
+    def check(where: str, keys, accepted: list[str], what: str, plural: str | None = None) -> None:
         for k in keys:
             if k not in accepted:
                 close = difflib.get_close_matches(str(k), accepted, n=3, cutoff=0.5)
                 raise ValueError(f"{where} names {what} {k!r}, which the sweep does not run"
                                  + (f" (did you mean {', '.join(close)}?)" if close else "")
-                                 + f"; the sweep's {what}s: {', '.join(accepted)}")
+                                 + f"; the sweep's {plural or what + 's'}: {', '.join(accepted)}")
 
     check("env_settings", spec.env_settings, envs, "env")
     check("algo_settings", spec.algo_settings, algos, "algorithm")
     check("pair_settings", spec.pair_settings, labels, "algorithm")
-    check("actor_env_settings", spec.actor_env_settings, actors, "actor family")
+    check("actor_env_settings", spec.actor_env_settings, actors, "actor family", "actor families")
     for block in ("pair_settings", "actor_env_settings"):
         for outer, by_env in getattr(spec, block).items():
             check(f"{block}.{outer}", by_env, envs, "env")
