@@ -91,8 +91,8 @@ def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any
 
 
 class _blame:
-    """Turns a failure of one run into ``LockstepError`` naming it: run ``k``, the run a
-    ``RunFailure`` names, or the run of the env that raised (``env_index`` in the joined vector
+    """Turns a failure of one run into ``LockstepError`` naming it: run ``k`` (whose update
+    raised), the run a ``RunFailure`` names, or the run of the env that raised (``env_index`` in the joined vector
     of ``per_run`` envs a run, ``tops.envs.vector``); with one agent the failure passes unchanged."""
 
     def __init__(self, agents: list[Agent], k: int | None = None, per_run: int | None = None):
@@ -109,7 +109,7 @@ class _blame:
         elif self.per_run and isinstance(getattr(exc, "env_index", None), int):
             k = exc.env_index // self.per_run
         else:
-            k = self.k if isinstance(exc, ValueError) else None
+            k = self.k
         if k is None:
             return False
         raise LockstepError(k, self.agents[k].cfg.seed) from exc

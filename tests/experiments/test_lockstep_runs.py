@@ -145,6 +145,23 @@ def test_an_env_that_raises_fails_its_own_seed_alone(tmp_path, monkeypatch, wher
         R.train(algo, factory, 512, tmp_path / "solo2", seed=2, **OPTS, **settings)
 
 
+def test_an_update_that_raises_fails_its_own_seed_alone(tmp_path, monkeypatch):
+    real = Agent.train_on
+
+    def train_on(self, batch):
+        if self.cfg.seed == 2 and self.iterations == 3:
+            raise RuntimeError("the update blew up")
+        real(self, batch)
+
+    monkeypatch.setattr(Agent, "train_on", train_on)
+    algo, settings, seeds = "tops-ppo", dict(n_envs=1, n_steps=64), [0, 2, 4]
+    with pytest.raises(ValueError, match=r"1 of 3 runs failed \(the others finished\).*seed-2: the update blew up"):
+        R.train_seeds(algo, "CartPole-v1", 512, seeds, [tmp_path / "k" / f"seed-{s}" for s in seeds], **OPTS, **settings)
+    for s in (0, 4):
+        _same_files(R.train(algo, "CartPole-v1", 512, tmp_path / f"solo{s}", seed=s, **OPTS, **settings),
+                    tmp_path / "k" / f"seed-{s}")
+
+
 def test_train_seeds_refuses_mismatched_or_repeated_seeds_and_directories(tmp_path):
     with pytest.raises(ValueError, match="one run directory per seed: 2 seeds, 1 directories"):
         R.train_seeds("tops-ppo", "CartPole-v1", 256, [0, 1], [tmp_path / "a"], **OPTS)
