@@ -360,3 +360,26 @@ def test_a_run_from_before_a_setting_with_a_behaviour_change_counts_as_drifted(t
         (run / "config.json").write_text(json.dumps(meta))
     drift = drifted_defaults(runs, tmp_path)
     assert len(drift) == 1 and drift[0].startswith("mvpi-npg on tops/RiskChain-v0: mvpi_max_kl was None"), drift
+
+
+def test_study_cost_counts_a_lockstep_process_once_at_its_longest_run(tmp_path):
+    from tops.experiments.rundir import write_timing
+    from tops.experiments.sweep import study_cost
+
+    spec = {"algos": ["ppo", "npg"], "envs": ["CartPole-v1"], "seeds": 4, "steps": 1000}
+    runs = expand(spec)
+    (tmp_path / "sweep.json").write_text(json.dumps({"spec": spec, "runs": [r.__dict__ for r in runs]}))
+    secs = {("ppo", 0): 100.0, ("ppo", 1): 110.0, ("ppo", 2): 90.0, ("ppo", 3): 95.0,
+            ("npg", 0): 50.0, ("npg", 1): 60.0, ("npg", 2): 40.0, ("npg", 3): 70.0}
+    for r in runs:
+        (tmp_path / "runs" / r.name).mkdir(parents=True)
+        write_timing(tmp_path / "runs" / r.name, [(1000, secs[(r.algo, r.seed)], 10.0)])
+    alone = study_cost(tmp_path, 1, workers=2)
+    assert alone["processes"] == 8 and alone["process_hours"] == pytest.approx(615 / 3600)
+    assert alone["seeds_per_hour"] == pytest.approx(2 * 8 / (615 / 3600))
+    packed = study_cost(tmp_path, 2)  # ppo seeds 0-1, 2-3 and npg 0-1, 2-3: 110 + 95 + 60 + 70
+    assert packed["processes"] == 4 and packed["process_hours"] == pytest.approx(335 / 3600)
+    assert study_cost(tmp_path, 4, labels=["npg"])["process_hours"] == pytest.approx(70 / 3600)
+    (tmp_path / "runs" / runs[0].name / "timing.csv").unlink()
+    with pytest.raises(ValueError, match=f"not finished.*{runs[0].name}"):
+        study_cost(tmp_path, 1)

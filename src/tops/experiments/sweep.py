@@ -596,6 +596,29 @@ def pack(runs: list[RunSpec], size: int) -> list[list[RunSpec]]:
     return [group[i : i + size] for group in points.values() for i in range(0, len(group), size)]
 
 
+def study_cost(sweep_dir: str | os.PathLike, seeds_per_process: int = 1, workers: int = 1,
+               labels: list[str] | None = None) -> dict:
+    """What a finished sweep's runs cost (those of the contenders ``labels``, or all): the runs in
+    the processes ``pack`` makes of them at ``seeds_per_process``, a process's seconds the longest
+    of its runs' (runs in lockstep share the process's clock); ``process_hours`` in all, and
+    ``seeds_per_hour`` on ``workers`` cores, those hours spread evenly over them."""
+    sweep_dir = Path(sweep_dir)
+    runs = [RunSpec(**r) for r in json.loads((sweep_dir / "sweep.json").read_text())["runs"]]
+    runs = [r for r in runs if labels is None or r.label in labels]
+    if not runs:
+        raise ValueError(f"{sweep_dir} has no runs of {labels}")
+    seconds = []
+    for group in pack(runs, seeds_per_process):
+        times = [rundir.read_seconds(sweep_dir / "runs" / r.name) for r in group]
+        missing = [r.name for r, t in zip(group, times) if t is None]
+        if missing:
+            raise ValueError(f"{sweep_dir}: runs not finished, so their cost is unknown: {', '.join(missing)}")
+        seconds.append(max(times))
+    hours = sum(seconds) / 3600
+    return {"runs": len(runs), "processes": len(seconds), "process_hours": hours,
+            "seeds_per_process_hour": len(runs) / hours, "seeds_per_hour": workers * len(runs) / hours}
+
+
 def _lam_and_settings(spec: RunSpec) -> tuple[float | None, dict[str, Any]]:
     settings = dict(spec.settings)
     return settings.pop("lam", None), settings
