@@ -121,8 +121,14 @@ class NaturalStep:
 
 
 def natural_step_many(requests: list[NaturalStep]) -> list[float]:
-    """``GaussianNPG`` steps of one shape on stacked weights; returns each one's step fraction
-    (1 without an anchor, 0 when no step was taken)."""
+    """``GaussianNPG`` steps of one shape; returns each one's step fraction (1 without an anchor,
+    0 when no step was taken). One member at a time: its conjugate gradient's ``(2048, width)``
+    intermediates stay in cache, which ten members' together do not (``benchmarks/update_cost.py``
+    measures the difference), and a member's numbers are those of a stack of any size."""
+    return [f for r in requests for f in _natural_step([r])]
+
+
+def _natural_step(requests: list[NaturalStep]) -> list[float]:
     cfg = requests[0].actor.cfg
     st = stacked.Stack([r.actor.trainer for r in requests])
     obs, actions = np.stack([r.obs for r in requests]), np.stack([r.actions for r in requests])

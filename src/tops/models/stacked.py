@@ -26,6 +26,9 @@ from .losses import squared_error
 from .nets import BIG, STACKED, mlp_forward, project_to_ball, relu_forward
 
 
+IN_CACHE = 1 << 16  # hidden-layer elements of one member from which an inference pass goes member by member
+
+
 class Stack:
     """The parameters, a gradient buffer and the Adam state of ``K`` trainers
     (``tops.models.fast.Trainer``) of one architecture, as stacked working arrays: ``flat``
@@ -84,10 +87,18 @@ class Stack:
     # --- the network ------------------------------------------------------------------
     def forward(self, x: np.ndarray, keep: list | None = None) -> np.ndarray:
         """Each member's network on its inputs, ``(K, B, d) -> (K, B, out)``; ``keep`` collects
-        what ``backward`` needs."""
+        what ``backward`` needs. A pass that keeps nothing and whose hidden layer is large runs
+        member by member: a member's intermediates stay in cache, where all members' together
+        would not (the same calls per member, so the same numbers)."""
+        k = x.shape[0]
+        if keep is None and k > 1 and x.shape[1] * self.views[0].shape[1] >= IN_CACHE:
+            return np.concatenate([self._forward(x[i : i + 1], slice(i, i + 1)) for i in range(k)])
+        return self._forward(x, slice(None), keep)
+
+    def _forward(self, x: np.ndarray, rows: slice, keep: list | None = None) -> np.ndarray:
         if self.relu:
-            return relu_forward(x, self.views[0], self.b, self.bias, STACKED, keep)
-        w = self.views[: self.n_net]
+            return relu_forward(x, self.views[0][rows], self.b[rows], self.bias, STACKED, keep)
+        w = [v[rows] for v in self.views[: self.n_net]]
         return mlp_forward(x, list(zip(w[0::2], w[1::2])), STACKED, keep)
 
     def backward(self, cache: list, g_out: np.ndarray) -> None:
