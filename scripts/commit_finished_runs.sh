@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Commit each finished run of a study as it completes: its config.json, evaluations.csv and
-# final.json (checkpoints and weights are git-ignored), plus the sweep's sweep.json and
+# Commit each finished run of a study as it completes: its config.json, evaluations.csv,
+# final.json and timing.csv (checkpoints and weights are git-ignored), plus the sweep's sweep.json and
 # selection.json. Only these paths enter each commit, whatever else is staged.
 #
 #   scripts/commit_finished_runs.sh results/reproduction [seconds between passes, default 300]
@@ -16,7 +16,10 @@ while true; do
         git ls-files --error-unmatch "$run/final.json" >/dev/null 2>&1 || echo "$run"; done)
   if [ ${#new[@]} -gt 0 ]; then
     paths=()
-    for run in "${new[@]}"; do paths+=("$run/config.json" "$run/evaluations.csv" "$run/final.json"); done
+    for run in "${new[@]}"; do
+      paths+=("$run/config.json" "$run/evaluations.csv" "$run/final.json")
+      [ -f "$run/timing.csv" ] && paths+=("$run/timing.csv")  # the run's seconds (runs before 2026-12-18 kept them in final.json)
+    done
     paths+=($(find "$dir" -maxdepth 2 \( -name sweep.json -o -name selection.json \)))
     ok=
     for try in 1 2 3 4 5; do  # another git command may hold the index for a moment
