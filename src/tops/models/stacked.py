@@ -101,24 +101,24 @@ class Stack:
         w = [v[rows] for v in self.views[: self.n_net]]
         return mlp_forward(x, list(zip(w[0::2], w[1::2])), STACKED, keep)
 
-    def backward(self, cache: list, g_out: np.ndarray, rows: slice = slice(None)) -> None:
+    def backward(self, cache: list, g_out: np.ndarray) -> None:
         """``d loss / d weights`` of each member into ``grad`` for ``g_out = d loss / d output``
-        ``(K, B, out)`` (rows summed); ``rows``: the members ``cache`` and ``g_out`` are of."""
+        ``(K, B, out)`` (rows summed)."""
         if self.relu:
             x, z = cache  # x with its constant 1 (the bias column's input)
-            b_t = self.b[rows].transpose(0, 2, 1)
+            b_t = self.b.transpose(0, 2, 1)
             # one output (a critic, an energy): the outer product as a broadcast, not a BLAS call
             gz = g_out * b_t if g_out.shape[-1] == 1 else np.matmul(g_out, b_t)
             gz = _relu_backward(gz, z)
-            self.grad_views[0][rows] = np.matmul(gz.transpose(0, 2, 1), x)
+            self.grad_views[0][...] = np.matmul(gz.transpose(0, 2, 1), x)
             return
         w, g, gz = self.views, self.grad_views, g_out
         for i in range(self.n_net - 2, -1, -2):
             h_in = cache[i // 2]
-            g[i][rows] = np.matmul(gz.transpose(0, 2, 1), h_in)
-            g[i + 1][rows] = gz.sum(1)
+            g[i][...] = np.matmul(gz.transpose(0, 2, 1), h_in)
+            g[i + 1][...] = gz.sum(1)
             if i:
-                gz = np.matmul(gz, w[i][rows]) * (1.0 - h_in * h_in)
+                gz = np.matmul(gz, w[i]) * (1.0 - h_in * h_in)
 
     def split(self, flat: np.ndarray) -> list[np.ndarray]:
         """Views of a ``(K, P)`` array in this stack's layout, one ``(K, *shape)`` per parameter."""
@@ -273,13 +273,10 @@ def fit_many(requests: list[Fit]) -> list[float]:
             else:
                 t = take(target, idx).reshape(k, -1)
             xb = take(x, idx)
-            xb = xb.reshape(k, -1, xb.shape[-1])
-            loss = np.empty(k, np.float32)
-            for m in range(k):  # member by member: its activations stay in cache
-                rows, cache = slice(m, m + 1), []
-                out = st._forward(xb[rows], rows, cache)
-                loss[rows], grad = squared_error(out[..., 0], t[rows])  # Eq. 13 (semi-gradient: the target is fixed)
-                st.backward(cache, grad[..., None], rows)
+            cache: list = []
+            out = st.forward(xb.reshape(k, -1, xb.shape[-1]), cache)
+            loss, grad = squared_error(out[..., 0], t)  # Eq. 13 (semi-gradient: the target is fixed)
+            st.backward(cache, grad[..., None])
             st.step(first.max_norm)
             losses.append(loss)
     st.scatter()
