@@ -10,8 +10,10 @@ __version__ = "0.1.0"
 from .agent import Agent, load, make  # noqa: E402
 from .algorithms import REGISTRY as ALGORITHMS  # noqa: E402
 from .config import Config  # noqa: E402
+from .objective import augmented_reward  # noqa: E402
+from .objective import estimate_y as batch_y  # noqa: E402  (Eq. 10, the name other libraries' loops use)
 from .tasks import register_tasks  # noqa: E402
 
 register_tasks()  # gym.make("tops/...") works in any code once tops is imported
 
-__all__ = ["ALGORITHMS", "Agent", "Config", "load", "make", "__version__"]
+__all__ = ["ALGORITHMS", "Agent", "Config", "augmented_reward", "batch_y", "load", "make", "__version__"]

@@ -1,0 +1,196 @@
+"""TOPS in Stable-Baselines3: any of its on-policy actor-critics (PPO, A2C) learns from the
+augmented reward ``r~ = r - lam r^2 + 2 lam r y`` (Eq. 9) with ``y`` the mean raw reward of the
+rollout it learns from (Eq. 10), which makes SB3's PPO TOPS-PPO with a V critic.
+
+    from stable_baselines3 import PPO
+    from tops.integrations import sb3
+
+    model = PPO("MlpPolicy", sb3.wrap(env, lam=1.0))
+    model.learn(100_000, callback=sb3.TOPSCallback())
+
+``wrap`` puts ``TOPSVecEnv`` around a (vector) env: the learner sees ``r~``, and each step's
+``info["raw_reward"]`` keeps the env's own reward. ``y`` is not known until a rollout ends, and
+SB3 computes the rollout's advantages before it calls ``on_rollout_end``; so ``TOPSCallback``
+collects the raw rewards during the rollout and, at its end, sets ``y`` to their mean, corrects
+the buffer's rewards to that ``y`` (``r~`` is linear in ``y``: the correction is
+``2 lam r (y_new - y_used)``, which leaves SB3's time-limit bootstrap in the stored reward
+untouched) and computes the returns and advantages again, before any gradient step. Learning
+therefore uses the ``y`` of the batch being learned from, as Algorithm 1 does.
+
+Refused, because they break the definition: reward normalisation anywhere around the wrapper
+(``VecNormalize(norm_reward=True)``: the variance term depends on the reward's scale), and
+algorithms whose rollout loop is not SB3's ``OnPolicyAlgorithm.collect_rollouts`` with a
+``RolloutBuffer`` (off-policy algorithms, sb3-contrib's recurrent or maskable variants).
+``TOPSEvalCallback`` logs the risk metrics of ``tops evaluate`` to SB3's logger.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+try:
+    from stable_baselines3 import A2C, PPO
+    from stable_baselines3.common.buffers import RolloutBuffer
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
+except ImportError as exc:  # pragma: no cover - the message is the point
+    raise ImportError("tops.integrations.sb3 needs Stable-Baselines3: pip install 'tops[bench]'") from exc
+
+from ..objective import _check_lam, augmented_reward, episode_metrics, estimate_y
+
+SUPPORTED = (PPO, A2C)  # exactly these classes: a subclass may reorder the rollout's hooks
+
+
+def _normalises_rewards(venv: Any) -> bool:
+    return isinstance(venv, VecNormalize) and bool(venv.norm_reward)
+
+
+def _chain(venv: Any) -> list:
+    """``venv`` and every vector env it wraps, outermost first."""
+    out = [venv]
+    while isinstance(out[-1], VecEnvWrapper):
+        out.append(out[-1].venv)
+    return out
+
+
+class TOPSVecEnv(VecEnvWrapper):
+    """Reports ``r~ = r - lam r^2 + 2 lam r y`` (Eq. 9) at the current ``y``; ``info["raw_reward"]``
+    holds each step's own reward. ``TOPSCallback`` sets ``y`` and corrects each rollout to its own
+    ``y``; without it ``y`` stays at its start value (``y0``)."""
+
+    def __init__(self, venv: VecEnv, lam: float, y0: float = 0.0):
+        if not isinstance(venv, VecEnv):
+            raise TypeError(f"TOPSVecEnv wraps a Stable-Baselines3 VecEnv, got {type(venv).__name__}; "
+                            f"use tops.integrations.sb3.wrap(env, lam) for a gymnasium env")
+        if any(_normalises_rewards(v) for v in _chain(venv)):
+            raise ValueError("TOPSVecEnv refuses a VecNormalize with norm_reward=True inside it: the variance "
+                             "term of r~ depends on the reward's scale; use VecNormalize(norm_reward=False)")
+        super().__init__(venv)
+        self.lam = _check_lam(lam)
+        self.y = float(y0)
+
+    def reset(self):
+        return self.venv.reset()
+
+    def step_wait(self):
+        obs, rewards, dones, infos = self.venv.step_wait()
+        raw = np.asarray(rewards, np.float64)
+        for info, r in zip(infos, raw):
+            info["raw_reward"] = float(r)
+        return obs, augmented_reward(raw, self.y, self.lam).astype(np.float32), dones, infos
+
+
+def wrap(env: Any, lam: float, y0: float = 0.0) -> TOPSVecEnv:
+    """``TOPSVecEnv`` around ``env``: a VecEnv, or a gymnasium env, an env id or a function that
+    makes an env (put in SB3's ``Monitor``, so SB3 logs the raw episode returns, and a
+    ``DummyVecEnv``)."""
+    if isinstance(env, str):
+        import gymnasium as gym
+
+        env_id = env
+        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(gym.make(env_id))]), lam, y0)
+    if isinstance(env, VecEnv):
+        return TOPSVecEnv(env, lam, y0)
+    if callable(env) and not hasattr(env, "step"):
+        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(env())]), lam, y0)
+    if hasattr(env, "step") and hasattr(env, "reset"):
+        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(env)]), lam, y0)
+    raise TypeError(f"wrap takes a VecEnv, a gymnasium env, an env id or a function that makes an env, got "
+                    f"{type(env).__name__}")
+
+
+def find_wrapper(venv: Any) -> TOPSVecEnv:
+    """The ``TOPSVecEnv`` in ``venv``'s chain; refuses a chain without one, or one that rescales
+    rewards around it."""
+    chain = _chain(venv)
+    found = [v for v in chain if isinstance(v, TOPSVecEnv)]
+    if not found:
+        raise ValueError("the model's env has no TOPSVecEnv: build it with tops.integrations.sb3.wrap(env, lam)")
+    outer = chain[: chain.index(found[0])]
+    if any(_normalises_rewards(v) for v in outer):
+        raise ValueError("a VecNormalize with norm_reward=True wraps the TOPSVecEnv: it would rescale r~, whose "
+                         "variance term depends on the reward's scale; use VecNormalize(norm_reward=False)")
+    return found[0]
+
+
+class TOPSCallback(BaseCallback):
+    """Sets ``y`` (Eq. 10) from each rollout's raw rewards and makes that rollout's rewards,
+    returns and advantages those of its own ``y`` before SB3 learns from it. ``y`` is logged as
+    ``tops/y``."""
+
+    def __init__(self, verbose: int = 0):
+        super().__init__(verbose)
+        self.wrapper: TOPSVecEnv | None = None
+        self.raw: list[np.ndarray] = []
+
+    def _on_training_start(self) -> None:
+        if type(self.model) not in SUPPORTED:
+            raise ValueError(f"TOPSCallback works with Stable-Baselines3's PPO and A2C, whose rollout ends in the order "
+                             f"it relies on; got {type(self.model).__name__}")
+        if type(self.model.rollout_buffer) is not RolloutBuffer:
+            raise ValueError(f"TOPSCallback needs SB3's RolloutBuffer, got {type(self.model.rollout_buffer).__name__} "
+                             f"(Dict observations are not supported)")
+        self.wrapper = find_wrapper(self.training_env)
+
+    def _on_rollout_start(self) -> None:
+        self.raw = []
+
+    def _on_step(self) -> bool:
+        self.raw.append(np.array([info["raw_reward"] for info in self.locals["infos"]], np.float64))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        buf, w = self.model.rollout_buffer, self.wrapper
+        raw = np.stack(self.raw)  # (n_steps, n_envs), the buffer's layout
+        if raw.shape != buf.rewards.shape:
+            raise RuntimeError(f"TOPSCallback saw {raw.shape} rewards for a rollout buffer of {buf.rewards.shape}")
+        y = estimate_y(raw)  # Eq. 10: the mean raw reward of the batch being learned from
+        buf.rewards += (2.0 * w.lam * raw * (y - w.y)).astype(buf.rewards.dtype)  # Eq. 9 at the new y
+        buf.compute_returns_and_advantage(last_values=self.locals["values"], dones=self.locals["dones"])
+        w.y = y
+        self.logger.record("tops/y", y)
+
+
+class TOPSEvalCallback(BaseCallback):
+    """Every ``eval_freq`` steps, ``n_eval_episodes`` episodes of the model on ``eval_env`` (a
+    gymnasium env, raw rewards) and the risk metrics ``tops evaluate`` reports, logged as
+    ``tops_eval/<metric>``: every metric of ``tops evaluate`` (``tops.objective.METRIC_NAMES``:
+    return mean and variance, ``j_lambda_sigma``, the per-step objective under the discounted
+    occupancy, CVaR 10%, failure rate, ...)."""
+
+    def __init__(self, eval_env: Any, lam: float, gamma: float, eval_freq: int = 10_000, n_eval_episodes: int = 20,
+                 deterministic: bool = True, seed: int | None = 0, verbose: int = 0):
+        super().__init__(verbose)
+        if not isinstance(eval_freq, int) or eval_freq < 1 or not isinstance(n_eval_episodes, int) or n_eval_episodes < 1:
+            raise ValueError(f"eval_freq and n_eval_episodes must be positive integers, got {eval_freq!r}, "
+                             f"{n_eval_episodes!r}")
+        self.eval_env, self.lam, self.gamma = eval_env, _check_lam(lam), float(gamma)
+        self.eval_freq, self.n_eval_episodes, self.deterministic, self.seed = eval_freq, n_eval_episodes, deterministic, seed
+        self.last: dict[str, float] = {}
+        self._next = eval_freq
+
+    def evaluate(self) -> dict[str, float]:
+        """The metrics of ``n_eval_episodes`` episodes of the model now."""
+        rewards, terminated = [], []
+        for i in range(self.n_eval_episodes):
+            obs, _ = self.eval_env.reset(seed=None if self.seed is None else self.seed + i)
+            ep, done = [], False
+            while not done:
+                action, _ = self.model.predict(obs, deterministic=self.deterministic)
+                obs, r, term, trunc, _ = self.eval_env.step(action)
+                ep.append(float(r))
+                done = term or trunc
+            rewards.append(np.array(ep))
+            terminated.append(bool(term))
+        return episode_metrics(rewards, terminated, self.lam, self.gamma)
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.eval_freq
+            self.last = self.evaluate()
+            for k, v in self.last.items():
+                self.logger.record(f"tops_eval/{k}", v)
+        return True
