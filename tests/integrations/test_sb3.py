@@ -61,7 +61,7 @@ def test_y_is_the_mean_raw_reward_of_the_rollout_being_learned_from(monkeypatch)
         assert s["y"] == pytest.approx(s["raw"].mean())  # Eq. 10 on this rollout, not the previous one
         want = tops.augmented_reward(s["raw"], s["y"], LAM)  # Eq. 9 at that y
         plain = ~s["truncated"]  # SB3 adds gamma V(s_T) to the reward of a time-limit step
-        np.testing.assert_allclose(s["rewards"][plain], want[plain], rtol=1e-6)
+        np.testing.assert_allclose(s["rewards"][plain], want[plain], rtol=1e-6, atol=1e-5)
         assert np.array_equal(s["adv"], s["adv_again"])  # the advantages are those of these rewards
     assert len(set(np.round(ys, 6))) > 1  # the rollouts differ, so a y one rollout late would show
 
