@@ -39,20 +39,10 @@ class InstanceResult:
         return self.gaps[-1]
 
 
-def run_instance(
-    algo: str,
-    lam: float,
-    instance: int,
-    seed: int = 0,
-    steps: int = 200_000,
-    gamma: float = 0.9,
-    n_states: int = 6,
-    n_actions: int = 3,
-    reward: str = "uniform",
-    settings: dict | None = None,
-) -> InstanceResult:
-    """Train ``algo`` on random MDP number ``instance`` and record its exact gap per iteration."""
-    return run_seeds(algo, lam, instance, [seed], steps, gamma, n_states, n_actions, reward, settings)[0]
+def run_instance(algo: str, lam: float, instance: int, seed: int = 0, **kw) -> InstanceResult:
+    """Train ``algo`` on random MDP number ``instance`` and record its exact gap per iteration
+    (``kw``: ``run_seeds``' settings)."""
+    return run_seeds(algo, lam, instance, [seed], **kw)[0]
 
 
 def run_seeds(
@@ -67,7 +57,9 @@ def run_seeds(
     reward: str = "uniform",
     settings: dict | None = None,
 ) -> list[InstanceResult]:
-    """``run_instance`` of each of ``seeds``, trained together in lockstep (``tops.lockstep``): each
+    """``algo`` on random MDP number ``instance`` (``random_mdp(n_states, n_actions, rng=instance,
+    reward=reward)``, discount ``gamma``) for ``steps`` steps, with the exact gap after every
+    iteration, for each of ``seeds``, trained together in lockstep (``tops.lockstep``): each
     seed's result is the one it gets alone, bit for bit."""
     import tops
     from tops import lockstep
