@@ -92,8 +92,9 @@ def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any
 
 class _blame:
     """Turns a failure of one run into ``LockstepError`` naming it: run ``k`` (whose update
-    raised), the run a ``RunFailure`` names, or the run of the env that raised (``env_index`` in the joined vector
-    of ``per_run`` envs a run, ``tops.envs.vector``); with one agent the failure passes unchanged."""
+    raised), the run a ``RunFailure`` names, or the run of the env that raised (its
+    ``env_index`` in the joined vector of ``per_run`` envs a run, ``tops.envs.vector``); with one
+    agent the failure passes unchanged."""
 
     def __init__(self, agents: list[Agent], k: int | None = None, per_run: int | None = None):
         self.agents, self.k, self.per_run = agents, k, per_run
