@@ -128,8 +128,8 @@ class TOPSCallback(BaseCallback):
 
     def _on_training_start(self) -> None:
         if type(self.model) not in SUPPORTED:
-            raise ValueError(f"TOPSCallback works with Stable-Baselines3's PPO and A2C, whose rollout ends in the order "
-                             f"it relies on; got {type(self.model).__name__}")
+            raise ValueError(f"TOPSCallback works with Stable-Baselines3's PPO and A2C, whose rollout ends in "
+                             f"the order it relies on; got {type(self.model).__name__}")
         if type(self.model.rollout_buffer) is not RolloutBuffer:
             raise ValueError(f"TOPSCallback needs SB3's RolloutBuffer, got {type(self.model.rollout_buffer).__name__} "
                              f"(Dict observations are not supported)")
@@ -164,11 +164,12 @@ class TOPSEvalCallback(BaseCallback):
     def __init__(self, eval_env: Any, lam: float, gamma: float, eval_freq: int = 10_000, n_eval_episodes: int = 20,
                  deterministic: bool = True, seed: int | None = 0, verbose: int = 0):
         super().__init__(verbose)
-        if not isinstance(eval_freq, int) or eval_freq < 1 or not isinstance(n_eval_episodes, int) or n_eval_episodes < 1:
+        if not all(isinstance(v, int) and v >= 1 for v in (eval_freq, n_eval_episodes)):
             raise ValueError(f"eval_freq and n_eval_episodes must be positive integers, got {eval_freq!r}, "
                              f"{n_eval_episodes!r}")
         self.eval_env, self.lam, self.gamma = eval_env, _check_lam(lam), float(gamma)
-        self.eval_freq, self.n_eval_episodes, self.deterministic, self.seed = eval_freq, n_eval_episodes, deterministic, seed
+        self.eval_freq, self.n_eval_episodes = eval_freq, n_eval_episodes
+        self.deterministic, self.seed = deterministic, seed
         self.last: dict[str, float] = {}
         self._next = eval_freq
 
