@@ -85,7 +85,7 @@ def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any
                     if exc is not None:
                         with _blame(agents, k):
                             raise exc
-            if callback is not None and [callback(a) for a in agents].count(False):
+            if callback is not None and any(r is False for r in [callback(a) for a in agents]):  # every one runs
                 break
     return agents
 

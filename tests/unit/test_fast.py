@@ -55,6 +55,21 @@ def test_the_stacked_backward_pass_is_autograd_for_each_member(kind):
         np.testing.assert_array_equal(alone.grad[0], st.grad[k])
 
 
+@pytest.mark.parametrize("kind", ["mlp", "relu"])
+def test_a_large_inference_pass_member_by_member_is_the_stacked_pass(kind):
+    g = torch.Generator().manual_seed(0)
+    nets = [MLP(5, 2, hidden=(64,), generator=g) if kind == "mlp" else TwoLayerReLU(5, 2, width=64, generator=g)
+            for _ in range(3)]
+    st = stacked.Stack([fast.trainer(n, 1e-3) for n in nets])
+    rows = stacked.IN_CACHE // 64  # from here on the pass goes member by member
+    x = torch.randn(3, rows, 5, generator=g).numpy()
+    out = st.forward(x)
+    assert np.array_equal(out, st.forward(x, []))  # keeping the activations: one stacked pass
+    for k, net in enumerate(nets):
+        np.testing.assert_allclose(out[k], net(torch.from_numpy(x[k])).detach().numpy(), rtol=1e-5, atol=1e-5)
+        assert np.array_equal(stacked.Stack([fast.trainer(net, 1e-3)]).forward(x[k : k + 1])[0], out[k])
+
+
 def test_gradient_clipping_is_torchs_for_each_member():
     rng = np.random.default_rng(0)
     grads = rng.standard_normal((3, 40)).astype(np.float32) * np.array([[0.01], [1.0], [10.0]], np.float32)
