@@ -1,6 +1,12 @@
 """Stable-Baselines3 PPO (its defaults) at a study's budget, evaluated exactly as tops runs are.
 
     python scripts/sb3_reference.py --out results/reproduction/sb3 --seeds 2 3 4 5 6 --steps 300000 --workers 2
+    python scripts/sb3_reference.py --tops --out results/sb3-tops/sb3 --envs InvertedPendulum-v5 Hopper-v5 \
+        --seeds 2 3 4 --steps 300000 --workers 2
+
+With ``--tops`` SB3's PPO learns through ``tops.integrations.sb3`` (the augmented reward at
+``--lam`` and ``TOPSCallback``), which makes it TOPS-PPO with a V critic; its runs are labelled
+``sb3-ppo-tops`` instead of ``sb3-ppo``.
 
 Each run trains SB3's PPO on the task with the study's action noise in its env, and every
 ``--eval-interval`` steps (at the first rollout boundary at or after it, as tops does) plays
@@ -22,16 +28,22 @@ from pathlib import Path
 import numpy as np
 
 LABEL = "sb3-ppo"
+TOPS_LABEL = "sb3-ppo-tops"
 
 
 class _SB3Policy:
-    """The part of a tops policy that ``tops.sampling.evaluate.run_episodes`` uses, backed by an SB3 model."""
+    """The part of a tops policy that ``tops.sampling.evaluate.run_episodes`` uses, backed by an SB3 model
+    (stochastic actions, like tops' evaluation by default, drawn by SB3 itself)."""
 
     def __init__(self, model):
         self.model = model
 
-    def numpy_actor(self, deterministic: bool):
-        return lambda obs, noise: self.model.predict(obs, deterministic=deterministic)[0]
+    @staticmethod
+    def stacked_actor(policies: list, deterministic: bool):
+        def act(obs, noise=None):  # obs (K, B, obs_dim): one predict per model
+            return np.stack([p.model.predict(o, deterministic=deterministic)[0] for p, o in zip(policies, obs)])
+
+        return act
 
     def draw_noise(self, steps: int, n: int, generator):
         return np.zeros((steps, n))  # SB3 samples its own actions
@@ -45,12 +57,14 @@ def _evaluate(model, env_id: str, noise: float, episodes: int, seed: int, lam: f
     from tops.envs.factory import env_factory
     from tops.envs.spaces import describe
     from tops.envs.vector import VectorEnv
+    from tops.sampling.normalize import RunningNormalizer
 
     envs = VectorEnv(env_factory(env_id, {}, noise), min(episodes, 10))
     try:
         obs_spec = describe(model.observation_space, "observation")  # the model's spaces are the env's
         act_spec = describe(model.action_space, "action")
-        rewards, term = run_episodes(envs, _SB3Policy(model), lambda x: x, obs_spec, act_spec, episodes,
+        raw_obs = RunningNormalizer(obs_spec.dim, enabled=False)  # SB3's MlpPolicy sees raw observations
+        rewards, term = run_episodes(envs, _SB3Policy(model), raw_obs, obs_spec, act_spec, episodes,
                                      False, torch.Generator().manual_seed(seed), seed=seed)
     finally:
         envs.close()
@@ -71,7 +85,7 @@ def run(job: dict) -> dict:
     run_dir.mkdir(parents=True, exist_ok=True)
     from tops.persist import atomic_write
 
-    atomic_write(run_dir / "config.json", json.dumps({"contender": LABEL, **job}, indent=2))
+    atomic_write(run_dir / "config.json", json.dumps({"contender": job["label"], **job}, indent=2))
     rows: list = []
     timing: list = []
     t0 = time.perf_counter()
@@ -94,9 +108,17 @@ def run(job: dict) -> dict:
                 evaluate(self.model, "periodic", job["eval_episodes"])
 
     env = env_factory(job["env"], {}, job["action_noise"])()
+    callbacks = [Every()]
+    if job["tops"]:
+        from stable_baselines3.common.callbacks import CallbackList
+
+        from tops.integrations import sb3
+
+        env = sb3.wrap(env, lam=job["lam"])
+        callbacks.insert(0, sb3.TOPSCallback())
     model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"])
     evaluate(model, "periodic", job["eval_episodes"])
-    model.learn(job["steps"], callback=Every())
+    model.learn(job["steps"], callback=CallbackList(callbacks) if job["tops"] else callbacks[0])
     if rows[-1].step != model.num_timesteps:
         evaluate(model, "periodic", job["eval_episodes"])
     evaluate(model, "final", job["final_episodes"])
@@ -118,23 +140,27 @@ def main() -> None:
     p.add_argument("--lam", type=float, default=1.0)
     p.add_argument("--gamma", type=float, default=0.99)
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--tops", action="store_true",
+                   help="learn from the augmented reward at --lam through tops.integrations.sb3 (TOPS-PPO, V critic)")
     a = p.parse_args()
+    label = TOPS_LABEL if a.tops else LABEL
     from tops.persist import atomic_write
 
     jobs, runs = [], []
     for seed in a.seeds:  # seed by seed, as sweeps run
         for env in a.envs:
-            name = f"{LABEL}__{env}__s{seed}__{a.steps}"
-            job = {"env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
+            name = f"{label}__{env}__s{seed}__{a.steps}"
+            job = {"label": label, "tops": a.tops, "env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
                    "eval_episodes": a.eval_episodes, "final_episodes": a.final_episodes,
                    "action_noise": a.action_noise, "lam": a.lam, "gamma": a.gamma,
                    "run_dir": str(a.out / "runs" / name)}
-            runs.append({"name": name, "algo": LABEL, "label": LABEL, "env": env, "seed": seed, "steps": a.steps,
-                         "settings": {"action_noise": a.action_noise, "gamma": a.gamma}, "grid_point": {}})
+            settings = {"action_noise": a.action_noise, "gamma": a.gamma} | ({"lam": a.lam} if a.tops else {})
+            runs.append({"name": name, "algo": label, "label": label, "env": env, "seed": seed, "steps": a.steps,
+                         "settings": settings, "grid_point": {}})
             if not (a.out / "runs" / name / "final.json").exists():
                 jobs.append(job)
     (a.out / "runs").mkdir(parents=True, exist_ok=True)
-    atomic_write(a.out / "sweep.json", json.dumps({"spec": {"name": LABEL, **vars(a) | {"out": str(a.out)}},
+    atomic_write(a.out / "sweep.json", json.dumps({"spec": {"name": label, **vars(a) | {"out": str(a.out)}},
                                                          "runs": runs}, indent=2))
     print(f"{len(runs)} runs: {len(runs) - len(jobs)} already done, {len(jobs)} to run", flush=True)
     with ProcessPoolExecutor(a.workers) as pool:
