@@ -152,11 +152,13 @@ class Agent:
             raise ValueError(f"observations must be finite numbers; got {obs.tolist()!r}")
         return torch.from_numpy(self.normalizer(x)), single
 
-    def act(self, obs, deterministic: bool = False) -> np.ndarray:
-        """Actions for a batch of raw observations (a single observation gives a single action)."""
+    def act(self, obs, deterministic: bool = False, generator: torch.Generator | None = None) -> np.ndarray:
+        """Actions for a batch of raw observations (a single observation gives a single action),
+        drawn from ``generator`` if given, else from the agent's evaluation stream."""
         x, single = self._encode(obs)
         with torch.no_grad():
-            a = self.policy.mode(x) if deterministic else self.policy.sample(x, self.eval_gen)
+            a = self.policy.mode(x) if deterministic else self.policy.sample(
+                x, self.eval_gen if generator is None else generator)
         out = decode_actions(a.numpy(), self.act_spec)
         return out[0] if single else out
 

@@ -11,6 +11,11 @@ per-step moments under ``sigma_pi`` and the moments of a restarting episode's re
 contender is judged on the same episodes, whatever episodes it trained on (the return-based
 methods train on fixed-length ones). The exact frontier, the optimum of ``J_lambda`` for a dense
 range of lam (``tops.tabular.exact_frontier``), is drawn beside it.
+
+An env that knows its own optimum (the portfolio tasks) offers the same through its unwrapped
+env: ``exact_frontier(lams)`` (the optimum's per-step and return moments at each lam, or an upper
+bound on them, marked ``bound``), ``objective_gap(lam, j)``, and a final policy's exact score,
+which training keeps in final.json (``run.exact_point``).
 """
 
 from __future__ import annotations
@@ -32,10 +37,11 @@ AXES = ("return_mean", "return_std", "step_mean", "step_var", "gap")
 EPISODE_KWARGS = ("restart", "horizon", "max_episode_steps")  # how episodes are cut, not the MDP
 
 
-def _tabular_mdp(env_id: str, env_kwargs: dict):
-    """The ``TabularMDPEnv`` behind a Gymnasium id with restarts (the episode keywords of
-    ``EPISODE_KWARGS`` dropped: every run is scored on the same episodes), or None (not tabular,
-    or an id this machine cannot build)."""
+def _exact_env(env_id: str, env_kwargs: dict):
+    """The unwrapped env behind a Gymnasium id when it has exact answers: a ``TabularMDPEnv`` with
+    restarts (the episode keywords of ``EPISODE_KWARGS`` dropped: every run is scored on the same
+    episodes) or an env with ``exact_frontier``; None otherwise (or for an id this machine
+    cannot build)."""
     import gymnasium as gym
 
     from ..tabular.mdps import TabularMDPEnv
@@ -45,7 +51,7 @@ def _tabular_mdp(env_id: str, env_kwargs: dict):
         env = gym.make(env_id, **kwargs).unwrapped
     except Exception:  # an id this machine cannot build: no exact scores, the evaluations still count
         return None
-    return env if isinstance(env, TabularMDPEnv) else None
+    return env if isinstance(env, TabularMDPEnv) or hasattr(env, "exact_frontier") else None
 
 
 def _point(res: rundir.Result, mdp, lam: float) -> dict:
@@ -53,8 +59,17 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
     else from its final evaluation (per-step moments under sigma_pi, or pooled on a restarting
     tabular task, where steps pooled over episodes already are draws from sigma_pi)."""
     from ..tabular import exact
+    from ..tabular.mdps import TabularMDPEnv
 
-    policy = (rundir.read_final(res.run_dir) or {}).get("policy")
+    final = rundir.read_final(res.run_dir) or {}
+    policy, scored = final.get("policy"), final.get("exact")
+    if scored is not None:  # scored at the end of training by the env itself (run.exact_point)
+        gap = scored.get("gap", math.nan)
+        return {**{k: scored[k] for k in ("return_mean", "return_std", "step_mean", "step_var")},
+                "gap": math.nan if gap is None else gap, "source": "exact"}
+    raw_env = mdp
+    if not isinstance(mdp, TabularMDPEnv):
+        mdp = None
     if mdp is not None and policy is not None:
         pi = np.asarray(policy, dtype=float)
         pi /= pi.sum(1, keepdims=True)  # rounding in the stored table
@@ -66,8 +81,11 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
     row = res.final.eval
     pooled = mdp is not None and mdp.restart
     m, v = ("reward_mean", "reward_var") if pooled else ("reward_mean_sigma", "reward_var_sigma")
+    gap = math.nan
+    if raw_env is not None and hasattr(raw_env, "objective_gap"):  # against the env's optimum or bound
+        gap = raw_env.objective_gap(lam, row[m] - lam * row[v])
     return {"return_mean": row["return_mean"], "return_std": math.sqrt(row["return_var"]),
-            "step_mean": row[m], "step_var": row[v], "gap": math.nan, "source": "evaluation"}
+            "step_mean": row[m], "step_var": row[v], "gap": gap, "source": "evaluation"}
 
 
 def frontier_points(sweep_dirs: Dirs) -> list[dict]:
@@ -84,7 +102,7 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
         kwargs = {k: v for k, v in cfg.get("env_kwargs", {}).items() if k not in EPISODE_KWARGS}
         key = (r.env, json.dumps(kwargs, sort_keys=True))
         if key not in mdps:
-            mdps[key] = _tabular_mdp(r.env, kwargs) if meta.get("env_is_id", True) else None
+            mdps[key] = _exact_env(r.env, kwargs) if meta.get("env_is_id", True) else None
         label = r.label
         others = {k: v for k, v in r.grid_point.items() if k != "lam"}
         if others:
@@ -167,14 +185,19 @@ def frontier_summary(records: list[dict]) -> list[dict]:
 
 
 def _exact_curves(points: list[dict], lams: np.ndarray) -> dict[str, list[dict]]:
-    """``env -> exact_frontier`` for the tabular envs among the points."""
+    """``env -> exact frontier`` for the envs among the points that have one."""
     from ..tabular import exact_frontier
+    from ..tabular.mdps import TabularMDPEnv
 
     out = {}
     for p in points:
-        if p["source"] == "exact" and p["env"] not in out:
-            mdp = _tabular_mdp(p["env"], p["env_kwargs"])
-            out[p["env"]] = exact_frontier(mdp.P, mdp.R, mdp.mu0, mdp.gamma, lams)
+        if p["env"] in out:
+            continue
+        env = _exact_env(p["env"], p["env_kwargs"])
+        if isinstance(env, TabularMDPEnv) and p["source"] == "exact":
+            out[p["env"]] = exact_frontier(env.P, env.R, env.mu0, env.gamma, lams)
+        elif env is not None and hasattr(env, "exact_frontier"):
+            out[p["env"]] = env.exact_frontier(lams)
     return out
 
 
@@ -187,8 +210,10 @@ def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
                      f"{f(r, 'return_std')} | {f(r, 'step_mean')} | {f(r, 'step_var')} | {f(r, 'gap')} | "
                      f"{r['source']} |")
     lines += ["", "Mean ± standard error over seeds of each run's final position. Gap to J*: on tabular tasks, "
-              "(J* - J(pi)) / (J* - J(uniform)) for J_lambda at the run's lam (0: the exact optimum; the "
-              "objective of TOPS and MVPI, not of the return-variance methods VARAC and MVP).", "",
+              "(J* - J(pi)) / (J* - J(uniform)) for J_lambda at the run's lam; on the portfolio tasks "
+              "(J* - J(pi)) / (J* - J(equal weights)), with J* the frictionless optimum where costs make it a "
+              "bound (0: the exact optimum; the objective of TOPS and MVPI, not of the return-variance methods "
+              "VARAC and MVP).", "",
               "| env | algo | lam points | per-step variance rises | return std rises | "
               "efficient points (per-step) | efficient points (return) |", "|---|---|---|---|---|---|---|"]
     for s in summary:
@@ -198,7 +223,19 @@ def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
               "combined standard error and 1%); 0 means the contender never takes more risk at a larger lam. "
               "Efficient: no other point of the env (any contender, any lam) is better in one coordinate by more "
               "than 1% of the env's range and no worse in the other."]
+    lams = sorted({r["lam"] for r in records})
     for env, curve in exact.items():
+        if "weights" in curve[0]:  # a continuum of optima: the ones at the sweep's lams
+            bound = curve[0].get("bound", False)
+            lines += ["", f"{'Frictionless optima (upper bounds)' if bound else 'Exact optima'} of J_lambda on {env}:",
+                      "", "| lam | weights | per-step mean | per-step var | J* | return mean | return std |",
+                      "|---|---|---|---|---|---|---|"]
+            for c in curve:
+                if any(math.isclose(c["lam"], lam) for lam in lams):
+                    w = np.asarray(c["weights"]).round(3).tolist()
+                    lines.append(f"| {c['lam']:g} | {w} | {c['mean']:.4g} | {c['var']:.4g} | {c['j']:.4g} | "
+                                 f"{c['return_mean']:.4g} | {c['return_std']:.4g} |")
+            continue
         optima = []  # distinct optima in lam order
         for c in curve:
             if not optima or abs(c["mean"] - optima[-1]["mean"]) + abs(c["var"] - optima[-1]["var"]) > 1e-9:
@@ -246,10 +283,11 @@ def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None) -> tuple[
                                 xytext=(3, 3), textcoords="offset points")
         if env in exact:
             ex = exact[env]
+            name = "frictionless optimum (upper bound)" if ex[0].get("bound") else "exact optimum of J_lambda"
+            mark = "" if "weights" in ex[0] else "x"  # a continuum of optima: a curve, no markers
             row[0].plot([c["return_std"] for c in ex], [c["return_mean"] for c in ex], "k--", lw=1,
-                        marker="x", label="exact optimum of J_lambda")
-            row[1].plot([c["var"] for c in ex], [c["mean"] for c in ex], "k--", lw=1, marker="x",
-                        label="exact optimum of J_lambda")
+                        marker=mark, label=name)
+            row[1].plot([c["var"] for c in ex], [c["mean"] for c in ex], "k--", lw=1, marker=mark, label=name)
         for ax, (xl, yl) in zip(row, (("std of episode return", "mean episode return"),
                                       ("per-step reward variance (sigma_pi)", "mean per-step reward (sigma_pi)"))):
             ax.set_title(env)

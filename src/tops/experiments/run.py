@@ -436,7 +436,7 @@ class LiveRun:
 
     def finish(self) -> None:
         self.record()  # before final.json and model.pt, which mark a run complete
-        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent))
+        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent), exact_point(self.agent))
         self.agent.save(self.run_dir / rundir.MODEL, extra=_history(self.rows, self.timing))
         self.close()
 
@@ -547,6 +547,44 @@ def policy_table(agent: Agent) -> list[list[float]] | None:
         return None
     states = obs.start + np.arange(obs.dim)
     return agent.action_probabilities(states).tolist()
+
+
+EXACT_DRAWS = 100_000  # policy actions per observation in an exact score
+
+
+def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
+    """Where the agent's policy sits, exactly over the env's randomness, for envs that can say
+    (a ``policy_point(act, draws)`` method on the unwrapped env, such as the portfolio tasks):
+    per-step ``step_mean`` / ``step_var`` under ``sigma_pi`` and the episode return's mean and
+    std, averaged over ``draws`` of the policy's actions (and the run's action noise) from a
+    generator of its own, so the agent's evaluation stream is untouched. None for other envs."""
+    import torch
+
+    from ..envs.factory import env_factory
+
+    if not isinstance(agent.env, str):
+        return None
+    env = env_factory(agent.env, agent.cfg.env_kwargs)()
+    try:
+        point = getattr(env.unwrapped, "policy_point", None)
+        if point is None:
+            return None
+        gen, noise = torch.Generator().manual_seed(0), np.random.default_rng(0)
+        std = agent.cfg.action_noise
+
+        def act(obs: np.ndarray) -> np.ndarray:
+            a = agent.act(obs, generator=gen)
+            return a + noise.normal(0.0, std, a.shape) if std else a  # the env clips, as ActionNoise does
+
+        out = point(act, draws)
+    finally:
+        env.close()
+    lam = agent.cfg.lam
+    out["j_lambda"] = out["step_mean"] - lam * out["step_var"]
+    gap = getattr(env.unwrapped, "objective_gap", None)
+    if gap is not None:
+        out["gap"] = gap(lam, out["j_lambda"])
+    return out
 
 
 def _tensorboard(run_dir: Path, step: int):

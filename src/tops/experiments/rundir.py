@@ -269,13 +269,16 @@ def _json(path: Path) -> Any:
 
 
 # --- final.json ------------------------------------------------------------------------
-def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None) -> None:
+def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None, exact: dict | None = None) -> None:
     """``RUN_DIR/final.json``: the final evaluation's metrics apart from the training statistics
-    (and the policy table of a tabular task); written last but one, it marks a finished run."""
+    (and the policy table of a tabular task, or the exact score of the final policy on a task
+    that gives one, ``run.exact_point``); written last but one, it marks a finished run."""
     final: dict[str, Any] = {"steps": row.step, "kind": row.kind, "metrics": dict(row.eval),
                              "train": dict(row.train)}
     if policy is not None:
         final["policy"] = policy
+    if exact is not None:
+        final["exact"] = exact
     atomic_write(Path(run_dir) / FINAL, json.dumps(final, indent=2, default=float))
 
 

@@ -12,6 +12,11 @@ until an env is made.
 ``tops/NoisyInvertedPendulum-v0``   InvertedPendulum-v5; cart right of x = 0.01 pays +1 with N(0, 2^2)
                                     noise (``tops.tasks.noisy_mujoco``)
 ``tops/NoisyHalfCheetah-v0``        HalfCheetah-v5; forward speed above 0.5 m/s adds N(0, 4^2) noise
+``tops/Portfolio-v0``               four asset classes, i.i.d. normal returns: the exact optimum is
+                                    the Markowitz portfolio (``tops.tasks.portfolio``)
+``tops/RegimePortfolio-v0``         bull / bear / calm Markov regimes, observed: exact optimum
+                                    couples the regimes (``tops.tasks.markowitz``)
+``tops/CostlyPortfolio-v0``         i.i.d. returns with a cost on turnover; holdings observed
 ==================================  ==========================================================
 """
 
@@ -24,6 +29,9 @@ from ..tabular.mdps import RISK_CHAIN_ID
 GUARDED_MAZE_ID = "tops/GuardedMaze-v0"
 NOISY_PENDULUM_ID = "tops/NoisyInvertedPendulum-v0"
 NOISY_CHEETAH_ID = "tops/NoisyHalfCheetah-v0"
+PORTFOLIO_ID = "tops/Portfolio-v0"
+REGIME_PORTFOLIO_ID = "tops/RegimePortfolio-v0"
+COSTLY_PORTFOLIO_ID = "tops/CostlyPortfolio-v0"
 
 # id -> (entry point, registration keywords)
 TASKS: dict[str, tuple[str, dict]] = {
@@ -31,6 +39,10 @@ TASKS: dict[str, tuple[str, dict]] = {
     GUARDED_MAZE_ID: ("tops.tasks.maze:guarded_maze_env", {}),
     NOISY_PENDULUM_ID: ("tops.tasks.noisy_mujoco:NoisyInvertedPendulumEnv", {"max_episode_steps": 1000}),
     NOISY_CHEETAH_ID: ("tops.tasks.noisy_mujoco:NoisyHalfCheetahEnv", {"max_episode_steps": 1000}),
+    # the portfolio envs cut their own episodes at ``horizon`` (a keyword), so no TimeLimit
+    PORTFOLIO_ID: ("tops.tasks.portfolio:PortfolioEnv", {}),
+    REGIME_PORTFOLIO_ID: ("tops.tasks.portfolio:RegimePortfolioEnv", {}),
+    COSTLY_PORTFOLIO_ID: ("tops.tasks.portfolio:CostlyPortfolioEnv", {}),
 }
 
 
@@ -41,4 +53,5 @@ def register_tasks() -> None:
             gym.register(id=env_id, entry_point=entry_point, **kw)
 
 
-__all__ = ["GUARDED_MAZE_ID", "NOISY_CHEETAH_ID", "NOISY_PENDULUM_ID", "RISK_CHAIN_ID", "TASKS", "register_tasks"]
+__all__ = ["COSTLY_PORTFOLIO_ID", "GUARDED_MAZE_ID", "NOISY_CHEETAH_ID", "NOISY_PENDULUM_ID", "PORTFOLIO_ID",
+           "REGIME_PORTFOLIO_ID", "RISK_CHAIN_ID", "TASKS", "register_tasks"]
