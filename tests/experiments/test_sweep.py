@@ -287,6 +287,16 @@ def test_variants_scale_grids_and_risk_neutral_scoring_expand_as_documented():
     assert len({r.name for r in runs}) == len(runs) and all(r.label in r.name for r in runs)
 
 
+def test_a_lam_axis_does_not_multiply_a_risk_neutral_contenders_runs():
+    spec = {"name": "f", "algos": ["tops-npg", "ppo"], "envs": ["tops/RiskChain-v0"], "seeds": [0, 1], "steps": 1000,
+            "grid": {"lam": [0.0, 1.0, 3.0], "critic_lr": [1e-3, 1e-2]}}
+    runs = expand(spec)
+    ppo = [r for r in runs if r.algo == "ppo"]
+    assert len(runs) - len(ppo) == 3 * 2 * 2  # the risk-averse contender: every lam, every other axis, seeds
+    assert len(ppo) == 2 * 2 and all("lam" not in r.grid_point and "lam" not in r.settings for r in ppo)
+    assert {r.grid_point["critic_lr"] for r in ppo} == {1e-3, 1e-2}  # the other axes still multiply
+
+
 @pytest.mark.parametrize("patch, match", [
     ({"variants": {"tops-npg-v": {"algo": "tops-sac"}}}, "unknown algorithm 'tops-sac'"),
     ({"variants": {"tops-npg-v": {"algo": "tops-npg", "critic": "v"}}}, r"\{algo: <registered algorithm>"),

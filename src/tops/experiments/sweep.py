@@ -33,7 +33,8 @@ selected`` (``steps`` and the evaluation keys may differ from the grid's).
 Later blocks override earlier ones: settings < env_settings < actor_env_settings < algo_settings
 (by algorithm) < variant settings < algo_settings (by variant) < pair_settings < grid point.
 A risk-neutral algorithm (``npg``, ``ppo``: lam fixed at 0) takes the sweep's ``lam`` as its
-``eval_lam``, so every contender is scored on the same objective.
+``eval_lam``, so every contender is scored on the same objective; a ``lam`` axis of ``grid`` does
+not multiply its runs (they would train alike): it runs once per seed and remaining grid point.
 
 Layout: ``SWEEP_DIR/sweep.json`` (the expanded sweep) and ``SWEEP_DIR/runs/<run name>/`` per run.
 A run name is a file-name-safe slug plus a hash of the run's full settings (``fingerprint``, also
@@ -440,7 +441,8 @@ MAX_RUNS = 10_000  # runs a sweep may expand to unless its caller raises the bou
 
 
 def run_count(spec: SweepSpec) -> int:
-    """How many runs a sweep expands to, counted without expanding it."""
+    """How many runs a sweep expands to at most (a risk-neutral contender's runs do not multiply
+    over a ``lam`` axis), counted without expanding it."""
     per_point = len(spec.algos) * len(spec.envs) * len(spec.seed_list)
     axes = [len(v) for v in spec.grid.values()]
     scaled = max((math.prod(len(f) for k, f in axes_of.items() if k not in spec.grid)
@@ -478,11 +480,14 @@ def expand(spec: dict | SweepSpec, max_runs: int = MAX_RUNS) -> list[RunSpec]:
         base = {**spec.settings, **spec.env_settings.get(env, {}), **spec.actor_env_settings.get(actor, {}).get(env, {}),
                 **by_algo.get(algo, {}), **own, **(by_algo.get(label, {}) if label != algo else {}),
                 **by_pair.get(label, {}).get(env, {})}
+        points = _points(spec, actor, base, f"{label} on {env}")
         if REGISTRY[algo].fixed.get("lam") is not None:  # scored on the sweep's objective all the same
             lam = base.pop("lam", None)
             if lam is not None:
                 base.setdefault("eval_lam", lam)
-        for point, seed in itertools.product(_points(spec, actor, base, f"{label} on {env}"), spec.seed_list):
+            points = list({json.dumps(q, sort_keys=True): q for q in ({k: v for k, v in p.items() if k != "lam"}
+                                                                      for p in points)}.values())
+        for point, seed in itertools.product(points, spec.seed_list):
             settings = {**base, **point}
             try:
                 check_types(config_from_settings(algo=algo, **settings))
