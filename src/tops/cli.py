@@ -352,13 +352,15 @@ def frontier(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory whose runs differ in lam (e.g. grid: {lam: [0, 0.1, 0.3, 1, 3, 10]})."),
     with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable)."),
     out: Optional[Path] = typer.Option(None, help="Directory for frontier.png, frontier.md and frontier.csv (default: SWEEP_DIR)."),
+    step_std: bool = typer.Option(False, "--step-std", help="Per-step plane against the reward's standard "
+                                  "deviation (Markowitz's picture) instead of its variance."),
 ) -> None:
     """Draw the lam frontier: mean against spread of each contender's final policy as lam grows, in
-    the return plane and the per-step plane, with the exact frontier on tabular tasks."""
+    the return plane and the per-step plane, with the exact frontier on tasks that have one."""
     from .experiments.frontier import plot_frontier
 
     try:
-        png, md = plot_frontier([sweep_dir, *with_], out)
+        png, md = plot_frontier([sweep_dir, *with_], out, step_std=step_std)
     except (ValueError, OSError) as exc:
         _fail(exc)
     typer.echo(f"figure: {png}\ntable: {md}")

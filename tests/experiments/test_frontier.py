@@ -60,6 +60,34 @@ def test_untabular_tasks_use_the_evaluations(tmp_path):
     assert sorted(p["step_var"] for p in points) == sorted(r["reward_var_sigma"] for r in rows)
 
 
+def test_portfolio_runs_are_scored_exactly_by_their_env_and_drawn_beside_its_frontier(tmp_path):
+    from tops.tasks.portfolio import PortfolioEnv, action_to_weights
+
+    out = _sweep(tmp_path, envs=["tops/Portfolio-v0", "tops/CostlyPortfolio-v0"], steps=512, eval_interval=512,
+                 settings={"gamma": 0.9, "n_envs": 2, "n_steps": 64}, grid={"lam": [0.0, 3.0]})
+    finals = {f.parent.name: json.loads(f.read_text()) for f in out.glob("runs/*/final.json")}
+    assert len(finals) == 4
+    points = {(p["env"], p["lam"]): p for p in frontier_points(out)}
+    env = PortfolioEnv()
+    for lam in (0.0, 3.0):
+        iid = points[("tops/Portfolio-v0", lam)]
+        assert iid["source"] == "exact"  # from final.json's exact score, the same numbers
+        (scored,) = [f["exact"] for n, f in finals.items() if "Costly" not in n and f"lam{lam:g}-0" in n]
+        assert iid["step_var"] == scored["step_var"] and iid["gap"] == pytest.approx(scored["gap"])
+        assert iid["gap"] == pytest.approx(env.objective_gap(lam, scored["step_mean"] - lam * scored["step_var"]))
+        # an untrained policy (equal weights on average, and its own randomness on top) is far from the optimum
+        assert iid["gap"] > 0.5
+        costly = points[("tops/CostlyPortfolio-v0", lam)]
+        assert costly["source"] == "evaluation" and costly["gap"] > 0  # below the frictionless bound
+    np.testing.assert_allclose(action_to_weights(np.zeros(4)), 0.25)
+    res = CliRunner().invoke(app, ["frontier", str(out), "--out", str(tmp_path / "fr"), "--step-std"])
+    assert res.exit_code == 0, res.output
+    md = (tmp_path / "fr" / "frontier.md").read_text()
+    assert "Exact optima of J_lambda on tops/Portfolio-v0" in md
+    assert "Frictionless optima (upper bounds) of J_lambda on tops/CostlyPortfolio-v0" in md
+    assert "| 3 | [0.306, 0.393, 0.024, 0.278] |" in md  # the Markowitz weights at lam = 3
+
+
 def test_summary_counts_rises_of_risk_and_efficient_points():
     base = {"env": "e", "seeds": 1, "source": "x", "return_mean": 0.0, "return_std": 0.0, "gap": np.nan,
             "return_mean_se": 0.0, "return_std_se": 0.0, "step_mean_se": 0.0, "step_var_se": 0.0}

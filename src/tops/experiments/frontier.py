@@ -252,9 +252,10 @@ def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None) -> tuple[Path, Path]:
-    """Draw ``frontier.png`` (one row per env: return plane, per-step plane) and write
-    ``frontier.md`` / ``frontier.csv`` (the points) in ``out_dir`` (default: the first sweep)."""
+def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None, step_std: bool = False) -> tuple[Path, Path]:
+    """Draw ``frontier.png`` (one row per env: return plane, per-step plane, the latter against the
+    per-step variance or, with ``step_std``, its square root) and write ``frontier.md`` /
+    ``frontier.csv`` (the points) in ``out_dir`` (default: the first sweep)."""
     import csv
     import io
 
@@ -276,10 +277,13 @@ def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None) -> tuple[
         for algo in algos:
             rs = sorted((r for r in records if r["env"] == env and r["algo"] == algo), key=lambda r: r["lam"])
             for ax, (y, x) in zip(row, (("return_mean", "return_std"), ("step_mean", "step_var"))):
-                line = ax.errorbar([r[x] for r in rs], [r[y] for r in rs], xerr=[r[x + "_se"] for r in rs],
-                                   yerr=[r[y + "_se"] for r in rs], marker="o", ms=4, capsize=2, lw=1, label=algo)
-                for r in rs:
-                    ax.annotate(f"{r['lam']:g}", (r[x], r[y]), fontsize=6, color=line[0].get_color(),
+                xs, xe = np.array([r[x] for r in rs]), np.array([r[x + "_se"] for r in rs])
+                if x == "step_var" and step_std:  # std = sqrt(var); its standard error by the delta method
+                    xs, xe = np.sqrt(xs), xe / (2 * np.sqrt(np.maximum(xs, 1e-300)))
+                line = ax.errorbar(xs, [r[y] for r in rs], xerr=xe, yerr=[r[y + "_se"] for r in rs], marker="o",
+                                   ms=4, capsize=2, lw=1, label=algo)
+                for r, xv in zip(rs, xs):
+                    ax.annotate(f"{r['lam']:g}", (xv, r[y]), fontsize=6, color=line[0].get_color(),
                                 xytext=(3, 3), textcoords="offset points")
         if env in exact:
             ex = exact[env]
@@ -287,9 +291,11 @@ def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None) -> tuple[
             mark = "" if "weights" in ex[0] else "x"  # a continuum of optima: a curve, no markers
             row[0].plot([c["return_std"] for c in ex], [c["return_mean"] for c in ex], "k--", lw=1,
                         marker=mark, label=name)
-            row[1].plot([c["var"] for c in ex], [c["mean"] for c in ex], "k--", lw=1, marker=mark, label=name)
+            row[1].plot([math.sqrt(c["var"]) if step_std else c["var"] for c in ex], [c["mean"] for c in ex], "k--",
+                        lw=1, marker=mark, label=name)
         for ax, (xl, yl) in zip(row, (("std of episode return", "mean episode return"),
-                                      ("per-step reward variance (sigma_pi)", "mean per-step reward (sigma_pi)"))):
+                                      (f"per-step reward {'std' if step_std else 'variance'} (sigma_pi)",
+                                       "mean per-step reward (sigma_pi)"))):
             ax.set_title(env)
             ax.set_xlabel(xl)
             ax.set_ylabel(yl)
