@@ -156,3 +156,26 @@ def test_global_tops_escapes_the_local_optimum_where_tops_stalls():
 def test_global_tops_reaches_the_optimum_on_stalling_instances(algo, instance):
     res = verify.run_instance(algo, 3.0, instance, steps=1_000_000, reward="normal")
     assert res.exact_gap > 0.05 and res.final_gap <= 0.05, (res.exact_gap, res.final_gap)
+
+
+# tops/Portfolio-v0: the optimum of the per-step J_lambda is the Markowitz portfolio, computed
+# exactly (tops.tasks.markowitz); at lam = 3 every asset class is held, at lam = 10 mostly cash.
+# Near the optimum J is flat (quadratic in the Sigma-weighted distance), so weights are checked
+# twice: coordinate by coordinate, and by the normalised gap of the policy's deterministic
+# portfolio, (J* - J(w)) / (J* - J(equal weights)). Equal weights are 0.23 (lam 3) and 0.53
+# (lam 10) off in the largest coordinate, with gap 1.
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
+@pytest.mark.parametrize("lam, weight_tol, gap_tol", [(3.0, 0.12, 0.1), (10.0, 0.3, 0.15)])
+def test_portfolio_reaches_the_markowitz_weights(algo, lam, weight_tol, gap_tol):
+    from tops.experiments.run import exact_point
+    from tops.tasks.portfolio import PortfolioEnv, action_to_weights
+
+    env = PortfolioEnv()
+    best = env.optimum(lam)
+    agent = tops.make(algo, "tops/Portfolio-v0", lam=lam, gamma=GAMMA, seed=0).learn(160_000)
+    w = action_to_weights(agent.act(np.zeros(1, np.float32), deterministic=True))
+    assert np.abs(w - best["weights"]).max() <= weight_tol, (w, best["weights"])
+    assert env.objective_gap(lam, w @ env.mu - lam * w @ env.sigma @ w) <= gap_tol
+    scored = exact_point(agent)  # the stochastic policy, its own randomness included, exact over returns
+    assert 0 < scored["gap"] <= 0.35, scored
