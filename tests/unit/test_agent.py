@@ -184,3 +184,14 @@ def test_format_1_models_load_without_optimiser_state_and_unknown_versions_are_r
     torch.save(payload, tmp_path / "new.pt")
     with pytest.raises(ValueError, match="format version 99; this tops reads versions 1, 2"):
         tops.load(tmp_path / "new.pt")
+
+
+def test_act_with_a_generator_of_its_own_leaves_the_evaluation_stream_alone():
+    a, b, c = (tops.make("tops-npg", "tops/Portfolio-v0", seed=3, n_envs=2, n_steps=32) for _ in range(3))
+    obs = np.zeros((5, 1), np.float32)
+    g1, g2 = torch.Generator().manual_seed(7), torch.Generator().manual_seed(7)
+    np.testing.assert_array_equal(a.act(obs, generator=g1), c.act(obs, generator=g2))  # drawn from it
+    c.act(obs)  # from c's own evaluation stream, which moves on
+    ea, eb, ec = (x.evaluate(episodes=2) for x in (a, b, c))
+    assert ea == eb  # a's stream is where b's, never used, is
+    assert ea["return_mean"] != ec["return_mean"]  # and where the stream is shows in an evaluation
