@@ -116,7 +116,8 @@ def run(job: dict) -> dict:
 
         env = sb3.wrap(env, lam=job["lam"])
         callbacks.insert(0, sb3.TOPSCallback())
-    model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"])
+    extra = {} if job.get("max_grad_norm") is None else {"max_grad_norm": job["max_grad_norm"]}
+    model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"], **extra)
     evaluate(model, "periodic", job["eval_episodes"])
     model.learn(job["steps"], callback=CallbackList(callbacks) if job["tops"] else callbacks[0])
     if rows[-1].step != model.num_timesteps:
@@ -142,19 +143,22 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--tops", action="store_true",
                    help="learn from the augmented reward at --lam through tops.integrations.sb3 (TOPS-PPO, V critic)")
+    p.add_argument("--max-grad-norm", type=float, default=None,
+                   help="SB3 PPO's max_grad_norm instead of its default 0.5 (the label gains -mgn<value>)")
     a = p.parse_args()
-    label = TOPS_LABEL if a.tops else LABEL
+    label = (TOPS_LABEL if a.tops else LABEL) + ("" if a.max_grad_norm is None else f"-mgn{a.max_grad_norm:g}")
     from tops.persist import atomic_write
 
     jobs, runs = [], []
     for seed in a.seeds:  # seed by seed, as sweeps run
         for env in a.envs:
             name = f"{label}__{env}__s{seed}__{a.steps}"
-            job = {"label": label, "tops": a.tops, "env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
+            job = {"label": label, "tops": a.tops, "max_grad_norm": a.max_grad_norm, "env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
                    "eval_episodes": a.eval_episodes, "final_episodes": a.final_episodes,
                    "action_noise": a.action_noise, "lam": a.lam, "gamma": a.gamma,
                    "run_dir": str(a.out / "runs" / name)}
-            settings = {"action_noise": a.action_noise, "gamma": a.gamma} | ({"lam": a.lam} if a.tops else {})
+            settings = ({"action_noise": a.action_noise, "gamma": a.gamma} | ({"lam": a.lam} if a.tops else {})
+                        | ({} if a.max_grad_norm is None else {"max_grad_norm": a.max_grad_norm}))
             runs.append({"name": name, "algo": label, "label": label, "env": env, "seed": seed, "steps": a.steps,
                          "settings": settings, "grid_point": {}})
             if not (a.out / "runs" / name / "final.json").exists():
