@@ -114,7 +114,7 @@ def run(job: dict) -> dict:
 
         from tops.integrations import sb3
 
-        env = sb3.wrap(env, lam=job["lam"])
+        env = sb3.wrap(env, lam=job["lam"], value_scale=job.get("value_scale") or 1.0)
         callbacks.insert(0, sb3.TOPSCallback())
     extra = {} if job.get("max_grad_norm") is None else {"max_grad_norm": job["max_grad_norm"]}
     model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"], **extra)
@@ -145,20 +145,24 @@ def main() -> None:
                    help="learn from the augmented reward at --lam through tops.integrations.sb3 (TOPS-PPO, V critic)")
     p.add_argument("--max-grad-norm", type=float, default=None,
                    help="SB3 PPO's max_grad_norm instead of its default 0.5 (the label gains -mgn<value>)")
+    p.add_argument("--value-scale", type=float, default=None,
+                   help="with --tops, multiply r~ by this (1 - gamma: values on one reward's scale; label -vs<value>)")
     a = p.parse_args()
-    label = (TOPS_LABEL if a.tops else LABEL) + ("" if a.max_grad_norm is None else f"-mgn{a.max_grad_norm:g}")
+    label = ((TOPS_LABEL if a.tops else LABEL) + ("" if a.max_grad_norm is None else f"-mgn{a.max_grad_norm:g}")
+             + ("" if a.value_scale is None else f"-vs{a.value_scale:g}"))
     from tops.persist import atomic_write
 
     jobs, runs = [], []
     for seed in a.seeds:  # seed by seed, as sweeps run
         for env in a.envs:
             name = f"{label}__{env}__s{seed}__{a.steps}"
-            job = {"label": label, "tops": a.tops, "max_grad_norm": a.max_grad_norm, "env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
+            job = {"label": label, "tops": a.tops, "max_grad_norm": a.max_grad_norm, "value_scale": a.value_scale, "env": env, "seed": seed, "steps": a.steps, "eval_interval": a.eval_interval,
                    "eval_episodes": a.eval_episodes, "final_episodes": a.final_episodes,
                    "action_noise": a.action_noise, "lam": a.lam, "gamma": a.gamma,
                    "run_dir": str(a.out / "runs" / name)}
             settings = ({"action_noise": a.action_noise, "gamma": a.gamma} | ({"lam": a.lam} if a.tops else {})
-                        | ({} if a.max_grad_norm is None else {"max_grad_norm": a.max_grad_norm}))
+                        | ({} if a.max_grad_norm is None else {"max_grad_norm": a.max_grad_norm})
+                        | ({} if a.value_scale is None else {"value_scale": a.value_scale}))
             runs.append({"name": name, "algo": label, "label": label, "env": env, "seed": seed, "steps": a.steps,
                          "settings": settings, "grid_point": {}})
             if not (a.out / "runs" / name / "final.json").exists():

@@ -18,11 +18,12 @@ from tops.integrations import sb3  # noqa: E402
 LAM = 0.5
 
 
-def _rollouts(monkeypatch, algo_kwargs=None, n_envs=2, rollouts=3):
+def _rollouts(monkeypatch, algo_kwargs=None, n_envs=2, rollouts=3, value_scale=1.0):
     """Train PPO on a counting env (one terminating at 5, one cut by a time limit at 7: rewards that differ a
     lot between steps) and record, at each call of ``train`` (after the rollout, before any
     gradient step), what the buffer holds and what the env reported."""
-    env = sb3.wrap(DummyVecEnv([count_env(terminate_at=5 + 3 * i, max_steps=7) for i in range(n_envs)]), lam=LAM)
+    env = sb3.wrap(DummyVecEnv([count_env(terminate_at=5 + 3 * i, max_steps=7) for i in range(n_envs)]), lam=LAM,
+                   value_scale=value_scale)
 
     class Recording(sb3.TOPSCallback):  # which steps SB3 bootstraps at a time limit
         def _on_rollout_start(self):
@@ -64,6 +65,17 @@ def test_y_is_the_mean_raw_reward_of_the_rollout_being_learned_from(monkeypatch)
         np.testing.assert_allclose(s["rewards"][plain], want[plain], rtol=1e-6, atol=1e-5)
         assert np.array_equal(s["adv"], s["adv_again"])  # the advantages are those of these rewards
     assert len(set(np.round(ys, 6))) > 1  # the rollouts differ, so a y one rollout late would show
+
+
+def test_a_value_scale_multiplies_the_augmented_reward_and_leaves_y_alone(monkeypatch):
+    seen = _rollouts(monkeypatch, value_scale=0.01)
+    for s in seen:
+        assert s["y"] == pytest.approx(s["raw"].mean())  # y of the raw rewards, as without a scale
+        want = 0.01 * tops.augmented_reward(s["raw"], s["y"], LAM)
+        plain = ~s["truncated"]
+        np.testing.assert_allclose(s["rewards"][plain], want[plain], rtol=1e-5, atol=1e-7)
+    with pytest.raises(ValueError, match="value_scale must be a positive number"):
+        sb3.wrap(DummyVecEnv([count_env(max_steps=7)]), lam=1.0, value_scale=0.0)
 
 
 def test_augmented_reward_and_batch_y_are_public_and_are_the_ones_tops_uses():

@@ -61,16 +61,20 @@ class TOPSVecEnv(VecEnvWrapper):
     holds each step's own reward. ``TOPSCallback`` sets ``y`` and corrects each rollout to its own
     ``y``; without it ``y`` stays at its start value (``y0``)."""
 
-    def __init__(self, venv: VecEnv, lam: float, y0: float = 0.0):
+    def __init__(self, venv: VecEnv, lam: float, y0: float = 0.0, value_scale: float = 1.0):
         if not isinstance(venv, VecEnv):
             raise TypeError(f"TOPSVecEnv wraps a Stable-Baselines3 VecEnv, got {type(venv).__name__}; "
                             f"use tops.integrations.sb3.wrap(env, lam) for a gymnasium env")
         if any(_normalises_rewards(v) for v in _chain(venv)):
             raise ValueError("TOPSVecEnv refuses a VecNormalize with norm_reward=True inside it: the variance "
                              "term of r~ depends on the reward's scale; use VecNormalize(norm_reward=False)")
+        if not (isinstance(value_scale, (int, float)) and np.isfinite(value_scale) and value_scale > 0):
+            raise ValueError(f"value_scale must be a positive number (1: r~ as it is; 1 - gamma: values on the "
+                             f"scale of one reward), got {value_scale!r}")
         super().__init__(venv)
         self.lam = _check_lam(lam)
         self.y = float(y0)
+        self.value_scale = float(value_scale)
 
     def reset(self):
         return self.venv.reset()
@@ -80,24 +84,27 @@ class TOPSVecEnv(VecEnvWrapper):
         raw = np.asarray(rewards, np.float64)
         for info, r in zip(infos, raw):
             info["raw_reward"] = float(r)
-        return obs, augmented_reward(raw, self.y, self.lam).astype(np.float32), dones, infos
+        # value_scale multiplies r~ after it is formed from the raw reward: the objective is unchanged
+        # (PPO standardises its advantages), only the values the critic must output shrink
+        return obs, (self.value_scale * augmented_reward(raw, self.y, self.lam)).astype(np.float32), dones, infos
 
 
-def wrap(env: Any, lam: float, y0: float = 0.0) -> TOPSVecEnv:
+def wrap(env: Any, lam: float, y0: float = 0.0, value_scale: float = 1.0) -> TOPSVecEnv:
     """``TOPSVecEnv`` around ``env``: a VecEnv, or a gymnasium env, an env id or a function that
     makes an env (put in SB3's ``Monitor``, so SB3 logs the raw episode returns, and a
-    ``DummyVecEnv``)."""
+    ``DummyVecEnv``). ``value_scale`` multiplies the reported ``r~`` (``1 - gamma`` gives values on
+    the scale of one reward, as tops' own critics learn them)."""
     if isinstance(env, str):
         import gymnasium as gym
 
         env_id = env
-        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(gym.make(env_id))]), lam, y0)
+        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(gym.make(env_id))]), lam, y0, value_scale)
     if isinstance(env, VecEnv):
-        return TOPSVecEnv(env, lam, y0)
+        return TOPSVecEnv(env, lam, y0, value_scale)
     if callable(env) and not hasattr(env, "step"):
-        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(env())]), lam, y0)
+        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(env())]), lam, y0, value_scale)
     if hasattr(env, "step") and hasattr(env, "reset"):
-        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(env)]), lam, y0)
+        return TOPSVecEnv(DummyVecEnv([lambda: Monitor(env)]), lam, y0, value_scale)
     raise TypeError(f"wrap takes a VecEnv, a gymnasium env, an env id or a function that makes an env, got "
                     f"{type(env).__name__}")
 
@@ -148,7 +155,7 @@ class TOPSCallback(BaseCallback):
         if raw.shape != buf.rewards.shape:
             raise RuntimeError(f"TOPSCallback saw {raw.shape} rewards for a rollout buffer of {buf.rewards.shape}")
         y = estimate_y(raw)  # Eq. 10: the mean raw reward of the batch being learned from
-        buf.rewards += (2.0 * w.lam * raw * (y - w.y)).astype(buf.rewards.dtype)  # Eq. 9 at the new y
+        buf.rewards += (w.value_scale * 2.0 * w.lam * raw * (y - w.y)).astype(buf.rewards.dtype)  # Eq. 9 at the new y
         buf.compute_returns_and_advantage(last_values=self.locals["values"], dones=self.locals["dones"])
         w.y = y
         self.logger.record("tops/y", y)
