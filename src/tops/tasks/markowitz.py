@@ -127,12 +127,18 @@ class RegimeSolution:
     var: float
 
 
+def _per_regime(w: np.ndarray, mus: np.ndarray, sigmas: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each regime's reward mean ``w_s . mu_s`` and second moment ``w_s' Sigma_s w_s + mean^2``
+    for weights ``(..., regimes, n)``."""
+    a = np.einsum("...si,si->...s", w, mus)
+    return a, np.einsum("...si,sij,...sj->...s", w, sigmas, w) + a**2
+
+
 def regime_moments(weights, mus, sigmas, d) -> tuple[float, float]:
     """Mean and variance of the per-step reward under the occupancy ``d`` of a deterministic
     regime policy ``weights[s]``."""
     w, mus, sigmas, d = (np.asarray(x, np.float64) for x in (weights, mus, sigmas, d))
-    a = np.einsum("si,si->s", w, mus)
-    second = np.einsum("si,sij,sj->s", w, sigmas, w) + a**2
+    a, second = _per_regime(w, mus, sigmas)
     m = float(d @ a)
     return m, float(d @ second - m * m)
 
@@ -160,8 +166,7 @@ def _best_for_y(qps: list, mus, sigmas, d, lam: float, ys: np.ndarray) -> tuple[
     ``(len(ys), regimes, n)``) and their exact ``J_lambda``."""
     scales = 1.0 + 2.0 * lam * np.asarray(ys, np.float64)
     ws = np.stack([qp(scales) for qp in qps], 1)
-    a = np.einsum("ysi,si->ys", ws, mus)
-    second = np.einsum("ysi,sij,ysj->ys", ws, sigmas, ws) + a**2
+    a, second = _per_regime(ws, mus, sigmas)
     m = a @ d
     return ws, m - lam * (second @ d - m * m)
 
@@ -214,8 +219,7 @@ def regime_return_moments(weights, mus, sigmas, P, d, horizon: int) -> tuple[flo
     the stationary distribution ``d`` of the regime chain ``P``, under a deterministic regime
     policy (``chain_return_moments``)."""
     w, mus, sigmas = (np.asarray(x, np.float64) for x in (weights, mus, sigmas))
-    a = np.einsum("si,si->s", w, mus)
-    return chain_return_moments(a, np.einsum("si,sij,sj->s", w, sigmas, w) + a**2, P, d, horizon)
+    return chain_return_moments(*_per_regime(w, mus, sigmas), P, d, horizon)
 
 
 def chain_return_moments(a, second, P, d, horizon: int) -> tuple[float, float]:
