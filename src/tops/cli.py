@@ -291,7 +291,7 @@ def sweep(
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
                             allow_drift=allow_drift, max_runs=max_runs, seeds_per_process=seeds_per_process)
         if select:
-            selection = select_best(out, select, minimize, runs=runs)
+            selection = select_best(out, select, minimize, runs=runs, window=chosen.window if chosen is not None else 1)
             typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")
             for algo, by_env in selection.items():
                 for env, c in by_env.items():

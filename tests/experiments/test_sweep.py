@@ -156,6 +156,30 @@ def test_select_picks_the_best_grid_point_and_reruns_it_on_fresh_seeds(tmp_path)
         select_best(tmp_path, "score")
 
 
+def test_select_window_scores_a_run_by_the_mean_of_its_last_evaluations(tmp_path):
+    from tops.experiments.rundir import read_rows, write_rows
+    from tops.experiments.sweep import select_best
+
+    spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=1, steps=512, eval_interval=128,
+                grid={"npg_step": [0.01, 5.0]})
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    # 0.01 ends highest (2.0 against 1.5) after a poor stretch; 5.0 stays high throughout
+    curves = {0.01: [0.0, 0.0, 2.0], 5.0: [1.5, 1.5, 1.5]}
+    for r in expand(spec):
+        rows = read_rows(tmp_path / "runs" / r.name)
+        for row, v in zip(rows[-3:], curves[r.grid_point["npg_step"]]):
+            row.eval["return_mean"] = v
+        write_rows(tmp_path / "runs" / r.name, rows)
+    pick = lambda **kw: select_best(tmp_path, "return_mean", **kw)["tops-npg"]["tops/RiskChain-v0"]
+    assert pick()["settings"] == {"npg_step": 0.01} and pick()["score"] == 2.0
+    assert pick(window=3)["settings"] == {"npg_step": 5.0} and pick(window=3)["score"] == pytest.approx(1.5)
+    assert pick(minimize=True, window=3)["score"] == pytest.approx(2.0 / 3)
+    with pytest.raises(ValueError, match="window must be an integer >= 1"):
+        select_best(tmp_path, "return_mean", window=0)
+    with pytest.raises(ValueError, match="select.window must be an integer >= 1"):
+        expand(dict(spec, select={"metric": "return_mean", "window": 0}))
+
+
 def test_presets_expand():
     from tops.experiments.sweep import load_sweep
 

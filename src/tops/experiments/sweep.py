@@ -251,7 +251,7 @@ def _select(key: str, v: Any) -> None:
     if not isinstance(v, dict) or "metric" not in v or set(v) - SELECT_KEYS:
         raise ValueError(f"select must be a mapping with 'metric' and optionally "
                          f"{', '.join(sorted(SELECT_KEYS - {'metric'}))}; got {v!r}")
-    for k in set(v) & {"seeds", "steps", *RUN_KEYS}:
+    for k in set(v) & {"seeds", "steps", "window", *RUN_KEYS}:
         if not _is_int(v[k], 0 if k == "final_eval_episodes" else 1):
             raise ValueError(f"select.{k} must be an integer >= 1, got {v[k]!r}")
 
@@ -269,10 +269,12 @@ def sweep_key(default: Any = dataclasses.MISSING, *, factory: Callable[[], Any] 
 @dataclass(frozen=True)
 class Selection:
     """The ``select`` block: rerun each contender's and env's best grid point by ``metric``
-    (``minimize``: lower is better) on ``seeds`` fresh seeds, with these run options where given."""
+    (``minimize``: lower is better; a run's score the mean of its last ``window`` evaluations,
+    the final one included) on ``seeds`` fresh seeds, with these run options where given."""
 
     metric: str
     minimize: bool = False
+    window: int = 1
     seeds: int | None = None
     steps: int | None = None
     eval_interval: int | None = None
@@ -893,19 +895,23 @@ def _ray_result(ray, ref, payload: list[dict], sweep_dir: str) -> list[dict]:
 
 
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
-                runs: list[RunSpec] | None = None) -> dict:
+                runs: list[RunSpec] | None = None, window: int = 1) -> dict:
     """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
-    over seeds (each complete run's final evaluation; runs that failed, are unfinished or were
-    extended past the sweep's budget do not count); saved to ``SWEEP_DIR/selection.json`` and
-    returned. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
+    over seeds (each complete run's mean over its last ``window`` evaluations, the final one
+    included; runs that failed, are unfinished or were extended past the sweep's budget do not
+    count); a tie keeps the grid point first in sorted order. Saved to
+    ``SWEEP_DIR/selection.json`` and returned. ``runs``: the sweep's runs (default: those its
+    sweep.json lists)."""
     rundir.column(metric)  # an unknown metric is refused by name
+    if not _is_int(window, 1):
+        raise ValueError(f"window must be an integer >= 1 (the evaluations a run's score averages), got {window!r}")
     sweep_dir = Path(sweep_dir)
     stated = rundir.sweep_runs(sweep_dir) if runs is None else [
         rundir.SweepRun(sweep_dir, r.name, r.algo, r.label, r.env, r.seed, r.steps, r.grid_point) for r in runs]
     scores: dict[tuple[str, str, str], list[float]] = {}
     for r in stated:
         res = r.result()
-        value = res.final.value(metric) if res.excluded is None else math.nan
+        value = float(np.mean([row.value(metric) for row in res.rows[-window:]])) if res.excluded is None else math.nan
         if math.isfinite(value):  # NaN never wins
             scores.setdefault((r.label, r.env, json.dumps(r.grid_point, sort_keys=True)), []).append(value)
     selection: dict[str, dict[str, dict]] = {}
