@@ -198,3 +198,47 @@ def test_batch_carries_each_transitions_clock_and_discounted_past_across_batches
         pasts += b.past_return.tolist()
     assert clocks == [0, 1, 2, 0, 1, 2]
     np.testing.assert_allclose(pasts, [0.0, 1.0, 1.0 + g * 2, 0.0, 1.0, 1.0 + g * 2])
+
+
+@pytest.mark.parametrize("env_id", ["CartPole-v1", "Pendulum-v1", "Hopper-v5"])
+def test_the_lean_env_steps_exactly_as_gymnasium_make_builds_it(env_id):
+    # tops builds ids without gym.make's passive checker and order enforcing: pass-through wrappers
+    import gymnasium as gym
+
+    from tops.envs.factory import env_factory
+
+    lean, full = env_factory(env_id, {})(), gym.make(env_id)
+    assert "PassiveEnvChecker" not in str(lean) and "OrderEnforcing" not in str(lean)
+    assert lean.spec.max_episode_steps == full.spec.max_episode_steps
+    full.action_space.seed(0)
+    actions = [full.action_space.sample() for _ in range(300)]
+    for e in (lean, full):
+        e.reset(seed=3)
+    for a in actions:
+        got, want = lean.step(a), full.step(a)
+        assert np.array_equal(got[0], want[0]) and got[1:4] == want[1:4]
+        if want[2] or want[3]:
+            assert np.array_equal(lean.reset()[0], full.reset()[0])
+
+
+def test_an_env_state_saved_with_gym_makes_pass_through_wrappers_restores_into_the_lean_env():
+    # checkpoints written before tops dropped those wrappers resume exactly
+    import gymnasium as gym
+
+    from tops.envs.factory import env_factory
+    from tops.envs.state import capture, restore
+
+    old, lean = gym.make("Pendulum-v1"), env_factory("Pendulum-v1", {})()
+    old.reset(seed=5)
+    for _ in range(7):
+        old.step(np.array([0.3], np.float32))
+    state, missing = capture(old)
+    assert not missing and {"OrderEnforcing", "PassiveEnvChecker"} <= {s["type"] for s in state}
+    lean.reset(seed=0)
+    restore(lean, state)
+    a = np.array([-0.5], np.float32)
+    got, want = lean.step(a), old.step(a)
+    assert np.array_equal(got[0], want[0]) and got[1] == want[1]
+    assert lean.get_wrapper_attr("_elapsed_steps") == old.get_wrapper_attr("_elapsed_steps") == 8
+    with pytest.raises(ValueError, match="wrapper chain"):
+        restore(env_factory("Pendulum-v1", {}, action_noise=0.1)(), state)

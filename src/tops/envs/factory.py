@@ -8,6 +8,7 @@ the env (``ActionNoise``), and ``cfg.env_backend`` picks the vector (``VectorEnv
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 from typing import Callable
 
@@ -41,13 +42,25 @@ class ActionNoise(gym.ActionWrapper):
         )
 
 
+def lean_spec(env_id: str) -> gym.envs.registration.EnvSpec:
+    """``env_id``'s registered spec without the two pass-through wrappers ``gymnasium.make`` adds
+    to every env: the passive checker (it checks the first ``reset`` and ``step`` only, then
+    forwards each call) and order enforcing (an error on ``step`` before ``reset``, which tops'
+    loops never do). Their indirection cost about a fifth of HalfCheetah-v5's step here; what the
+    env computes is the same (``tests/unit/test_sampler.py``). The time limit and every wrapper
+    the registration names are kept."""
+    return dataclasses.replace(gym.spec(env_id), disable_env_checker=True, order_enforce=False)
+
+
 def env_factory(env: EnvSpec, env_kwargs: dict, action_noise: float = 0.0) -> Callable[[], gym.Env]:
-    """A zero-argument callable building one env: ``gymnasium.make(id)`` or the user's callable."""
+    """A zero-argument callable building one env: ``gymnasium.make`` of the id's ``lean_spec``,
+    or the user's callable."""
     if isinstance(env, str):
         check_env_id(env)
+        spec = lean_spec(env)
 
         def build() -> gym.Env:
-            return gym.make(env, **env_kwargs)
+            return gym.make(spec, **env_kwargs)
 
     elif callable(env):
         if env_kwargs:

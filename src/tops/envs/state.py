@@ -26,6 +26,7 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+PASS_THROUGH = frozenset({"OrderEnforcing", "PassiveEnvChecker"})
 SKIPPED_NAMES = frozenset({"env", "spec", "_cached_spec", "metadata", "_metadata", "render_mode"})
 
 
@@ -163,6 +164,10 @@ def restore(env: gym.Env, state: list[dict]) -> None:
     """Write a ``capture``d state back into an env built the same way; ``ValueError`` where the
     env's wrapper chain differs from the saved one."""
     layers = _layers(env)
+    kinds = {type(x).__name__ for x in layers}
+    # a state saved before tops built ids without gym.make's pass-through wrappers: they hold
+    # nothing of the episode (``tops.envs.factory.lean_spec``)
+    state = [s for s in state if s["type"] not in PASS_THROUGH or s["type"] in kinds]
     if [type(x).__name__ for x in layers] != [s["type"] for s in state]:
         raise ValueError(f"the saved env state is of the wrapper chain {[s['type'] for s in state]}, this env is "
                          f"{[type(x).__name__ for x in layers]}")
