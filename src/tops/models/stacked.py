@@ -263,16 +263,22 @@ def fit_many(requests: list[Fit]) -> list[float]:
     size = min(first.size, n)
     losses = []
     for _ in range(first.epochs):
+        # one gather per array and epoch; each minibatch is then a contiguous slice of it
         perm = permutations([r.generator for r in requests], n)
+        xs = take(x, perm)
+        if boot:
+            inputs_p, base_p, coef_p, weights_p = (take(v, perm) for v in (inputs, base, coef, weights))
+        else:
+            target_p = take(target, perm)
         for i in range(0, n - size + 1, size):
-            idx = perm[:, i : i + size]
+            mb = slice(i, i + size)
             if boot:
-                nxt = take(inputs, idx)  # (K, B, J, d)
+                nxt = inputs_p[:, mb]  # (K, B, J, d)
                 q = st.forward(nxt.reshape(k, -1, nxt.shape[-1]))[..., 0].reshape(k, size, -1)
-                t = take(base, idx) + take(coef, idx) * (q * take(weights, idx)).sum(-1)
+                t = base_p[:, mb] + coef_p[:, mb] * (q * weights_p[:, mb]).sum(-1)
             else:
-                t = take(target, idx).reshape(k, -1)
-            xb = take(x, idx)
+                t = target_p[:, mb].reshape(k, -1)
+            xb = xs[:, mb]
             cache: list = []
             out = st.forward(xb.reshape(k, -1, xb.shape[-1]), cache)
             loss, grad = squared_error(out[..., 0], t)  # Eq. 13 (semi-gradient: the target is fixed)
