@@ -242,3 +242,29 @@ def test_an_env_state_saved_with_gym_makes_pass_through_wrappers_restores_into_t
     assert lean.get_wrapper_attr("_elapsed_steps") == old.get_wrapper_attr("_elapsed_steps") == 8
     with pytest.raises(ValueError, match="wrapper chain"):
         restore(env_factory("Pendulum-v1", {}, action_noise=0.1)(), state)
+
+
+def test_the_running_statistics_are_the_exact_parallel_welford_merge_one_row_or_many():
+    # the reference: Chan et al.'s merge of a batch's mean and variance, written out here
+    from tops.sampling.normalize import welford
+
+    def merge(mean, var, count, x):
+        n = x.shape[-2]
+        total = count + n
+        b_mean = x.mean(-2)
+        delta = b_mean - mean
+        m2 = var * count + ((x - b_mean[:, None, :]) ** 2).mean(-2) * n + delta * delta * (count * n / total)
+        return mean + delta * (n / total), m2 / total, total
+
+    rng = np.random.default_rng(0)
+    for rows in (1, 3):
+        ours = ref = (rng.standard_normal((4, 5)), rng.random((4, 5)), np.full((4, 1), 1e-4))
+        data = []
+        for _ in range(400):
+            x = rng.standard_normal((4, rows, 5)) * 10 + 3
+            data.append(x)
+            ours, ref = welford(*ours, x), merge(*ref, x)
+        for a, b in zip(ours, ref):
+            assert np.array_equal(a, b)  # bit for bit
+        seen = np.concatenate(data, 1)  # and they are the statistics of everything seen
+        assert np.allclose(ours[0], seen.mean(1), atol=1e-9) and np.allclose(ours[1], seen.var(1), rtol=1e-6)

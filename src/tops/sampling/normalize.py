@@ -18,6 +18,10 @@ def welford(mean: np.ndarray, var: np.ndarray, count: np.ndarray, x: np.ndarray)
     ``x`` ``(K, n, d)`` of each run; returns the new ``(mean, var, count)``."""
     n = x.shape[-2]
     total = count + n
+    if n == 1:  # the sampler's every step with one env a run: the same numbers without the means
+        delta = x[:, 0, :] - mean
+        m2 = var * count + delta * delta * (count / total)  # the batch's own variance is 0
+        return mean + delta * (1 / total), m2 / total, total
     b_mean = x.mean(-2)
     delta = b_mean - mean
     b_var = ((x - b_mean[:, None, :]) ** 2).mean(-2)
