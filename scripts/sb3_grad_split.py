@@ -19,7 +19,7 @@ from tops.integrations import sb3
 
 env_id, lam, steps, seed = sys.argv[1], float(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
 make = env_factory(env_id, {}, 0.1)
-env = sb3.wrap(make(), lam=lam) if lam else DummyVecEnv([lambda: Monitor(make())])
+env = sb3.wrap(make(), lam=lam, value_scale=1.0) if lam else DummyVecEnv([lambda: Monitor(make())])
 rows = []
 
 class Split(BaseCallback):

@@ -67,15 +67,26 @@ def test_y_is_the_mean_raw_reward_of_the_rollout_being_learned_from(monkeypatch)
     assert len(set(np.round(ys, 6))) > 1  # the rollouts differ, so a y one rollout late would show
 
 
-def test_a_value_scale_multiplies_the_augmented_reward_and_leaves_y_alone(monkeypatch):
-    seen = _rollouts(monkeypatch, value_scale=0.01)
+@pytest.mark.parametrize("value_scale, gamma, scale", [(0.01, 0.99, 0.01), ("auto", 0.9, 0.1), ("auto", 0.99, 0.01)])
+def test_a_value_scale_multiplies_the_augmented_reward_and_leaves_y_alone(monkeypatch, value_scale, gamma, scale):
+    # "auto" (the default) is 1 - gamma of the learner, set when training starts
+    seen = _rollouts(monkeypatch, algo_kwargs={"gamma": gamma}, value_scale=value_scale)
     for s in seen:
         assert s["y"] == pytest.approx(s["raw"].mean())  # y of the raw rewards, as without a scale
-        want = 0.01 * tops.augmented_reward(s["raw"], s["y"], LAM)
+        want = scale * tops.augmented_reward(s["raw"], s["y"], LAM)
         plain = ~s["truncated"]
         np.testing.assert_allclose(s["rewards"][plain], want[plain], rtol=1e-5, atol=1e-7)
-    with pytest.raises(ValueError, match="value_scale must be a positive number"):
-        sb3.wrap(DummyVecEnv([count_env(max_steps=7)]), lam=1.0, value_scale=0.0)
+
+
+def test_bad_value_scales_are_refused_and_auto_needs_the_callback():
+    for bad in (0.0, -1.0, float("nan"), True, "one"):
+        with pytest.raises(ValueError, match="value_scale must be 'auto'.*or a positive number"):
+            sb3.wrap(DummyVecEnv([count_env(max_steps=7)]), lam=1.0, value_scale=bad)
+    env = sb3.wrap(DummyVecEnv([count_env(max_steps=7)]), lam=1.0)
+    env.reset()
+    with pytest.raises(RuntimeError, match="set by TOPSCallback when training starts"):
+        env.step(np.zeros((1, 1), np.float32))
+    assert sb3.wrap(DummyVecEnv([count_env(max_steps=7)]), lam=1.0, value_scale=1).value_scale == 1.0
 
 
 def test_augmented_reward_and_batch_y_are_public_and_are_the_ones_tops_uses():

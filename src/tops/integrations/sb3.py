@@ -8,7 +8,8 @@ rollout it learns from (Eq. 10), which makes SB3's PPO TOPS-PPO with a V critic.
     model = PPO("MlpPolicy", sb3.wrap(env, lam=1.0))
     model.learn(100_000, callback=sb3.TOPSCallback())
 
-``wrap`` puts ``TOPSVecEnv`` around a (vector) env: the learner sees ``r~``, and each step's
+``wrap`` puts ``TOPSVecEnv`` around a (vector) env: the learner sees ``r~`` (times
+``value_scale``, by default ``1 - gamma`` of the learner), and each step's
 ``info["raw_reward"]`` keeps the env's own reward. ``y`` is not known until a rollout ends, and
 SB3 computes the rollout's advantages before it calls ``on_rollout_end``; so ``TOPSCallback``
 collects the raw rewards during the rollout and, at its end, sets ``y`` to their mean, corrects
@@ -61,25 +62,29 @@ class TOPSVecEnv(VecEnvWrapper):
     holds each step's own reward. ``TOPSCallback`` sets ``y`` and corrects each rollout to its own
     ``y``; without it ``y`` stays at its start value (``y0``)."""
 
-    def __init__(self, venv: VecEnv, lam: float, y0: float = 0.0, value_scale: float = 1.0):
+    def __init__(self, venv: VecEnv, lam: float, y0: float = 0.0, value_scale: float | str = "auto"):
         if not isinstance(venv, VecEnv):
             raise TypeError(f"TOPSVecEnv wraps a Stable-Baselines3 VecEnv, got {type(venv).__name__}; "
                             f"use tops.integrations.sb3.wrap(env, lam) for a gymnasium env")
         if any(_normalises_rewards(v) for v in _chain(venv)):
             raise ValueError("TOPSVecEnv refuses a VecNormalize with norm_reward=True inside it: the variance "
                              "term of r~ depends on the reward's scale; use VecNormalize(norm_reward=False)")
-        if not (isinstance(value_scale, (int, float)) and np.isfinite(value_scale) and value_scale > 0):
-            raise ValueError(f"value_scale must be a positive number (1: r~ as it is; 1 - gamma: values on the "
-                             f"scale of one reward), got {value_scale!r}")
+        if value_scale != "auto" and not (isinstance(value_scale, (int, float)) and not isinstance(value_scale, bool)
+                                          and np.isfinite(value_scale) and value_scale > 0):
+            raise ValueError(f"value_scale must be 'auto' (1 - gamma of the learner) or a positive number (1: r~ as "
+                             f"it is; 1 - gamma: values on the scale of one reward), got {value_scale!r}")
         super().__init__(venv)
         self.lam = _check_lam(lam)
         self.y = float(y0)
-        self.value_scale = float(value_scale)
+        self.value_scale: float | None = None if value_scale == "auto" else float(value_scale)
 
     def reset(self):
         return self.venv.reset()
 
     def step_wait(self):
+        if self.value_scale is None:
+            raise RuntimeError("value_scale='auto' is 1 - gamma of the learner, set by TOPSCallback when training "
+                               "starts; train with the callback, or give value_scale a number")
         obs, rewards, dones, infos = self.venv.step_wait()
         raw = np.asarray(rewards, np.float64)
         for info, r in zip(infos, raw):
@@ -89,11 +94,14 @@ class TOPSVecEnv(VecEnvWrapper):
         return obs, (self.value_scale * augmented_reward(raw, self.y, self.lam)).astype(np.float32), dones, infos
 
 
-def wrap(env: Any, lam: float, y0: float = 0.0, value_scale: float = 1.0) -> TOPSVecEnv:
+def wrap(env: Any, lam: float, y0: float = 0.0, value_scale: float | str = "auto") -> TOPSVecEnv:
     """``TOPSVecEnv`` around ``env``: a VecEnv, or a gymnasium env, an env id or a function that
     makes an env (put in SB3's ``Monitor``, so SB3 logs the raw episode returns, and a
-    ``DummyVecEnv``). ``value_scale`` multiplies the reported ``r~`` (``1 - gamma`` gives values on
-    the scale of one reward, as tops' own critics learn them)."""
+    ``DummyVecEnv``). ``value_scale`` multiplies the reported ``r~`` after it is formed: "auto"
+    (the default) is ``1 - gamma`` of the learner, set by ``TOPSCallback``, which puts SB3's values
+    on the scale of one reward, as tops' own critics learn them; 1 reports ``r~`` as it is. PPO
+    and A2C standardise or scale-free their policy steps, so the policy's objective is the same;
+    without the scale, SB3's value net lagged far behind the augmented values on Hopper-v5."""
     if isinstance(env, str):
         import gymnasium as gym
 
@@ -141,6 +149,9 @@ class TOPSCallback(BaseCallback):
             raise ValueError(f"TOPSCallback needs SB3's RolloutBuffer, got {type(self.model.rollout_buffer).__name__} "
                              f"(Dict observations are not supported)")
         self.wrapper = find_wrapper(self.training_env)
+        if self.wrapper.value_scale is None:  # "auto": values on the scale of one reward, as tops' critics'
+            gamma = float(self.model.gamma)
+            self.wrapper.value_scale = 1.0 - gamma if gamma < 1.0 else 1.0
 
     def _on_rollout_start(self) -> None:
         self.raw = []
