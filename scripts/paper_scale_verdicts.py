@@ -1,0 +1,39 @@
+"""The verdicts of the paper-scale study, by the analysis docs/paper-scale.md fixed before its
+final runs (``tops.experiments.claims``): per claim and measure, the verdict, each cell's, and
+every comparison with its effect sizes, p-value and Holm-corrected p-value.
+
+    python scripts/paper_scale_verdicts.py results/paper-scale/selected [--critic v] [--test permutation]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from tops.experiments import claims
+
+TASKS = ["Walker2d-v5", "Hopper-v5", "InvertedPendulum-v5"]
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("sweeps", nargs="+", help="the final runs' sweep directories")
+    p.add_argument("--tasks", nargs="+", default=TASKS)
+    p.add_argument("--critic", choices=("q", "v"), default="q", help="TOPS's critic: q (the paper's) or v (released)")
+    p.add_argument("--test", choices=("welch", "permutation"), default="welch")
+    a = p.parse_args()
+    values = claims.seed_values(a.sweeps)
+    for claim in claims.CLAIMS:
+        for v in claims.judge(claim, values, a.tasks, a.critic, a.test):
+            print(f"## ({claim.name}) {claim.text}: {v.measure}: **{v.verdict}**\n")
+            print("| task | family | A | B | mean A | mean B | diff [95% BCa] | g [95% BCa] | p | p (Holm) | verdict |")
+            print("|---|---|---|---|---|---|---|---|---|---|---|")
+            for r in v.rows:
+                c = r.comparison
+                print(f"| {r.task} | {r.family} | {r.a} | {r.b} | {c.mean_a:.4g} | {c.mean_b:.4g} | {c.diff:.4g} "
+                      f"[{c.diff_ci[0]:.4g}, {c.diff_ci[1]:.4g}] | {c.g:.2f} [{c.g_ci[0]:.2f}, {c.g_ci[1]:.2f}] | "
+                      f"{c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
+            print("\nCells: " + ", ".join(f"{t} {f}: {x}" for (t, f), x in v.cells.items()) + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,120 @@
+"""The pre-registered analysis of the paper-scale study (tops.experiments.claims): its measures
+worked out by hand, and verdicts on data built to give a known answer."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("scipy")
+
+from tests.helpers import fake_run  # noqa: E402
+from tops.experiments import claims  # noqa: E402
+from tops.experiments.rundir import Row  # noqa: E402
+
+TASKS = ["Walker2d-v5", "Hopper-v5", "InvertedPendulum-v5"]
+LABELS = ["tops-npg-q", "tops-npg-v", "mvpi-npg", "varac-npg", "mvp", "npg",
+          "tops-ppo-q", "tops-ppo-v", "mvpi-ppo", "varac-ppo", "ppo"]
+
+
+def _row(step, kind, ret, var, j=0.0):
+    return Row(step, kind, {"return_mean": ret, "return_var": var, "j_lambda_sigma": j})
+
+
+def test_the_measures_of_a_run_by_hand():
+    rows = [_row(0, "periodic", 0.0, 1.0), _row(100, "periodic", 10.0, 1.0), _row(200, "periodic", 20.0, 4.0),
+            _row(300, "final", 30.0, 9.0, j=0.7)]
+    m = claims.measures(rows, 300)
+    assert m["final_return"] == 30.0 and m["j_lambda"] == 0.7
+    assert m["early_return"] == 5.0  # the evaluations at steps 0 and 100 (up to a third of 300)
+    assert m["curve_area"] == 15.0
+    assert m["learning_noise"] == pytest.approx(math.sqrt(15.0 / 1400.0))
+    assert math.isnan(claims.measures([_row(0, "periodic", 0.0, 1.0), _row(300, "final", 0.0, 1.0)], 300)["learning_noise"])
+    with pytest.raises(ValueError, match="complete run"):
+        claims.measures(rows[:-1], 300)
+
+
+def _values(effects: dict, n: int = 10, seed: int = 0) -> dict:
+    """Every contender at 0 on every measure (unit noise), plus ``effects[(task, label)]`` added."""
+    rng = np.random.default_rng(seed)
+    return {(t, lab): {m: list(rng.standard_normal(n) + effects.get((t, lab), 0.0)) for m in claims.BETTER}
+            for t in TASKS for lab in LABELS}
+
+
+F = next(c for c in claims.CLAIMS if c.name == "f")
+
+
+def test_a_claim_is_supported_by_a_majority_of_its_cells_and_undone_by_one_contradiction():
+    npg_wins = {(t, "tops-npg-q"): 5.0 for t in TASKS}  # far ahead of npg on every task
+    (v,) = claims.judge(F, _values(npg_wins), TASKS)
+    assert [v.cells[(t, "NPG")] for t in TASKS] == ["supported"] * 3
+    assert [v.cells[(t, "PPO")] for t in TASKS] == ["not detected"] * 3
+    assert v.verdict == "not detected"  # 3 of 6 cells is no majority
+    more = npg_wins | {("Hopper-v5", "tops-ppo-q"): 5.0}
+    assert claims.judge(F, _values(more), TASKS)[0].verdict == "supported"
+    against = more | {("Walker2d-v5", "ppo"): 5.0}  # ppo far ahead of TOPS on one task
+    v = claims.judge(F, _values(against), TASKS)[0]
+    assert v.cells[("Walker2d-v5", "PPO")] == "contradicted" and v.verdict == "not detected"
+    assert all(r.p_adjusted >= r.comparison.p for r in v.rows)  # Holm never lowers a p-value
+    losing = {(t, lab): 5.0 for t in TASKS for lab in ("npg", "ppo")}
+    assert claims.judge(F, _values(losing), TASKS)[0].verdict == "contradicted"
+
+
+def test_a_cell_needs_every_comparison_and_lower_is_better_for_the_noise():
+    a = next(c for c in claims.CLAIMS if c.name == "a")
+    # TOPS far ahead of MVPI and VARAC in final return, but level with MVP (NPG family)
+    eff = {(t, "tops-npg-q"): 5.0 for t in TASKS} | {(t, "mvp"): 5.0 for t in TASKS} | \
+          {(t, "tops-ppo-q"): 5.0 for t in TASKS}
+    final = next(v for v in claims.judge(a, _values(eff), TASKS) if v.measure == "final_return")
+    assert {k: c for k, c in final.cells.items() if k[1] == "NPG"} == {(t, "NPG"): "not detected" for t in TASKS}
+    assert all(final.cells[(t, "PPO")] == "supported" for t in TASKS)  # no MVP in the PPO family
+    assert final.verdict == "not detected" and len(final.rows) == 3 * (3 + 2)
+    # learning noise: TOPS's far higher values are a loss
+    noise = next(v for v in claims.judge(a, _values(eff), TASKS) if v.measure == "learning_noise")
+    assert all(c in ("contradicted", "not detected") for c in noise.cells.values())
+    assert noise.cells[("Hopper-v5", "PPO")] == "contradicted"
+
+
+def test_a_large_margin_needs_the_effect_size_too():
+    b = next(c for c in claims.CLAIMS if c.name == "b")
+    eff = {(t, lab): 6.0 for t in TASKS for lab in ("tops-npg-q", "tops-ppo-q")}
+    area = next(v for v in claims.judge(b, _values(eff), TASKS) if v.measure == "curve_area")
+    assert area.verdict == "supported"
+    strict = claims.Claim("b", b.text, b.pairs, ("curve_area",), large=50.0)
+    assert claims.judge(strict, _values(eff), TASKS)[0].verdict == "not detected"
+
+
+def test_mvp_is_judged_in_the_npg_family_only_and_the_released_critic_by_its_own_labels():
+    d = next(c for c in claims.CLAIMS if c.name == "d")
+    low = {(t, "mvp"): -5.0 for t in TASKS}
+    (v,) = claims.judge(d, _values(low), TASKS)
+    assert v.verdict == "supported" and set(v.cells) == {(t, "NPG") for t in TASKS} and len(v.rows) == 12
+    e = next(c for c in claims.CLAIMS if c.name == "e")
+    v_wins = {(t, lab): 5.0 for t in TASKS for lab in ("tops-npg-v", "tops-ppo-v")}
+    assert [x.verdict for x in claims.judge(e, _values(v_wins), TASKS)] == ["supported", "supported"]
+    # TOPS with the released critic in claim (f): its own labels are compared
+    f_v = claims.judge(F, _values(v_wins), TASKS, critic="v")[0]
+    assert f_v.verdict == "supported" and {r.a for r in f_v.rows} == {"tops-npg-v", "tops-ppo-v"}
+    with pytest.raises(ValueError, match="needs complete runs of tops-npg-q and npg on Swimmer-v5"):
+        claims.judge(F, _values({}), ["Swimmer-v5"])
+
+
+def test_seed_values_reads_the_measures_of_every_complete_run(tmp_path):
+    runs = []
+    for seed, final in ((10, 30.0), (11, 50.0)):
+        name = f"npg__Hopper-v5__s{seed}"
+        fake_run(tmp_path / "runs" / name, [(0, "periodic", {"return_mean": 0.0, "return_var": 1.0}),
+                                            (300, "final", {"return_mean": final, "return_var": 4.0})], 300, algo="npg")
+        runs.append({"name": name, "algo": "npg", "label": "npg", "env": "Hopper-v5", "seed": seed, "steps": 300,
+                     "grid_point": {}})
+    fake_run(tmp_path / "runs" / "unfinished", [(0, "periodic", {"return_mean": 0.0})], 300, algo="npg", final=False)
+    runs.append({"name": "unfinished", "algo": "npg", "label": "npg", "env": "Hopper-v5", "seed": 12, "steps": 300,
+                 "grid_point": {}})
+    (tmp_path / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
+    got = claims.seed_values(tmp_path)
+    assert list(got) == [("Hopper-v5", "npg")]
+    assert got[("Hopper-v5", "npg")]["final_return"] == [30.0, 50.0]  # the unfinished run does not count
+    assert got[("Hopper-v5", "npg")]["curve_area"] == [15.0, 25.0]
