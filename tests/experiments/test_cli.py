@@ -192,9 +192,9 @@ def test_tensorboard_events_are_written(tmp_path):
 
 def test_bench_prints_medians_and_ratios():
     res = runner.invoke(app, ["bench", "--env", "CartPole-v1", "--steps", "512", "--rounds", "1",
-                              "--contender", "env-random", "--contender", "tops-npg"])
+                              "--contender", "env-random", "--contender", "env-tops", "--contender", "tops-npg"])
     assert res.exit_code == 0, res.output
-    assert "x env" in res.output and "peak RSS" in res.output
+    assert "x env" in res.output and "peak RSS" in res.output and "env-tops" in res.output
     res = runner.invoke(app, ["bench", "--contender", "sb4"])
     assert res.exit_code == 2 and "unknown contender" in res.output
     res = runner.invoke(app, ["bench", "--n-envs", "0"])

@@ -5,6 +5,9 @@ alternate the contenders so machine noise hits them alike; medians and ratios ar
 
 Contenders (``CONTENDERS``):
   env-random      the raw env rate: random actions (drawn before timing), same env (the limit)
+  env-tops        the same through the envs tops builds (``envs.factory.lean_spec``: without
+                  ``gym.make``'s pass-through checker and order enforcing); its rate over
+                  env-random is what that saves
   eval            ``Agent.evaluate`` of an untrained tops-ppo (batched over eval envs)
   tops-ppo-sb3    tops-ppo at SB3 PPO's default settings (2048 x 1 env, 10 epochs, minibatch 64,
                   64x64 tanh MLPs, GAE critic, clipped surrogate, no KL stop, no obs normalisation)
@@ -54,7 +57,7 @@ PROTOCOL = {"tops-npg-q": ("tops-npg", {"critic": "q"}), "tops-npg-v": ("tops-np
 PROTOCOL_STEPS = 100_000  # at least: the paper evaluates every 1e4 steps
 PROTOCOL_EVAL = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=20)
 PROTOCOL_SEEDS = 10  # the -k10 contenders: the paper's seeds of one configuration in one process
-CONTENDERS = ("env-random", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
+CONTENDERS = ("env-random", "env-tops", "eval", "tops-ppo-sb3", "sb3-ppo", "tops-ppo", "tops-npg", "sweep-1w", "sweep-2w",
               "envpool-random", "tops-ppo-envpool", "tops-npg-envpool", "contention", "contention-unlimited",
               *(f"protocol-{v}" for v in PROTOCOL), *(f"protocol-{v}-k{PROTOCOL_SEEDS}" for v in PROTOCOL))
 SIDE_BY_SIDE = 2  # processes of a "-x2" contender
@@ -262,6 +265,11 @@ def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
         from tops.envs.vector import VectorEnv
 
         steps, dt = _random_rate(VectorEnv(lambda: gym.make(env), n_envs or 1), steps)
+    elif name == "env-tops":
+        from tops.envs.factory import env_factory
+        from tops.envs.vector import VectorEnv
+
+        steps, dt = _random_rate(VectorEnv(env_factory(env, {}), n_envs or 1), steps)
     elif name == "envpool-random":
         from tops.envs.envpool import EnvpoolVectorEnv
 
