@@ -85,7 +85,7 @@ def _label(role: str, family: str, critic: str) -> str | None:
 
 
 @dataclass
-class Row:
+class Finding:
     """One comparison of a claim: A against B on ``measure`` in a cell, with its corrected p-value
     and verdict."""
 
@@ -108,7 +108,7 @@ class Verdict:
     measure: str
     verdict: str
     cells: dict[tuple[str, str], str] = field(default_factory=dict)
-    rows: list[Row] = field(default_factory=list)
+    rows: list[Finding] = field(default_factory=list)
 
 
 def seed_values(sweep_dirs) -> dict[tuple[str, str], dict[str, list[float]]]:
@@ -123,10 +123,13 @@ def seed_values(sweep_dirs) -> dict[tuple[str, str], dict[str, list[float]]]:
     return out
 
 
-def _roll_up(verdicts: list[str], majority_of: int) -> str:
-    if sum(v == "supported" for v in verdicts) * 2 > majority_of and "contradicted" not in verdicts:
+def _roll_up(verdicts: list[str]) -> str:
+    """A claim's verdict from its cells': a majority supported and none contradicted, or a
+    majority contradicted; otherwise not detected."""
+    n = len(verdicts)
+    if sum(v == "supported" for v in verdicts) * 2 > n and "contradicted" not in verdicts:
         return "supported"
-    if sum(v == "contradicted" for v in verdicts) * 2 > majority_of:
+    if sum(v == "contradicted" for v in verdicts) * 2 > n:
         return "contradicted"
     return "not detected"
 
@@ -148,7 +151,7 @@ def judge(claim: Claim, values: dict, tasks: list[str], critic: str = "q", test:
                         va, vb = values[(task, a)][measure], values[(task, b)][measure]
                     except KeyError:
                         raise ValueError(f"claim ({claim.name}) needs complete runs of {a} and {b} on {task}") from None
-                    rows.append(Row(claim.name, measure, task, fam, a, b, stats.compare(va, vb, test=test)))
+                    rows.append(Finding(claim.name, measure, task, fam, a, b, stats.compare(va, vb, test=test)))
         for r, p in zip(rows, stats.holm([r.comparison.p for r in rows])):
             r.p_adjusted = float(p)
             r.verdict = stats.verdict(r.comparison, r.p_adjusted, alpha, BETTER[measure])
@@ -159,8 +162,8 @@ def judge(claim: Claim, values: dict, tasks: list[str], critic: str = "q", test:
             vs = [r.verdict for r in rows if (r.task, r.family) == key]
             cells[key] = ("supported" if all(v == "supported" for v in vs)
                           else "contradicted" if "contradicted" in vs else "not detected")
-        out.append(Verdict(claim.name, measure, _roll_up(list(cells.values()), len(cells)), cells, rows))
+        out.append(Verdict(claim.name, measure, _roll_up(list(cells.values())), cells, rows))
     return out
 
 
-__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Verdict", "judge", "measures", "seed_values"]
+__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "Verdict", "judge", "measures", "seed_values"]
