@@ -20,6 +20,7 @@ from .persist import read_model, write_model
 from .sampling.evaluate import run_episodes
 from .sampling.normalize import RunningNormalizer
 from .sampling.sampler import Sampler
+from .seeding import stream_seed
 
 MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
 
@@ -41,9 +42,9 @@ class Agent:
         self.cfg, self.obs_spec, self.act_spec = cfg, obs_spec, act_spec
         self.env = env
         self.env_id = env if isinstance(env, str) else None
-        torch.manual_seed(cfg.seed)  # anything that draws from torch's global RNG
-        self.gen = torch.Generator().manual_seed(cfg.seed)
-        self.eval_gen = torch.Generator().manual_seed(cfg.seed + 1)
+        torch.manual_seed(self.stream_seed("torch"))  # anything that draws from torch's global RNG
+        self.gen = torch.Generator().manual_seed(self.stream_seed("policy"))
+        self.eval_gen = torch.Generator().manual_seed(self.stream_seed("eval-actions"))
         self.policy, self.critic, self.actor, self.algorithm = self.spec.build(obs_spec, act_spec, cfg, self.gen)
         self.normalizer = RunningNormalizer(obs_spec.dim, cfg.obs_clip, bool(cfg.normalize_obs))
         self.num_timesteps = 0
@@ -53,6 +54,10 @@ class Agent:
         self._sampler_state: dict | None = None  # a restored agent's running episodes, until they resume
         self.resume_gaps: list[str] = []  # what the last saved state could not hold (see ``state``)
         self._eval_envs = None
+
+    def stream_seed(self, stream: str, index: int = 0) -> int:
+        """Where this run's random ``stream`` starts (``tops.seeding``)."""
+        return stream_seed(self.cfg.seed, stream, self.cfg.seeding, index)
 
     # --- training ---------------------------------------------------------------------
     def _vector_env(self, n: int):
@@ -77,7 +82,7 @@ class Agent:
         if self._sampler is None:
             self._sampler = Sampler(
                 self._vector_env(self.cfg.n_envs), self.obs_spec, self.act_spec, self.normalizer,
-                self.cfg.segment_length, seed=self.cfg.seed + 1000 * self.iterations, gamma=self.cfg.gamma,
+                self.cfg.segment_length, seed=self.stream_seed("train-envs", self.iterations), gamma=self.cfg.gamma,
                 segment_cut=self.cfg.segment_cut, state=self._sampler_state,
             )
             self._sampler_state = None
@@ -205,7 +210,7 @@ class Agent:
         if self._eval_envs is None or self._eval_envs.num_envs != n:
             self._eval_envs = self._vector_env(n)
             if seed is None:  # a new set of eval envs starts from a seed of its own
-                seed = self.cfg.seed + 10_000 + n
+                seed = self.stream_seed("eval-envs", n)
         return episodes, det, seed
 
     def eval_metrics(self, rewards: list[np.ndarray], terminated: list[bool]) -> dict[str, float]:

@@ -183,6 +183,29 @@ def evaluate(
 
 
 @app.command()
+def rerun(
+    run_dir: Path = typer.Argument(..., help="A finished run directory (config.json, evaluations.csv, final.json)."),
+    out: Path = typer.Option(..., help="Directory of the re-trained run (resumed if an earlier rerun was interrupted)."),
+    quiet: bool = typer.Option(False, help="No progress bar."),
+) -> None:
+    """Re-train a finished run from step 0 with the settings and protocol its config.json records,
+    and compare the results: exit 0 if evaluations.csv and final.json are byte-identical, 1 if not
+    (with each differing metric, and the commit and package versions that differ)."""
+    from .experiments.rerun import compare_runs
+    from .experiments.rerun import rerun as run_again
+
+    try:
+        run_again(run_dir, out, progress=not quiet, report=typer.echo)
+        comparison = compare_runs(run_dir, out)
+    except (ValueError, OSError) as exc:
+        _fail(exc)
+    for line in comparison.lines():
+        typer.echo(line)
+    if not comparison.same:
+        raise typer.Exit(1)
+
+
+@app.command()
 def verify(
     instances: int = typer.Option(8, help="Random MDPs per lambda."),
     seeds: int = typer.Option(1, help="Seeds 0..N-1 of each algorithm on each MDP."),

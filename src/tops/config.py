@@ -17,6 +17,8 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from .seeding import SCHEMES
+
 
 GROUPS = {
     "common": "every algorithm",
@@ -64,10 +66,17 @@ ratio, but the Q critic learns an action's value only from the batch: inner roun
 policy far from the sampling policy optimised values it never saw and, on a random 6-state MDP,
 fixed the policy before ``y`` had settled. Measured there (docs/algorithms.md): 0.01-0.03 leave
 MVPI little more than TOPS's one step per batch; 0.3 keeps its inner loop and ends the stall."""
-PREDATED = {"mvpi_max_kl": None}
+PREDATED = {"mvpi_max_kl": None, "seeding": "offset"}
 """For a setting added with a behaviour change: the value that stands for how runs made before it
 existed behaved (sweeps compare it with today's default, ``drifted_defaults``). A setting not
 listed kept the old behaviour at its default."""
+
+
+def with_predated(settings: dict[str, Any]) -> dict[str, Any]:
+    """Saved settings with every ``PREDATED`` setting they lack added at its predated value."""
+    return {**{k: v for k, v in PREDATED.items() if k not in settings}, **settings}
+
+
 DEFAULT_NPG_STEP = 5.0  # also the exact iteration's default (tops.tabular.exact_tops)
 
 
@@ -82,6 +91,12 @@ class Config:
     seed: int = setting(0, at_least=0, at_most=MAX_SEED)
     """Seed of networks, action sampling, minibatch order and env resets, in [0, 2**32 - 1]
     (the range NumPy and Gymnasium seeds share)."""
+    seeding: str = setting("independent", choices=SCHEMES, applies="common")
+    """How the run's random streams start from ``seed`` (``tops.seeding``). "independent": each
+    stream (weights and training actions, training envs, evaluation envs, evaluation actions) from
+    its own ``numpy.random.SeedSequence`` of the seed, so runs of neighbouring seeds share none.
+    "offset": the seed plus fixed offsets, as tops did until 2026-12-23, where neighbouring seeds'
+    env streams overlap; kept to re-train runs made then."""
 
     # --- sampling -------------------------------------------------------------------------
     n_envs: int | None = setting(None, above=0, at_most=MAX_ENVS, applies="common")
@@ -260,7 +275,9 @@ class Config:
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "Config":
-        d = dict(d)
+        """The config saved as ``d``; a setting added since it was saved takes the value that
+        stands for how such runs behaved (``PREDATED``), so a loaded run goes on as it ran."""
+        d = with_predated(d)
         if "hidden" in d:
             d["hidden"] = tuple(d["hidden"])
         return cls(**d)

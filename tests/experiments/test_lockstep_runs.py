@@ -14,6 +14,7 @@ from tops.agent import Agent
 from tops.cli import app, parse_seeds
 from tops.experiments import rundir
 from tops.experiments import run as R
+from tops.seeding import stream_seed
 from tests.helpers import CountEnv
 
 OPTS = dict(eval_interval=256, eval_episodes=2, final_eval_episodes=3, progress=False)
@@ -85,7 +86,7 @@ class Poisoned(gym.Wrapper):
 
     def reset(self, **kw):
         if kw.get("seed") is not None:
-            self.poisoned, self.t = kw["seed"] == 1, 0
+            self.poisoned, self.t = kw["seed"] == stream_seed(1, "train-envs"), 0  # seed 1's training env
         return self.env.reset(**kw)
 
     def step(self, action):
@@ -129,9 +130,10 @@ class Raising(gym.Wrapper):
         return self.env.step(action)
 
 
-# seed 2's training env (reset with seed 2), or the first of its eval envs (a run's evaluations
-# reset env i with seed + 10000 + i; seeds 0, 2, 4 with two eval envs share none)
-@pytest.mark.parametrize("where, armed", [("training", 2), ("evaluation", 2 + 10_000)])
+# seed 2's training env, or the first of its first evaluation's envs (tops.seeding: the streams
+# of seeds 0, 2 and 4 start far apart)
+@pytest.mark.parametrize("where, armed", [("training", stream_seed(2, "train-envs")),
+                                          ("evaluation", stream_seed(2, "eval-rounds"))])
 def test_an_env_that_raises_fails_its_own_seed_alone(tmp_path, monkeypatch, where, armed):
     monkeypatch.setattr(Raising, "seeds", (armed,))
     factory = lambda: Raising(gym.wrappers.TimeLimit(CountEnv(), 50))  # noqa: E731

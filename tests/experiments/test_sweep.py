@@ -450,6 +450,25 @@ def test_a_run_from_before_a_setting_with_a_behaviour_change_counts_as_drifted(t
     assert len(drift) == 1 and drift[0].startswith("mvpi-npg on tops/RiskChain-v0: mvpi_max_kl was None"), drift
 
 
+def test_a_run_from_before_independent_seeding_counts_as_drifted_and_blocks_the_missing_runs(tmp_path):
+    # its streams started at the old offsets: the runs still missing would be seeded otherwise
+    from tops.experiments.sweep import drifted_defaults
+
+    spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=2, steps=512, eval_interval=512)
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    runs = expand(spec)
+    first = tmp_path / "runs" / runs[0].name
+    meta = json.loads((first / "config.json").read_text())
+    del meta["config"]["seeding"]
+    (first / "config.json").write_text(json.dumps(meta))
+    shutil.rmtree(tmp_path / "runs" / runs[1].name)  # the second seed is still to run
+    assert drifted_defaults(runs, tmp_path) == [
+        f"tops-npg on tops/RiskChain-v0: seeding was 'offset' (commit {str(meta.get('git_commit'))[:7]}), "
+        f"now 'independent'"]
+    with pytest.raises(ValueError, match="seeding was 'offset'"):
+        run_sweep(spec, tmp_path, report=lambda s: None)
+
+
 def test_study_cost_counts_a_lockstep_process_once_at_its_longest_run(tmp_path):
     from tops.experiments.rundir import write_timing
     from tops.experiments.sweep import study_cost

@@ -80,9 +80,11 @@ def _fit_critic_only(agent, batches=25):
 
 
 def test_varac_return_form_moment_critics_match_exact_Q_and_M():
+    # M's targets, squared returns, are noisy: a smaller step averages them (seeds 0-5 end within
+    # 1.9-3.9% of the exact M here, where the default step's fit wanders between 1.5 and 7.7%)
     agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, n_envs=8, n_steps=256, critic_epochs=5,
-                      varac_critics="return")
-    _fit_critic_only(agent)
+                      varac_critics="return", critic_lr=3e-4)
+    _fit_critic_only(agent, batches=50)
     q1, m = tabular.second_moment_q(P, R, GAMMA, np.full((4, 3), 1 / 3))
     obs = np.eye(4, dtype=np.float32).repeat(3, 0)
     q_hat, m_hat = agent.critic.q_moments(obs, np.tile(np.arange(3), 4))

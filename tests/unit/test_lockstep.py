@@ -12,6 +12,7 @@ from tops import lockstep
 from tops.algorithms import REGISTRY
 from tops.models.fast import stacked_function
 from tops.models.nets import MLP, TwoLayerReLU
+from tops.seeding import stream_seed
 
 DISCRETE = ("tops/RiskChain-v0", dict(gamma=0.9, n_envs=2, n_steps=64))
 BOX = ("Pendulum-v1", dict(n_envs=1, n_steps=128))
@@ -114,10 +115,10 @@ def test_a_bad_reward_names_the_run_whose_env_returned_it():
     from tests.helpers import CountEnv
 
     class Poisoned(gym.Wrapper):
-        """NaN rewards from step 40 on in envs reset with seed 1 (the training env of seed 1)."""
+        """NaN rewards from step 40 on in the training env of seed 1."""
 
         def reset(self, **kw):
-            self.poisoned, self.t = kw.get("seed") == 1, 0
+            self.poisoned, self.t = kw.get("seed") == stream_seed(1, "train-envs"), 0
             return self.env.reset(**kw)
 
         def step(self, action):

@@ -59,6 +59,9 @@ class EnvpoolVectorEnv:
     def _make(self, seed: int):
         import envpool
 
+        # envpool's seed is a C int and env i takes seed + i: tops' 63-bit stream seeds are folded
+        # into that range (wider odds of two runs' streams meeting, about 2 n / 2**31 per pair)
+        seed %= 2**31 - self.num_envs
         return envpool.make(self.env_id, env_type="gymnasium", num_envs=self.num_envs, seed=seed, **self.env_kwargs)
 
     def reset(self, seed: int | None = None) -> np.ndarray:

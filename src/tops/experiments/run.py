@@ -28,6 +28,7 @@ import numpy as np
 
 from .. import __version__
 from ..agent import Agent, agent_from_payload, make
+from ..config import with_predated
 from ..persist import read_model, run_lock
 from . import rundir
 from .rundir import Row, read_config, read_rows, write_config, write_rows
@@ -248,14 +249,8 @@ def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, rep
     found = latest_checkpoint(run_dir)
     if found is None:  # killed before the first checkpoint: start over with the same settings
         _say(report, f"note: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
-        cfg = dict(meta["config"])
-        algo, lam, seed = cfg.pop("algo"), cfg.pop("lam"), cfg.pop("seed")
-        from ..algorithms import REGISTRY
-
-        settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
-        agent = make(algo, env, lam=None if REGISTRY[algo].fixed else lam,
-                     seed=seed, gamma=cfg["gamma"], **settings)
-        return LiveRun(agent, run_dir, meta, rows=[], timing=[], env=env)
+        algo, lam, seed, settings = recorded_settings(meta)
+        return LiveRun(make(algo, env, lam=lam, seed=seed, **settings), run_dir, meta, rows=[], timing=[], env=env)
     payload, path = found
     agent = agent_from_payload(payload, env)
     if agent.resume_gaps:
@@ -264,6 +259,18 @@ def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, rep
     rows = _saved_rows(extra, run_dir)
     timing = [tuple(t) for t in extra.get("timing", [])]
     return LiveRun(agent, run_dir, meta, rows=rows, timing=timing, env=env)
+
+
+def recorded_settings(meta: dict) -> tuple[str, float | None, int, dict[str, Any]]:
+    """The algorithm, ``lam`` (None where the algorithm fixes it), seed and other settings that a
+    run's config.json records, as ``make`` takes them; a setting added since the run was made
+    reads as ``PREDATED`` says, so the agent is configured as the run was."""
+    from ..algorithms import REGISTRY
+
+    cfg = with_predated(meta["config"])
+    algo = cfg["algo"]
+    settings = {k: v for k, v in cfg.items() if k in REGISTRY[algo].accepts}
+    return algo, None if REGISTRY[algo].fixed else cfg["lam"], cfg["seed"], {**settings, "gamma": cfg["gamma"]}
 
 
 def _record_inexact(run_dir: Path, meta: dict, step: int, gaps: list[str], report) -> None:
@@ -409,7 +416,7 @@ class LiveRun:
 
     def eval_seed(self) -> int:
         # seeded by evaluation index: a resumed run evaluates exactly as an uninterrupted one
-        return self.agent.cfg.seed + 10_000 + 7919 * len(self.rows)
+        return self.agent.stream_seed("eval-rounds", len(self.rows))
 
     def add(self, kind: str, metrics: dict, elapsed: float) -> Row:
         row = Row(self.agent.num_timesteps, kind, eval=metrics, train=dict(self.agent.last_stats))
