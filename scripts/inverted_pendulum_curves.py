@@ -16,8 +16,6 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
-
 CONFIGS = [("tops-ppo", "v"), ("tops-ppo", "q"), ("tops-npg", "v"), ("tops-npg", "q")]
 
 
@@ -36,45 +34,16 @@ def one(args) -> list[str]:
     return [str(d) for d in run_dirs]
 
 
-def read(run_dir: Path, metric: str) -> tuple[np.ndarray, np.ndarray]:
-    from tops.experiments.plot import metric_values
-    from tops.experiments.rundir import read_rows
-
-    rows = [r for r in read_rows(run_dir) if r.kind == "periodic"]
-    return np.array([r.step for r in rows]), metric_values(rows, metric, run_dir)
-
-
 def plot(out: Path, seeds: int) -> None:
-    import matplotlib
+    from tops.experiments.curves import figure, reach_table
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from tops.experiments.plot import mean_band
-
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    groups = {f"{algo}, {critic.upper()} critic": [out / f"{algo}_{critic}_s{s}" for s in range(seeds)]
+              for algo, critic in CONFIGS}
     # j_lambda_sigma, not j_lambda_pooled: every living step pays 1, so the pooled one is 1 for every policy
-    for ax, metric, label in zip(axes, ["return_mean", "j_lambda_sigma"], ["episodic return", "J_lambda under sigma_pi"]):
-        for algo, critic in CONFIGS:
-            curves = [read(out / f"{algo}_{critic}_s{s}", metric) for s in range(seeds)]
-            mean_band(ax, curves, f"{algo}, {critic.upper()} critic")
-        ax.set_xlabel("environment steps")
-        ax.set_ylabel(label)
-        ax.set_title(f"InvertedPendulum-v5, lam=1, action noise 0.1 ({seeds} seeds)")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / "inverted_pendulum.png", dpi=110)
+    figure(groups, [("return_mean", "episodic return"), ("j_lambda_sigma", "J_lambda under sigma_pi")],
+           f"InvertedPendulum-v5, lam=1, action noise 0.1 ({seeds} seeds)", out / "inverted_pendulum.png")
     print(f"figure: {out / 'inverted_pendulum.png'}")
-    for algo, critic in CONFIGS:
-        firsts = []
-        for s in range(seeds):
-            st, ret = read(out / f"{algo}_{critic}_s{s}", "return_mean")
-            hit = st[ret >= 900]
-            firsts.append(int(hit[0]) if len(hit) else None)
-        print(f"{algo:9s} {critic}: best return per seed "
-              f"{[float(read(out / f'{algo}_{critic}_s{s}', 'return_mean')[1].max()) for s in range(seeds)]}, "
-              f"first step with return >= 900: {firsts}")
+    print(reach_table(groups))
 
 
 def main() -> None:
@@ -84,7 +53,11 @@ def main() -> None:
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     p.add_argument("--out", type=Path, default=Path("out/inverted_pendulum"))
     p.add_argument("--lockstep", action="store_true", help="a configuration's seeds in one process, in lockstep")
+    p.add_argument("--report", action="store_true", help="draw the figure and table from the runs in --out only")
     a = p.parse_args()
+    if a.report:
+        plot(a.out, a.seeds)
+        return
     packs = [[s] for s in range(a.seeds)] if not a.lockstep else [list(range(a.seeds))]
     jobs = [(algo, c, seeds, a.steps, str(a.out)) for algo, c in CONFIGS for seeds in packs]
     with ProcessPoolExecutor(a.workers) as pool:
