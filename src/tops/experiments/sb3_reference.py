@@ -1,0 +1,189 @@
+"""Stable-Baselines3 PPO (its defaults) at a study's budget, evaluated exactly as tops runs are.
+
+``reference_runs`` writes a sweep directory of SB3 PPO runs (``sweep.json``, ``runs/<name>/``
+with config.json, evaluations.csv, timing.csv and final.json), so ``tops plot`` and the study
+reports read it like any sweep; ``train_reference`` is one run. With ``tops=True`` SB3's PPO
+learns through ``tops.integrations.sb3`` (the augmented reward at ``lam`` and ``TOPSCallback``),
+which makes it TOPS-PPO with a V critic; its runs are labelled ``sb3-ppo-tops``.
+
+Each run trains SB3's PPO on the task with the study's action noise in its env, and every
+``eval_interval`` steps (at the first rollout boundary at or after it, as tops does) plays
+``eval_episodes`` episodes through tops' own evaluation loop and metrics (same noise wrapper,
+same per-env episode quotas, J_lambda at ``lam``) on the evaluation envs a tops run of that seed
+uses (``tops.seeding``'s ``eval-rounds`` stream under ``seeding``), then ``final_episodes`` at
+the end. Finished runs are skipped on a re-run; a killed run starts over.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+LABEL = "sb3-ppo"
+TOPS_LABEL = "sb3-ppo-tops"
+
+
+class _SB3Policy:
+    """The part of a tops policy that ``tops.sampling.evaluate.run_episodes`` uses, backed by an SB3 model
+    (stochastic actions, like tops' evaluation by default, drawn by SB3 itself)."""
+
+    def __init__(self, model):
+        self.model = model
+
+    @staticmethod
+    def stacked_actor(policies: list, deterministic: bool):
+        def act(obs, noise=None):  # obs (K, B, obs_dim): one predict per model
+            return np.stack([p.model.predict(o, deterministic=deterministic)[0] for p, o in zip(policies, obs)])
+
+        return act
+
+    def draw_noise(self, steps: int, n: int, generator):
+        return np.zeros((steps, n))  # SB3 samples its own actions
+
+
+def evaluate_model(model, env_id: str, noise: float, episodes: int, seed: int, lam: float, gamma: float) -> dict:
+    """tops' evaluation metrics of an SB3 model: ``episodes`` episodes on eval envs started at ``seed``."""
+    import torch
+
+    from ..agent import MAX_EVAL_ENVS
+    from ..envs.factory import env_factory
+    from ..envs.spaces import describe
+    from ..envs.vector import VectorEnv
+    from ..objective import episode_metrics
+    from ..sampling.evaluate import run_episodes
+    from ..sampling.normalize import RunningNormalizer
+
+    envs = VectorEnv(env_factory(env_id, {}, noise), min(episodes, MAX_EVAL_ENVS))
+    try:
+        obs_spec = describe(model.observation_space, "observation")  # the model's spaces are the env's
+        act_spec = describe(model.action_space, "action")
+        raw_obs = RunningNormalizer(obs_spec.dim, enabled=False)  # SB3's MlpPolicy sees raw observations
+        rewards, term = run_episodes(envs, _SB3Policy(model), raw_obs, obs_spec, act_spec, episodes,
+                                     False, torch.Generator().manual_seed(seed), seed=seed)
+    finally:
+        envs.close()
+    return episode_metrics(rewards, term, lam, gamma)
+
+
+def train_reference(job: dict) -> dict:
+    """One SB3 run as ``job`` (a dict of ``reference_runs``) describes it, into ``job["run_dir"]``."""
+    from ..threads import one_thread
+
+    one_thread()
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from ..envs.factory import env_factory
+    from ..persist import atomic_write
+    from ..seeding import stream_seed
+    from . import rundir
+
+    run_dir = Path(job["run_dir"])
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    atomic_write(run_dir / "config.json", json.dumps({"contender": job["label"], **job}, indent=2))
+    rows: list = []
+    timing: list = []
+    t0 = time.perf_counter()
+
+    def evaluate(model, kind: str, episodes: int) -> None:
+        seed = stream_seed(job["seed"], "eval-rounds", job.get("seeding", "offset"), len(rows))  # as a tops run's
+        m = evaluate_model(model, job["env"], job["action_noise"], episodes, seed, job["lam"], job["gamma"])
+        rows.append(rundir.Row(model.num_timesteps, kind, eval=m))
+        dt = time.perf_counter() - t0
+        timing.append((model.num_timesteps, dt, model.num_timesteps / max(dt, 1e-9)))
+        rundir.write_rows(run_dir, rows)
+        rundir.write_timing(run_dir, timing)
+
+    class Every(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.num_timesteps // job["eval_interval"] > (rows[-1].step // job["eval_interval"]):
+                evaluate(self.model, "periodic", job["eval_episodes"])
+
+    env = env_factory(job["env"], {}, job["action_noise"])()
+    callbacks = [Every()]
+    if job["tops"]:
+        from stable_baselines3.common.callbacks import CallbackList
+
+        from ..integrations import sb3
+
+        env = sb3.wrap(env, lam=job["lam"], value_scale=job.get("value_scale") or 1.0)
+        callbacks.insert(0, sb3.TOPSCallback())
+    # SB3 draws its actions and weights from its own seeding of job["seed"]
+    extra = {} if job.get("max_grad_norm") is None else {"max_grad_norm": job["max_grad_norm"]}
+    model = PPO("MlpPolicy", env, seed=job["seed"], device="cpu", verbose=0, gamma=job["gamma"], **extra)
+    evaluate(model, "periodic", job["eval_episodes"])
+    model.learn(job["steps"], callback=CallbackList(callbacks) if job["tops"] else callbacks[0])
+    if rows[-1].step != model.num_timesteps:
+        evaluate(model, "periodic", job["eval_episodes"])
+    evaluate(model, "final", job["final_episodes"])
+    rundir.write_final(run_dir, rows[-1])
+    return {"name": run_dir.name, "return_mean": rows[-1].eval["return_mean"], "seconds": timing[-1][1]}
+
+
+def reference_runs(out: str | Path, envs: list[str], seeds: list[int], steps: int, *, eval_interval: int = 10_000,
+                   eval_episodes: int = 10, final_episodes: int = 100, action_noise: float = 0.1, lam: float = 1.0,
+                   gamma: float = 0.99, tops: bool = False, max_grad_norm: float | None = None,
+                   value_scale: float | None = None, seeding: str = "independent", workers: int = 1,
+                   report=print) -> list[dict]:
+    """SB3 PPO on every env and seed into the sweep directory ``out`` (finished runs skipped).
+    ``max_grad_norm`` replaces SB3's default 0.5 (the label gains ``-mgn<value>``); with ``tops``,
+    ``value_scale`` multiplies ``r~`` (label ``-vs<value>``). ``seeding``: the evaluation envs'
+    seeding scheme of the tops runs compared with ("offset" for runs made before 2026-12-23)."""
+    
+    from ..persist import atomic_write
+    from ..seeding import SCHEMES
+
+    if seeding not in SCHEMES:
+        raise ValueError(f"seeding must be one of {', '.join(SCHEMES)}, got {seeding!r}")
+    if value_scale is not None and not tops:
+        raise ValueError("value_scale scales the augmented reward: it needs tops=True")
+    out = Path(out)
+    if (out / "sweep.json").exists():  # its finished runs are skipped: they must have been evaluated alike
+        was = json.loads((out / "sweep.json").read_text())["spec"].get("seeding", "offset")
+        if was != seeding:
+            raise ValueError(f"the runs in {out} were evaluated under seeding={was!r}; give seeding={was!r} "
+                             f"to add to them, or another directory")
+    label = ((TOPS_LABEL if tops else LABEL) + ("" if max_grad_norm is None else f"-mgn{max_grad_norm:g}")
+             + ("" if value_scale is None else f"-vs{value_scale:g}"))
+    jobs, runs = [], []
+    for seed in seeds:  # seed by seed, as sweeps run
+        for env in envs:
+            name = f"{label}__{env}__s{seed}__{steps}"
+            job = {"label": label, "tops": tops, "max_grad_norm": max_grad_norm, "value_scale": value_scale,
+                   "env": env, "seed": seed, "steps": steps, "eval_interval": eval_interval,
+                   "eval_episodes": eval_episodes, "final_episodes": final_episodes, "action_noise": action_noise,
+                   "lam": lam, "gamma": gamma, "seeding": seeding, "run_dir": str(out / "runs" / name)}
+            settings = ({"action_noise": action_noise, "gamma": gamma, "seeding": seeding}
+                        | ({"lam": lam} if tops else {})
+                        | ({} if max_grad_norm is None else {"max_grad_norm": max_grad_norm})
+                        | ({} if value_scale is None else {"value_scale": value_scale}))
+            runs.append({"name": name, "algo": label, "label": label, "env": env, "seed": seed, "steps": steps,
+                         "settings": settings, "grid_point": {}})
+            if not (out / "runs" / name / "final.json").exists():
+                jobs.append(job)
+    (out / "runs").mkdir(parents=True, exist_ok=True)
+    spec = {"name": label, "envs": envs, "seeds": seeds, "steps": steps, "eval_interval": eval_interval,
+            "eval_episodes": eval_episodes, "final_episodes": final_episodes, "action_noise": action_noise,
+            "lam": lam, "gamma": gamma, "tops": tops, "max_grad_norm": max_grad_norm, "value_scale": value_scale,
+            "seeding": seeding, "out": str(out)}
+    atomic_write(out / "sweep.json", json.dumps({"spec": spec, "runs": runs}, indent=2))
+    report(f"{len(runs)} runs: {len(runs) - len(jobs)} already done, {len(jobs)} to run")
+    done = []
+    if workers == 1:
+        results = map(train_reference, jobs)
+    else:
+        pool = ProcessPoolExecutor(workers)
+        results = pool.map(train_reference, jobs)
+    for r in results:
+        report(f"{r['name']}: return {r['return_mean']:.0f} ({r['seconds']:.0f} s)")
+        done.append(r)
+    if workers != 1:
+        pool.shutdown()
+    return done

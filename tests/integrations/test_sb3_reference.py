@@ -1,0 +1,64 @@
+"""The SB3 reference runs: evaluated through tops' loop on a tops run's evaluation envs, written
+as a sweep directory tops reads, and refused where they would mix evaluations."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+
+from tops.experiments import rundir  # noqa: E402
+from tops.experiments.sb3_reference import evaluate_model, reference_runs  # noqa: E402
+
+
+class Still:
+    """An SB3-like model that always pushes with force 0."""
+
+    def __init__(self, env_id):
+        env = gym.make(env_id)
+        self.observation_space, self.action_space = env.observation_space, env.action_space
+        env.close()
+
+    def predict(self, obs, deterministic=False):
+        return np.zeros((len(obs), *self.action_space.shape), dtype=np.float32), None
+
+
+def test_an_sb3_model_is_scored_on_the_episodes_a_plain_loop_plays_from_the_same_seeds():
+    env_id, seed = "InvertedPendulum-v5", 12345
+    m = evaluate_model(Still(env_id), env_id, 0.0, 3, seed, lam=0.0, gamma=0.99)
+    returns = []
+    for i in range(3):  # env i of the evaluation starts from seed + i, as tops' vector envs do
+        env = gym.make(env_id)
+        env.reset(seed=seed + i)
+        total, done = 0.0, False
+        while not done:
+            _, r, term, trunc, _ = env.step(np.zeros(1, dtype=np.float32))
+            total, done = total + r, term or trunc
+        returns.append(total)
+        env.close()
+    assert m["episodes"] == 3 and m["return_mean"] == pytest.approx(np.mean(returns))
+
+
+def test_reference_runs_write_a_sweep_that_tops_reads_and_skip_what_is_finished(tmp_path):
+    said = []
+    kw = dict(eval_interval=1024, eval_episodes=2, final_episodes=2, workers=1, report=said.append)
+    reference_runs(tmp_path, ["Pendulum-v1"], [0], 2048, **kw)
+    (run,) = rundir.sweep_runs(tmp_path)
+    res = run.result()
+    assert res.excluded is None and [r.kind for r in res.rows] == ["periodic", "periodic", "final"]
+    assert run.label == "sb3-ppo" and json.loads((run.dir / "config.json").read_text())["seeding"] == "independent"
+    reference_runs(tmp_path, ["Pendulum-v1"], [0], 2048, **kw)
+    assert said[-1] == "1 runs: 1 already done, 0 to run"
+
+
+def test_runs_evaluated_under_other_seeding_and_value_scale_without_tops_are_refused(tmp_path):
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "sweep.json").write_text(json.dumps({"spec": {"name": "sb3-ppo"}, "runs": []}))  # made before
+    with pytest.raises(ValueError, match="evaluated under seeding='offset'"):
+        reference_runs(tmp_path, ["Pendulum-v1"], [0], 2048, report=lambda s: None)
+    with pytest.raises(ValueError, match="value_scale.*tops=True"):
+        reference_runs(tmp_path / "b", ["Pendulum-v1"], [0], 2048, value_scale=0.01, report=lambda s: None)
