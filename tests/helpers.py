@@ -43,45 +43,6 @@ def count_env(terminate_at=None, max_steps=None, continuous=False, reward=None):
     return build
 
 
-class NoisyGainEnv(gym.Env):
-    """One state, action ``a`` in [-1, 1], reward ``r = a (1 + eps)`` with ``eps ~ N(0, 1)``: a larger
-    action pays more on average and is riskier. Episodes are truncated (never terminated) after
-    ``horizon`` steps.
-
-    With the policy's executed (clipped) action ``c``: ``E[r] = E[c]``, ``E[r^2] = 2 E[c^2]``. The
-    per-step objective ``J_lambda = E[c] - lambda (2 E[c^2] - E[c]^2)`` is maximised by the
-    deterministic ``c = 1 / (2 lambda)``; the return's ``E[G] - lambda Var(G)`` (independent steps)
-    is ``S1 E[c] - lambda S2 (2 E[c^2] - E[c]^2)`` with ``S1 = sum_t gamma^t``,
-    ``S2 = sum_t gamma^(2t)`` over the horizon, maximised by ``c = S1 / (2 lambda S2)``."""
-
-    def __init__(self, horizon: int = 50):
-        self.horizon = horizon
-        self.observation_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
-        self.t = 0
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.t = 0
-        return np.zeros(1, np.float32), {}
-
-    def step(self, action):
-        a = float(np.clip(action[0], -1.0, 1.0))
-        self.t += 1
-        return np.zeros(1, np.float32), a * (1.0 + self.np_random.normal()), False, self.t >= self.horizon, {}
-
-
-def noisy_gain_objectives(agent, lam: float, gamma: float, horizon: int = 50, draws: int = 200_000):
-    """Exact-in-expectation ``(J_lambda, E[G] - lam Var(G))`` of the agent's policy on NoisyGainEnv,
-    from ``draws`` sampled actions."""
-    obs = np.zeros((draws, 1), np.float32)
-    c = np.clip(agent.act(obs)[:, 0].astype(np.float64), -1.0, 1.0)
-    mean, second = c.mean(), 2.0 * (c * c).mean()
-    s1 = sum(gamma**t for t in range(horizon))
-    s2 = sum(gamma ** (2 * t) for t in range(horizon))
-    return mean - lam * (second - mean**2), s1 * mean - lam * s2 * (second - mean**2)
-
-
 def fake_run(run_dir, evaluations, steps: int, algo: str = "tops-npg", final: bool = True, **config) -> None:
     """A run directory written by hand through ``tops.experiments.rundir``: ``evaluations`` is a
     list of ``(step, kind, metrics)``, every evaluation metric not given is 0; ``final``: write

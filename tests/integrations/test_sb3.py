@@ -12,7 +12,8 @@ sb3_lib = pytest.importorskip("stable_baselines3")
 import tops  # noqa: E402
 from stable_baselines3 import PPO, SAC  # noqa: E402
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: E402
-from tests.helpers import NoisyGainEnv, count_env  # noqa: E402
+from tests.helpers import count_env  # noqa: E402
+from tops.tasks.noisy_gain import NoisyGainEnv  # noqa: E402
 from tops.integrations import sb3  # noqa: E402
 
 LAM = 0.5
@@ -127,7 +128,7 @@ def test_the_eval_callback_logs_the_metrics_of_tops_evaluate():
     assert ev.last["return_mean"] != 0.0 and np.isfinite(ev.last["j_lambda_sigma"])
 
 
-# NoisyGainEnv (tests/helpers.py): the per-step J_lambda at lam = 2 is maximised by the executed
+# NoisyGainEnv (tops.tasks.noisy_gain): the per-step J_lambda at lam = 2 is maximised by the executed
 # action 1 / (2 lam) = 0.25; the risk-neutral optimum is the corner 1.
 @pytest.mark.slow
 @pytest.mark.parametrize("lam, target, tol", [(2.0, 0.25, 0.06), (0.0, 1.0, 0.1)])

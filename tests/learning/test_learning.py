@@ -8,7 +8,7 @@ import pytest
 import torch
 
 import tops
-from tests.helpers import NoisyGainEnv
+from tops.tasks.noisy_gain import NoisyGainEnv
 from tops import lockstep
 from tops.tabular import verify
 
@@ -66,7 +66,7 @@ def test_inverted_pendulum(algo, critic, seed):
     assert best >= 900, best
 
 
-# NoisyGainEnv (tests/helpers.py): one state, reward a (1 + eps); at lam = 2 and gamma = 0.9 the
+# NoisyGainEnv (tops.tasks.noisy_gain): one state, reward a (1 + eps); at lam = 2 and gamma = 0.9 the
 # per-step J_lambda is maximised by the executed action 1 / (2 lam) = 0.25, the 50-step return's
 # E[G] - lam Var(G) by S1 / (2 lam S2) = 0.473 (derived in the env's docstring).
 GAIN_LAM, GAIN_GAMMA = 2.0, 0.9
@@ -78,7 +78,7 @@ GAIN_OPTIMUM = {"per-step": 1 / (2 * GAIN_LAM), "return": _S1 / (2 * GAIN_LAM * 
 def _gain_check(algo, objective, steps, seeds=(0,), **settings):
     """Train ``seeds`` (more than one: in lockstep) and judge each against the derived optimum; the
     agents, trained."""
-    from tests.helpers import noisy_gain_objectives
+    from tops.tasks.noisy_gain import objectives as noisy_gain_objectives
 
     a_star = GAIN_OPTIMUM[objective]
     best = {"per-step": a_star - GAIN_LAM * a_star**2,

@@ -157,3 +157,42 @@ def test_noisy_region_refuses_bad_parameters(kw, match):
     pytest.importorskip("mujoco")
     with pytest.raises(ValueError, match=match):
         gym.make(NOISY_PENDULUM_ID, **kw)
+
+
+# --------------------------------------------------------------------------- noisy gain
+
+
+def test_noisy_gain_pays_the_moments_its_optima_are_derived_from():
+    from tops.tasks.noisy_gain import NoisyGainEnv
+
+    env, c = NoisyGainEnv(horizon=4000), 0.4
+    env.reset(seed=0)
+    r = np.array([env.step(np.array([c], np.float32))[1] for _ in range(4000)])
+    assert r.mean() == pytest.approx(c, abs=0.03) and (r**2).mean() == pytest.approx(2 * c * c, abs=0.03)
+    assert env.step(np.array([5.0], np.float32))[3]  # truncated at the horizon, never terminated
+    with pytest.raises(ValueError, match="horizon must be a positive integer"):
+        NoisyGainEnv(horizon=0)
+
+
+@pytest.mark.parametrize("lam, gamma", [(2.0, 0.9), (0.7, 0.99), (0.3, 0.9)])
+def test_noisy_gain_optima_maximise_both_objectives_over_deterministic_actions(lam, gamma):
+    from tops.tasks.noisy_gain import HORIZON, optima
+
+    c = np.linspace(-1, 1, 200_001)
+    s1, s2 = sum(gamma**t for t in range(HORIZON)), sum(gamma ** (2 * t) for t in range(HORIZON))
+    step, ret = c - lam * c**2, s1 * c - lam * s2 * c**2  # a deterministic c has Var(r) = c^2
+    o = optima(lam, gamma)
+    assert o["step_action"] == pytest.approx(c[step.argmax()], abs=1e-4) and o["step_value"] == pytest.approx(step.max())
+    assert o["return_action"] == pytest.approx(c[ret.argmax()], abs=1e-4) and o["return_value"] == pytest.approx(ret.max())
+
+
+def test_noisy_gain_objectives_of_a_deterministic_policy_are_its_closed_form():
+    from tops.tasks.noisy_gain import HORIZON, objectives
+
+    class Fixed:
+        def act(self, obs):
+            return np.full((len(obs), 1), 0.3)
+
+    s1, s2 = sum(0.9**t for t in range(HORIZON)), sum(0.81**t for t in range(HORIZON))
+    j, r = objectives(Fixed(), 2.0, 0.9, draws=10)
+    assert j == pytest.approx(0.3 - 2 * 0.09) and r == pytest.approx(s1 * 0.3 - 2 * s2 * 0.09)

@@ -17,6 +17,8 @@ until an env is made.
 ``tops/RegimePortfolio-v0``         bull / bear / calm Markov regimes, observed: exact optimum
                                     couples the regimes (``tops.tasks.markowitz``)
 ``tops/CostlyPortfolio-v0``         i.i.d. returns with a cost on turnover; holdings observed
+``tops/NoisyGain-v0``               one state, reward a (1 + N(0, 1)): both mean-variance optima in
+                                    closed form (``tops.tasks.noisy_gain``)
 ==================================  ==========================================================
 """
 
@@ -32,6 +34,7 @@ NOISY_CHEETAH_ID = "tops/NoisyHalfCheetah-v0"
 PORTFOLIO_ID = "tops/Portfolio-v0"
 REGIME_PORTFOLIO_ID = "tops/RegimePortfolio-v0"
 COSTLY_PORTFOLIO_ID = "tops/CostlyPortfolio-v0"
+NOISY_GAIN_ID = "tops/NoisyGain-v0"
 
 # id -> (entry point, registration keywords)
 TASKS: dict[str, tuple[str, dict]] = {
@@ -43,6 +46,7 @@ TASKS: dict[str, tuple[str, dict]] = {
     PORTFOLIO_ID: ("tops.tasks.portfolio:PortfolioEnv", {}),
     REGIME_PORTFOLIO_ID: ("tops.tasks.portfolio:RegimePortfolioEnv", {}),
     COSTLY_PORTFOLIO_ID: ("tops.tasks.portfolio:CostlyPortfolioEnv", {}),
+    NOISY_GAIN_ID: ("tops.tasks.noisy_gain:NoisyGainEnv", {}),  # it truncates its own episodes
 }
 
 
@@ -53,5 +57,5 @@ def register_tasks() -> None:
             gym.register(id=env_id, entry_point=entry_point, **kw)
 
 
-__all__ = ["COSTLY_PORTFOLIO_ID", "GUARDED_MAZE_ID", "NOISY_CHEETAH_ID", "NOISY_PENDULUM_ID", "PORTFOLIO_ID",
+__all__ = ["COSTLY_PORTFOLIO_ID", "GUARDED_MAZE_ID", "NOISY_CHEETAH_ID", "NOISY_GAIN_ID", "NOISY_PENDULUM_ID", "PORTFOLIO_ID",
            "REGIME_PORTFOLIO_ID", "RISK_CHAIN_ID", "TASKS", "register_tasks"]
