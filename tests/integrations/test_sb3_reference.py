@@ -62,3 +62,15 @@ def test_runs_evaluated_under_other_seeding_and_value_scale_without_tops_are_ref
         reference_runs(tmp_path, ["Pendulum-v1"], [0], 2048, report=lambda s: None)
     with pytest.raises(ValueError, match="value_scale.*tops=True"):
         reference_runs(tmp_path / "b", ["Pendulum-v1"], [0], 2048, value_scale=0.01, report=lambda s: None)
+
+
+@pytest.mark.parametrize("lam", [0.0, 1.0])
+def test_the_gradient_split_measures_two_gradients_and_their_sum(lam):
+    from tops.experiments.sb3_reference import gradient_split, split_lines
+
+    rows, clip = gradient_split("Pendulum-v1", lam, 2048, 0)
+    assert [r[0] for r in rows] == [2048] and clip == 0.5
+    for _, p, v, joint, _ in rows:
+        assert 0 < joint <= p + v + 1e-6 and joint >= abs(p - v) - 1e-6  # the triangle inequality
+    line = split_lines("Pendulum-v1", lam, [(10, 0.2, 3.0, 2.0, 1.0)], clip)[0]
+    assert "clip_factor=0.25 policy_grad_after_clip=0.05" in line

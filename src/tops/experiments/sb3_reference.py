@@ -187,3 +187,62 @@ def reference_runs(out: str | Path, envs: list[str], seeds: list[int], steps: in
     if workers != 1:
         pool.shutdown()
     return done
+
+
+def gradient_split(env_id: str, lam: float, steps: int, seed: int, action_noise: float = 0.1) -> tuple[list, float]:
+    """How SB3 PPO's one clipped gradient splits between its policy and value losses, with the
+    TOPS wrapper (``lam > 0``) or without: after each rollout, on one minibatch of 64, the norms of
+    the clipped-surrogate gradient, of 0.5 x the value loss's and of their sum (what SB3 clips to
+    ``max_grad_norm``), and the spread of the rollout's returns. Returns the rows
+    ``(step, policy, value, joint, returns_std)`` and SB3's ``max_grad_norm``."""
+    import torch as th
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from ..envs.factory import env_factory
+    from ..integrations import sb3
+    from ..threads import one_thread
+
+    one_thread()
+    make = env_factory(env_id, {}, action_noise)
+    env = sb3.wrap(make(), lam=lam, value_scale=1.0) if lam else DummyVecEnv([lambda: Monitor(make())])
+    rows: list[tuple] = []
+
+    class Split(BaseCallback):
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            m = self.model
+            buf = m.rollout_buffer
+            data = next(buf.get(64))
+            pol = m.policy
+            values, logp, _ = pol.evaluate_actions(data.observations, data.actions)
+            adv = (data.advantages - data.advantages.mean()) / (data.advantages.std() + 1e-8)
+            ratio = th.exp(logp - data.old_log_prob)
+            clip = m.clip_range(m._current_progress_remaining)
+            pg = -th.min(adv * ratio, adv * th.clamp(ratio, 1 - clip, 1 + clip)).mean()
+            vf = 0.5 * ((data.returns - values.flatten()) ** 2).mean()  # SB3's vf_coef
+            norms = []
+            for loss in (pg, vf, pg + vf):
+                pol.optimizer.zero_grad()
+                loss.backward(retain_graph=True)
+                norms.append(float(th.sqrt(sum((p.grad**2).sum() for p in pol.parameters() if p.grad is not None))))
+            pol.optimizer.zero_grad()
+            rows.append((m.num_timesteps, *norms, float(buf.returns.std())))
+
+    model = PPO("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
+    model.learn(steps, callback=[sb3.TOPSCallback(), Split()] if lam else Split())
+    return rows, float(model.max_grad_norm)
+
+
+def split_lines(env_id: str, lam: float, rows: list, max_grad_norm: float) -> list[str]:
+    """``gradient_split``'s rows as text, with SB3's clip factor and the policy gradient after it."""
+    lines = []
+    for t, p, v, total, rs in rows:
+        factor = min(1.0, max_grad_norm / total)  # SB3 scales the joint gradient by this
+        lines.append(f"{env_id} lam={lam:g} step={t} policy_grad={p:.3g} value_grad={v:.3g} joint={total:.3g} "
+                     f"clip_factor={factor:.3g} policy_grad_after_clip={factor * p:.3g} returns_std={rs:.3g}")
+    return lines
