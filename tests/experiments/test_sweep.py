@@ -450,6 +450,24 @@ def test_a_run_from_before_a_setting_with_a_behaviour_change_counts_as_drifted(t
     assert len(drift) == 1 and drift[0].startswith("mvpi-npg on tops/RiskChain-v0: mvpi_max_kl was None"), drift
 
 
+def test_an_unfinished_run_made_under_other_defaults_blocks_new_runs_beside_it(tmp_path):
+    # killed before it finished, it resumes with its config.json: new runs would not match it
+    spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=2, steps=512, eval_interval=512)
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    first, second = (tmp_path / "runs" / r.name for r in expand(spec))
+    meta = json.loads((first / "config.json").read_text())
+    del meta["config"]["seeding"]
+    shutil.rmtree(first)
+    first.mkdir()
+    (first / "config.json").write_text(json.dumps(meta))  # started at the old offsets, no checkpoint
+    shutil.rmtree(second)
+    with pytest.raises(ValueError, match=r"(?s)started runs .* the 1 runs to train afresh.*seeding was 'offset'"):
+        run_sweep(spec, tmp_path, report=lambda s: None)
+    assert not second.exists()
+    shutil.rmtree(first)  # both new: nothing to mix
+    assert [r["status"] for r in run_sweep(spec, tmp_path, report=lambda s: None)] == ["done", "done"]
+
+
 def test_a_run_from_before_independent_seeding_counts_as_drifted_and_blocks_the_missing_runs(tmp_path):
     # its streams started at the old offsets: the runs still missing would be seeded otherwise
     from tops.experiments.sweep import drifted_defaults

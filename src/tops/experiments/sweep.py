@@ -651,10 +651,14 @@ def _lam_and_settings(spec: RunSpec) -> tuple[float | None, dict[str, Any]]:
     return settings.pop("lam", None), settings
 
 
+STARTED = ("done", "unfinished")  # runs whose config.json fixes their settings (an unfinished one resumes with it)
+
+
 def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
-    """Where this code would configure a finished run differently from how it was trained: a
-    default changed since (a fingerprint hashes only the sweep's explicit settings). One line per
-    contender, env and setting, checked on the first finished run of each group of seeds."""
+    """Where this code would configure a started run (finished, or unfinished: it resumes with
+    its config.json) differently from how it was made: a default changed since (a fingerprint
+    hashes only the sweep's explicit settings). One line per contender, env and setting, checked
+    on the first started run of each group of seeds."""
     from ..agent import configure
     from ..algorithms import REGISTRY
     from ..config import PREDATED
@@ -664,7 +668,7 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     for r in runs:
         group = (r.algo, r.env, json.dumps(r.settings, sort_keys=True, default=repr))
         run_dir = sweep_dir / "runs" / r.name
-        if group in seen or rundir.status(run_dir) != "done":
+        if group in seen or rundir.status(run_dir) not in STARTED:
             continue
         seen.add(group)
         lam, settings = _lam_and_settings(r)
@@ -767,18 +771,21 @@ def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if rundir.status(sweep_dir / "runs" / r.name) != "done"),
                   key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
-    if todo and len(todo) < len(runs):
+    statuses = [rundir.status(sweep_dir / "runs" / r.name) for r in runs]
+    # runs trained afresh would take today's defaults beside started runs made under others
+    if "new" in statuses and any(st in STARTED for st in statuses):
         drift = drifted_defaults(runs, sweep_dir)
         if drift:
             listing = "\n  ".join(drift)
             if not allow_drift:
                 raise ValueError(
-                    f"the finished runs under {sweep_dir / 'runs'} were trained with other defaults than this "
-                    f"code resolves, so the {len(todo)} missing runs would not match them:\n  {listing}\n"
-                    f"run the sweep from the commit named (each run's config.json records it), or name these "
-                    f"settings in the sweep (new fingerprints: every run is trained afresh), or pass "
+                    f"the started runs under {sweep_dir / 'runs'} were made with other defaults than this "
+                    f"code resolves, so the {statuses.count('new')} runs to train afresh would not match them:\n"
+                    f"  {listing}\nrun the sweep from the commit named (each run's config.json records it), or "
+                    f"name these settings in the sweep (new fingerprints: every run is trained afresh), or pass "
                     f"--allow-drift to mix them knowingly")
-            report(f"warning: finished runs were trained with other defaults (--allow-drift):\n  {listing}")
+            report(f"warning: started runs were made with other defaults (--allow-drift):\n  {listing}")
+    if todo and len(todo) < len(runs):
         changed = software_changes(runs, sweep_dir)
         if changed:  # not refused: the settings match, only the floating-point results may differ
             report(f"note: finished runs of this sweep ran under other software ({'; '.join(changed)}); "
