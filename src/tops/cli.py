@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 from typing import Optional
 
@@ -67,6 +68,21 @@ def _resume(ctx: typer.Context, resume: list[Path], settings: dict, quiet: bool)
     for run in resume:
         check_unchanged(run, given)
     return resume_many(resume, progress=not quiet, steps=given.get("steps"), report=typer.echo)
+
+
+def parse_duration(text: str, option: str) -> float:
+    """``"2h"``, ``"90m"``, ``"1h30m"``, ``"45s"`` or a number of seconds -> seconds (positive)."""
+    import re
+
+    t = text.strip().lower()
+    parts = re.fullmatch(r"(?:(\d+(?:\.\d+)?)h)?(?:(\d+(?:\.\d+)?)m)?(?:(\d+(?:\.\d+)?)s?)?", t)
+    if not t or parts is None or not any(parts.groups()):
+        raise ValueError(f"{option} takes a duration such as 2h, 90m, 1h30m or 3600s, got {text!r}")
+    h, m, sec = (float(x) if x else 0.0 for x in parts.groups())
+    seconds = 3600 * h + 60 * m + sec
+    if seconds <= 0:
+        raise ValueError(f"{option} must be a positive duration, got {text!r}")
+    return seconds
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -279,10 +295,15 @@ def sweep(
     final_seeds: int = typer.Option(0, help="With --select: run the chosen settings on this many fresh seeds (OUT/selected; default: the sweep's select.seeds)."),
     allow_drift: bool = typer.Option(False, help="Run the missing runs even where a default has changed since the finished ones ran (refused otherwise)."),
     max_runs: int = typer.Option(10_000, help="Refuse a sweep that expands to more runs than this."),
+    start_within: Optional[str] = typer.Option(
+        None, help="Start no run later than this after the command starts (e.g. 2h, 90m, 1h30m, 3600s): the "
+        "runs in progress then finish, the rest wait for the next call (for a batch job's or a lent machine's "
+        "wall-clock limit)."),
 ) -> None:
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
     CONFIG is a YAML file or a preset name (reproduction, paper, paper-small)."""
+    from .experiments import rundir
     from .experiments.sweep import SweepSpec, expand, read_sweep_file, run_sweep, select_best, selected_spec
 
     try:
@@ -311,15 +332,17 @@ def sweep(
             from .experiments.plot import check_metric
 
             check_metric(select)
+        limit = None if start_within is None else parse_duration(start_within, "--start-within")
+        started = time.monotonic()
         results = run_sweep(spec, out, workers=workers, backend=backend, address=address, report=typer.echo,
-                            allow_drift=allow_drift, max_runs=max_runs, seeds_per_process=seeds_per_process)
-        # runs another process held: a selection before they finish would read part of the grid
-        waiting = [r["name"] for r in results
-                   if r["status"] == "busy" and not (out / "runs" / r["name"] / "final.json").exists()]
+                            allow_drift=allow_drift, max_runs=max_runs, seeds_per_process=seeds_per_process,
+                            start_within=limit)
+        # runs another process holds, or not started in time: a selection now would read part of the grid
+        waiting = [r.name for r in runs if rundir.status(out / "runs" / r.name) in ("new", "unfinished")]
         if select and waiting:
-            typer.echo(f"{len(waiting)} run(s) of the grid are still training in another process (e.g. {waiting[0]}): "
-                       f"the selection waits until every grid run has finished; the process that finishes "
-                       f"last selects, or run this command again then")
+            typer.echo(f"{len(waiting)} run(s) of the grid are not finished (e.g. {waiting[0]}; still training in "
+                       f"another process, or not started in time): the selection waits until every grid run has "
+                       f"finished; the process that finishes last selects, or run this command again then")
             select = final_seeds = None
         if select:
             selection = select_best(out, select, minimize, runs=runs, window=chosen.window if chosen is not None else 1)
@@ -327,10 +350,13 @@ def sweep(
             for algo, by_env in selection.items():
                 for env, c in by_env.items():
                     typer.echo(f"  {algo:>10s} {env:>24s}: {c['settings']}  ({select} = {c['score']:.4g}, {c['seeds']} seeds)")
-            if final_seeds:
+            left = None if limit is None else limit - (time.monotonic() - started)
+            if final_seeds and left is not None and left <= 0:
+                typer.echo("the time to start runs (--start-within) is over: the final runs wait for the next call")
+            elif final_seeds:
                 results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
                                      backend=backend, address=address, report=typer.echo, allow_drift=allow_drift,
-                                     max_runs=max_runs, seeds_per_process=seeds_per_process)
+                                     max_runs=max_runs, seeds_per_process=seeds_per_process, start_within=left)
     except (ValueError, OSError) as exc:
         _fail(exc)
     failed = [r["name"] for r in results if r["status"] == "failed"]

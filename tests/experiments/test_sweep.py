@@ -508,3 +508,42 @@ def test_study_cost_counts_a_lockstep_process_once_at_its_longest_run(tmp_path):
     (tmp_path / "runs" / runs[0].name / "timing.csv").unlink()
     with pytest.raises(ValueError, match=f"not finished.*{runs[0].name}"):
         study_cost(tmp_path, 1)
+
+
+def test_no_run_starts_once_the_time_to_start_runs_is_over_and_the_rest_waits(tmp_path, monkeypatch):
+    import tops.experiments.sweep as S
+
+    spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=3, steps=512, eval_interval=512)
+    clock = iter([0.0, 0.0])  # the deadline is set, the first run may start; then the time is over
+    monkeypatch.setattr(S.time, "monotonic", lambda: next(clock, 1e9))
+    said = []
+    results = run_sweep(spec, tmp_path, report=said.append, start_within=60)
+    monkeypatch.undo()
+    assert [r["status"] for r in results] == ["done"]
+    assert "2 run(s) not started: the time to start runs (start_within) is over" in said[-1]
+    again = run_sweep(spec, tmp_path, report=lambda s: None, start_within=3600)
+    assert [r["status"] for r in again] == ["done", "done"]
+
+
+def test_the_selection_waits_for_runs_not_started_in_time(tmp_path):
+    from typer.testing import CliRunner
+
+    from tops.cli import app
+
+    args = ["sweep", "--algo", "tops-npg", "--env", "tops/RiskChain-v0", "--seeds", "1", "--steps", "256",
+            "--grid", "npg_max_kl=0.01,0.02", "--select", "return_mean", "--final-seeds", "1", "--out", str(tmp_path)]
+    res = CliRunner().invoke(app, args + ["--start-within", "0.000001s"])
+    assert res.exit_code == 0, res.output
+    assert "2 run(s) not started" in res.output and "the selection waits" in res.output
+    assert not (tmp_path / "selection.json").exists() and not (tmp_path / "selected").exists()
+    res = CliRunner().invoke(app, args + ["--start-within", "1h"])
+    assert res.exit_code == 0 and (tmp_path / "selection.json").exists() and (tmp_path / "selected").exists()
+
+
+@pytest.mark.parametrize("kw, message", [
+    ({"start_within": 0}, "start_within must be a positive number of seconds"),
+    ({"start_within": 5, "backend": "ray"}, "applies to the local backend"),
+])
+def test_bad_start_within_is_refused(tmp_path, kw, message):
+    with pytest.raises(ValueError, match=message):
+        run_sweep(dict(SPEC, envs=["tops/RiskChain-v0"]), tmp_path, report=lambda s: None, **kw)

@@ -713,8 +713,13 @@ def run_sweep(
     allow_drift: bool = False,
     max_runs: int = MAX_RUNS,
     seeds_per_process: int = 1,
+    start_within: float | None = None,
 ) -> list[dict]:
     """Run every unfinished run of ``spec`` under ``sweep_dir`` with the chosen backend.
+
+    ``start_within`` (seconds, local backend): start no work item later than this after the
+    call; the ones running then finish, the rest stay for the next call (a wall-clock limit: a
+    batch job or a machine lent for hours leaves no run half-trained).
 
     ``seeds_per_process`` packs up to that many seeds of a grid point into one worker process,
     trained in lockstep (``tops.lockstep``; each run's files are those it writes alone): fewer,
@@ -729,6 +734,12 @@ def run_sweep(
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}")
     if not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if start_within is not None:
+        if isinstance(start_within, bool) or not isinstance(start_within, (int, float)) or not start_within > 0:
+            raise ValueError(f"start_within must be a positive number of seconds, got {start_within!r}")
+        if backend == "ray":
+            raise ValueError("start_within applies to the local backend (Ray schedules every run at once)")
+    deadline = None if start_within is None else time.monotonic() + start_within
     pack([], seeds_per_process)  # a bad size is refused before anything is written
     spec = SweepSpec.parse(spec)
     runs = expand(spec, max_runs)
@@ -737,7 +748,8 @@ def run_sweep(
     record = {"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}
     with _sweep_lock(sweep_dir, record):
         rundir.write_sweep(sweep_dir, record)
-        return _run_all(spec, runs, sweep_dir, workers, backend, address, report, allow_drift, seeds_per_process)
+        return _run_all(spec, runs, sweep_dir, workers, backend, address, report, allow_drift, seeds_per_process,
+                        deadline)
 
 
 @contextlib.contextmanager
@@ -766,7 +778,7 @@ def _sweep_lock(sweep_dir: Path, record: dict):
 
 def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int, backend: str,
              address: str | None, report: Callable[[str], None], allow_drift: bool,
-             seeds_per_process: int = 1) -> list[dict]:
+             seeds_per_process: int = 1, deadline: float | None = None) -> list[dict]:
     """``run_sweep`` once the sweep's record is written."""
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
     todo = sorted((r for r in runs if rundir.status(sweep_dir / "runs" / r.name) != "done"),
@@ -811,28 +823,37 @@ def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int
                f"{steps_done / max(time.perf_counter() - t0, 1e-9):.0f} steps/s")
 
     payloads = [[asdict(r) for r in group] for group in pack(todo, seeds_per_process)]
+    may_start = (lambda: True) if deadline is None else (lambda: time.monotonic() < deadline)
     if backend == "ray":
         _run_ray(payloads, str(sweep_dir), address, progress)
+        left = []
     elif workers == 1:
-        for p in payloads:
-            for res in run_group(p, str(sweep_dir)):
+        left = list(payloads)
+        while left and may_start():
+            for res in run_group(left.pop(0), str(sweep_dir)):
                 progress(res)
     else:
-        _run_processes(payloads, str(sweep_dir), workers, progress)
+        left = _run_processes(payloads, str(sweep_dir), workers, progress, may_start)
+    if left:
+        n = sum(len(p) for p in left)
+        report(f"{n} run(s) not started: the time to start runs (start_within) is over; run the sweep again "
+               f"to train them")
     return results
 
 
-def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress) -> None:
-    """Each group of runs (``pack``) in a worker process of its own, ``workers`` at a time. A
-    worker that dies (an out-of-memory kill, a crash in native code) fails its runs alone, with an
-    error.txt; the others go on. Workers die with the sweep's process (``PR_SET_PDEATHSIG`` on Linux)."""
+def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress,
+                   may_start: Callable[[], bool] = lambda: True) -> list:
+    """Each group of runs (``pack``) in a worker process of its own, ``workers`` at a time, while
+    ``may_start()``; returns the groups not started. A worker that dies (an out-of-memory kill, a
+    crash in native code) fails its runs alone, with an error.txt; the others go on. Workers die
+    with the sweep's process (``PR_SET_PDEATHSIG`` on Linux)."""
     import multiprocessing
     from multiprocessing.connection import wait as wait_any
 
     ctx = multiprocessing.get_context()
     queue, running = list(payloads), {}
-    while queue or running:
-        while queue and len(running) < workers:
+    while (queue and may_start()) or running:
+        while queue and len(running) < workers and may_start():
             payload = queue.pop(0)
             recv, send = ctx.Pipe(duplex=False)
             proc = ctx.Process(target=_worker, args=(payload, sweep_dir, send, os.getpid()), daemon=True)
@@ -849,6 +870,7 @@ def _run_processes(payloads: list[dict], sweep_dir: str, workers: int, progress)
             recv.close()
             for res in result if result is not None else [_worker_died(p, sweep_dir, proc.exitcode) for p in payload]:
                 progress(res)
+    return queue
 
 
 def _worker(payload: list[dict], sweep_dir: str, conn, parent: int) -> None:
