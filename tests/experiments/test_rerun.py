@@ -86,6 +86,7 @@ def test_the_comparison_names_the_settings_and_software_that_differ(original, tm
     ("unfinished", "is not a finished run"),
     ("itself", "is the run itself"),
     ("callable", "env-building callable"),
+    ("another", "holds another run"),
 ])
 def test_bad_reruns_are_refused_with_the_reason(original, tmp_path, case, message):
     src, out = tmp_path / "src", tmp_path / "out"
@@ -95,6 +96,11 @@ def test_bad_reruns_are_refused_with_the_reason(original, tmp_path, case, messag
         (src / "model.pt").unlink(missing_ok=True)
     elif case == "itself":
         out = src
+    elif case == "another":
+        out.mkdir()
+        meta = json.loads((src / "config.json").read_text())
+        meta["config"]["seed"] = 4
+        (out / "config.json").write_text(json.dumps(meta))
     else:
         meta = json.loads((src / "config.json").read_text())
         (src / "config.json").write_text(json.dumps({**meta, "env": "<function make>", "env_is_id": False}))

@@ -36,11 +36,13 @@ def rerun(run_dir: str | os.PathLike, out: str | os.PathLike, progress: bool = T
     if not meta.get("env_is_id", True):
         raise ValueError(f"{run_dir} was trained on an env-building callable ({meta['env']}), which a run "
                          f"directory cannot rebuild; re-train it from Python with tops.experiments.run.train")
-    if rundir.is_finished(out):
-        return out
-    if (out / rundir.CONFIG).exists():
-        return resume(out, progress=progress, report=report)
     algo, lam, seed, settings = recorded_settings(meta)
+    if (out / rundir.CONFIG).exists():  # an earlier rerun: it must be this run's
+        other = rundir.read_config(out)
+        if (other["env"], other["steps"], recorded_settings(other)[:3]) != (meta["env"], meta["steps"], (algo, lam, seed)):
+            raise ValueError(f"{out} holds another run ({other['config']['algo']} on {other['env']}, seed "
+                             f"{other['config']['seed']}); give a new directory for the re-trained run")
+        return out if rundir.is_finished(out) else resume(out, progress=progress, report=report)
     options = {k: meta[k] for k in rundir.RUN_OPTIONS if k in meta and k != "steps"}
     # the protocol's eval_episodes is the run's; the setting of that name is only evaluate()'s
     # default, which a run keeps at its default (compare_runs lists it if it differs)
