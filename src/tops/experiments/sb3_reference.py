@@ -16,6 +16,7 @@ the end. Finished runs are skipped on a re-run; a killed run starts over.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import time
 from pathlib import Path
@@ -176,16 +177,10 @@ def reference_runs(out: str | Path, envs: list[str], seeds: list[int], steps: in
     atomic_write(out / "sweep.json", json.dumps({"spec": spec, "runs": runs}, indent=2))
     report(f"{len(runs)} runs: {len(runs) - len(jobs)} already done, {len(jobs)} to run")
     done = []
-    if workers == 1:
-        results = map(train_reference, jobs)
-    else:
-        pool = ProcessPoolExecutor(workers)
-        results = pool.map(train_reference, jobs)
-    for r in results:
-        report(f"{r['name']}: return {r['return_mean']:.0f} ({r['seconds']:.0f} s)")
-        done.append(r)
-    if workers != 1:
-        pool.shutdown()
+    with ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext() as pool:
+        for r in (pool.map if pool is not None else map)(train_reference, jobs):
+            report(f"{r['name']}: return {r['return_mean']:.0f} ({r['seconds']:.0f} s)")
+            done.append(r)
     return done
 
 

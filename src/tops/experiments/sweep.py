@@ -661,7 +661,7 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     on the first started run of each group of seeds."""
     from ..agent import configure
     from ..algorithms import REGISTRY
-    from ..config import PREDATED
+    from ..config import with_predated
     from .run import same_value
 
     lines, seen = {}, set()  # a dict keeps the first of identical lines, in order
@@ -680,7 +680,7 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
         was = meta["config"]
         # a field the run predates is left out (a new setting's default keeps the old behaviour)
         # unless PREDATED says how such runs behaved; so is one the algorithm does not read
-        known = {**{k: v for k, v in PREDATED.items() if k not in was}, **was}
+        known = with_predated(was)
         for key in sorted(set(known) & set(now) & REGISTRY[r.algo].accepts):
             if not same_value(known[key], now[key]):
                 lines[f"{r.label} on {r.env}: {key} was {known[key]!r} "
@@ -781,9 +781,9 @@ def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int
              seeds_per_process: int = 1, deadline: float | None = None) -> list[dict]:
     """``run_sweep`` once the sweep's record is written."""
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
-    todo = sorted((r for r in runs if rundir.status(sweep_dir / "runs" / r.name) != "done"),
-                  key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
     statuses = [rundir.status(sweep_dir / "runs" / r.name) for r in runs]
+    todo = sorted((r for r, st in zip(runs, statuses) if st != "done"),
+                  key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
     # runs trained afresh would take today's defaults beside started runs made under others
     if "new" in statuses and any(st in STARTED for st in statuses):
         drift = drifted_defaults(runs, sweep_dir)
