@@ -1,6 +1,7 @@
 """The paper-scale study's tuning, as docs/paper-scale.md reports it: the grid point its rule
 selected for every contender and task, and the sensitivity to the rule (what the mean return over
-the same last three evaluations would have selected, and in how many cells the two differ).
+the same last three evaluations would have selected, and in how many cells the two differ), and
+the cells where several grid points shared the best score, so that the tie rule chose.
 
     python scripts/paper_scale_selection.py results/paper-scale
 
@@ -14,7 +15,7 @@ import json
 from pathlib import Path
 
 from tops.experiments.rundir import sweep_runs
-from tops.experiments.selection import rule_agreement, selection_table
+from tops.experiments.selection import rule_agreement, selection_table, tied_best
 from tops.experiments.sweep import best_points
 
 RULE, OTHER, WINDOW = "j_lambda_sigma", "return_mean", 3  # fixed in docs/paper-scale.md
@@ -33,6 +34,10 @@ def main() -> None:
     print(selection_table(best_points(a.sweep, RULE, window=WINDOW), envs))
     table, differ, cells = rule_agreement(a.sweep, RULE, OTHER, WINDOW)
     print(f"\n## The rule's sensitivity: {RULE} against {OTHER}, {differ} of {cells} cells differ\n")
+    print(table)
+    table, tied, cells = tied_best(a.sweep, RULE, WINDOW)
+    print(f"\n## Ties: in {tied} of {cells} cells several grid points share the best {RULE}, "
+          "and the tie rule chose (the first as sorted JSON text)\n")
     print(table)
 
 

@@ -5,23 +5,14 @@ import json
 import pytest
 
 from tests.helpers import fake_run
-from tops.experiments.selection import rule_agreement, scale_factors, selection_table
+from tops.experiments.selection import rule_agreement, scale_factors, selection_table, tied_best
 from tops.experiments.sweep import best_points
 
 ENVS = ["Hopper-v5", "Walker2d-v5"]
 
 
-def _grid_sweep(root):
-    """Two contenders, two grid points each, two seeds; on Walker2d-v5 tops-npg's point 0.1 has
-    the higher return and 0.01 the higher j_lambda_sigma (the rules disagree there only)."""
-    scores = {  # (label, env, npg_max_kl) -> (return, j) per seed
-        ("tops-npg", "Hopper-v5", 0.1): ((10, 1.0), (12, 1.2)),
-        ("tops-npg", "Hopper-v5", 0.01): ((5, 0.5), (6, 0.6)),
-        ("tops-npg", "Walker2d-v5", 0.1): ((50, 0.1), (60, 0.2)),
-        ("tops-npg", "Walker2d-v5", 0.01): ((40, 0.9), (30, 0.8)),
-        ("npg", "Hopper-v5", 0.1): ((1, 0.1), (1, 0.1)),
-        ("npg", "Hopper-v5", 0.01): ((2, 0.2), (2, 0.2)),
-    }
+def _write_sweep(root, scores):
+    """A sweep of finished runs by hand: ``{(label, env, npg_max_kl): ((return, j) per seed)}``."""
     runs = []
     for (label, env, kl), per_seed in scores.items():
         for seed, (ret, j) in enumerate(per_seed):
@@ -35,6 +26,20 @@ def _grid_sweep(root):
                          "grid_point": {"npg_max_kl": kl}})
     (root / "sweep.json").write_text(json.dumps({"spec": {"envs": ENVS}, "runs": runs}))
     return root
+
+
+def _grid_sweep(root):
+    """Two contenders, two grid points each, two seeds; on Walker2d-v5 tops-npg's point 0.1 has
+    the higher return and 0.01 the higher j_lambda_sigma (the rules disagree there only)."""
+    scores = {  # (label, env, npg_max_kl) -> (return, j) per seed
+        ("tops-npg", "Hopper-v5", 0.1): ((10, 1.0), (12, 1.2)),
+        ("tops-npg", "Hopper-v5", 0.01): ((5, 0.5), (6, 0.6)),
+        ("tops-npg", "Walker2d-v5", 0.1): ((50, 0.1), (60, 0.2)),
+        ("tops-npg", "Walker2d-v5", 0.01): ((40, 0.9), (30, 0.8)),
+        ("npg", "Hopper-v5", 0.1): ((1, 0.1), (1, 0.1)),
+        ("npg", "Hopper-v5", 0.01): ((2, 0.2), (2, 0.2)),
+    }
+    return _write_sweep(root, scores)
 
 
 def test_the_rules_are_compared_cell_by_cell(tmp_path):
@@ -76,3 +81,26 @@ def test_scale_factors_name_each_chosen_values_place_on_its_scale_grid(tmp_path)
     spec["spec"]["scale_grid"] = {"npg": {"npg_max_kl": [0.3, 1.0, 3.0]}}
     (d / "sweep.json").write_text(json.dumps(spec))
     assert scale_factors(d, sel) == {}
+
+
+def test_ties_list_the_cells_where_several_points_share_the_best_score_and_which_was_chosen(tmp_path):
+    # on Hopper-v5 three points of tops-npg reach 1.0 on both seeds; 3e-05 sorts after 0.0003 and
+    # 0.003 as JSON text, so it is not the one chosen, though the smallest number
+    d = _write_sweep(tmp_path, {
+        ("tops-npg", "Hopper-v5", 3e-05): ((9, 1.0), (9, 1.0)),
+        ("tops-npg", "Hopper-v5", 0.003): ((9, 1.0), (9, 1.0)),
+        ("tops-npg", "Hopper-v5", 0.0003): ((9, 1.0), (9, 1.0)),
+        ("tops-npg", "Hopper-v5", 0.1): ((9, 1.0), (9, 0.9)),  # 0.95 on average: not tied
+        ("tops-npg", "Walker2d-v5", 0.1): ((9, 0.5), (9, 0.5)),
+        ("tops-npg", "Walker2d-v5", 0.01): ((9, 0.4), (9, 0.6)),  # the same mean, 0.5: tied too
+        ("npg", "Hopper-v5", 0.1): ((1, 0.1), (1, 0.3)),
+        ("npg", "Hopper-v5", 0.01): ((2, 0.2), (2, 0.1)),
+    })
+    table, tied, cells = tied_best(d, "j_lambda_sigma", window=2)
+    assert (tied, cells) == (2, 3)
+    rows = table.splitlines()[2:]
+    assert rows == ["| tops-npg | Hopper-v5 | 1 | 3 | 4 | **npg_max_kl=0.0003**; npg_max_kl=0.003; npg_max_kl=3e-05 |",
+                    "| tops-npg | Walker2d-v5 | 0.5 | 2 | 2 | **npg_max_kl=0.01**; npg_max_kl=0.1 |"]
+    assert best_points(d, "j_lambda_sigma", window=2)["tops-npg"]["Hopper-v5"]["settings"] == {"npg_max_kl": 0.0003}
+    # at window 3 the early 1e6 counts for every run alike: the means still tie where they did
+    assert tied_best(d, "j_lambda_sigma", window=3)[1] == 2

@@ -1,13 +1,16 @@
 """What a sweep's tuning selected, as tables: the chosen grid point of every contender on every
-task, and how a second selection rule would have chosen (the paper-scale study's sensitivity
-report: its ``j_lambda_sigma`` rule against a return-based one)."""
+task, how a second selection rule would have chosen (the paper-scale study's sensitivity
+report: its ``j_lambda_sigma`` rule against a return-based one), and where the rule's best score
+was shared by several grid points, so that the tie rule chose."""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from .sweep import best_points
+import numpy as np
+
+from .sweep import best_points, point_scores
 
 
 def _point(settings: dict, factors: dict | None = None) -> str:
@@ -71,3 +74,28 @@ def rule_agreement(sweep_dir: str | Path, rule: str, other: str, window: int = 1
             lines.append(f"| {label} | {env} | {_point(a)} | {_point(b) if b is not None else '-'} | "
                          f"{'yes' if same else '**no**'} |")
     return "\n".join(lines), differ, cells
+
+
+def tied_best(sweep_dir: str | Path, metric: str, window: int = 1) -> tuple[str, int, int]:
+    """The cells (contender and task) where more than one grid point shares the best mean
+    ``metric`` exactly (``point_scores``, maximised), so that ``best_points``' tie rule chose among
+    them: ``(table, tied cells, cells)``, the table listing each tied cell's points, the chosen one
+    first."""
+    means: dict[tuple[str, str], dict[str, float]] = {}
+    for (label, env, point), vals in point_scores(sweep_dir, metric, window=window).items():
+        means.setdefault((label, env), {})[point] = float(np.mean(vals))
+    chosen = best_points(sweep_dir, metric, window=window)
+    lines = [f"| contender | task | best {metric} | points sharing it | of | chosen, then the others |",
+             "|---|---|---|---|---|---|"]
+    tied = 0
+    for (label, env), by_point in means.items():
+        best = max(by_point.values())
+        sharing = [json.loads(p) for p, m in sorted(by_point.items()) if m == best]
+        if len(sharing) < 2:
+            continue
+        tied += 1
+        first = chosen[label][env]["settings"]
+        others = [_point(p) for p in sharing if p != first]
+        lines.append(f"| {label} | {env} | {best:.4g} | {len(sharing)} | {len(by_point)} | "
+                     f"**{_point(first)}**; " + "; ".join(others) + " |")
+    return "\n".join(lines), tied, len(means)

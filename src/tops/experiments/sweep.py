@@ -951,13 +951,12 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     return selection
 
 
-def best_points(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
-                runs: list[RunSpec] | None = None, window: int = 1) -> dict:
-    """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
-    over seeds (each complete run's mean over its last ``window`` evaluations, the final one
-    included; runs that failed, are unfinished or were extended past the sweep's budget do not
-    count); a tie keeps the grid point first in sorted order: ``{label: {env: {"settings",
-    "score", "seeds"}}}``. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
+def point_scores(sweep_dir: str | os.PathLike, metric: str, runs: list[RunSpec] | None = None,
+                 window: int = 1) -> dict[tuple[str, str, str], list[float]]:
+    """Every grid point's scores: ``{(label, env, settings as sorted JSON): [score per seed]}``, a
+    score each complete run's mean ``metric`` over its last ``window`` evaluations (the final one
+    included); runs that failed, are unfinished or were extended past the sweep's budget, and NaN
+    scores, do not count. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
     rundir.column(metric)  # an unknown metric is refused by name
     if not _is_int(window, 1):
         raise ValueError(f"window must be an integer >= 1 (the evaluations a run's score averages), got {window!r}")
@@ -970,8 +969,17 @@ def best_points(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
         value = float(np.mean([row.value(metric) for row in res.rows[-window:]])) if res.excluded is None else math.nan
         if math.isfinite(value):  # NaN never wins
             scores.setdefault((r.label, r.env, json.dumps(r.grid_point, sort_keys=True)), []).append(value)
+    return scores
+
+
+def best_points(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
+                runs: list[RunSpec] | None = None, window: int = 1) -> dict:
+    """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
+    over seeds (``point_scores``); a tie keeps the grid point whose settings come first as sorted
+    JSON text (string order: 0.0003 before 0.003 before 3e-05): ``{label: {env: {"settings",
+    "score", "seeds"}}}``. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
     selection: dict[str, dict[str, dict]] = {}
-    for (algo, env, point), vals in sorted(scores.items()):
+    for (algo, env, point), vals in sorted(point_scores(sweep_dir, metric, runs, window).items()):
         mean = float(np.mean(vals))
         best = selection.setdefault(algo, {}).get(env)
         if best is None or (mean < best["score"] if minimize else mean > best["score"]):
