@@ -21,6 +21,11 @@ def main() -> None:
     p.add_argument("--critic", choices=("q", "v"), default="q", help="TOPS's critic: q (the paper's) or v (released)")
     p.add_argument("--test", choices=("welch", "permutation"), default="welch")
     a = p.parse_args()
+    missing = claims.incomplete_runs(a.sweeps)
+    if missing:
+        listed = "; ".join(f"{name} ({why})" for name, why in missing[:5])
+        raise SystemExit(f"{len(missing)} of the sweeps' runs are not complete, and the analysis is fixed at every "
+                         f"seed: finish them first (tops sweep resumes them). First: {listed}")
     values = claims.seed_values(a.sweeps)
     for claim in claims.CLAIMS:
         for v in claims.judge(claim, values, a.tasks, a.critic, a.test):

@@ -118,3 +118,4 @@ def test_seed_values_reads_the_measures_of_every_complete_run(tmp_path):
     assert list(got) == [("Hopper-v5", "npg")]
     assert got[("Hopper-v5", "npg")]["final_return"] == [30.0, 50.0]  # the unfinished run does not count
     assert got[("Hopper-v5", "npg")]["curve_area"] == [15.0, 25.0]
+    assert claims.incomplete_runs(tmp_path) == [("unfinished", "unfinished")]  # the verdicts wait for it

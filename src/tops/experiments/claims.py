@@ -123,6 +123,13 @@ def seed_values(sweep_dirs) -> dict[tuple[str, str], dict[str, list[float]]]:
     return out
 
 
+def incomplete_runs(sweep_dirs) -> list[tuple[str, str]]:
+    """The runs the sweeps list that ``seed_values`` would leave out, as ``(name, why)``: the
+    analysis is fixed at every listed seed, so a verdict waits until this is empty."""
+    return [(run.name, res.excluded) for run in rundir.sweep_runs(sweep_dirs)
+            if (res := run.result()).excluded is not None]
+
+
 def _roll_up(verdicts: list[str]) -> str:
     """A claim's verdict from its cells': a majority supported and none contradicted, or a
     majority contradicted; otherwise not detected."""
