@@ -366,6 +366,21 @@ def sweep(
 
 
 @app.command()
+def status(
+    sweep_dir: Path = typer.Argument(..., help="A sweep directory (its sweep.json), e.g. results/paper-scale."),
+) -> None:
+    """How far a sweep has come: runs done, unfinished, failed and not started, and the share of
+    the steps evaluated, per contender and env; the same for its selected sweep once there is one.
+    It only reads, so it is safe while the sweep runs."""
+    from .experiments.progress import progress_report
+
+    try:
+        typer.echo(progress_report(sweep_dir))
+    except (ValueError, OSError) as exc:
+        _fail(exc)
+
+
+@app.command()
 def plot(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory."),
     metric: list[str] = typer.Option(["return_mean"], help="Logged metric(s) to draw (repeatable)."),
