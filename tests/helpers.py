@@ -64,6 +64,23 @@ def fake_run(run_dir, evaluations, steps: int, algo: str = "tops-npg", final: bo
         rundir.write_final(run_dir, rows[-1])
 
 
+def sweep_entry(name: str, label: str, env: str, seed: int, steps: int, algo: str | None = None,
+                grid_point: dict | None = None) -> dict:
+    """One run as a sweep.json lists it (``algo`` defaults to the label)."""
+    return {"name": name, "algo": algo or label, "label": label, "env": env, "seed": seed, "steps": steps,
+            "grid_point": grid_point or {}}
+
+
+def write_sweep(root, runs: list[dict], spec: dict | None = None):
+    """``ROOT/sweep.json`` listing ``runs`` (``sweep_entry`` dicts); returns ``root``."""
+    import json
+
+    root = Path(root)
+    root.mkdir(parents=True, exist_ok=True)
+    (root / "sweep.json").write_text(json.dumps({"spec": spec or {}, "runs": runs}))
+    return root
+
+
 @contextlib.contextmanager
 def held_by_another_process(run: Path):
     """A separate process holding ``run``'s lock (flock on RUN_DIR/.lock) until the block ends."""

@@ -1,10 +1,9 @@
 """The seed-for-seed table of contenders from several sweeps (``tops.experiments.paired``)."""
 
-import json
 
 import pytest
 
-from tests.helpers import fake_run
+from tests.helpers import fake_run, sweep_entry, write_sweep
 from tops.experiments.paired import paired_table, parse_contender
 
 
@@ -17,11 +16,8 @@ def _sweep(root, label, finals: dict, unfinished=()):
         if value is not None:
             rows.append((300, "final", {"return_mean": value, "j_lambda_sigma": value / 10}))
         fake_run(root / "runs" / name, rows, 300, algo="npg", final=value is not None)
-        runs.append({"name": name, "algo": "npg", "label": label, "env": env, "seed": seed, "steps": 300,
-                     "grid_point": {}})
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
-    return root
+        runs.append(sweep_entry(name, label, env, seed, 300, algo="npg"))
+    return write_sweep(root, runs)
 
 
 def test_the_table_compares_the_seeds_every_contender_finished(tmp_path):
@@ -59,11 +55,9 @@ def test_at_step_reads_each_seeds_periodic_evaluation_there(tmp_path):
             rows.append((100, "periodic", {"return_mean": ret, "j_lambda_sigma": ret / 10}))
         rows.append((200, "final", {"return_mean": 99.0}))
         fake_run(root / "runs" / name, rows, 200, algo="npg", final=done)
-        runs.append({"name": name, "algo": "npg", "label": "mine", "env": "Hopper-v5", "seed": seed, "steps": 200,
-                     "grid_point": {}})
-    runs.append({"name": "mine__Walker2d-v5__s1", "algo": "npg", "label": "mine", "env": "Walker2d-v5", "seed": 1,
-                 "steps": 200, "grid_point": {}})  # listed, never started
-    (root / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
+        runs.append(sweep_entry(name, "mine", "Hopper-v5", seed, 200, algo="npg"))
+    runs.append(sweep_entry("mine__Walker2d-v5__s1", "mine", "Walker2d-v5", 1, 200, algo="npg"))  # listed, never started
+    write_sweep(root, runs)
     got = at_step(root, "mine", "Hopper-v5", 100)
     assert list(got) == [1, 3]  # in seed order; an unfinished run's curve counts, a run without the step not
     assert got[1]["return_mean"] == 5.0 and got[3]["j_lambda_sigma"] == 0.7

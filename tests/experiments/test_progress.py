@@ -4,7 +4,7 @@ import json
 
 from typer.testing import CliRunner
 
-from tests.helpers import fake_run
+from tests.helpers import fake_run, sweep_entry, write_sweep
 from tops.cli import app
 from tops.experiments import rundir
 from tops.experiments.progress import progress_report, sweep_progress
@@ -24,11 +24,8 @@ def _sweep(root, states):
         elif state == "failed":
             fake_run(run, [(0, "periodic", {})], 1000, final=False)
             rundir.write_error(run, "Traceback: boom")
-        runs.append({"name": name, "algo": "tops-npg", "label": label, "env": env, "seed": i, "steps": 1000,
-                     "grid_point": {}})
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "sweep.json").write_text(json.dumps({"spec": {}, "runs": runs}))
-    return root
+        runs.append(sweep_entry(name, label, env, i, 1000, algo="tops-npg"))
+    return write_sweep(root, runs)
 
 
 def test_each_cell_counts_its_runs_by_state_and_the_steps_they_evaluated(tmp_path):

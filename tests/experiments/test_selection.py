@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from tests.helpers import fake_run
+from tests.helpers import fake_run, sweep_entry, write_sweep
 from tops.experiments.selection import rule_agreement, scale_factors, selection_table, tied_best
 from tops.experiments.sweep import best_points
 
@@ -22,10 +22,8 @@ def _write_sweep(root, scores):
                                             (100, "periodic", {"return_mean": ret, "j_lambda_sigma": j}),
                                             (200, "final", {"return_mean": ret, "j_lambda_sigma": j})], 200,
                      algo="npg" if label == "npg" else "tops-npg")
-            runs.append({"name": name, "algo": label, "label": label, "env": env, "seed": seed, "steps": 200,
-                         "grid_point": {"npg_max_kl": kl}})
-    (root / "sweep.json").write_text(json.dumps({"spec": {"envs": ENVS}, "runs": runs}))
-    return root
+            runs.append(sweep_entry(name, label, env, seed, 200, grid_point={"npg_max_kl": kl}))
+    return write_sweep(root, runs, {"envs": ENVS})
 
 
 def _grid_sweep(root):
