@@ -1,6 +1,5 @@
 """The seed-for-seed table of contenders from several sweeps (``tops.experiments.paired``)."""
 
-
 import pytest
 
 from tests.helpers import fake_run, sweep_entry, write_sweep
