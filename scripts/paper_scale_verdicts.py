@@ -2,7 +2,11 @@
 final runs (``tops.experiments.claims``): per claim and measure, the verdict, each cell's, and
 every comparison with its effect sizes, p-value and Holm-corrected p-value.
 
-    python scripts/paper_scale_verdicts.py results/paper-scale/selected [--critic v] [--test permutation]
+    python scripts/paper_scale_verdicts.py results/paper-scale/selected [--critic v] [--test permutation] \
+        [--beside results/reproduction/selected]
+
+``--beside`` first sets another study's verdicts under the same analysis beside these, claim by
+claim, with the cells that changed (``claims.side_by_side``).
 """
 
 from __future__ import annotations
@@ -20,24 +24,33 @@ def main() -> None:
     p.add_argument("--tasks", nargs="+", default=TASKS)
     p.add_argument("--critic", choices=("q", "v"), default="q", help="TOPS's critic: q (the paper's) or v (released)")
     p.add_argument("--test", choices=("welch", "permutation"), default="welch")
+    p.add_argument("--beside", nargs="+", metavar="SWEEP", help="another study's final sweeps, to set beside")
+    p.add_argument("--names", nargs=2, default=("this study", "beside"), help="the two columns' heads for --beside")
     a = p.parse_args()
-    missing = claims.incomplete_runs(a.sweeps)
+    verdicts = judged(a.sweeps, a)
+    if a.beside:
+        print(claims.side_by_side(verdicts, judged(a.beside, a), tuple(a.names)) + "\n")
+    text = {c.name: c.text for c in claims.CLAIMS}
+    for v in verdicts:
+        print(f"## ({v.claim}) {text[v.claim]}: {v.measure}: **{v.verdict}**\n")
+        print("| task | family | A | B | mean A | mean B | diff [95% BCa] | g [95% BCa] | p | p (Holm) | verdict |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for r in v.rows:
+            c = r.comparison
+            print(f"| {r.task} | {r.family} | {r.a} | {r.b} | {c.mean_a:.4g} | {c.mean_b:.4g} | {c.diff:.4g} "
+                  f"[{c.diff_ci[0]:.4g}, {c.diff_ci[1]:.4g}] | {c.g:.2f} [{c.g_ci[0]:.2f}, {c.g_ci[1]:.2f}] | "
+                  f"{c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
+        print("\nCells: " + ", ".join(f"{t} {f}: {x}" for (t, f), x in v.cells.items()) + "\n")
+
+def judged(sweeps: list[str], a: argparse.Namespace) -> list[claims.Verdict]:
+    """Every claim's verdicts on the sweeps' complete runs; refuses while any listed run is not complete."""
+    missing = claims.incomplete_runs(sweeps)
     if missing:
         listed = "; ".join(f"{name} ({why})" for name, why in missing[:5])
-        raise SystemExit(f"{len(missing)} of the sweeps' runs are not complete, and the analysis is fixed at every "
-                         f"seed: finish them first (tops sweep resumes them). First: {listed}")
-    values = claims.seed_values(a.sweeps)
-    for claim in claims.CLAIMS:
-        for v in claims.judge(claim, values, a.tasks, a.critic, a.test):
-            print(f"## ({claim.name}) {claim.text}: {v.measure}: **{v.verdict}**\n")
-            print("| task | family | A | B | mean A | mean B | diff [95% BCa] | g [95% BCa] | p | p (Holm) | verdict |")
-            print("|---|---|---|---|---|---|---|---|---|---|---|")
-            for r in v.rows:
-                c = r.comparison
-                print(f"| {r.task} | {r.family} | {r.a} | {r.b} | {c.mean_a:.4g} | {c.mean_b:.4g} | {c.diff:.4g} "
-                      f"[{c.diff_ci[0]:.4g}, {c.diff_ci[1]:.4g}] | {c.g:.2f} [{c.g_ci[0]:.2f}, {c.g_ci[1]:.2f}] | "
-                      f"{c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
-            print("\nCells: " + ", ".join(f"{t} {f}: {x}" for (t, f), x in v.cells.items()) + "\n")
+        raise SystemExit(f"{len(missing)} of the runs of {', '.join(sweeps)} are not complete, and the analysis is "
+                         f"fixed at every seed: finish them first (tops sweep resumes them). First: {listed}")
+    values = claims.seed_values(sweeps)
+    return [v for claim in claims.CLAIMS for v in claims.judge(claim, values, a.tasks, a.critic, a.test)]
 
 
 if __name__ == "__main__":

@@ -119,3 +119,14 @@ def test_seed_values_reads_the_measures_of_every_complete_run(tmp_path):
     assert got[("Hopper-v5", "npg")]["final_return"] == [30.0, 50.0]  # the unfinished run does not count
     assert got[("Hopper-v5", "npg")]["curve_area"] == [15.0, 25.0]
     assert claims.incomplete_runs(tmp_path) == [("unfinished", "unfinished")]  # the verdicts wait for it
+
+
+def test_side_by_side_names_the_cells_whose_verdict_changed():
+    npg_wins = {(t, "tops-npg-q"): 5.0 for t in TASKS}
+    before = claims.judge(F, _values(npg_wins), TASKS)
+    after = claims.judge(F, _values(npg_wins | {("Hopper-v5", "tops-ppo-q"): 5.0}), TASKS)
+    table = claims.side_by_side(after, before, ("1e6", "3e5")).splitlines()
+    assert table[0] == "| claim | measure | 3e5 | 1e6 | cells that changed |"
+    assert table[2] == "| (f) | j_lambda | not detected | supported | Hopper-v5 PPO: not detected -> supported |"
+    assert claims.side_by_side(before, before).splitlines()[2].endswith("| none |")
+    assert claims.side_by_side(before, []).splitlines()[2] == "| (f) | j_lambda | - | not detected | - |"

@@ -20,6 +20,15 @@ def test_the_committed_cleanrl_reference_reads_and_tabulates():
     assert ref["commit"][:10] in md[-1] and "no action noise" in md[-1]
 
 
+def test_our_columns_stand_beside_the_reference_as_mean_and_std_over_seeds():
+    ref = read_reference(COMMITTED)
+    ours = {"ppo (final return)": {"Hopper-v5": [1000.0, 2000.0, 3000.0]}, "tops-ppo-q": {"Hopper-v5": [5.0]}}
+    md = reference_table(ref, {"Hopper-v5": "Hopper-v4", "Swimmer-v5": "Swimmer-v4"}, ours).splitlines()
+    assert md[0].endswith("| ppo (final return) | tops-ppo-q |") and md[1] == "|---|---|---|---|---|"
+    assert md[2].endswith("| 2000.0 ± 1000.0 (3 seeds) | 5.0 ± 0.0 (1 seed) |")  # sample std, ddof 1
+    assert md[3] == "| Swimmer-v5 | Swimmer-v4 | - | - | - |"
+
+
 def test_a_bad_reference_file_is_refused_by_what_is_wrong(tmp_path):
     good = json.loads(COMMITTED.read_text())
     path = tmp_path / "r.json"

@@ -173,4 +173,21 @@ def judge(claim: Claim, values: dict, tasks: list[str], critic: str = "q", test:
     return out
 
 
-__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "Verdict", "judge", "measures", "seed_values"]
+def side_by_side(this: list[Verdict], other: list[Verdict], names: tuple[str, str] = ("this", "other")) -> str:
+    """A Markdown table setting two studies' verdicts side by side, one row per claim and measure
+    of ``this`` (``judge``'s output, every claim's concatenated), with the cells whose verdict
+    differs between the two, as "task family: other's -> this's"; ``names`` heads the two columns.
+    A claim and measure ``other`` lacks reads "-"."""
+    theirs = {(v.claim, v.measure): v for v in other}
+    lines = [f"| claim | measure | {names[1]} | {names[0]} | cells that changed |", "|---|---|---|---|---|"]
+    for v in this:
+        o = theirs.get((v.claim, v.measure))
+        changed = "-" if o is None else ", ".join(
+            f"{t} {f}: {o.cells.get((t, f), '-')} -> {x}" for (t, f), x in v.cells.items()
+            if o.cells.get((t, f)) != x) or "none"
+        lines.append(f"| ({v.claim}) | {v.measure} | {o.verdict if o else '-'} | {v.verdict} | {changed} |")
+    return "\n".join(lines)
+
+
+__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "Verdict", "incomplete_runs", "judge", "measures",
+           "seed_values", "side_by_side"]

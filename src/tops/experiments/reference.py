@@ -14,6 +14,8 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 REQUIRED = ("what", "source", "commit", "path", "metric", "steps", "seeds", "protocol", "returns")
 
 
@@ -34,14 +36,21 @@ def read_reference(path: str | Path) -> dict:
     return ref
 
 
-def reference_table(ref: dict, tasks: dict[str, str]) -> str:
+def reference_table(ref: dict, tasks: dict[str, str], ours: dict[str, dict[str, list[float]]] | None = None) -> str:
     """A Markdown table of the reference's returns for ``tasks`` (``{our task: its task}``, e.g.
-    ``{"Hopper-v5": "Hopper-v4"}``), headed by what it is and followed by its source."""
-    lines = [f"| task | reference task | {ref['what']} |", "|---|---|---|"]
-    for ours, theirs in tasks.items():
+    ``{"Hopper-v5": "Hopper-v4"}``), headed by what it is and followed by its source; ``ours``
+    (``{column: {our task: values over seeds}}``) adds a column each, as mean ± standard deviation
+    over the seeds, the form of the reference's own figures."""
+    ours = ours or {}
+    lines = ["| task | reference task | " + " | ".join([ref["what"], *ours]) + " |", "|---" * (3 + len(ours)) + "|"]
+    for mine, theirs in tasks.items():
         value = ref["returns"].get(theirs)
-        cell = f"{value[0]:.1f} ± {value[1]:.1f}" if value is not None else "-"
-        lines.append(f"| {ours} | {theirs} | {cell} |")
+        cells = [f"{value[0]:.1f} ± {value[1]:.1f}" if value is not None else "-"]
+        for column in ours.values():
+            v = np.asarray(column.get(mine, []), dtype=float)
+            cells.append(f"{v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0.0:.1f} "
+                         f"({len(v)} seed{'s' * (len(v) != 1)})" if len(v) else "-")
+        lines.append(f"| {mine} | {theirs} | " + " | ".join(cells) + " |")
     lines.append(f"\n{ref['steps']:,} steps, {ref['seeds']} seeds; {ref['metric']}; {ref['protocol']}. "
                  f"Source: {ref['source']} at {ref['commit'][:10]}, {ref['path']}.")
     return "\n".join(lines)
