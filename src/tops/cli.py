@@ -392,7 +392,7 @@ def plot(
     ci: bool = typer.Option(False, "--ci", help="Also draw each curve's 95% t interval of the mean (dashed)."),
 ) -> None:
     """Draw the paper's figure layout for a sweep and write its final-performance and learning tables."""
-    from .experiments.plot import final_table, learning_table, left_out, plot_sweep
+    from .experiments.plot import final_table, learning_table, left_out, left_out_summary, plot_sweep
 
     dirs = [sweep_dir, *with_]
     try:
@@ -416,7 +416,7 @@ def plot(
     except (ValueError, OSError) as exc:
         _fail(exc)
     if skipped:
-        typer.secho(f"warning: {len(skipped)} run(s) left out of the figures and table: {', '.join(skipped)}",
+        typer.secho(f"warning: left out of the figures and tables: {left_out_summary(skipped)}",
                     fg=typer.colors.YELLOW, err=True)
 
 

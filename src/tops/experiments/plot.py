@@ -101,6 +101,18 @@ def left_out(sweep_dirs: Dirs) -> list[str]:
     return sorted(out)
 
 
+def left_out_summary(skipped: list[str], shown: int = 10) -> str:
+    """``left_out``'s list in a line: how many runs, counted by reason (its words before any
+    colon), then the first ``shown`` of them by name."""
+    reasons: dict[str, int] = {}
+    for entry in skipped:
+        why = entry[entry.index(" (") + 2:-1] if " (" in entry else entry
+        reasons[why.split(":")[0]] = reasons.get(why.split(":")[0], 0) + 1
+    counts = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])))
+    more = f", and {len(skipped) - shown} more" if len(skipped) > shown else ""
+    return f"{len(skipped)} run(s) ({counts}): {', '.join(skipped[:shown])}{more}"
+
+
 def _curves(runs: list[SweepRun], metric: str) -> list[tuple[np.ndarray, np.ndarray]]:
     curves = []
     for res in results(runs):
@@ -249,7 +261,7 @@ def final_table(sweep_dir: Dirs, out_dir: str | Path | None = None) -> tuple[Pat
         note += f"Left out, missing from runs written by an older tops: {', '.join(missing)}.\n"
     skipped = left_out(sweep_dir)
     if skipped:
-        note += f"Runs left out (only complete runs of the stated budget count): {', '.join(skipped)}.\n"
+        note += f"Runs left out (only complete runs of the stated budget count): {left_out_summary(skipped)}.\n"
     md_path = Path(out_dir or as_dirs(sweep_dir)[0]) / "final_table.md"
     return md_path, _write_table(records, metrics, md_path, note)
 
