@@ -188,7 +188,8 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
         if log and top > 0:  # symlog: a variance can be 0 (every episode alike); linear below top / 1e4
             ax.set_yscale("symlog", linthresh=top * 1e-4)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7)
+        if ax.lines:  # a task none of the drawn contenders has finished stays an empty panel
+            ax.legend(fontsize=7)
     bands = f"{BAND}; {CI_BAND}" if ci else BAND
     fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds; {bands}")
     fig.tight_layout()
