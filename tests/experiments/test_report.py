@@ -78,6 +78,23 @@ def test_aggregates_of_a_dominant_contender(tmp_path):
     assert png.stat().st_size > 10_000
 
 
+def test_a_task_without_spread_between_contenders_is_left_out_of_the_aggregates(tmp_path):
+    pytest.importorskip("rliable")
+    from tops.experiments.aggregate import aggregate, normalised_scores
+
+    # on B-v0 both contenders average 5: no scale to normalise by; A-v0 still ranks them
+    d = fake_sweep(tmp_path / "two", {("good", "A-v0"): [10.0, 12.0], ("bad", "A-v0"): [1.0, 3.0],
+                                      ("good", "B-v0"): [4.0, 6.0], ("bad", "B-v0"): [5.0, 5.0]})
+    tasks, scores, notes = normalised_scores(d, "return_mean")
+    assert tasks == ["A-v0"] and scores["good"].shape == (2, 1)
+    assert notes == ["B-v0 left out: every contender's mean final return_mean is 5 (2 contenders), "
+                     "so the task has no scale for the score"]
+    one = fake_sweep(tmp_path / "one", {("good", e): [10.0, 12.0] for e in ENVS})  # a single contender
+    assert normalised_scores(one, "return_mean")[:2] == ([], {})
+    with pytest.raises(ValueError, match="no contender has finished runs on every task.*A-v0 left out.*1 contender\\)"):
+        aggregate(one, "return_mean", tmp_path, reps=50)
+
+
 def test_each_profile_legend_entry_has_its_contenders_colour(tmp_path):
     pytest.importorskip("rliable")
     import matplotlib

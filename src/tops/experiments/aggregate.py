@@ -32,7 +32,8 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
                       ) -> tuple[list[str], dict[str, np.ndarray], list[str]]:
     """``(tasks, {label: array (runs, tasks)}, notes)``: final ``metric`` normalised per task. A
     contender keeps as many runs per task as it has on its sparsest task (rliable needs a full
-    matrix); one without runs on some task is left out, and ``notes`` say so."""
+    matrix); one without runs on some task is left out, and so is a task where every contender's
+    mean is the same (a single contender, say); ``notes`` say so."""
     check_metric(metric)
     final: dict[tuple[str, str], list[float]] = {}
     for (env, label), runs in groups(sweep_dir).items():
@@ -40,10 +41,18 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
             continue
         for res in results(runs):  # complete runs of the stated budget only
             final.setdefault((env, label), []).append(res.final.value(metric))
-    tasks = sorted({e for e, _ in final})
-    names = labels or sorted({label for _, label in final})
     notes, out = [], {}
-    means = {t: [np.mean(v) for (e, _), v in final.items() if e == t] for t in tasks}
+    means = {t: [np.mean(v) for (e, _), v in final.items() if e == t] for t in sorted({e for e, _ in final})}
+    tasks = []
+    for t, m in means.items():
+        if max(m) > min(m):
+            tasks.append(t)
+        else:  # one contender, or all alike: no scale to normalise by, and nothing to tell apart
+            notes.append(f"{t} left out: every contender's mean final {metric} is {m[0]:.6g} "
+                         f"({len(m)} contender{'s' * (len(m) != 1)}), so the task has no scale for the score")
+    if not tasks:
+        return [], {}, notes
+    names = labels or sorted({label for _, label in final})
     for name in names:
         have = [final.get((t, name), []) for t in tasks]
         if not all(have):
@@ -54,8 +63,8 @@ def normalised_scores(sweep_dir: Dirs, metric: str, labels: list[str] | None = N
             notes.append(f"{name}: {n} runs per task (its sparsest task)")
         cols = []
         for t, h in zip(tasks, have):
-            worst, span = min(means[t]), max(means[t]) - min(means[t])
-            cols.append((np.array(h[:n]) - worst) / (span if span > 0 else 1.0))
+            worst = min(means[t])
+            cols.append((np.array(h[:n]) - worst) / (max(means[t]) - worst))
         out[name] = np.stack(cols, axis=1)
     return tasks, out, notes
 
@@ -91,7 +100,8 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
 
     tasks, scores, notes = normalised_scores(sweep_dir, metric, labels)
     if len(scores) < 1:
-        raise ValueError(f"no contender has finished runs on every task of {', '.join(map(str, as_dirs(sweep_dir)))}")
+        raise ValueError(f"no contender has finished runs on every task of {', '.join(map(str, as_dirs(sweep_dir)))}"
+                         + "".join(f"; {n}" for n in notes))
     out_dir = Path(out_dir or as_dirs(sweep_dir)[0])
     np.random.seed(seed)  # rliable's bootstrap draws from NumPy's global generator
     iqm = lambda x: np.array([metrics.aggregate_iqm(x)])  # noqa: E731
