@@ -42,6 +42,7 @@ def main() -> None:
                   f"{c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
         print("\nCells: " + ", ".join(f"{t} {f}: {x}" for (t, f), x in v.cells.items()) + "\n")
 
+
 def judged(sweeps: list[str], a: argparse.Namespace) -> list[claims.Verdict]:
     """Every claim's verdicts on the sweeps' complete runs; refuses while any listed run is not complete."""
     missing = claims.incomplete_runs(sweeps)

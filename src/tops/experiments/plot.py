@@ -106,8 +106,8 @@ def left_out_summary(skipped: list[str], shown: int = 10) -> str:
     colon), then the first ``shown`` of them by name."""
     reasons: dict[str, int] = {}
     for entry in skipped:
-        why = entry[entry.index(" (") + 2:-1] if " (" in entry else entry
-        reasons[why.split(":")[0]] = reasons.get(why.split(":")[0], 0) + 1
+        why = (entry[entry.index(" (") + 2:-1] if " (" in entry else entry).split(":")[0]
+        reasons[why] = reasons.get(why, 0) + 1
     counts = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])))
     more = f", and {len(skipped) - shown} more" if len(skipped) > shown else ""
     return f"{len(skipped)} run(s) ({counts}): {', '.join(skipped[:shown])}{more}"
