@@ -487,7 +487,7 @@ def test_plot_warns_and_lists_the_runs_it_leaves_out(tmp_path):
     (out / "runs" / "broken" / "evaluations.csv").unlink()
     res = runner.invoke(app, ["plot", str(out)])
     assert res.exit_code == 0, res.output
-    assert "warning: 2 run(s) left out" in res.output
+    assert "warning: left out of the figures and tables: 2 run(s) (1 failed, see error.txt; 1 unfinished)" in res.output
     assert "broken (failed, see error.txt)" in res.output and "empty (unfinished)" in res.output
     assert "empty (unfinished)" in (out / "final_table.md").read_text()
 

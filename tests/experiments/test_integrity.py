@@ -277,8 +277,8 @@ def test_tables_take_complete_runs_of_the_stated_budget_only_and_list_the_rest(t
                    "unfinished (unfinished)"]
     assert "final.json is damaged or cut" in out[0]
     assert left_out_summary(out, shown=2) == (
-        f"3 run(s) (1 damaged, 1 trained to 400 steps, not the stated 200, 1 unfinished): {out[0]}, {out[1]}, and 1 more")
-    assert left_out_summary(["a (not run)", "b (not run)", "c (unfinished)"]).startswith("3 run(s) (2 not run, 1 unfinished): a (")
+        f"3 run(s) (1 damaged; 1 trained to 400 steps, not the stated 200; 1 unfinished): {out[0]}, {out[1]}, and 1 more")
+    assert left_out_summary(["a (not run)", "b (not run)", "c (unfinished)"]).startswith("3 run(s) (2 not run; 1 unfinished): a (")
     assert "| X-v0 | tops-npg | 1 |" in learning_table(d)[0].read_text()
 
 

@@ -108,7 +108,7 @@ def left_out_summary(skipped: list[str], shown: int = 10) -> str:
     for entry in skipped:
         why = (entry[entry.index(" (") + 2:-1] if " (" in entry else entry).split(":")[0]
         reasons[why] = reasons.get(why, 0) + 1
-    counts = ", ".join(f"{n} {why}" for why, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])))
+    counts = "; ".join(f"{n} {why}" for why, n in sorted(reasons.items(), key=lambda kv: (-kv[1], kv[0])))
     more = f", and {len(skipped) - shown} more" if len(skipped) > shown else ""
     return f"{len(skipped)} run(s) ({counts}): {', '.join(skipped[:shown])}{more}"
 
