@@ -505,6 +505,12 @@ def test_study_cost_counts_a_lockstep_process_once_at_its_longest_run(tmp_path):
     packed = study_cost(tmp_path, 2)  # ppo seeds 0-1, 2-3 and npg 0-1, 2-3: 110 + 95 + 60 + 70
     assert packed["processes"] == 4 and packed["process_hours"] == pytest.approx(335 / 3600)
     assert study_cost(tmp_path, 4, labels=["npg"])["process_hours"] == pytest.approx(70 / 3600)
+    with pytest.raises(ValueError, match=r"no runs of \['npg,ppo'\]: its contenders are \['npg', 'ppo'\]"):
+        study_cost(tmp_path, 1, labels=["npg,ppo"])
+    with pytest.raises(ValueError, match=r"no runs of \['sac'\]"):
+        study_cost(tmp_path, 1, labels=["npg", "sac"])
+    with pytest.raises(ValueError, match="no runs to cost"):
+        study_cost(tmp_path, 1, labels=[])
     (tmp_path / "runs" / runs[0].name / "timing.csv").unlink()
     with pytest.raises(ValueError, match=f"not finished.*{runs[0].name}"):
         study_cost(tmp_path, 1)

@@ -631,15 +631,20 @@ def study_cost(sweep_dir: str | os.PathLike, seeds_per_process: int = 1, workers
     ``seeds_per_hour`` on ``workers`` cores, those hours spread evenly over them."""
     sweep_dir = Path(sweep_dir)
     runs = [RunSpec(**r) for r in json.loads((sweep_dir / "sweep.json").read_text())["runs"]]
+    known = sorted({r.label for r in runs})
+    unknown = sorted(set(labels or ()) - set(known))
+    if unknown:
+        raise ValueError(f"{sweep_dir} has no runs of {unknown}: its contenders are {known}")
     runs = [r for r in runs if labels is None or r.label in labels]
     if not runs:
-        raise ValueError(f"{sweep_dir} has no runs of {labels}")
+        raise ValueError(f"{sweep_dir}: no runs to cost (labels {labels!r}; its contenders are {known})")
     seconds = []
     for group in pack(runs, seeds_per_process):
         times = [rundir.read_seconds(sweep_dir / "runs" / r.name) for r in group]
         missing = [r.name for r, t in zip(group, times) if t is None]
         if missing:
-            raise ValueError(f"{sweep_dir}: runs not finished, so their cost is unknown: {', '.join(missing)}")
+            raise ValueError(f"{sweep_dir}: runs not finished, so their cost is unknown: {', '.join(missing)} "
+                             "(name only finished contenders with labels)")
         seconds.append(max(times))
     hours = sum(seconds) / 3600
     return {"runs": len(runs), "processes": len(seconds), "process_hours": hours,
