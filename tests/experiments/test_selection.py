@@ -5,7 +5,7 @@ import json
 import pytest
 
 from tests.helpers import fake_run, sweep_entry, write_sweep
-from tops.experiments.selection import rule_agreement, scale_factors, selection_table, tied_best
+from tops.experiments.selection import grid_edges, rule_agreement, scale_factors, selection_table, tied_best
 from tops.experiments.sweep import best_points
 
 ENVS = ["Hopper-v5", "Walker2d-v5"]
@@ -102,3 +102,23 @@ def test_ties_list_the_cells_where_several_points_share_the_best_score_and_which
     assert best_points(d, "j_lambda_sigma", window=2)["tops-npg"]["Hopper-v5"]["settings"] == {"npg_max_kl": 0.0003}
     # at window 3 the early 1e6 counts for every run alike: the means still tie where they did
     assert tied_best(d, "j_lambda_sigma", window=3)[1] == 2
+
+
+def test_grid_edges_flag_choices_at_either_end_of_an_axis_of_three_or_more_values(tmp_path):
+    d = _write_sweep(tmp_path, {
+        ("tops-npg", "Hopper-v5", 0.1): ((9, 0.2), (9, 0.2)),
+        ("tops-npg", "Hopper-v5", 0.01): ((9, 0.9), (9, 0.9)),  # inside: not an edge
+        ("tops-npg", "Hopper-v5", 0.001): ((9, 0.1), (9, 0.1)),
+        ("tops-npg", "Walker2d-v5", 0.1): ((9, 0.1), (9, 0.1)),
+        ("tops-npg", "Walker2d-v5", 0.01): ((9, 0.2), (9, 0.2)),
+        ("tops-npg", "Walker2d-v5", 0.001): ((9, 0.5), (9, 0.5)),  # the lowest value: an edge
+        ("npg", "Hopper-v5", 0.1): ((1, 0.3), (1, 0.3)),  # two values only: no inside, not counted
+        ("npg", "Hopper-v5", 0.01): ((2, 0.2), (2, 0.1)),
+    })
+    sel = best_points(d, "j_lambda_sigma", window=2)
+    table, edge, cells, chance = grid_edges(d, sel)
+    assert (edge, cells) == (1, 2) and chance == pytest.approx(2 * 2 / 3)  # two of three values are ends
+    assert table.splitlines()[2:] == ["| tops-npg | Walker2d-v5 | npg_max_kl=0.001 | npg_max_kl=0.001 (lowest of 3) |"]
+    sel["tops-npg"]["Hopper-v5"]["settings"] = {"npg_max_kl": 0.1}  # the highest end counts too
+    table, edge, _, _ = grid_edges(d, sel)
+    assert edge == 2 and "npg_max_kl=0.1 (highest of 3)" in table

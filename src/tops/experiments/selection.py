@@ -99,3 +99,35 @@ def tied_best(sweep_dir: str | Path, metric: str, window: int = 1) -> tuple[str,
         lines.append(f"| {label} | {env} | {best:.4g} | {len(sharing)} | {len(by_point)} | "
                      f"**{_point(first)}**; " + "; ".join(others) + " |")
     return "\n".join(lines), tied, len(means)
+
+
+def grid_edges(sweep_dir: str | Path, selection: dict) -> tuple[str, int, int, float]:
+    """The cells (contender and task) whose chosen point sits at the low or high end of one of its
+    grid's axes, the values the contender's grid points on that task take (an axis of fewer than
+    three values has no inside, so it counts for nothing): ``(table, cells at an edge, cells,
+    chance)``, ``chance`` the number of cells expected at an edge were each point chosen uniformly
+    at random from its grid (with two axes of three or four values most cells are). A choice at an
+    edge says the best setting may lie beyond the grid."""
+    runs = json.loads((Path(sweep_dir) / "sweep.json").read_text())["runs"]
+    lines = ["| contender | task | chosen | at the edge |", "|---|---|---|---|"]
+    edge = cells = 0
+    chance = 0.0
+    for label, by_env in selection.items():
+        for env, chosen in by_env.items():
+            axes: dict[str, set] = {}
+            for r in runs:
+                if r["label"] == label and r["env"] == env:
+                    for k, v in r.get("grid_point", {}).items():
+                        axes.setdefault(k, set()).add(v)
+            axes = {k: sorted(v) for k, v in axes.items() if len(v) >= 3}
+            if not axes:
+                continue
+            cells += 1
+            chance += 1 - float(np.prod([1 - 2 / len(vals) for vals in axes.values()]))
+            ends = [f"{k}={chosen['settings'][k]:g} ({'lowest' if chosen['settings'][k] == vals[0] else 'highest'} "
+                    f"of {len(vals)})" for k, vals in sorted(axes.items())
+                    if chosen["settings"].get(k) in (vals[0], vals[-1])]
+            if ends:
+                edge += 1
+                lines.append(f"| {label} | {env} | {_point(chosen['settings'])} | {'; '.join(ends)} |")
+    return "\n".join(lines), edge, cells, chance
