@@ -1,0 +1,67 @@
+#!/usr/bin/env bash
+# Every page of the paper-scale study's report, regenerated from the committed runs into
+# docs/paper-scale/ (or OUT_DIR), each headed by its date, machine, commit and command:
+#
+#   scripts/paper_scale_report.sh [OUT_DIR]
+#
+# The commands are those docs/paper-scale.md fixed under "How the report will be made"; the
+# verdict pages refuse while any final run is incomplete, so run this once all 330 are committed.
+# Threads are pinned to one per process (the bootstrap and the figures are single-threaded work).
+set -euo pipefail
+cd "$(git rev-parse --show-toplevel)"
+out=${1:-docs/paper-scale}
+mkdir -p "$out"
+export TOPS_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
+commit=$(git rev-parse --short HEAD)
+[ -z "$(git status --porcelain -- results/paper-scale src)" ] || commit="$commit (with uncommitted changes)"
+machine="$(nproc)-core CPU, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)"
+machine="$machine, $(command -v nvidia-smi >/dev/null && nvidia-smi -L | head -1 || echo 'no GPU')"
+
+stamp() {  # command: the line of date, machine, commit and command
+  printf 'Date: %s. Machine: %s. Commit: %s. Command:\n\n    %s\n\n' "$(date -u +%F)" "$machine" "$commit" "$1"
+}
+
+header() {  # title, command: the lines that head every page
+  printf '# %s\n\n' "$1"; stamp "$2"
+}
+
+page() {  # file, title, command...: the command's output under its header, written atomically
+  local file=$1 title=$2; shift 2
+  local tmp; tmp=$(mktemp "$out/.$file.XXXXXX")
+  { header "$title" "$*"; "$@"; } > "$tmp"
+  mv "$tmp" "$out/$file"
+  echo "page: $out/$file"
+}
+
+page selection.md "Paper-scale study: the tuning's selection and its sensitivity" \
+  python scripts/paper_scale_selection.py results/paper-scale
+page verdicts.md "Paper-scale study: the verdicts (TOPS with the paper's Q~ critic)" \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected
+page verdicts-v.md "Paper-scale study: the verdicts with the released code's V~ critic" \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --critic v
+page verdicts-permutation.md "Paper-scale study: the verdicts under permutation tests" \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --test permutation
+page side-by-side.md "Paper-scale study: the verdicts at 1e6 steps beside those at 3e5" \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected \
+  --beside results/reproduction/selected --names 1e6 3e5
+page reference.md "Paper-scale study: CleanRL's 1e6-step PPO returns beside ours" \
+  python scripts/paper_scale_reference.py results/paper-scale/selected
+
+plot=(python -m tops.cli plot results/paper-scale/selected
+  --group npg-family=tops-npg-q,tops-npg-v,mvpi-npg,varac-npg,mvp,npg
+  --group ppo-family=tops-ppo-q,tops-ppo-v,mvpi-ppo,varac-ppo,ppo
+  --metric return_mean --metric j_lambda_sigma --metric return_var --ci
+  --aggregate return_mean --aggregate j_lambda_sigma
+  --pair tops-npg-q/tops-npg-v/tops-ppo-q/tops-ppo-v,mvpi-npg/mvpi-ppo/varac-npg/varac-ppo/mvp/npg/ppo
+  --out "$out")
+"${plot[@]}"
+for md in "$out"/final_table.md "$out"/learning_table.md "$out"/aggregate*.md; do
+  [ -f "$md" ] || continue
+  tmp=$(mktemp "$out/.head.XXXXXX")
+  if head -c 2 "$md" | grep -q '^# '; then  # a page with its own title: the stamp goes under it
+    { head -n 1 "$md"; echo; stamp "${plot[*]}"; tail -n +2 "$md" | sed "1{/^$/d}"; } > "$tmp"
+  else
+    { header "Paper-scale study: $(basename "$md" .md | tr _ ' ')" "${plot[*]}"; cat "$md"; } > "$tmp"
+  fi
+  mv "$tmp" "$md"
+done
