@@ -14,7 +14,7 @@ mkdir -p "$out"
 export TOPS_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 commit=$(git rev-parse --short HEAD)
 [ -z "$(git status --porcelain -- results/paper-scale src)" ] || commit="$commit (with uncommitted changes)"
-machine="$(nproc)-core CPU, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)"
+machine="$(nproc --all)-core CPU, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)"
 machine="$machine, $(command -v nvidia-smi >/dev/null && nvidia-smi -L | head -1 || echo 'no GPU')"
 
 stamp() {  # command: the line of date, machine, commit and command
