@@ -1,6 +1,6 @@
 """The verdicts of the paper-scale study, by the analysis docs/paper-scale.md fixed before its
 final runs (``tops.experiments.claims``): per claim and measure, the verdict, each cell's, and
-every comparison with its effect sizes, p-value and Holm-corrected p-value.
+every comparison with its effect sizes, Welch's t, p-value and Holm-corrected p-value.
 
     python scripts/paper_scale_verdicts.py results/paper-scale/selected [--critic v] [--test permutation] \
         [--beside results/reproduction/selected]
@@ -33,13 +33,13 @@ def main() -> None:
     text = {c.name: c.text for c in claims.CLAIMS}
     for v in verdicts:
         print(f"## ({v.claim}) {text[v.claim]}: {v.measure}: **{v.verdict}**\n")
-        print("| task | family | A | B | mean A | mean B | diff [95% BCa] | g [95% BCa] | p | p (Holm) | verdict |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        print("| task | family | A | B | mean A | mean B | diff [95% BCa] | g [95% BCa] | Welch t (df) | p | p (Holm) | verdict |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
         for r in v.rows:
             c = r.comparison
             print(f"| {r.task} | {r.family} | {r.a} | {r.b} | {c.mean_a:.4g} | {c.mean_b:.4g} | {c.diff:.4g} "
                   f"[{c.diff_ci[0]:.4g}, {c.diff_ci[1]:.4g}] | {c.g:.2f} [{c.g_ci[0]:.2f}, {c.g_ci[1]:.2f}] | "
-                  f"{c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
+                  f"{c.t:.2f} ({c.df:.1f}) | {c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
         print("\nCells: " + ", ".join(f"{t} {f}: {x}" for (t, f), x in v.cells.items()) + "\n")
 
 

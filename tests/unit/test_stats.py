@@ -30,6 +30,8 @@ def test_welch_statistic_is_the_written_out_one():
 
     c = stats.compare(a, b)
     assert c.p == pytest.approx(2 * st.t.sf(abs(t), df))
+    assert (c.t, c.df) == (pytest.approx(t), pytest.approx(df))
+    assert stats.compare(b, a, test="permutation").t == pytest.approx(-t)  # reported beside either test
     assert c.diff == pytest.approx(a.mean() - b.mean()) and c.diff_ci[0] < c.diff < c.diff_ci[1]
 
 

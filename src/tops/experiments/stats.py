@@ -80,6 +80,10 @@ class Comparison:
     """Two-sided p-value of ``test`` (uncorrected)."""
     test: str
     level: float
+    t: float = math.nan
+    """Welch's t statistic of A against B (whichever ``test`` gave ``p``; NaN without spread)."""
+    df: float = math.nan
+    """Its Welch-Satterthwaite degrees of freedom."""
 
 
 def _bca(data: tuple, statistic, level: float, resamples: int, seed: int) -> tuple[float, float]:
@@ -119,18 +123,20 @@ def compare(a, b, test: str = "welch", level: float = 0.95, resamples: int = 999
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1), got {level!r}")
     st = _scipy()
+    welch = st.ttest_ind(a, b, equal_var=False) if np.ptp(a) > 0 or np.ptp(b) > 0 else None
     if test == "welch":
         if np.ptp(a) == 0 and np.ptp(b) == 0:
             p = 1.0 if a[0] == b[0] else 0.0  # no spread at all: the samples are equal or they are not
         else:
-            p = float(st.ttest_ind(a, b, equal_var=False).pvalue)
+            p = float(welch.pvalue)
     else:
         p = float(st.permutation_test((a, b), _mean_diff, permutation_type="independent", vectorized=True,
                                       n_resamples=resamples, alternative="two-sided",
                                       random_state=np.random.default_rng(seed)).pvalue)
     return Comparison(a.size, b.size, float(a.mean()), float(b.mean()), float(_mean_diff(a, b)),
                       _bca((a, b), _mean_diff, level, resamples, seed), hedges_g(a, b),
-                      _bca((a, b), _g, level, resamples, seed), p, test, level)
+                      _bca((a, b), _g, level, resamples, seed), p, test, level,
+                      float(welch.statistic) if welch else math.nan, float(welch.df) if welch else math.nan)
 
 
 def holm(pvalues) -> np.ndarray:
