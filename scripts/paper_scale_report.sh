@@ -17,8 +17,17 @@ commit=$(git rev-parse --short HEAD)
 machine="$(nproc --all)-core CPU, $(awk '/MemTotal/ {printf "%.0f GiB", $2 / 1048576}' /proc/meminfo)"
 machine="$machine, $(command -v nvidia-smi >/dev/null && nvidia-smi -L | head -1 || echo 'no GPU')"
 
-stamp() {  # command: the line of date, machine, commit and command
-  printf 'Date: %s. Machine: %s. Commit: %s. Command:\n\n    %s\n\n' "$(date -u +%F)" "$machine" "$commit" "$1"
+lock=results/paper-scale/lock.txt
+if diff -q <(pip freeze 2>/dev/null | grep -vE '^(#|-e|tops)' | sort) <(grep -vE '^(#|-e|tops)' "$lock" | grep . | sort) >/dev/null; then
+  versions="the lock file's (this environment's \`pip freeze\` equals \`$lock\`)"
+else
+  versions="NOT the lock file's (\`pip freeze\` differs from \`$lock\`)"
+fi
+
+stamp() {  # command: the lines of date, machine, commit, package versions and command
+  printf 'Date: %s. Machine: %s. Commit: %s. Package versions: %s, installed by `%s`. Command:\n\n    %s\n\n' \
+    "$(date -u +%F)" "$machine" "$commit" "$versions" \
+    "pip install torch==2.13.0 && pip install -r $lock && pip install -e \".[all]\" --no-deps" "$1"
 }
 
 header() {  # title, command: the lines that head every page
