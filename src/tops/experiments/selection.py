@@ -19,6 +19,16 @@ def _point(settings: dict, factors: dict | None = None) -> str:
                      + (f" (x{factors[k]:g})" if k in factors else "") for k, v in sorted(settings.items())) or "-"
 
 
+def _axis_values(runs: list[dict], label: str, env: str) -> dict[str, list]:
+    """Each setting of a contender's grid on a task, with the sorted values its grid points take."""
+    axes: dict[str, set] = {}
+    for r in runs:
+        if r["label"] == label and r["env"] == env:
+            for k, v in r.get("grid_point", {}).items():
+                axes.setdefault(k, set()).add(v)
+    return {k: sorted(v) for k, v in axes.items()}
+
+
 def scale_factors(sweep_dir: str | Path, selection: dict) -> dict[tuple[str, str], dict[str, float]]:
     """For each chosen point, the factor of every setting a ``scale_grid`` axis made (its position
     among the contender's grid values on that task, read against the axis's sorted factors):
@@ -32,8 +42,9 @@ def scale_factors(sweep_dir: str | Path, selection: dict) -> dict[tuple[str, str
         for env, chosen in by_env.items():
             mine = [r for r in runs if r["label"] == label and r["env"] == env]
             axes = scale_grid.get(REGISTRY[mine[0]["algo"]].actor, {}) if mine else {}
+            grid = _axis_values(mine, label, env)
             for k, factors in axes.items():
-                values = sorted({r["grid_point"][k] for r in mine if k in r["grid_point"]})
+                values = grid.get(k, [])
                 if len(values) == len(factors) and chosen["settings"].get(k) in values:
                     out.setdefault((label, env), {})[k] = sorted(factors)[values.index(chosen["settings"][k])]
     return out
@@ -114,12 +125,7 @@ def grid_edges(sweep_dir: str | Path, selection: dict) -> tuple[str, int, int, f
     chance = 0.0
     for label, by_env in selection.items():
         for env, chosen in by_env.items():
-            axes: dict[str, set] = {}
-            for r in runs:
-                if r["label"] == label and r["env"] == env:
-                    for k, v in r.get("grid_point", {}).items():
-                        axes.setdefault(k, set()).add(v)
-            axes = {k: sorted(v) for k, v in axes.items() if len(v) >= 3}
+            axes = {k: vals for k, vals in _axis_values(runs, label, env).items() if len(vals) >= 3}
             if not axes:
                 continue
             cells += 1

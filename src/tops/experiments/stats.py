@@ -81,7 +81,8 @@ class Comparison:
     test: str
     level: float
     t: float = math.nan
-    """Welch's t statistic of A against B (whichever ``test`` gave ``p``; NaN without spread)."""
+    """Welch's t statistic of A against B, reported whichever ``test`` gave ``p`` (NaN when
+    neither sample has spread)."""
     df: float = math.nan
     """Its Welch-Satterthwaite degrees of freedom."""
 
@@ -125,10 +126,8 @@ def compare(a, b, test: str = "welch", level: float = 0.95, resamples: int = 999
     st = _scipy()
     welch = st.ttest_ind(a, b, equal_var=False) if np.ptp(a) > 0 or np.ptp(b) > 0 else None
     if test == "welch":
-        if np.ptp(a) == 0 and np.ptp(b) == 0:
-            p = 1.0 if a[0] == b[0] else 0.0  # no spread at all: the samples are equal or they are not
-        else:
-            p = float(welch.pvalue)
+        # no spread at all: the samples are equal or they are not
+        p = float(welch.pvalue) if welch else 1.0 if a[0] == b[0] else 0.0
     else:
         p = float(st.permutation_test((a, b), _mean_diff, permutation_type="independent", vectorized=True,
                                       n_resamples=resamples, alternative="two-sided",
