@@ -2,14 +2,19 @@
 # Every page of the paper-scale study's report, regenerated from the committed runs into
 # docs/paper-scale/ (or OUT_DIR), each headed by its date, machine, commit and command:
 #
-#   scripts/paper_scale_report.sh [OUT_DIR]
+#   scripts/paper_scale_report.sh [OUT_DIR [PAGE...]]
 #
-# The commands are those docs/paper-scale.md fixed under "How the report will be made"; the
-# verdict pages refuse while any final run is incomplete, so run this once all 330 are committed.
+# PAGE (e.g. selection.md; "figures" for the figures and tables of tops plot) regenerates only
+# those. The commands are those docs/paper-scale.md fixed under "How the report will be made";
+# the verdict pages read the final runs of the selection by the plan's reading of the selection
+# window (--rule steps), and the -rows pages those of the reading the code followed until
+# 2026-12-24 (--rule rows) beside them, for the record. They refuse while any of their final runs
+# is incomplete, so run this once all of them are committed.
 # Threads are pinned to one per process (the bootstrap and the figures are single-threaded work).
 set -euo pipefail
 cd "$(git rev-parse --show-toplevel)"
 out=${1:-docs/paper-scale}
+pages=("${@:2}")
 mkdir -p "$out"
 export TOPS_NUM_THREADS=1 OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1
 commit=$(git rev-parse --short HEAD)
@@ -34,8 +39,13 @@ header() {  # title, command: the lines that head every page
   printf '# %s\n\n' "$1"; stamp "$2"
 }
 
+wanted() {  # name: whether to make this page (every page when none is named)
+  [ ${#pages[@]} -eq 0 ] || printf '%s\n' "${pages[@]}" | grep -qxF -- "$1"
+}
+
 page() {  # file, title, command...: the command's output under its header, written atomically
   local file=$1 title=$2; shift 2
+  wanted "$file" || return 0
   local tmp; tmp=$(mktemp "$out/.$file.XXXXXX")
   { header "$title" "$*"; "$@"; } > "$tmp"
   mv "$tmp" "$out/$file"
@@ -45,14 +55,20 @@ page() {  # file, title, command...: the command's output under its header, writ
 page selection.md "Paper-scale study: the tuning's selection and its sensitivity" \
   python scripts/paper_scale_selection.py results/paper-scale
 page verdicts.md "Paper-scale study: the verdicts (TOPS with the paper's Q~ critic)" \
-  python scripts/paper_scale_verdicts.py results/paper-scale/selected
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --rule steps
 page verdicts-v.md "Paper-scale study: the verdicts with the released code's V~ critic" \
-  python scripts/paper_scale_verdicts.py results/paper-scale/selected --critic v
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --rule steps --critic v
 page verdicts-permutation.md "Paper-scale study: the verdicts under permutation tests" \
-  python scripts/paper_scale_verdicts.py results/paper-scale/selected --test permutation
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --rule steps --test permutation
 page side-by-side.md "Paper-scale study: the verdicts at 1e6 steps beside those at 3e5" \
-  python scripts/paper_scale_verdicts.py results/paper-scale/selected \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --rule steps \
   --beside results/reproduction/selected --names 1e6 3e5
+page verdicts-rows.md "Paper-scale study, for the record: the verdicts (Q~) of the selection by the last three rows" \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --rule rows \
+  --beside results/paper-scale/selected --beside-rule steps --names rows steps
+page verdicts-rows-v.md "Paper-scale study, for the record: the verdicts (V~) of the selection by the last three rows" \
+  python scripts/paper_scale_verdicts.py results/paper-scale/selected --rule rows --critic v \
+  --beside results/paper-scale/selected --beside-rule steps --names rows steps
 page reference.md "Paper-scale study: CleanRL's 1e6-step PPO returns beside ours" \
   python scripts/paper_scale_reference.py results/paper-scale/selected
 
@@ -63,6 +79,7 @@ plot=(python -m tops.cli plot results/paper-scale/selected
   --aggregate return_mean --aggregate j_lambda_sigma
   --pair tops-npg-q/tops-npg-v/tops-ppo-q/tops-ppo-v,mvpi-npg/mvpi-ppo/varac-npg/varac-ppo/mvp/npg/ppo
   --out "$out")
+wanted figures || exit 0
 "${plot[@]}"
 for md in "$out"/final_table.md "$out"/learning_table.md "$out"/aggregate*.md; do
   [ -f "$md" ] || continue

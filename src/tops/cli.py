@@ -303,8 +303,8 @@ def sweep(
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
     CONFIG is a YAML file or a preset name (reproduction, paper, paper-small)."""
-    from .experiments import rundir
-    from .experiments.sweep import SweepSpec, expand, read_sweep_file, run_sweep, select_best, selected_spec
+    from .experiments.sweep import (SweepSpec, expand, read_sweep_file, run_sweep, select_best, selected_spec,
+                                    waiting_runs)
 
     try:
         if config is not None:
@@ -338,15 +338,18 @@ def sweep(
                             allow_drift=allow_drift, max_runs=max_runs, seeds_per_process=seeds_per_process,
                             start_within=limit)
         # runs another process holds, or not started in time: a selection now would read part of the grid
-        waiting = [r.name for r in runs if rundir.status(out / "runs" / r.name) in ("new", "unfinished")]
+        waiting = waiting_runs(out, [r.name for r in runs])
         if select and waiting:
             typer.echo(f"{len(waiting)} run(s) of the grid are not finished (e.g. {waiting[0]}; still training in "
                        f"another process, or not started in time): the selection waits until every grid run has "
                        f"finished; the process that finishes last selects, or run this command again then")
             select = final_seeds = None
         if select:
-            selection = select_best(out, select, minimize, runs=runs, window=chosen.window if chosen is not None else 1)
-            typer.echo(f"selection by {select} ({'min' if minimize else 'max'}), saved to {out / 'selection.json'}:")
+            window, rule = (chosen.window, chosen.window_rule) if chosen is not None else (1, "steps")
+            selection = select_best(out, select, minimize, runs=runs, window=window, window_rule=rule)
+            over = f", each run's mean over its last {window} evaluation {rule}" if window > 1 else ""
+            typer.echo(f"selection by {select} ({'min' if minimize else 'max'}{over}), saved to "
+                       f"{out / 'selection.json'}:")
             for algo, by_env in selection.items():
                 for env, c in by_env.items():
                     typer.echo(f"  {algo:>10s} {env:>24s}: {c['settings']}  ({select} = {c['score']:.4g}, {c['seeds']} seeds)")

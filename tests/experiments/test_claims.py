@@ -130,3 +130,100 @@ def test_side_by_side_names_the_cells_whose_verdict_changed():
     assert table[2] == "| (f) | j_lambda | not detected | supported | Hopper-v5 PPO: not detected -> supported |"
     assert claims.side_by_side(before, before).splitlines()[2].endswith("| none |")
     assert claims.side_by_side(before, []).splitlines()[2] == "| (f) | j_lambda | - | not detected | - |"
+
+
+def _study(root):
+    """A tiny study by hand: a tuning sweep (``tops-npg-q`` and ``npg``, two grid points, two seeds)
+    whose two readings of the selection window choose apart for ``tops-npg-q`` (0.1 by its last
+    three steps, 0.01 by its last three rows), and the final runs of both selections under
+    ``selected/``, the sweep.json there listing those of steps, as ``tops sweep`` leaves them."""
+    from dataclasses import asdict
+
+    from tops.experiments import rundir
+    from tops.experiments.sweep import SweepSpec, best_points, expand, selected_runs, selected_spec
+
+    spec = SweepSpec.parse({
+        "name": "tiny-study", "algos": ["tops-npg-q", "npg"],
+        "variants": {"tops-npg-q": {"algo": "tops-npg", "settings": {"critic": "q"}}},
+        "envs": ["tops/RiskChain-v0"], "seeds": 2, "steps": 400, "eval_interval": 100,
+        "settings": {"lam": 1.0, "gamma": 0.9, "n_envs": 2, "n_steps": 50},
+        "actor_grid": {"npg": {"npg_max_kl": [0.1, 0.01]}},
+        "select": {"metric": "j_lambda_sigma", "window": 3, "window_rule": "steps", "seeds": 3, "steps": 400}})
+    # j at 200, 300, the periodic 400 and the final 400: steps read (200, 300, final), rows (300, 400, final)
+    curves = {("tops-npg-q", 0.1): (1.0, 0.5, 0.0, 0.5), ("tops-npg-q", 0.01): (0.0, 0.5, 1.0, 0.5),
+              ("npg", 0.1): (0.1, 0.1, 0.1, 0.1), ("npg", 0.01): (0.2, 0.2, 0.2, 0.2)}
+    grid = expand(spec)
+    for r in grid:
+        j = curves[(r.label, r.grid_point["npg_max_kl"])]
+        fake_run(root / "runs" / r.name, [(200, "periodic", {"j_lambda_sigma": j[0]}),
+                                          (300, "periodic", {"j_lambda_sigma": j[1]}),
+                                          (400, "periodic", {"j_lambda_sigma": j[2]}),
+                                          (400, "final", {"j_lambda_sigma": j[3]})], 400, algo=r.algo)
+    rundir.write_sweep(root, {"spec": spec.to_dict(), "runs": [asdict(r) for r in grid]})
+    finals = {rule: selected_runs(root, rule) for rule in ("steps", "rows")}
+    returns = {"npg": 10.0, "steps": 1.0, "rows": 20.0}  # tops-npg-q far below npg by steps, far above by rows
+    for rule, runs in finals.items():
+        for r in runs:
+            ret = returns[rule if r.label == "tops-npg-q" else "npg"] + 0.5 * r.seed
+            fake_run(r.dir, [(0, "periodic", {"return_mean": 0.0, "return_var": 1.0}),
+                             (400, "final", {"return_mean": ret, "return_var": 1.0, "j_lambda_sigma": ret})],
+                     400, algo=r.algo)
+    chosen = selected_spec(spec, best_points(root, "j_lambda_sigma", window=3, window_rule="steps"))
+    rundir.write_sweep(root / "selected", {"spec": chosen.to_dict(), "runs": [
+        {"name": r.name, "algo": r.algo, "label": r.label, "env": r.env, "seed": r.seed, "steps": r.steps,
+         "grid_point": r.grid_point} for r in finals["steps"]]})
+    return finals
+
+
+def test_the_final_runs_of_the_selection_by_either_window_rule_are_judged_apart(tmp_path):
+    finals = _study(tmp_path)
+    task = "tops/RiskChain-v0"
+    steps, rows = ({r.name for r in finals[rule] if r.label == "tops-npg-q"} for rule in ("steps", "rows"))
+    assert len(steps) == len(rows) == 3 and not steps & rows  # tops-npg-q's final runs differ
+    assert [r.name for r in finals["steps"] if r.label == "npg"] == [r.name for r in finals["rows"] if r.label == "npg"]
+    assert [r.seed for r in finals["steps"] if r.label == "npg"] == [2, 3, 4]  # the seeds after the grid's
+    # each rule's runs, which the selected sweep.json need not list (it lists those of steps)
+    by = {rule: claims.seed_values(runs) for rule, runs in finals.items()}
+    assert by["steps"][(task, "tops-npg-q")]["final_return"] == [2.0, 2.5, 3.0]
+    assert by["rows"][(task, "tops-npg-q")]["final_return"] == [21.0, 21.5, 22.0]
+    assert by["steps"][(task, "npg")] == by["rows"][(task, "npg")]
+    assert claims.seed_values(tmp_path / "selected") == by["steps"]
+    assert claims.incomplete_runs(finals["rows"]) == []
+    # one claim, TOPS against the risk-neutral NPG on the final return: the two selections' verdicts
+    claim = claims.Claim("t", "TOPS ahead of NPG", (("tops", "neutral"),), ("final_return",), families=("NPG",))
+    verdict = {rule: claims.judge(claim, values, [task])[0] for rule, values in by.items()}
+    assert (verdict["steps"].verdict, verdict["rows"].verdict) == ("contradicted", "supported")
+    table = claims.side_by_side([verdict["rows"]], [verdict["steps"]], ("rows", "steps")).splitlines()
+    assert table[2] == f"| (t) | final_return | contradicted | supported | {task} NPG: contradicted -> supported |"
+
+
+def test_the_verdict_script_picks_each_rules_final_runs_and_waits_for_them(tmp_path):
+    import importlib.util
+    from pathlib import Path
+
+    from tops.experiments.sweep import selected_runs
+
+    path = Path(__file__).parents[2] / "scripts/paper_scale_verdicts.py"
+    module = importlib.util.spec_from_file_location("paper_scale_verdicts", path)
+    script = importlib.util.module_from_spec(module)
+    module.loader.exec_module(script)
+    finals = _study(tmp_path)
+    chosen = tmp_path / "selected"
+    assert script.runs_of([str(chosen)], None) == [str(chosen)]  # the listed runs, as before
+    for rule in ("steps", "rows"):
+        assert [r.name for r in script.runs_of([str(chosen)], rule)] == [r.name for r in finals[rule]]
+    with pytest.raises(SystemExit, match="SWEEP_DIR/selected"):
+        script.runs_of([str(tmp_path)], "steps")
+    # a rule's final runs not yet trained: the verdicts wait for them
+    for r in finals["rows"]:
+        if r.label == "tops-npg-q":
+            (r.dir / "final.json").unlink()
+    missing = claims.incomplete_runs(script.runs_of([str(chosen)], "rows"))
+    assert len(missing) == 3 and {why for _, why in missing} == {"unfinished"}
+    assert claims.incomplete_runs(script.runs_of([str(chosen)], "steps")) == []
+    # the selection waits for every grid run, and a sweep without a select block selects nothing
+    (tmp_path / "runs" / sorted(p.name for p in (tmp_path / "runs").iterdir())[0] / "final.json").unlink()
+    with pytest.raises(SystemExit, match="grid run.* not finished.*waits for every one"):
+        script.runs_of([str(chosen)], "steps")
+    with pytest.raises(ValueError, match="records no select block"):
+        selected_runs(chosen)

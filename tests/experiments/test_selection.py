@@ -5,7 +5,8 @@ import json
 import pytest
 
 from tests.helpers import fake_run, sweep_entry, write_sweep
-from tops.experiments.selection import grid_edges, rule_agreement, scale_factors, selection_table, tied_best
+from tops.experiments.selection import (grid_edges, rule_agreement, scale_factors, selection_table, tied_best,
+                                        window_rule_agreement)
 from tops.experiments.sweep import best_points
 
 ENVS = ["Hopper-v5", "Walker2d-v5"]
@@ -122,3 +123,41 @@ def test_grid_edges_flag_choices_at_either_end_of_an_axis_of_three_or_more_value
     sel["tops-npg"]["Hopper-v5"]["settings"] = {"npg_max_kl": 0.1}  # the highest end counts too
     table, edge, _, _ = grid_edges(d, sel)
     assert edge == 2 and "npg_max_kl=0.1 (highest of 3)" in table
+
+
+def test_the_two_readings_of_the_window_are_compared_cell_by_cell_with_both_scores(tmp_path):
+    """A final evaluation at the step of the last periodic one: by steps a run's last three
+    evaluations are 100, 200 and the final one; by rows 200, the periodic 300 and the final one."""
+    curves = {  # (label, npg_max_kl) -> j at 100, 200, 300 (periodic), 300 (final), both seeds alike
+        ("tops-npg", 0.1): (1.0, 0.5, 0.0, 0.5),  # 2/3 by steps, 1/3 by rows
+        ("tops-npg", 0.01): (0.0, 0.5, 1.0, 0.5),  # 1/3 by steps, 2/3 by rows
+        ("npg", 0.1): (0.3, 0.3, 0.3, 0.3),
+        ("npg", 0.01): (0.2, 0.2, 0.2, 0.2),
+    }
+    runs = []
+    for (label, kl), j in curves.items():
+        for seed in (0, 1):
+            name = f"{label}__Hopper-v5__kl{kl}__s{seed}"
+            rows = [(step, kind, {"j_lambda_sigma": v, "return_mean": v}) for (step, kind), v
+                    in zip([(100, "periodic"), (200, "periodic"), (300, "periodic"), (300, "final")], j)]
+            fake_run(tmp_path / "runs" / name, rows, 300, algo="npg" if label == "npg" else "tops-npg")
+            runs.append(sweep_entry(name, label, "Hopper-v5", seed, 300, grid_point={"npg_max_kl": kl}))
+    d = write_sweep(tmp_path, runs, {"envs": ["Hopper-v5"]})
+    table, differ, cells, scores = window_rule_agreement(d, "j_lambda_sigma", 3)
+    assert (differ, cells) == (1, 2)
+    assert table.splitlines()[0] == "| contender | task | by steps | by rows | same |"
+    assert "| tops-npg | Hopper-v5 | npg_max_kl=0.1 | npg_max_kl=0.01 | **no** |" in table.splitlines()
+    assert "| npg | Hopper-v5 | npg_max_kl=0.1 | npg_max_kl=0.1 | yes |" in table.splitlines()
+    assert scores.splitlines() == [
+        "| contender | task | grid point | chosen by | j_lambda_sigma by steps | j_lambda_sigma by rows |",
+        "|---|---|---|---|---|---|",
+        "| tops-npg | Hopper-v5 | npg_max_kl=0.1 | steps | **0.6667** | 0.3333 |",
+        "| tops-npg | Hopper-v5 | npg_max_kl=0.01 | rows | 0.3333 | **0.6667** |"]
+    assert window_rule_agreement(d, "j_lambda_sigma", 3, ("rows", "steps"))[3].splitlines()[2] == \
+        "| tops-npg | Hopper-v5 | npg_max_kl=0.01 | rows | **0.6667** | 0.3333 |"
+    assert window_rule_agreement(d, "j_lambda_sigma", 1)[1] == 0  # one evaluation: both read the final one
+    # the other tables read the window as they are told
+    assert rule_agreement(d, "j_lambda_sigma", "return_mean", 3, "rows")[1] == 0
+    assert tied_best(d, "j_lambda_sigma", 3, "rows")[1] == 0
+    with pytest.raises(ValueError, match="window_rule must be one of 'steps', 'rows'"):
+        window_rule_agreement(d, "j_lambda_sigma", 3, ("steps", "row"))

@@ -172,12 +172,122 @@ def test_select_window_scores_a_run_by_the_mean_of_its_last_evaluations(tmp_path
         write_rows(tmp_path / "runs" / r.name, rows)
     pick = lambda **kw: select_best(tmp_path, "return_mean", **kw)["tops-npg"]["tops/RiskChain-v0"]
     assert pick()["settings"] == {"npg_step": 0.01} and pick()["score"] == 2.0
+    # a run evaluates at 0 and at its last step (1024), periodically and finally: three rows, two steps
+    rows = read_rows(tmp_path / "runs" / expand(spec)[0].name)
+    assert [(r.step, r.kind) for r in rows] == [(0, "periodic"), (1024, "periodic"), (1024, "final")]
+    # its last three rows count the policy at 1024 twice: 0.01 scores (0 + 0 + 2) / 3
+    assert pick(window=3, window_rule="rows")["settings"] == {"npg_step": 5.0}
+    assert pick(window=3, window_rule="rows")["score"] == pytest.approx(1.5)
+    assert pick(minimize=True, window=3, window_rule="rows")["score"] == pytest.approx(2.0 / 3)
+    # its last three steps are two, the final evaluation standing in for the periodic one: (0 + 2) / 2
     assert pick(window=3)["settings"] == {"npg_step": 5.0} and pick(window=3)["score"] == pytest.approx(1.5)
-    assert pick(minimize=True, window=3)["score"] == pytest.approx(2.0 / 3)
+    assert pick(minimize=True, window=3)["score"] == pytest.approx(1.0)
     with pytest.raises(ValueError, match="window must be an integer >= 1"):
         select_best(tmp_path, "return_mean", window=0)
     with pytest.raises(ValueError, match="select.window must be an integer >= 1"):
         expand(dict(spec, select={"metric": "return_mean", "window": 0}))
+
+
+def _scored_sweep(root, evaluations: dict) -> Path:
+    """A sweep of finished runs by hand, one seed each: ``{npg_max_kl: [(step, kind, j)]}``."""
+    from tests.helpers import fake_run, sweep_entry, write_sweep
+
+    runs = []
+    for kl, rows in evaluations.items():
+        name = f"tops-npg__Hopper-v5__kl{kl}__s0"
+        fake_run(root / "runs" / name, [(step, kind, {"j_lambda_sigma": j}) for step, kind, j in rows], rows[-1][0])
+        runs.append(sweep_entry(name, "tops-npg", "Hopper-v5", 0, rows[-1][0], grid_point={"npg_max_kl": kl}))
+    return write_sweep(root, runs)
+
+
+def test_the_window_rule_steps_counts_each_evaluation_step_once_and_rows_counts_the_last_rows(tmp_path):
+    from tops.experiments.sweep import point_scores
+
+    tail = [(160_000, "periodic", 1.0), (180_000, "periodic", 2.0), (200_000, "periodic", 4.0)]
+    d = _scored_sweep(tmp_path, {
+        0.1: [(140_000, "periodic", 100.0), *tail, (200_000, "final", 8.0)],  # the study's protocol
+        0.01: [*tail, (205_000, "final", 8.0)],  # a final evaluation at a step of its own
+    })
+    score = lambda rule, window=3: {json.loads(p)["npg_max_kl"]: v for (_, _, p), (v,) in
+                                    point_scores(d, "j_lambda_sigma", window=window, window_rule=rule).items()}
+    # steps: 1.6e5, 1.8e5 and the final one at 2e5 in place of the periodic one there
+    assert score("steps")[0.1] == pytest.approx((1.0 + 2.0 + 8.0) / 3)
+    # rows: 1.8e5, 2e5 and the final one at 2e5, the policy at 2e5 counted twice
+    assert score("rows")[0.1] == pytest.approx((2.0 + 4.0 + 8.0) / 3)
+    # a final evaluation at a step no periodic one shares: the last three steps are the last three rows
+    assert score("steps")[0.01] == score("rows")[0.01] == pytest.approx((2.0 + 4.0 + 8.0) / 3)
+    # a window wider than the run: every step (the final evaluation standing in at 2e5), every row
+    assert score("steps", 10)[0.1] == pytest.approx((100.0 + 1.0 + 2.0 + 8.0) / 4)
+    assert score("rows", 10)[0.1] == pytest.approx((100.0 + 1.0 + 2.0 + 4.0 + 8.0) / 5)
+    assert score("steps", 10)[0.01] == score("rows", 10)[0.01] == pytest.approx(15.0 / 4)
+    # at window 1 both read the final evaluation alone
+    assert score("steps", 1) == score("rows", 1) == {0.1: 8.0, 0.01: 8.0}
+    assert point_scores(d, "j_lambda_sigma", window=3) == point_scores(d, "j_lambda_sigma", window=3,
+                                                                       window_rule="steps")  # the default
+
+
+def test_a_window_rule_other_than_steps_or_rows_is_refused_by_name(tmp_path):
+    from tops.experiments.sweep import Selection, best_points, select_best
+
+    d = _scored_sweep(tmp_path, {0.1: [(100, "periodic", 1.0), (200, "final", 2.0)]})
+    for call in (lambda: select_best(d, "j_lambda_sigma", window=2, window_rule="row"),
+                 lambda: best_points(d, "j_lambda_sigma", window_rule="last")):
+        with pytest.raises(ValueError, match=r"window_rule must be one of 'steps', 'rows', got '(row|last)'"):
+            call()
+    assert not (d / "selection.json").exists()  # refused before anything is written
+    spec = dict(SPEC, select={"metric": "j_lambda_sigma", "window": 3, "window_rule": "evaluations"})
+    with pytest.raises(ValueError, match="select.window_rule must be one of 'steps', 'rows', got 'evaluations'"):
+        SweepSpec.parse(spec)
+    with pytest.raises(ValueError, match="select.window_rule must be one of"):
+        Selection("j_lambda_sigma", window_rule=None)
+
+
+def test_a_recorded_select_block_names_its_window_rule_and_reads_back_as_it_meant(tmp_path):
+    # a new sweep reads the window by steps; its record (sweep.json) names the rule wherever the
+    # window is wider than one evaluation, so that no later default can change what it meant
+    new = SweepSpec.parse(dict(SPEC, select={"metric": "j_lambda_sigma", "window": 3}))
+    assert new.select.window_rule == "steps"
+    assert new.to_dict()["select"] == {"metric": "j_lambda_sigma", "window": 3, "window_rule": "steps"}
+    assert SweepSpec.parse(dict(SPEC, select={"metric": "j_lambda_sigma"})).to_dict()["select"] == {
+        "metric": "j_lambda_sigma"}  # one evaluation: both rules read the final one alone
+    old = SweepSpec.parse(dict(SPEC, select={"metric": "j_lambda_sigma", "window": 3, "window_rule": "rows"}))
+    assert SweepSpec.parse(json.loads(json.dumps(old.to_dict()))).select == old.select
+    # the paper-scale study's committed record names the rule its selection.json was made by (rows
+    # until the final runs of the selection by steps are in), and reads back so
+    from tops.experiments.sweep import best_points, load_sweep
+
+    study = Path(__file__).parents[2] / "results/paper-scale"
+    recorded = SweepSpec.parse(json.loads((study / "sweep.json").read_text())["spec"]).select
+    assert recorded.window == 3 and recorded.window_rule in ("rows", "steps")
+    chosen = best_points(study, recorded.metric, window=recorded.window, window_rule=recorded.window_rule)
+    assert chosen == json.loads((study / "selection.json").read_text())["selection"]
+    # the preset, the plan's text, reads by steps, and is the recorded study but for that
+    preset = load_sweep("paper-scale")
+    assert preset.select.window_rule == "steps"
+    assert preset.replace(select=recorded) == SweepSpec.parse(json.loads((study / "sweep.json").read_text())["spec"])
+
+
+def test_the_paper_scale_selection_by_steps_has_thirty_final_runs_of_its_own_beside_the_330_of_rows():
+    """What ``tops sweep paper-scale`` trains for the selection by steps, listed without training:
+    the final runs of the selection by rows (the 330 committed first, all kept) but in three
+    cells, whose 30 runs are new; the selected sweep.json lists one rule's runs or the other's."""
+    from tops.experiments.sweep import best_points, selected_runs
+
+    study = Path(__file__).parents[2] / "results/paper-scale"
+    listed = [r["name"] for r in json.loads((study / "selected/sweep.json").read_text())["runs"]]
+    rows, steps = selected_runs(study, "rows"), selected_runs(study, "steps")
+    assert listed in ([r.name for r in rows], [r.name for r in steps])
+    assert len(rows) == len(steps) == 330 and all(r.result().excluded is None for r in rows)
+    new = [r for r in steps if r.name not in {r.name for r in rows}]
+    assert len(new) == 30
+    cells = {"mvpi-ppo": ("InvertedPendulum-v5", {"actor_lr": 3e-3, "critic_lr": 1e-4}),
+             "npg": ("Walker2d-v5", {"critic_lr": 1e-2, "npg_max_kl": 1e-2}),
+             "ppo": ("Walker2d-v5", {"actor_lr": 3e-4, "critic_lr": 1e-2})}
+    assert sorted({(r.label, r.env) for r in new}) == sorted((label, env) for label, (env, _) in cells.items())
+    assert sorted({r.seed for r in new}) == list(range(2, 12))
+    chosen = best_points(study, "j_lambda_sigma", window=3, window_rule="steps")
+    assert {label: chosen[label][env]["settings"] for label, (env, _) in cells.items()} == {
+        label: point for label, (_, point) in cells.items()}
 
 
 def test_presets_expand():
@@ -223,9 +333,10 @@ def test_presets_expand():
         load_sweep("papr")
 
 
-@pytest.mark.parametrize("preset", ["paper", "paper-small", "reproduction", "frontier-tabular", "frontier-pendulum",
-                                    "frontier-cheetah", "segments", "global-pendulum", "reproduction-ablations",
-                                    "reproduction-qlambda", "reproduction-idp", "ppo-defaults"])
+@pytest.mark.parametrize("preset", ["paper", "paper-small", "paper-scale", "reproduction", "frontier-tabular",
+                                    "frontier-pendulum", "frontier-cheetah", "segments", "global-pendulum",
+                                    "reproduction-ablations", "reproduction-qlambda", "reproduction-idp",
+                                    "ppo-defaults"])
 def test_a_parsed_sweep_gives_back_the_mapping_it_was_parsed_from(preset):
     from tops.experiments.sweep import SweepSpec, read_sweep_file
 

@@ -111,10 +111,20 @@ class Verdict:
     rows: list[Finding] = field(default_factory=list)
 
 
+def final_runs(sweeps) -> list[rundir.SweepRun]:
+    """The runs of ``sweeps``: sweep directories (the runs their sweep.json lists), or the runs
+    themselves (``rundir.SweepRun``, e.g. ``sweep.selected_runs``' final runs of a selection by
+    one window rule, which its selected sweep.json need not list)."""
+    if isinstance(sweeps, (list, tuple)) and sweeps and all(isinstance(r, rundir.SweepRun) for r in sweeps):
+        return list(sweeps)
+    return rundir.sweep_runs(sweeps)
+
+
 def seed_values(sweep_dirs) -> dict[tuple[str, str], dict[str, list[float]]]:
-    """``(env, label) -> measure -> values over its complete runs`` (seed order)."""
+    """``(env, label) -> measure -> values over its complete runs`` (seed order); ``sweep_dirs``:
+    sweep directories or runs (``final_runs``)."""
     out: dict[tuple[str, str], dict[str, list[float]]] = {}
-    for run in rundir.sweep_runs(sweep_dirs):
+    for run in final_runs(sweep_dirs):
         res = run.result()
         if res.excluded is not None:
             continue
@@ -124,9 +134,9 @@ def seed_values(sweep_dirs) -> dict[tuple[str, str], dict[str, list[float]]]:
 
 
 def incomplete_runs(sweep_dirs) -> list[tuple[str, str]]:
-    """The runs the sweeps list that ``seed_values`` would leave out, as ``(name, why)``: the
-    analysis is fixed at every listed seed, so a verdict waits until this is empty."""
-    return [(run.name, res.excluded) for run in rundir.sweep_runs(sweep_dirs)
+    """The runs of ``sweep_dirs`` (``final_runs``) that ``seed_values`` would leave out, as ``(name,
+    why)``: the analysis is fixed at every listed seed, so a verdict waits until this is empty."""
+    return [(run.name, res.excluded) for run in final_runs(sweep_dirs)
             if (res := run.result()).excluded is not None]
 
 
@@ -189,5 +199,5 @@ def side_by_side(this: list[Verdict], other: list[Verdict], names: tuple[str, st
     return "\n".join(lines)
 
 
-__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "Verdict", "incomplete_runs", "judge", "measures",
-           "seed_values", "side_by_side"]
+__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "Verdict", "final_runs", "incomplete_runs",
+           "judge", "measures", "seed_values", "side_by_side"]

@@ -1,6 +1,7 @@
 """What a sweep's tuning selected, as tables: the chosen grid point of every contender on every
 task, how a second selection rule would have chosen (the paper-scale study's sensitivity
-report: its ``j_lambda_sigma`` rule against a return-based one), and where the rule's best score
+report: its ``j_lambda_sigma`` rule against a return-based one), how the other way of reading a
+run's last evaluations would have chosen (``sweep.WINDOW_RULES``), and where the rule's best score
 was shared by several grid points, so that the tie rule chose."""
 
 from __future__ import annotations
@@ -63,15 +64,11 @@ def selection_table(selection: dict, envs: list[str], factors: dict | None = Non
     return "\n".join(lines)
 
 
-def rule_agreement(sweep_dir: str | Path, rule: str, other: str, window: int = 1) -> tuple[str, int, int]:
-    """The grid point each of two metrics (``rule``, the study's, and ``other``) selects for every
-    contender and task, both maximised over the same complete runs with the same ``window``:
-    ``(table, disagreements, cells)``, the table marking each cell where they differ."""
-    first = best_points(sweep_dir, rule, window=window)
-    second = best_points(sweep_dir, other, window=window)
-    envs = json.loads((Path(sweep_dir) / "sweep.json").read_text())["spec"].get("envs") or sorted(
-        {e for by_env in first.values() for e in by_env})
-    lines = [f"| contender | task | by {rule} | by {other} | same |", "|---|---|---|---|---|"]
+def _side_by_side(first: dict, second: dict, envs: list[str], heads: tuple[str, str]) -> tuple[str, int, int]:
+    """Two selections (``best_points``' results) cell by cell, ``first``'s contenders in its order
+    and ``envs`` in theirs: ``(table, disagreements, cells)``, the table marking each cell where
+    they differ; ``heads`` names the two columns."""
+    lines = [f"| contender | task | {heads[0]} | {heads[1]} | same |", "|---|---|---|---|---|"]
     differ = cells = 0
     for label in first:
         for env in envs:
@@ -87,15 +84,61 @@ def rule_agreement(sweep_dir: str | Path, rule: str, other: str, window: int = 1
     return "\n".join(lines), differ, cells
 
 
-def tied_best(sweep_dir: str | Path, metric: str, window: int = 1) -> tuple[str, int, int]:
+def _envs(sweep_dir: str | Path, selection: dict) -> list[str]:
+    """The sweep's envs in its order (those of ``selection`` where its sweep.json names none)."""
+    return json.loads((Path(sweep_dir) / "sweep.json").read_text())["spec"].get("envs") or sorted(
+        {e for by_env in selection.values() for e in by_env})
+
+
+def rule_agreement(sweep_dir: str | Path, rule: str, other: str, window: int = 1,
+                   window_rule: str = "steps") -> tuple[str, int, int]:
+    """The grid point each of two metrics (``rule``, the study's, and ``other``) selects for every
+    contender and task, both maximised over the same complete runs with the same ``window`` and
+    ``window_rule``: ``(table, disagreements, cells)``, the table marking each cell where they differ."""
+    first = best_points(sweep_dir, rule, window=window, window_rule=window_rule)
+    second = best_points(sweep_dir, other, window=window, window_rule=window_rule)
+    return _side_by_side(first, second, _envs(sweep_dir, first), (f"by {rule}", f"by {other}"))
+
+
+def window_rule_agreement(sweep_dir: str | Path, metric: str, window: int,
+                          rules: tuple[str, str] = ("steps", "rows")) -> tuple[str, int, int, str]:
+    """The grid point ``metric`` selects (maximised) for every contender and task when a run's
+    score reads its last ``window`` evaluations by each of two window rules
+    (``sweep.WINDOW_RULES``): ``(table, disagreements, cells, scores)``, the table marking each
+    cell where they differ, ``scores`` a table of those cells alone, each with both chosen points'
+    mean ``metric`` over seeds under either rule (the score that chose a point in bold)."""
+    chosen = {rule: best_points(sweep_dir, metric, window=window, window_rule=rule) for rule in rules}
+    means = {rule: {key: float(np.mean(vals)) for key, vals in point_scores(sweep_dir, metric, window=window,
+                                                                             window_rule=rule).items()}
+             for rule in rules}
+    first, second = (chosen[rule] for rule in rules)
+    envs = _envs(sweep_dir, first)
+    table, differ, cells = _side_by_side(first, second, envs, (f"by {rules[0]}", f"by {rules[1]}"))
+    lines = [f"| contender | task | grid point | chosen by | {metric} by {rules[0]} | {metric} by {rules[1]} |",
+             "|---|---|---|---|---|---|"]
+    for label in first:
+        for env in envs:
+            points = [chosen[rule].get(label, {}).get(env, {}).get("settings") for rule in rules]
+            if env not in first[label] or points[0] == points[1]:
+                continue
+            for by, point in zip(rules, points):
+                if point is None:
+                    continue
+                key = (label, env, json.dumps(point, sort_keys=True))
+                vals = [f"**{means[r][key]:.4g}**" if r == by else f"{means[r][key]:.4g}" for r in rules]
+                lines.append(f"| {label} | {env} | {_point(point)} | {by} | " + " | ".join(vals) + " |")
+    return table, differ, cells, "\n".join(lines)
+
+
+def tied_best(sweep_dir: str | Path, metric: str, window: int = 1, window_rule: str = "steps") -> tuple[str, int, int]:
     """The cells (contender and task) where more than one grid point shares the best mean
     ``metric`` exactly (``point_scores``, maximised), so that ``best_points``' tie rule chose among
     them: ``(table, tied cells, cells)``, the table listing each tied cell's points, the chosen one
     first."""
     means: dict[tuple[str, str], dict[str, float]] = {}
-    for (label, env, point), vals in point_scores(sweep_dir, metric, window=window).items():
+    for (label, env, point), vals in point_scores(sweep_dir, metric, window=window, window_rule=window_rule).items():
         means.setdefault((label, env), {})[point] = float(np.mean(vals))
-    chosen = best_points(sweep_dir, metric, window=window)
+    chosen = best_points(sweep_dir, metric, window=window, window_rule=window_rule)
     lines = [f"| contender | task | best {metric} | points sharing it | of | chosen, then the others |",
              "|---|---|---|---|---|---|"]
     tied = 0

@@ -20,7 +20,7 @@ A sweep file (YAML) or the equivalent dict, parsed into a ``SweepSpec`` (``Sweep
     variants: {tops-npg-v: {algo: tops-npg, settings: {critic: v}}}  # a labelled contender
     scale_grid: {npg: {npg_max_kl: [0.3, 1.0, 3.0]}}   # multiples of each run's own value
     actor_grid: {ppo: {actor_lr: [3.0e-3, 3.0e-4]}}     # values, for one actor family only
-    select: {metric: j_lambda_sigma, seeds: 5, steps: 300000}   # then rerun the best, fresh seeds
+    select: {metric: j_lambda_sigma, window: 3, seeds: 5, steps: 300000}   # then rerun the best, fresh seeds
 
 An ``algos`` entry is a registered algorithm or a ``variants`` name: a labelled contender built
 on a registered algorithm with settings of its own (``tops-npg`` with the V critic beside
@@ -30,7 +30,10 @@ value for each run (from the blocks below), so a tuning grid is centred on per-t
 (factor 1 is the given value itself); ``actor_grid`` gives, per actor family, values of a
 setting (a grid axis for that family's contenders only). ``select`` makes ``tops sweep`` pick each contender's and
 env's best grid point by ``metric`` and run it on ``seeds`` fresh seeds under ``SWEEP_DIR/
-selected`` (``steps`` and the evaluation keys may differ from the grid's).
+selected`` (``steps`` and the evaluation keys may differ from the grid's); a run's score is its mean
+``metric`` over its last ``window`` evaluation steps, the final evaluation standing in for a
+periodic one at its step (``window_rule: steps``, the default; ``rows``, its last ``window`` rows,
+reproduces the selections of tops before 2026-12-24: ``WINDOW_RULES``).
 
 Later blocks override earlier ones: settings < env_settings < actor_env_settings < algo_settings
 (by algorithm) < variant settings < algo_settings (by variant) < pair_settings < grid point.
@@ -87,6 +90,11 @@ class RunSpec:
 
     def __post_init__(self) -> None:
         self.label = self.label or self.algo
+
+    def in_sweep(self, sweep_dir: str | os.PathLike) -> rundir.SweepRun:
+        """The run as ``rundir.sweep_runs`` states it, in ``sweep_dir``."""
+        return rundir.SweepRun(Path(sweep_dir), self.name, self.algo, self.label, self.env, self.seed, self.steps,
+                               self.grid_point)
 
 
 PRESETS = Path(__file__).parent / "presets"
@@ -264,6 +272,41 @@ def _select(key: str, v: Any) -> None:
     for k in set(v) & {"seeds", "steps", "window", *RUN_KEYS}:
         if not _is_int(v[k], 0 if k == "final_eval_episodes" else 1):
             raise ValueError(f"select.{k} must be an integer >= 1, got {v[k]!r}")
+    if "window_rule" in v:
+        check_window_rule(v["window_rule"], "select.window_rule")
+
+
+WINDOW_RULES = {
+    "steps": "the last `window` distinct evaluation steps, the final evaluation standing in for a periodic "
+             "one at its step",
+    "rows": "the last `window` rows of evaluations.csv, where a final evaluation at the last periodic one's "
+            "step counts that policy twice (tops' rule before 2026-12-24, kept to reproduce its selections)",
+}
+"""The ways a run's score can read its last ``window`` evaluations (``window_rows``)."""
+
+
+def check_window_rule(rule: Any, key: str = "window_rule") -> None:
+    """Refuse a window rule other than those of ``WINDOW_RULES``, naming them."""
+    if not isinstance(rule, str) or rule not in WINDOW_RULES:
+        accepted = "; ".join(f"{name!r} ({what})" for name, what in WINDOW_RULES.items())
+        raise ValueError(f"{key} must be one of {', '.join(map(repr, WINDOW_RULES))}, got {rule!r}: {accepted}")
+
+
+def window_rows(rows: list, window: int, rule: str = "steps") -> list:
+    """The evaluations (``rundir.Row``, in step order) a run's score averages: under ``rule``
+    "steps" those at its last ``window`` distinct steps, the final evaluation taking the place of a
+    periodic one at the same step (so no policy counts twice); under "rows" its last ``window``
+    rows as written. A run of fewer gives all it has."""
+    if not _is_int(window, 1):
+        raise ValueError(f"window must be an integer >= 1 (the evaluations a run's score averages), got {window!r}")
+    check_window_rule(rule)
+    if rule == "rows":
+        return rows[-window:]
+    at: dict[int, Any] = {}
+    for row in rows:  # the last row of each step, unless a final one came before it
+        if row.step not in at or at[row.step].kind != "final":
+            at[row.step] = row
+    return [at[step] for step in sorted(at)][-window:]
 
 
 def sweep_key(default: Any = dataclasses.MISSING, *, factory: Callable[[], Any] | None = None,
@@ -280,11 +323,13 @@ def sweep_key(default: Any = dataclasses.MISSING, *, factory: Callable[[], Any] 
 class Selection:
     """The ``select`` block: rerun each contender's and env's best grid point by ``metric``
     (``minimize``: lower is better; a run's score the mean of its last ``window`` evaluations,
-    the final one included) on ``seeds`` fresh seeds, with these run options where given."""
+    the final one included, read by ``window_rule``: ``WINDOW_RULES``) on ``seeds`` fresh seeds,
+    with these run options where given."""
 
     metric: str
     minimize: bool = False
     window: int = 1
+    window_rule: str = "steps"
     seeds: int | None = None
     steps: int | None = None
     eval_interval: int | None = None
@@ -292,9 +337,15 @@ class Selection:
     final_eval_episodes: int | None = None
     checkpoint_every: int | None = None
 
+    def __post_init__(self) -> None:
+        check_window_rule(self.window_rule, "select.window_rule")
+
     def to_dict(self) -> dict[str, Any]:
+        """The block's keys away from their defaults, and ``window_rule`` wherever ``window`` is
+        above 1 (a recorded block names the rule it selected by, whatever the default becomes)."""
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-                if f.name == "metric" or getattr(self, f.name) != f.default}
+                if f.name == "metric" or getattr(self, f.name) != f.default
+                or (f.name == "window_rule" and self.window > 1)}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -949,42 +1000,42 @@ def _ray_result(ray, ref, payload: list[dict], sweep_dir: str) -> list[dict]:
 
 
 def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
-                runs: list[RunSpec] | None = None, window: int = 1) -> dict:
+                runs: list[RunSpec] | None = None, window: int = 1, window_rule: str = "steps") -> dict:
     """``best_points``, saved to ``SWEEP_DIR/selection.json`` and returned."""
-    selection = best_points(sweep_dir, metric, minimize, runs, window)
+    selection = best_points(sweep_dir, metric, minimize, runs, window, window_rule)
     rundir.write_selection(Path(sweep_dir), metric, selection)
     return selection
 
 
 def point_scores(sweep_dir: str | os.PathLike, metric: str, runs: list[RunSpec] | None = None,
-                 window: int = 1) -> dict[tuple[str, str, str], list[float]]:
+                 window: int = 1, window_rule: str = "steps") -> dict[tuple[str, str, str], list[float]]:
     """Every grid point's scores: ``{(label, env, settings as sorted JSON): [score per seed]}``, a
     score each complete run's mean ``metric`` over its last ``window`` evaluations (the final one
-    included); runs that failed, are unfinished or were extended past the sweep's budget, and NaN
-    scores, do not count. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
+    included), read by ``window_rule`` (``window_rows``); runs that failed, are unfinished or were
+    extended past the sweep's budget, and NaN scores, do not count. ``runs``: the sweep's runs
+    (default: those its sweep.json lists)."""
     rundir.column(metric)  # an unknown metric is refused by name
-    if not _is_int(window, 1):
-        raise ValueError(f"window must be an integer >= 1 (the evaluations a run's score averages), got {window!r}")
+    window_rows([], window, window_rule)  # so are a bad window and rule, before any run is read
     sweep_dir = Path(sweep_dir)
-    stated = rundir.sweep_runs(sweep_dir) if runs is None else [
-        rundir.SweepRun(sweep_dir, r.name, r.algo, r.label, r.env, r.seed, r.steps, r.grid_point) for r in runs]
+    stated = rundir.sweep_runs(sweep_dir) if runs is None else [r.in_sweep(sweep_dir) for r in runs]
     scores: dict[tuple[str, str, str], list[float]] = {}
     for r in stated:
         res = r.result()
-        value = float(np.mean([row.value(metric) for row in res.rows[-window:]])) if res.excluded is None else math.nan
+        value = (float(np.mean([row.value(metric) for row in window_rows(res.rows, window, window_rule)]))
+                 if res.excluded is None else math.nan)
         if math.isfinite(value):  # NaN never wins
             scores.setdefault((r.label, r.env, json.dumps(r.grid_point, sort_keys=True)), []).append(value)
     return scores
 
 
 def best_points(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
-                runs: list[RunSpec] | None = None, window: int = 1) -> dict:
+                runs: list[RunSpec] | None = None, window: int = 1, window_rule: str = "steps") -> dict:
     """Per contender (algorithm or variant) and env, the grid point with the best mean ``metric``
     over seeds (``point_scores``); a tie keeps the grid point whose settings come first as sorted
     JSON text (string order: 0.0003 before 0.003 before 3e-05): ``{label: {env: {"settings",
     "score", "seeds"}}}``. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
     selection: dict[str, dict[str, dict]] = {}
-    for (algo, env, point), vals in sorted(point_scores(sweep_dir, metric, runs, window).items()):
+    for (algo, env, point), vals in sorted(point_scores(sweep_dir, metric, runs, window, window_rule).items()):
         mean = float(np.mean(vals))
         best = selection.setdefault(algo, {}).get(env)
         if best is None or (mean < best["score"] if minimize else mean > best["score"]):
@@ -1015,3 +1066,30 @@ def selected_spec(spec: dict | SweepSpec, selection: dict, seeds: int | None = N
     run = {k: getattr(chosen, k) for k in ("steps", *RUN_KEYS) if chosen is not None and getattr(chosen, k) is not None}
     return spec.replace(drop=("grid", "scale_grid", "actor_grid", "select"), **run, seeds=list(range(first, first + seeds)),
                         pair_settings=pairs, name=f"{spec.name if spec.name is not None else 'sweep'}-selected")
+
+
+def waiting_runs(sweep_dir: str | os.PathLike, names: list[str]) -> list[str]:
+    """Those of the runs ``names`` of ``sweep_dir`` that are not started or not finished (another
+    process may be training them): a selection waits for them."""
+    return [n for n in names if rundir.status(run_path(sweep_dir, n)) in ("new", "unfinished")]
+
+
+def selected_runs(sweep_dir: str | os.PathLike, window_rule: str | None = None) -> list[rundir.SweepRun]:
+    """The final runs (under ``SWEEP_DIR/selected``) of the selection a sweep's finished grid makes
+    by its recorded select block, read with ``window_rule`` in place of the block's own where given:
+    the runs ``tops sweep`` trains for that selection, named as it names them, whether or not
+    ``selected/sweep.json`` lists them now (a selection by another rule lists others, and the
+    directories of both stay side by side). Refused while a grid run is not finished."""
+    sweep_dir = Path(sweep_dir)
+    record = rundir.read_sweep(sweep_dir)
+    spec = SweepSpec.parse(record["spec"])
+    if spec.select is None:
+        raise ValueError(f"{sweep_dir / rundir.SWEEP} records no select block: its sweep selects nothing")
+    waiting = waiting_runs(sweep_dir, [r["name"] for r in record["runs"]])
+    if waiting:
+        raise ValueError(f"{len(waiting)} grid run(s) of {sweep_dir} are not finished (e.g. {waiting[0]}): its "
+                         f"selection waits for every one")
+    chosen = spec.select
+    rule = chosen.window_rule if window_rule is None else window_rule
+    selection = best_points(sweep_dir, chosen.metric, chosen.minimize, window=chosen.window, window_rule=rule)
+    return [r.in_sweep(sweep_dir / "selected") for r in expand(selected_spec(spec, selection))]

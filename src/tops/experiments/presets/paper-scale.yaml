@@ -9,7 +9,10 @@
 #    3 x 3; MVP: actor_lr 7e-4, the MVPI paper's, not tuned). Seeds 0-1, 2e5 steps,
 #    evaluation every 2e4 steps on 10 episodes, 20 at the end: 636 runs.
 # 2. Selection: per contender and task, the grid point of highest j_lambda_sigma (lam = 1),
-#    each run's mean over its last three evaluations, averaged over the two seeds.
+#    each run's mean over its evaluations at 1.6e5 and 1.8e5 steps and the final one (its last
+#    three evaluation steps: window_rule steps), averaged over the two seeds. Until 2026-12-24 the
+#    code read the last three rows instead (1.8e5, the periodic one at 2e5 and the final one):
+#    window_rule rows gives that selection back (docs/paper-scale.md, "Correction (2026-12-24)").
 # 3. Final runs: the selected settings on fresh seeds 2-11, 1e6 steps, evaluation every 1e4
 #    steps on 20 episodes, 100 at the end  ->  results/paper-scale/selected (330 runs).
 name: paper-scale
@@ -39,6 +42,7 @@ actor_grid:
 select:
   metric: j_lambda_sigma
   window: 3
+  window_rule: steps
   seeds: 10
   steps: 1000000
   eval_interval: 10000
