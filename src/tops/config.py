@@ -142,11 +142,13 @@ class Config:
     """Initial log standard deviation of the Gaussian policy (Box actions)."""
 
     # --- critic ---------------------------------------------------------------------------
-    critic: str | None = setting(None, choices=("q", "v"), applies="critic")
+    critic: str | None = setting(None, choices=("q", "v"), applies=("critic", "moments"))
     """"q": Q~(s,a) by semi-gradient TD on transitions (Eq. 13, the paper); "v": V~(s) fit to
-    GAE returns of r~ along rollout segments (the released code). Default: "q" (Discrete
-    actions), "v" (Box: on MuJoCo the Q~ critic's advantage, Q~(s,a) - E_pi Q~(s,.), is too noisy
-    for the actor and learns at about half SB3 PPO's return; critic="q" is the paper's critic)."""
+    GAE returns of r~ along rollout segments (the released code). VARAC: the kind of both of its
+    moment critics (of r and r^2), "q" by default whatever the actions (Algorithm 4); its return
+    form needs "q". Otherwise the default is "q" (Discrete actions), "v" (Box: on MuJoCo the Q~
+    critic's advantage, Q~(s,a) - E_pi Q~(s,.), is too noisy for the actor and learns at about half
+    SB3 PPO's return; critic="q" is the paper's critic)."""
     critic_lr: float | None = setting(None, above=0, applies=("critic", "moments"))
     """Adam learning rate of the critic. Default: 1e-3."""
     critic_epochs: int = setting(10, above=0, applies=("critic", "moments"))
@@ -162,6 +164,15 @@ class Config:
     critic's GAE returns are. It needs the batch's sequences (not single transitions) and
     on-policy data; on MuJoCo the one-step targets leave the advantage of Box actions mostly
     noise, the lambda-return does not (docs/reproduction.md)."""
+    td_hold: str = setting("minibatch", choices=("minibatch", "epoch"), applies=("critic", "moments"))
+    """How long the bootstrapped one-step target (``td_target`` "sample" or "expected") is held
+    fixed while a critic update fits it. "minibatch": re-evaluated with the current weights
+    before every minibatch step (so Adam chases a target that its own steps move);
+    "epoch": evaluated once at the start of each of the ``critic_epochs`` passes over the batch
+    and fixed during it. Eq. 13 is small-step TD, where the target moves by little between steps;
+    at the step sizes of MuJoCo training, holding it fixed keeps each pass a regression. The
+    lambda-return target is computed once per update and does not read this. "minibatch" is tops'
+    behaviour before this setting existed (docs/algorithms.md compares the two)."""
     critic_action_samples: int = setting(4, above=0, applies=("critic", "moments"))
     """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
     gae_lambda: float = setting(0.95, at_least=0, at_most=1, applies=("critic", "moments"))
@@ -206,7 +217,7 @@ class Config:
     are never rescaled)."""
     ent_coef: float = setting(0.0, at_least=0, applies=("ppo", "pg"))
     """Entropy bonus of the PPO surrogate."""
-    max_grad_norm: float = setting(0.5, above=0, applies=("critic", "ppo", "pg"))
+    max_grad_norm: float = setting(0.5, above=0, applies=("critic", "moments", "ppo", "pg"))
     """Gradient-norm clip of the PPO surrogate and the V critic."""
 
     # --- MVPI inner loop (Algorithm 3) ---------------------------------------------------
@@ -281,6 +292,36 @@ class Config:
         if "hidden" in d:
             d["hidden"] = tuple(d["hidden"])
         return cls(**d)
+
+
+def unused_settings(cfg: Config, discrete_actions: bool, actor: str) -> set[str]:
+    """The settings a completed ``cfg`` leaves unread, beyond those its algorithm does not accept
+    (``settings_for``): a run's record (``AlgoSpec.record``) leaves them out, so that it says only
+    what ran. ``actor``: the algorithm's actor family ("npg", "ppo" or "pg")."""
+    out: set[str] = set()
+    if cfg.critic == "v":
+        out |= {"td_target", "td_hold", "critic_action_samples"}
+    else:  # Q critics (or no critic: MVP accepts none of these)
+        out.add("td_hold" if cfg.td_target == "lambda" else "gae_lambda")
+        if discrete_actions:  # E_pi Q(s, .) is an exact sum over the actions
+            out.add("critic_action_samples")
+    surrogate = actor == "ppo" and cfg.ppo_loss in ("clip", "kl")
+    if not (cfg.critic == "v" or surrogate or actor == "pg"):
+        out.add("max_grad_norm")
+    if actor == "ppo":
+        out |= {"regression": {"clip_range", "target_kl", "normalize_advantage", "ent_coef"},
+                "clip": {"ppo_beta"}, "kl": {"clip_range"}}.get(cfg.ppo_loss, set())
+    out |= {"npg_max_kl", "log_std_init", "action_noise"} if discrete_actions else {"npg_step"}
+    out |= {"width", "radius"} if cfg.net == "mlp" else {"hidden"}
+    if cfg.segment_length is None:
+        out.add("segment_cut")
+    if not cfg.normalize_obs:
+        out.add("obs_clip")
+    if cfg.varac_critics == "return":
+        out.add("y_estimate")
+    if cfg.mvpi_inner == "fresh":
+        out.add("mvpi_tol")
+    return out
 
 
 FIELD_NAMES = tuple(f.name for f in dataclasses.fields(Config))

@@ -108,19 +108,33 @@ def test_missing_runs_are_refused_where_a_default_changed_since_the_finished_one
     run_sweep(spec, tmp_path, report=lambda s: None)
     first, second = sorted((tmp_path / "runs").iterdir())
     meta = json.loads((first / "config.json").read_text())
-    meta["config"]["target_kl"] = 0.5  # as if trained when the default was 0.5
+    meta["config"]["ppo_beta"] = 0.5  # as if trained when the default was 0.5
     meta["software"]["numpy"] = "0.0.1"  # ... under another numpy
     (first / "config.json").write_text(json.dumps(meta))
     shutil.rmtree(second)  # the other seed is missing
-    with pytest.raises(ValueError, match=r"tops-ppo on tops/RiskChain-v0: target_kl was 0.5 \(commit .*\), now 0.03"):
+    with pytest.raises(ValueError, match=r"tops-ppo on tops/RiskChain-v0: ppo_beta was 0.5 \(commit .*\), now 0.2"):
         run_sweep(spec, tmp_path, report=lambda s: None)
     assert not (second / "final.json").exists()  # refused before training anything
     said = []
     results = run_sweep(spec, tmp_path, report=said.append, allow_drift=True)
     assert [r["status"] for r in results] == ["done"]
-    assert any("warning" in s and "target_kl was 0.5" in s for s in said)
+    assert any("warning" in s and "ppo_beta was 0.5" in s for s in said)
     assert any(s.startswith("note:") and "numpy 0.0.1 there" in s for s in said)
     run_sweep(spec, tmp_path, report=lambda s: None)  # nothing missing: nothing to mix, no refusal
+
+
+def test_a_changed_default_of_a_setting_that_did_not_apply_is_no_drift(tmp_path):
+    # Eq. 12's regression (PPO on Discrete actions) reads no target_kl: a full config.json of before
+    # the record (every field, read or not) with another target_kl blocks nothing
+    from tops.experiments.sweep import drifted_defaults
+
+    spec = dict(SPEC, algos=["tops-ppo"], envs=["tops/RiskChain-v0"], steps=1024, eval_interval=1024)
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    for run in (tmp_path / "runs").iterdir():
+        meta = json.loads((run / "config.json").read_text())
+        meta["config"]["target_kl"] = 0.5
+        (run / "config.json").write_text(json.dumps(meta))
+    assert drifted_defaults(expand(spec), tmp_path) == []
 
 
 @pytest.mark.parametrize(
@@ -555,7 +569,7 @@ def test_a_run_from_before_a_setting_with_a_behaviour_change_counts_as_drifted(t
     assert drifted_defaults(runs, tmp_path) == []
     for run in (tmp_path / "runs").iterdir():
         meta = json.loads((run / "config.json").read_text())
-        del meta["config"]["mvpi_max_kl"]  # as written before the setting existed
+        meta["config"].pop("mvpi_max_kl", None)  # as written before the setting existed (tops-npg never records it)
         (run / "config.json").write_text(json.dumps(meta))
     drift = drifted_defaults(runs, tmp_path)
     assert len(drift) == 1 and drift[0].startswith("mvpi-npg on tops/RiskChain-v0: mvpi_max_kl was None"), drift

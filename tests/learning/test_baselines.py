@@ -152,7 +152,8 @@ def test_varac_as_algorithm_4_learns_from_segments():
 @pytest.mark.parametrize(
     "algo, setting",
     [("mvp", {"critic": "v"}), ("mvp", {"npg_step": 1.0}), ("tops-npg", {"mvpi_tol": 0.1}),
-     ("tops-npg", {"clip_range": 0.1}), ("tops-ppo", {"cg_iters": 5}), ("varac-npg", {"critic": "v"})],
+     ("tops-npg", {"clip_range": 0.1}), ("tops-ppo", {"cg_iters": 5}), ("varac-npg", {"mvpi_inner": "fresh"}),
+     ("mvpi-npg", {"varac_critics": "return"})],
 )
 def test_settings_that_do_not_apply_are_refused(algo, setting):
     with pytest.raises(ValueError, match="does not apply to"):

@@ -104,3 +104,38 @@ def test_lambda_target_is_refused_where_the_data_are_not_on_policy():
     agent = tops.make("mvpi-npg", "InvertedPendulum-v5", critic="q", td_target="lambda", mvpi_inner="fresh", n_steps=64)
     agent.learn(128)  # the on-policy form runs
     assert np.isfinite(agent.last_stats["critic_loss"])
+
+
+def test_varac_with_v_critics_follows_the_gae_advantage_of_the_augmented_reward():
+    # GAE is linear in the reward and the value, so VARAC's (1 + 2 lam y) A_r - lam A_r2 from its two
+    # V critics is the GAE advantage of r~ under V~ = (1 + 2 lam y) V_r - lam V_r2, both before the fits
+    from tops.models.critics import VCritic, _backward
+
+    lam = 0.7
+    agent = tops.make("varac-ppo", "Pendulum-v1", lam=lam, critic="v", n_steps=256, seed=1)
+    critic = agent.critic
+    assert isinstance(critic.first, VCritic) and isinstance(critic.second, VCritic)
+    agent.learn(256)  # weights away from their start
+    batch = agent.sampler.collect(agent.policy, 256, agent.gen)
+    y = agent.algorithm.estimate_y(batch)
+    obs, nxt = batch.obs.numpy(), batch.next_obs.numpy()
+
+    def combined(o):
+        return (1 + 2 * lam * y) * critic.first.v(o) - lam * critic.second.v(o)
+
+    g, gl = agent.cfg.gamma, agent.cfg.gae_lambda
+    r_aug = augmented_reward(batch.rewards.numpy().astype(np.float64), y, lam)
+    delta = (1 - g) * r_aug + g * (1 - batch.terminated.numpy()) * combined(nxt) - combined(obs)
+    expected = _backward(delta, g * gl * (1 - batch.ends.numpy()), batch.n_steps, batch.n_envs)
+    critic.update(batch, batch.rewards, agent.policy, agent.gen)
+    signal = critic.signal(batch, y, lam, agent.policy, agent.gen).numpy()
+    np.testing.assert_allclose(signal, expected, rtol=1e-4, atol=1e-6)
+
+
+def test_varac_takes_q_critics_by_default_and_its_return_form_refuses_v():
+    from tops.models.critics import QCritic
+
+    agent = tops.make("varac-ppo", "Pendulum-v1", n_steps=64)
+    assert agent.cfg.critic == "q" and isinstance(agent.critic.first, QCritic)  # Algorithm 4, Box actions too
+    with pytest.raises(ValueError, match="varac_critics='return' .* needs Q critics"):
+        tops.make("varac-npg", "Pendulum-v1", varac_critics="return", critic="v")

@@ -270,15 +270,19 @@ def test_v_critic_kernel_matches_a_torch_reference(net):
         torch.testing.assert_close(x, y, rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("hold", ["minibatch", "epoch"])
 @pytest.mark.parametrize("discrete", [False, True], ids=["box", "discrete"])
 @pytest.mark.parametrize("td_target", ["expected", "sample"])
-def test_td_kernel_matches_a_torch_reference(discrete, td_target):
-    # semi-gradient TD: the target is re-evaluated with the current weights at every minibatch
+def test_td_kernel_matches_a_torch_reference(discrete, td_target, hold):
+    # semi-gradient TD: the target is evaluated with the weights being fit before every minibatch,
+    # or at the start of every epoch and held during it (td_hold)
+    import copy
+
     from tops.models.critics import QCritic
     from tops.models.policies import EnergyPolicy
 
     cfg = Config(algo="tops-npg", critic_lr=3e-3, critic_epochs=2, critic_minibatch=64, td_target=td_target,
-                 critic_action_samples=3, gamma=0.9)
+                 critic_action_samples=3, gamma=0.9, td_hold=hold)
     nk = dict(kind="overparam", width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
     spec = SpaceSpec("discrete", 3) if discrete else SpaceSpec("box", 2, (2,), low=(-1.0, -2.0), high=(1.0, 2.0))
     batch = _batch()
@@ -299,9 +303,14 @@ def test_td_kernel_matches_a_torch_reference(discrete, td_target):
     else:
         nexts = [torch.cat([batch.next_obs, enc(a)], -1) for a in data]
 
+    calls, frozen = [0], [copy.deepcopy(ref)]  # 256 rows in minibatches of 64: 4 calls an epoch
+
     def target(idx):
+        if hold == "minibatch" or (hold == "epoch" and calls[0] % 4 == 0):
+            frozen[0] = copy.deepcopy(ref)
+        calls[0] += 1
         with torch.no_grad():
-            qs = torch.stack([ref(x[idx]).squeeze(-1) for x in nexts])
+            qs = torch.stack([frozen[0](x[idx]).squeeze(-1) for x in nexts])
             v = (torch.from_numpy(data).T[:, idx] * qs).sum(0) if kind == "probs" else qs.mean(0)
         return 0.1 * batch.rewards[idx] + 0.9 * (1 - batch.terminated[idx]) * v
 
@@ -311,6 +320,7 @@ def test_td_kernel_matches_a_torch_reference(discrete, td_target):
     order = torch.Generator().manual_seed(1)
     critic.next_actions(batch, policy, order)  # the kernel draws a' first, then shuffles
     _reference_regression(ref, x, target, 3e-3, 64, 2, None, order)
+    assert calls[0] == 8
     assert not torch.equal(critic.net.theta, QCritic(4, spec, nk, cfg, torch.Generator().manual_seed(0)).net.theta)
     for a, b in zip(critic.net.parameters(), ref.parameters()):
         torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5)

@@ -43,8 +43,8 @@ def test_terminations_and_truncations_are_marked_and_successors_are_final_obs():
     np.testing.assert_array_equal(seq, [0, 1, 0, 1, 0, 1])
 
 
-def _td_fixed_point(terminated: float, gamma=0.9):
-    cfg = Config(gamma=gamma, critic_lr=0.02, critic_epochs=1000, critic_minibatch=8, td_target="expected")
+def _td_fixed_point(terminated: float, gamma=0.9, hold="minibatch"):
+    cfg = Config(gamma=gamma, critic_lr=0.02, critic_epochs=1000, critic_minibatch=8, td_target="expected", td_hold=hold)
     agent = tops.make("tops-npg", count_env(reward=1.0), normalize_obs=False, gamma=gamma)
     obs = torch.zeros(8, 1)
     # both actions observed, so the bootstrap E_pi Q(s', .) is pinned down too
@@ -56,10 +56,12 @@ def _td_fixed_point(terminated: float, gamma=0.9):
     return float(critic.q(obs[:1].numpy(), np.zeros(1, np.int64))[0])
 
 
-def test_q_critic_bootstraps_through_truncation_not_termination():
+@pytest.mark.parametrize("hold", ["minibatch", "epoch"])  # one minibatch an epoch: the target moves every step
+def test_q_critic_bootstraps_through_truncation_not_termination(hold):
     # s -> s with reward 1: normalised Q = (1-g) r + g Q -> 1 when bootstrapped; 1-g = 0.1 when terminal
-    assert _td_fixed_point(terminated=0.0) == pytest.approx(1.0, abs=0.05)
-    assert _td_fixed_point(terminated=1.0) == pytest.approx(0.1, abs=0.01)
+    assert _td_fixed_point(terminated=0.0, hold=hold) == pytest.approx(1.0, abs=0.05)
+    assert _td_fixed_point(terminated=1.0, hold=hold) == pytest.approx(0.1, abs=0.01)
+
 
 
 def test_gae_restarts_at_cuts_and_bootstraps_only_through_truncation():

@@ -16,7 +16,8 @@ from typing import Any, Callable
 
 from ..actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from ..actors.pg import EpisodicPG
-from ..config import Config, check_names, check_types, config_from_settings, resolve, settings_for, validate
+from ..config import (Config, check_names, check_types, config_from_settings, resolve, settings_for, unused_settings,
+                      validate)
 from ..models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from ..models.nets import net_kwargs
 from ..models.policies import EnergyPolicy, build_policy
@@ -116,6 +117,14 @@ class AlgoSpec:
             )
         return cfg
 
+    def record(self, cfg: Config, discrete_actions: bool) -> dict[str, Any]:
+        """What a run of the completed ``cfg`` records as its settings (config.json): the
+        algorithm, ``lam``, ``gamma``, ``seed`` and every setting that applied, none that did not
+        (``unused_settings``). ``Config.from_dict`` of it configures the same agent."""
+        skip = unused_settings(cfg, discrete_actions, self.actor)
+        return {k: v for k, v in cfg.to_dict().items()
+                if k in ("algo", "lam", "gamma", "seed") or (k in self.accepts and k not in skip)}
+
     def build(self, obs_spec, act_spec, cfg: Config, generator) -> tuple[Policy, Critic | None, Actor, Any]:
         """The policy, critic, actor and algorithm of a completed ``cfg``, drawing their initial
         weights from ``generator`` in that order."""
@@ -158,6 +167,7 @@ for actor, eq in (("npg", "Eq. 11"), ("ppo", "Eq. 12")):
                       summary=f"MVPI, J_lambda with policy iteration per fixed y, {actor.upper()} actor",
                       paper=_MVPI))
     register(AlgoSpec(f"varac-{actor}", VARAC, actor, settings_for("common", "moments", actor), critic=moment_critics,
+                      defaults={"critic": "q"},
                       summary=f"VARAC, critics of r and r^2 (or of G and G^2), {actor.upper()} actor",
                       paper=_VARAC))
 register(AlgoSpec("mvp", MVP, "pg", settings_for("common", "pg"), critic=None,

@@ -10,7 +10,8 @@ class VARAC(TOPS):
     (``varac_critics``):
 
     * "reward" (the default, Algorithm 4 as the TOPS paper writes it): critics ``Q`` of the reward
-      and ``W`` of the squared reward, both by Eq. 13 on transitions; ``y`` is the batch's mean
+      and ``W`` of the squared reward, both by Eq. 13 on transitions (``critic="q"``, the default)
+      or both ``V`` critics fit to GAE returns (``critic="v"``); ``y`` is the batch's mean
       reward (line 5) and the actor follows the advantage of ``(1 + 2 lambda y) Q - lambda W``.
       Objective: ``J_lambda``, like TOPS; since ``r~ = (1 + 2 lambda y) r - lambda r^2``, it is TOPS
       with the critic of ``r~`` split into the critics of ``r`` and ``r^2``. Learns from
@@ -24,6 +25,9 @@ class VARAC(TOPS):
 
     @classmethod
     def configure(cls, cfg):
+        if cfg.varac_critics == "return" and cfg.critic != "q":
+            raise ValueError("varac_critics='return' learns E[G^2 | s, a] by its own TD recursion, which needs "
+                             f"Q critics: critic={cfg.critic!r} is accepted with varac_critics='reward' only")
         if cfg.varac_critics == "return" and cfg.y_estimate != "batch":
             raise ValueError("y_estimate applies to varac_critics='reward'; the return form's y is E[G] "
                              "from the episode starts")

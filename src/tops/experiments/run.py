@@ -172,7 +172,8 @@ def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: 
         "env": env if isinstance(env, str) else repr(env),
         "env_is_id": isinstance(env, str),
         **run_args,
-        "config": agent.cfg.to_dict(),
+        "config": agent.spec.record(agent.cfg, agent.act_spec.discrete),
+        "config_record": rundir.RECORD,
     }
     if fingerprint is not None:
         meta["fingerprint"] = fingerprint

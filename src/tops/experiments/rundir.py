@@ -236,6 +236,19 @@ def _parse(flat: dict) -> Row:
 
 
 # --- config.json -----------------------------------------------------------------------
+RECORD = "applied"
+"""``config_record`` of a config.json whose ``config`` holds only the settings that applied
+(``AlgoSpec.record``). Without it (runs made before 2026-12-24) ``config`` holds every field of
+``tops.Config``, read or not; ``read_config`` corrects the one such field that misleads: VARAC's
+``critic``, the Box default "v" that VARAC never read (its moment critics were Q critics)."""
+
+
+def legacy_record(cfg: dict) -> dict:
+    """A config of before ``RECORD`` as it would be recorded now where it misled (see ``RECORD``)."""
+    if str(cfg.get("algo", "")).startswith("varac-"):
+        return {**cfg, "critic": "q"}
+    return cfg
+
 def write_config(run_dir: str | os.PathLike, meta: dict) -> None:
     atomic_write(Path(run_dir) / CONFIG, json.dumps(meta, indent=2))
 
@@ -258,6 +271,8 @@ def read_config(run_dir: str | os.PathLike) -> dict:
     for key in ("algo", "lam", "seed", "gamma"):
         if key not in cfg:
             raise RunFileError(f"{path}: its 'config' has no {key!r}")
+    if meta.get("config_record") != RECORD:
+        meta["config"] = legacy_record(cfg)
     return meta
 
 

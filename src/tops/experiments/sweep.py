@@ -729,7 +729,8 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
         seen.add(group)
         lam, settings = _lam_and_settings(r)
         try:
-            now = configure(r.algo, r.env, lam=lam, seed=r.seed, **settings)[0].to_dict()
+            cfg, _, act_spec = configure(r.algo, r.env, lam=lam, seed=r.seed, **settings)
+            now = REGISTRY[r.algo].record(cfg, act_spec.discrete)  # a setting that would not apply cannot drift
         except Exception:  # noqa: BLE001 - such a run fails on its own, with its own error
             continue
         meta = rundir.read_config(run_dir)

@@ -144,7 +144,7 @@ class QCritic(nn.Module):
 
     def td_fit(self, batch: Batch, target: np.ndarray | Bootstrap, generator: torch.Generator) -> float:
         """Semi-gradient TD (Eq. 13): regress ``Q(s, a)`` on ``target``, a ``Bootstrap``
-        re-evaluated with the current weights at every minibatch (or fixed returns)."""
+        re-evaluated with the weights being fit as often as ``td_hold`` says (or fixed returns)."""
         x = np.concatenate([batch.obs.numpy(), self.encode_actions(batch.actions.numpy())], -1)
         return fit(Fit(self.fast, x, target, self.cfg.critic_minibatch, self.cfg.critic_epochs, generator))
 
@@ -156,7 +156,8 @@ class QCritic(nn.Module):
         if self.cfg.td_target == "lambda":
             return self.lambda_returns(batch, rewards, self.value(nxt, next_obs))
         inputs, weights = self.snapshot_inputs(nxt, next_obs)
-        return Bootstrap((1.0 - gamma) * np.asarray(rewards, np.float64), gamma * alive, inputs, weights)
+        return Bootstrap((1.0 - gamma) * np.asarray(rewards, np.float64), gamma * alive, inputs, weights,
+                         self.cfg.td_hold)
 
     def lambda_returns(self, batch: Batch, rewards: np.ndarray, boot: np.ndarray) -> np.ndarray:
         """``G_t = (1-gamma) r_t + gamma [(1 - lam) B_t + lam G_{t+1}]`` along each env's sequence
@@ -233,42 +234,51 @@ class VCritic(nn.Module):
 
 
 class MomentCritic(nn.Module):
-    """Two ``QCritic`` networks on the same inputs, VARAC's ``first`` and ``second`` critic, fit to
+    """Two critics of one kind on the same inputs, VARAC's ``first`` and ``second`` critic, fit to
     moments of the raw reward (``update`` takes ``r``, not ``r~``); ``signal`` combines them for
-    the dual variable ``y`` and the risk aversion ``lam``."""
+    the dual variable ``y`` and the risk aversion ``lam``. ``cfg.critic`` names the kind:
+    ``QCritic`` (Eq. 13, Algorithm 4) or ``VCritic`` (GAE, the released code's critic)."""
 
     def __init__(self, obs_dim, action_spec, net_kwargs, cfg, generator: torch.Generator):
         super().__init__()
         self.cfg = cfg
         self.discrete = action_spec.discrete
-        self.first = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
-        self.second = QCritic(obs_dim, action_spec, net_kwargs, cfg, generator)
+        self.first = CRITICS[cfg.critic](obs_dim, action_spec, net_kwargs, cfg, generator)
+        self.second = CRITICS[cfg.critic](obs_dim, action_spec, net_kwargs, cfg, generator)
 
 
 class RewardMomentCritic(MomentCritic):
-    """VARAC's two critics as Algorithm 4 of the TOPS paper writes them: ``Q`` of the reward ``r``
-    and ``W`` of the squared reward ``r^2``, each a ``QCritic`` fit by Eq. 13.
+    """VARAC's two critics as Algorithm 4 of the TOPS paper writes them: the value of the reward
+    ``r`` and of the squared reward ``r^2``, each a ``QCritic`` fit by Eq. 13 (``critic="q"``) or a
+    ``VCritic`` fit to GAE returns (``critic="v"``).
 
     With ``y`` the batch's mean reward (Alg. 4, line 5) the actor's signal is the advantage of
     ``(1 + 2 lam y) Q - lam W``. Since ``r~ = (1 + 2 lam y) r - lam r^2`` (Eq. 9) is linear in
     ``(r, r^2)`` and the critics are ``(1 - gamma)``-normalised alike, that combination is the value
-    of ``r~`` itself: the algorithm as written is TOPS with the critic split in two.
+    of ``r~`` itself (with V critics, GAE being linear in the reward, the same holds for the GAE
+    advantages): the algorithm as written is TOPS with the critic split in two.
     """
 
     kind = "reward-moments"
 
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
-        nxt = self.first.next_actions(batch, policy, generator)  # one a' for both critics
         r = rewards.numpy().astype(np.float64)
+        if self.cfg.critic == "v":
+            return (self.first.update(batch, torch.from_numpy(r), policy, generator)
+                    + self.second.update(batch, torch.from_numpy(r * r), policy, generator))
+        nxt = self.first.next_actions(batch, policy, generator)  # one a' for both critics
         loss_q = self.first.td_fit(batch, self.first.td_target(batch, r, nxt), generator)
         loss_w = self.second.td_fit(batch, self.second.td_target(batch, r * r, nxt), generator)
         return loss_q + loss_w
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
-        # the same baseline draws for both critics
-        snap = None if self.first.discrete else self.first.action_snapshot(batch.obs.numpy(), policy, generator)
-        a_q = self.first.advantage(batch, policy, generator, snap)
-        a_w = self.second.advantage(batch, policy, generator, snap)
+        if self.cfg.critic == "v":  # the GAE advantages of this batch's fits, of r and of r^2
+            a_q = self.first.signal(batch, y, lam, policy, generator).numpy()
+            a_w = self.second.signal(batch, y, lam, policy, generator).numpy()
+        else:  # the same baseline draws for both critics
+            snap = None if self.first.discrete else self.first.action_snapshot(batch.obs.numpy(), policy, generator)
+            a_q = self.first.advantage(batch, policy, generator, snap)
+            a_w = self.second.advantage(batch, policy, generator, snap)
         return torch.from_numpy(((1 + 2 * lam * y) * a_q - lam * a_w).astype(np.float32))
 
 
@@ -291,7 +301,8 @@ class ReturnMomentCritic(MomentCritic):
         loss_q = self.first.td_fit(batch, self.first.td_target(batch, r, nxt), generator)
         q_next = self.first.value(nxt, next_obs)  # the first critic is fixed while the second is fit
         inputs, weights = self.second.snapshot_inputs(nxt, next_obs)
-        second = Bootstrap((1 - g) ** 2 * r**2 + alive * 2 * g * (1 - g) * r * q_next, alive * g**2, inputs, weights)
+        second = Bootstrap((1 - g) ** 2 * r**2 + alive * 2 * g * (1 - g) * r * q_next, alive * g**2, inputs, weights,
+                           self.cfg.td_hold)
         loss_m = self.second.td_fit(batch, second, generator)
         return loss_q + loss_m
 

@@ -221,16 +221,26 @@ def take(x: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.take(x.reshape(k * n, -1), rows, axis=0).reshape(k, idx.shape[1], *x.shape[2:])
 
 
+HOLDS = ("minibatch", "epoch")
+
+
 @dataclass
 class Bootstrap:
-    """A TD target re-evaluated with the weights being fit at every minibatch (semi-gradient
-    TD, Eq. 13): ``base + coef * sum_j weights_j Q(inputs_j)`` for each row, ``inputs``
-    ``(N, J, d)`` the next state beside each of ``J`` actions, ``weights`` ``(N, J)``."""
+    """A bootstrapped TD target (semi-gradient TD, Eq. 13): ``base + coef * sum_j weights_j
+    Q(inputs_j)`` for each row, ``inputs`` ``(N, J, d)`` the next state beside each of ``J``
+    actions, ``weights`` ``(N, J)``, with ``Q`` the network being fit. ``hold`` says how long one
+    evaluation of it stands: "minibatch" (re-evaluated with the current weights before every
+    minibatch step) or "epoch" (at the start of every pass over the rows, fixed during it)."""
 
     base: np.ndarray
     coef: np.ndarray
     inputs: np.ndarray
     weights: np.ndarray
+    hold: str = "minibatch"
+
+    def __post_init__(self) -> None:
+        if self.hold not in HOLDS:
+            raise ValueError(f"Bootstrap hold must be one of {', '.join(HOLDS)}; got {self.hold!r}")
 
 
 @dataclass
@@ -252,7 +262,8 @@ class Fit:
     def __post_init__(self) -> None:
         boot = isinstance(self.target, Bootstrap)
         self.key = (tuple(p.shape for p in self.trainer.params.params), self.x.shape,
-                    self.target.inputs.shape if boot else self.target.shape, self.size, self.epochs, self.max_norm)
+                    self.target.inputs.shape if boot else self.target.shape, self.size, self.epochs, self.max_norm,
+                    self.target.hold if boot else None)
 
 
 def fit(request: Fit) -> float:
@@ -266,6 +277,7 @@ def fit_many(requests: list[Fit]) -> list[float]:
     first = requests[0]
     x = np.stack([r.x for r in requests])
     boot = isinstance(first.target, Bootstrap)
+    hold = first.target.hold if boot else None
     if boot:
         base = np.stack([r.target.base for r in requests])
         coef = np.stack([r.target.coef for r in requests])
@@ -278,21 +290,29 @@ def fit_many(requests: list[Fit]) -> list[float]:
         inputs = st.inputs(inputs)
     k, n = x.shape[0], x.shape[1]
     size = min(first.size, n)
+
+    def bootstrap(nxt, base_, coef_, weights_):
+        """The target of rows whose next inputs are ``nxt`` ``(K, B, J, d)``, with the current weights."""
+        rows = nxt.shape[1]
+        q = st.forward(nxt.reshape(k, -1, nxt.shape[-1]), prepared=True)[..., 0].reshape(k, rows, -1)
+        return base_ + coef_ * (q * weights_).sum(-1)
+
     losses = []
     for _ in range(first.epochs):
+        if boot and hold == "epoch":  # the target of this pass, fixed while it runs
+            target = bootstrap(inputs, base, coef, weights)
         # one gather per array and epoch; each minibatch is then a contiguous slice of it
         perm = permutations([r.generator for r in requests], n)
         xs = take(x, perm)
-        if boot:
+        per_step = boot and hold == "minibatch"
+        if per_step:
             inputs_p, base_p, coef_p, weights_p = (take(v, perm) for v in (inputs, base, coef, weights))
         else:
             target_p = take(target, perm)
         for i in range(0, n - size + 1, size):
             mb = slice(i, i + size)
-            if boot:
-                nxt = inputs_p[:, mb]  # (K, B, J, d)
-                q = st.forward(nxt.reshape(k, -1, nxt.shape[-1]), prepared=True)[..., 0].reshape(k, size, -1)
-                t = base_p[:, mb] + coef_p[:, mb] * (q * weights_p[:, mb]).sum(-1)
+            if per_step:
+                t = bootstrap(inputs_p[:, mb], base_p[:, mb], coef_p[:, mb], weights_p[:, mb])
             else:
                 t = target_p[:, mb].reshape(k, -1)
             xb = xs[:, mb]
@@ -307,4 +327,3 @@ def fit_many(requests: list[Fit]) -> list[float]:
         return [float("nan")] * k
     per_member = np.ascontiguousarray(np.array(losses).T)  # a member's mean must not depend on K
     return [float(v) for v in per_member.mean(1)]
-
