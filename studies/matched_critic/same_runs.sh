@@ -16,7 +16,7 @@ for spec in "${specs[@]}"; do
   for side in old new; do
     root=${!side}
     (cd "$root" && PYTHONPATH=src python -m tops.cli train --algo "${words[0]}" --env "${words[1]}" --steps 8192 \
-      --eval-interval 4096 --eval-episodes 3 --final-eval-episodes 3 --out "$out/$side/${words[0]}-${words[1]}" \
+      --eval-interval 4096 --eval-episodes 3 --final-eval-episodes 3 --quiet --out "$out/$side/${words[0]}-${words[1]}" \
       "${words[@]:2}" > /dev/null)
   done
   name="${words[0]}-${words[1]}"

@@ -49,3 +49,13 @@ def test_a_small_probe_writes_its_rows_and_a_truth_whose_rollouts_share_their_ra
     assert v1 == v2 and v1 != P.rollout_value(agent, env, state, -a, 7, 20)
     env.close()
     agent.close()
+
+
+def test_a_shadow_names_its_target_hold_and_step_size():
+    assert P.shadow_settings("expected") == {"td_target": "expected"}
+    assert P.shadow_settings("expected@epoch:0.01") == {"td_target": "expected", "td_hold": "epoch", "critic_lr": 0.01}
+    assert P.shadow_settings("lambda:1e-3") == {"td_target": "lambda", "critic_lr": 1e-3}
+    with pytest.raises(ValueError, match="must be a number"):
+        P.shadow_settings("expected:fast")
+    with pytest.raises(ValueError, match="td_hold must be one of"):
+        P.train("InvertedPendulum-v5", 0, 0, ["expected@forever"])

@@ -4,7 +4,8 @@
 
 runs ``probe`` per seed.
 TOPS-PPO with the V~/GAE critic (the reproduction study's selected Hopper-v5 settings) trains as
-usual. Beside it, one shadow Q~ critic per ``--targets`` entry (tops' ``td_target``: "expected" is
+usual. Beside it, one shadow Q~ critic per ``--targets`` entry (``TARGET[@HOLD][:CRITIC_LR]``:
+tops' ``td_target``, its ``td_hold`` and step size if given; "expected" is
 Eq. 13's one-step target, "lambda" the lambda-return) is fit on the same batches with the same
 augmented reward; the shadows never steer the actor, so every critic is judged on the same policy
 and the same data. Per batch, before the fits:
@@ -53,14 +54,34 @@ def corr(a: np.ndarray, b: np.ndarray) -> float:
     return float(a @ b) / den if den > 0 else float("nan")
 
 
+def shadow_settings(spec: str) -> dict:
+    """A shadow's ``TARGET[@HOLD][:CRITIC_LR]`` as settings: ``"expected@epoch:0.01"`` is
+    ``td_target="expected"``, ``td_hold="epoch"``, ``critic_lr=0.01`` (unset: the driving agent's)."""
+    head, _, lr = spec.partition(":")
+    target, _, hold = head.partition("@")
+    out: dict = {"td_target": target}
+    if hold:
+        out["td_hold"] = hold
+    if lr:
+        try:
+            out["critic_lr"] = float(lr)
+        except ValueError:
+            raise ValueError(f"shadow {spec!r}: the step size after ':' must be a number") from None
+    return out
+
+
 def train(env: str, seed: int, steps: int, targets: list[str]):
-    """TOPS-PPO trained with one shadow Q~ critic per TD target beside it: the agent, the shadows
-    and one row of correlations per batch."""
+    """TOPS-PPO trained with one shadow Q~ critic per ``targets`` entry beside it
+    (``shadow_settings``): the agent, the shadows and one row of correlations per batch."""
+    from ..config import validate
+
     agent = make("tops-ppo", env, lam=1.0, seed=seed, action_noise=0.1, **SETTINGS)
     cfg, gen = agent.cfg, torch.Generator().manual_seed(seed + 7)
-    shadows = {t: QCritic(agent.obs_spec.dim, agent.act_spec, net_kwargs(cfg, 1.0),
-                          dataclasses.replace(cfg, critic="q", td_target=t), torch.Generator().manual_seed(seed + 11))
-               for t in targets}
+    configs = {t: dataclasses.replace(cfg, critic="q", **shadow_settings(t)) for t in targets}
+    for c in configs.values():
+        validate(c, agent.act_spec.discrete)  # a bad hold or step size is refused by name
+    shadows = {t: QCritic(agent.obs_spec.dim, agent.act_spec, net_kwargs(c, 1.0), c,
+                          torch.Generator().manual_seed(seed + 11)) for t, c in configs.items()}
     rows: list[dict] = []
     update, vc = agent.algorithm.update, agent.critic
 
