@@ -5,9 +5,9 @@ run directory, and the model file format (``write_model`` / ``read_model``).
 and replace the target in one ``os.replace``, so a reader (or a resumed run) sees the old file or
 the new one, never a torn one, and two writers never share a temp file.
 
-``run_lock`` holds ``fcntl.flock`` on ``RUN_DIR/.lock`` (Linux and other POSIX systems; the
-lock is released by the kernel when the process dies, so a SIGKILLed run never leaves a stale
-lock behind).
+``run_lock`` holds an exclusive lock on ``RUN_DIR/.lock`` (``try_lock``: ``fcntl.flock`` on Linux
+and other POSIX systems, ``msvcrt.locking`` where there is no ``fcntl``); the kernel releases it
+when the process dies, so a SIGKILLed run never leaves a stale lock behind.
 
 A model (or checkpoint) file is a ``torch.save`` zip of plain data and tensors only: the
 config, the spaces, the full training state and an ``extra`` mapping, with its format name and
@@ -18,7 +18,6 @@ can never run code.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import tempfile
 import warnings
@@ -27,7 +26,31 @@ from typing import Any, BinaryIO, Callable, Iterator
 
 import numpy as np
 
+try:
+    import fcntl
+except ImportError:  # no POSIX locks (Windows): try_lock takes msvcrt's
+    fcntl = None
+
 LOCK_NAME = ".lock"
+
+
+def try_lock(fd: int) -> bool:
+    """Take an exclusive lock on the open file ``fd`` without waiting: True if taken, False if
+    another open file holds it (another process, or another descriptor of this one). Closing
+    ``fd`` releases it."""
+    if fcntl is not None:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return False
+        return True
+    import msvcrt
+
+    try:
+        msvcrt.locking(fd, msvcrt.LK_NBLCK, 1)
+    except OSError:
+        return False
+    return True
 FORMAT = "tops-agent"
 FORMAT_VERSION = 3  # 3: the sampler's and envs' running state, rows by namespace; 2: NumPy-kernel optimiser states; 1 is read without them
 READABLE_VERSIONS = (1, 2, 3)
@@ -79,10 +102,8 @@ def run_lock(run_dir: str | os.PathLike) -> Iterator[Path]:
     except OSError as exc:
         raise ValueError(f"cannot use {run_dir} as a run directory: {exc.strerror or exc}") from exc
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise RunBusy(f"{run_dir} is in use by another process (it holds {run_dir / LOCK_NAME})") from None
+        if not try_lock(fd):
+            raise RunBusy(f"{run_dir} is in use by another process (it holds {run_dir / LOCK_NAME})")
         yield run_dir
     finally:
         os.close(fd)  # closing the descriptor releases the lock

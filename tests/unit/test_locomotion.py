@@ -1,10 +1,14 @@
 """The lean locomotion steps (``tops.envs.locomotion``) against Gymnasium's own ``env.step``."""
 
+import os
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
 
-pytest.importorskip("mujoco")
+if not os.environ.get("CI"):  # CI must run the side-by-side test that guards the lean step
+    pytest.importorskip("mujoco")
 
 from tops.envs.factory import ActionNoise, env_factory, lean_spec  # noqa: E402
 from tops.envs.locomotion import stepper  # noqa: E402
@@ -33,7 +37,7 @@ def _pair(env_id, kwargs, noise):
 @pytest.mark.parametrize("env_id,kwargs", CASES)
 def test_the_lean_step_is_gymnasiums_step_bit_for_bit(env_id, kwargs, noise):
     ref, lean = _pair(env_id, kwargs, noise)
-    step = stepper(lean)
+    step = stepper(lean, verified_only=False)  # verifies the installed versions, whichever they are
     assert step is not None
     ref.reset(seed=7)
     lean.reset(seed=7)
@@ -115,3 +119,27 @@ def test_action_noise_clips_as_np_clip():
         want = np.clip(noisy, twin.action_space.low, twin.action_space.high).astype(np.float32)
         got = env.action(a)
         assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+def test_the_lean_step_is_used_only_with_the_versions_it_was_verified_with(monkeypatch):
+    from tops.envs import locomotion
+
+    env = gym.make(lean_spec("Hopper-v5"))
+    cartpole = gym.make(lean_spec("CartPole-v1"))
+    monkeypatch.setattr(locomotion, "VERIFIED", {"gymnasium": ("0.0.1",), "mujoco": locomotion.VERIFIED["mujoco"]})
+    monkeypatch.setattr(locomotion, "_warned", set())
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        assert stepper(cartpole) is None and not said  # nothing to warn of where no lean step applies
+        assert stepper(env) is None and stepper(env) is None
+        assert stepper(env, verified_only=False) is not None
+    assert len(said) == 1 and "verified: 0.0.1" in str(said[0].message)  # once per process
+    vec = VectorEnv(lambda: gym.make(lean_spec("Hopper-v5")), 2)
+    assert vec.steps == [None, None]  # every env falls back to env.step
+
+
+def test_an_environment_variable_turns_the_lean_step_off(monkeypatch):
+    env = gym.make(lean_spec("Hopper-v5"))
+    assert stepper(env) is not None  # the versions installed here are verified
+    monkeypatch.setenv("TOPS_LEAN_STEP", "0")
+    assert stepper(env) is None

@@ -7,6 +7,8 @@ import warnings
 
 import numpy as np
 
+from .noise import add_noise
+
 
 def envpool_ids() -> list[str]:
     """Task ids the installed envpool provides (``ValueError`` when it is not installed)."""
@@ -82,8 +84,7 @@ class EnvpoolVectorEnv:
         ids = self.ids if active is None else np.flatnonzero(active)
         a = np.asarray(actions) if active is None else np.asarray(actions)[ids]
         if self.noise:  # MVPI's protocol, as ActionNoise does for Gymnasium envs
-            low, high = self.action_space.low, self.action_space.high
-            a = np.clip(a + self.rng.normal(0.0, self.noise, a.shape), low, high)
+            a = add_noise(a, self.rng, self.noise, (self.action_space.low, self.action_space.high))
         o, r, te, tr, _ = self.pool.step(a) if active is None else self.pool.step(a, ids)
         self.rewards[ids], self.terminated[ids], self.truncated[ids] = r, te, tr
         done = te | tr

@@ -17,29 +17,10 @@ import numpy as np
 
 from .envpool import EnvpoolVectorEnv
 from .spaces import SpaceSpec, describe
+from .noise import ActionNoise
 from .vector import VectorEnv
 
 EnvSpec = str | Callable[[], gym.Env]
-
-
-class ActionNoise(gym.ActionWrapper):
-    """Adds ``N(0, std^2)`` to every Box action, then clips to the bounds (MVPI's protocol).
-
-    The noise is part of the environment: it is drawn from the env's own seeded RNG and the agent
-    stores the action it chose, not the noisy one.
-    """
-
-    def __init__(self, env: gym.Env, std: float):
-        super().__init__(env)
-        if not isinstance(env.action_space, gym.spaces.Box):
-            raise ValueError("action_noise applies to Box action spaces only")
-        self.std = float(std)
-        self._box = env.action_space  # without the wrappers' property chain: this runs every env step
-
-    def action(self, action):
-        noisy = action + self.np_random.normal(0.0, self.std, size=np.shape(action))
-        box = self._box  # np.clip's values, without its wrapper
-        return np.minimum(np.maximum(noisy, box.low, out=noisy), box.high, out=noisy).astype(box.dtype)
 
 
 def lean_spec(env_id: str) -> gym.envs.registration.EnvSpec:

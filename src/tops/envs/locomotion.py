@@ -16,15 +16,25 @@ truncations and resets and finds the same values bit for bit.
 Recognised: ``HalfCheetahEnv``, ``HopperEnv`` and ``Walker2dEnv`` of Gymnasium's v5 modules
 (those exact classes, no subclass), without rendering, inside a ``TimeLimit``, optionally inside
 tops' ``ActionNoise``, with no other wrapper. Anything else steps through ``env.step``.
+
+The lean step re-implements private physics: it reads nine private attributes of Gymnasium's
+envs and repeats their reward and termination logic. A release that changed that logic but kept
+the names would give silently wrong numbers, so the lean step is used only with the Gymnasium and
+MuJoCo versions the side-by-side test verified (``VERIFIED``); with any other, every env steps
+through ``env.step`` and one warning says so. ``TOPS_LEAN_STEP=0`` in the environment turns it off.
 """
 
 from __future__ import annotations
 
+import os
+import warnings
+from importlib import metadata
 from typing import Callable
 
 import gymnasium as gym
-import mujoco
 import numpy as np
+
+from .noise import ActionNoise
 
 Step = Callable[[np.ndarray], tuple[np.ndarray, float, bool, bool]]
 
@@ -39,17 +49,53 @@ def _classes() -> dict[type, str]:
     return {HalfCheetahEnv: "cheetah", HopperEnv: "hopper", Walker2dEnv: "walker"}
 
 
-def stepper(env: gym.Env) -> Step | None:
-    """A step function ``action -> (obs, reward, terminated, truncated)`` for ``env`` (what
-    ``env.step`` returns, without ``info``), or None when ``env`` is not a recognised chain."""
-    from .factory import ActionNoise  # factory builds vector envs, which ask here
+VERIFIED = {"gymnasium": ("1.4.0",), "mujoco": ("4.2.0",)}
+"""The versions ``tests/unit/test_locomotion.py`` found the lean step bit for bit equal to
+``env.step`` with: add a version here only after that test passes under it."""
+OFF = "TOPS_LEAN_STEP"
+_warned: set[str] = set()
 
+
+def unverified() -> list[str]:
+    """The installed packages of ``VERIFIED`` whose version the lean step was not verified with."""
+    out = []
+    for name, versions in VERIFIED.items():
+        try:
+            have = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            have = "not installed"
+        if have not in versions:
+            out.append(f"{name} {have} (verified: {', '.join(versions)})")
+    return out
+
+
+def enabled() -> bool:
+    """Whether the lean step may be used: not turned off (``TOPS_LEAN_STEP=0``), and the installed
+    Gymnasium and MuJoCo are versions it was verified with (else one warning per process)."""
+    if os.environ.get(OFF, "1").strip() == "0":
+        return False
+    off = unverified()
+    if off:
+        key = "; ".join(off)
+        if key not in _warned:
+            _warned.add(key)
+            warnings.warn(f"tops steps MuJoCo locomotion envs through env.step: its lean step was verified with "
+                          f"other versions than {key}", stacklevel=3)
+        return False
+    return True
+
+
+def stepper(env: gym.Env, verified_only: bool = True) -> Step | None:
+    """A step function ``action -> (obs, reward, terminated, truncated)`` for ``env`` (what
+    ``env.step`` returns, without ``info``), or None when ``env`` is not a recognised chain or the
+    lean step is not ``enabled`` (``verified_only=False``: whatever the versions, for the test
+    that verifies them)."""
     noise, inner = (env, env.env) if type(env) is ActionNoise else (None, env)
     if type(inner) is not gym.wrappers.TimeLimit:
         return None
     base = inner.env
     kind = _classes().get(type(base))
-    if kind is None or base.render_mode is not None:
+    if kind is None or base.render_mode is not None or (verified_only and not enabled()):
         return None
     physics = _physics(base, kind)
     limit = inner
@@ -66,6 +112,8 @@ def stepper(env: gym.Env) -> Step | None:
 
 def _physics(env, kind: str):
     """The base env's ``step`` as a closure over its model, data and settings."""
+    import mujoco  # only here: a base install without MuJoCo imports tops
+
     model, data, frame_skip = env.model, env.data, env.frame_skip
     dt = env.dt  # the property's product, once (the model's timestep does not change)
     qpos, qvel, ctrl = data.qpos, data.qvel, data.ctrl

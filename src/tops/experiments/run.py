@@ -29,6 +29,7 @@ import numpy as np
 from .. import __version__
 from ..agent import Agent, agent_from_payload, make
 from ..config import with_predated
+from ..envs.noise import add_noise
 from ..persist import read_model, run_lock
 from . import rundir
 from .rundir import Row, read_config, read_rows, write_config, write_rows
@@ -582,7 +583,7 @@ def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
 
         def act(obs: np.ndarray) -> np.ndarray:
             a = agent.act(obs, generator=gen)
-            return a + noise.normal(0.0, std, a.shape) if std else a  # the env clips, as ActionNoise does
+            return add_noise(a, noise, std) if std else a  # the env clips, as ActionNoise does
 
         out = point(act, draws)
     finally:

@@ -814,13 +814,11 @@ def _sweep_lock(sweep_dir: Path, record: dict):
     """Hold ``SWEEP_DIR/.sweep.lock`` while the sweep runs. A second process of the same sweep
     joins in (each run has its own lock); one of another definition is refused, since it would
     replace the sweep.json the first one reads."""
-    import fcntl
+    from ..persist import try_lock
 
     fd = os.open(sweep_dir / ".sweep.lock", os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        if not try_lock(fd):
             try:
                 running = rundir.read_sweep(sweep_dir)
             except rundir.RunFileError:
