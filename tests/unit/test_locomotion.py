@@ -14,6 +14,17 @@ from tops.envs.factory import ActionNoise, env_factory, lean_spec  # noqa: E402
 from tops.envs.locomotion import stepper  # noqa: E402
 from tops.envs.vector import VectorEnv  # noqa: E402
 
+
+@pytest.fixture(autouse=True)
+def verified_here(monkeypatch):
+    """These tests verify the lean step under the installed versions, whichever they are: the
+    guard that keeps it to verified versions in use is tested on its own below."""
+    from importlib import metadata
+
+    from tops.envs import locomotion
+
+    monkeypatch.setattr(locomotion, "VERIFIED", {n: (metadata.version(n),) for n in locomotion.VERIFIED})
+
 CASES = [
     ("HalfCheetah-v5", {}),
     ("Hopper-v5", {}),
@@ -140,6 +151,6 @@ def test_the_lean_step_is_used_only_with_the_versions_it_was_verified_with(monke
 
 def test_an_environment_variable_turns_the_lean_step_off(monkeypatch):
     env = gym.make(lean_spec("Hopper-v5"))
-    assert stepper(env) is not None  # the versions installed here are verified
+    assert stepper(env) is not None  # under versions it was verified with
     monkeypatch.setenv("TOPS_LEAN_STEP", "0")
     assert stepper(env) is None
