@@ -4,7 +4,7 @@ and minibatch, against the exact ``V~`` and advantage ``Q~ - V~`` of the augment
 
 The margins come from a measurement of every mode on MDPs 0-3 (docs/algorithms.md, "Known answers
 for the critics"): at critic_lr 1e-3 the advantage correlated with the exact one at 0.67 to 0.99 and
-its worst error stayed below 1.2 times the largest exact advantage; a critic that has lost the
+its worst error was at most 1.2 times the largest exact advantage; a critic that has lost the
 action, as the one-step Q~ critics do at 1e-2, correlates near 0 or below and errs by 3 to 19 times.
 """
 
