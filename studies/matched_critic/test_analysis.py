@@ -143,3 +143,19 @@ def test_the_compute_estimate_prices_both_phases_from_committed_runs():
     rows = plan.compute("results/paper-scale")
     assert [(phase, n) for phase, n, _ in rows] == [("tuning", 420), ("final", 200)]
     assert all(h > 0 for _, _, h in rows)
+
+
+def test_the_hold_grid_pairs_each_tops_point_with_its_held_twin(monkeypatch):
+    from studies.matched_critic import hold_grid
+
+    point = '{"actor_lr": 0.003, "critic_lr": 0.01}'
+    scores = {
+        "ps": {("tops-ppo-q", "Hopper-v5", point): [100.0, 200.0], ("mvpi-ppo", "Hopper-v5", point): [1.0, 1.0],
+               ("tops-ppo-q", "Hopper-v5", '{"actor_lr": 0.0003}'): [5.0, 5.0]},
+        "mc": {("tops-ppo-q-epoch", "Hopper-v5", point): [1000.0, 1200.0]},
+    }
+    monkeypatch.setattr(hold_grid, "point_scores", lambda d, metric, window, window_rule: scores[d])
+    assert hold_grid.grid("ps", "mc", "return_mean", 1) == {("ppo", "Hopper-v5", point): (150.0, 1100.0)}
+    text = hold_grid.table("ps", "mc")
+    assert "| PPO | Hopper-v5 | actor_lr=0.003, critic_lr=0.01 | 150 / 1100 |" in text
+    assert "ahead on the final return at 1 of 1 grid points" in text
