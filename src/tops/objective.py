@@ -49,7 +49,7 @@ def _as_float_array(values: Any, name: str) -> np.ndarray:
     return arr
 
 
-def _check_lam(lam: Any) -> float:
+def check_lam(lam: Any) -> float:
     """Return ``lam`` as a float, refusing negative or non-finite values."""
     try:
         value = float(lam)
@@ -102,7 +102,7 @@ def augmented_reward(r: Any, y: Any, lam: float) -> Any:
     Pure arithmetic, so it works elementwise on floats, numpy arrays and torch tensors
     (and keeps a tensor's dtype, device and graph).
     """
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     return r - lam * r**2 + 2 * lam * r * y
 
 
@@ -112,7 +112,7 @@ def j_lambda(rewards: Any, lam: float) -> float:
     Population variance (ddof=0): this is the plug-in estimate of ``E[R] - lam Var(R)``
     (paper §2, the definition of ``J_lambda``).
     """
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     arr = _as_float_array(rewards, "rewards")
     return float(arr.mean() - lam * arr.var())
 
@@ -135,14 +135,15 @@ def cvar(returns: Any, alpha: float = 0.1) -> float:
     return float(np.sort(arr)[:k].mean())
 
 
-def _check_gamma(gamma: Any) -> float:
-    """Return ``gamma`` as a float, accepting only discount factors in [0, 1)."""
+def check_gamma(gamma: Any) -> float:
+    """Return ``gamma`` as a float in the open interval (0, 1), the one check of a discount factor
+    (``Config``'s range is the same): 0 has no future and 1 no normalised occupancy."""
     try:
         value = float(gamma)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"gamma must be a number in [0, 1), got {gamma!r}") from exc
-    if not 0 <= value < 1:  # gamma = 1 has no normalised occupancy (infinite horizon)
-        raise ValueError(f"gamma must be a number in [0, 1), got {gamma!r}")
+        raise ValueError(f"gamma must be in the open interval (0, 1), got {gamma!r}") from exc
+    if not 0.0 < value < 1.0:
+        raise ValueError(f"gamma must be in the open interval (0, 1), got {gamma!r}")
     return value
 
 
@@ -186,7 +187,7 @@ def sigma_weights(length: int, terminated: bool, gamma: float) -> tuple[np.ndarr
     termination). A truncated one only hides its tail, which is taken to look like the
     observed steps: its weights are renormalised to sum to 1 and no mass is absorbed.
     """
-    gamma = _check_gamma(gamma)
+    gamma = check_gamma(gamma)
     weights = (1 - gamma) * gamma ** np.arange(length, dtype=float)
     if terminated:
         return weights, gamma**length
@@ -234,8 +235,8 @@ def episode_metrics(
     ``mean_variance`` is the return mean-variance ``E[G] - lam Var(G)`` (Eq. 7). ``sharpe``
     is 0.0 when the returns have (numerically) zero spread.
     """
-    lam = _check_lam(lam)
-    gamma = _check_gamma(gamma)
+    lam = check_lam(lam)
+    gamma = check_gamma(gamma)
     episodes, flags = _check_episodes(episode_rewards, terminated)
     returns = np.array([ep.sum() for ep in episodes])
     pooled = np.concatenate(episodes)

@@ -163,10 +163,10 @@ def test_sigma_discounts_later_steps():
     assert m["reward_var_sigma"] == pytest.approx(16.0 * 2.0 / 3.0 - 64.0 / 9.0, abs=1e-12)  # 32/9
     assert m["j_lambda_sigma"] == pytest.approx(8.0 / 3.0, abs=1e-12)  # lam = 0
     assert m["reward_mean"] == 2.0
-    # gamma = 0: sigma is the start distribution, so only first steps count: rewards 3 and 1
-    m = episode_metrics([[3.0, 5.0], [1.0]], [False, True], lam=1.0, gamma=0.0)
-    assert m["reward_mean_sigma"] == pytest.approx(2.0, abs=1e-12)
-    assert m["reward_var_sigma"] == pytest.approx(1.0, abs=1e-12)
+    # gamma -> 0: sigma tends to the start distribution, so only first steps count: rewards 3 and 1
+    m = episode_metrics([[3.0, 5.0], [1.0]], [False, True], lam=1.0, gamma=1e-12)
+    assert m["reward_mean_sigma"] == pytest.approx(2.0, abs=1e-9)
+    assert m["reward_var_sigma"] == pytest.approx(1.0, abs=1e-9)
 
 
 def test_sigma_ranks_inverted_pendulum_episodes_by_survival():
@@ -211,7 +211,7 @@ def test_sigma_ranks_inverted_pendulum_episodes_by_survival():
         (lambda: episode_metrics([[1.0]], ["yes"], 1.0, 0.9), "booleans"),
         (lambda: episode_metrics([[1.0]], [2], 1.0, 0.9), "booleans"),
         (lambda: episode_metrics([[1.0]], [True], -2.0, 0.9), "lam"),
-        (lambda: episode_metrics([[1.0]], [True], 1.0, 1.0), r"gamma must be a number in \[0, 1\)"),
+        (lambda: episode_metrics([[1.0]], [True], 1.0, 1.0), r"gamma must be in the open interval \(0, 1\)"),
         (lambda: episode_metrics([[1.0]], [True], 1.0, -0.1), "gamma"),
         (lambda: episode_metrics([[1.0]], [True], 1.0, "x"), "gamma"),
     ],
@@ -264,3 +264,20 @@ def test_y_estimate_discounted_reaches_the_algorithm():
     assert agent.algorithm.y == pytest.approx(1.0)
     with pytest.raises(ValueError, match="does not apply to npg"):
         tops.make("npg", count_env(terminate_at=3), y_estimate="discounted")
+
+
+@pytest.mark.parametrize("check", ["objective", "exact", "config"])
+@pytest.mark.parametrize("gamma", [0.0, 1.0, -0.1, float("nan")])
+def test_every_validator_of_gamma_accepts_the_same_open_interval(check, gamma):
+    # one interval, one message, wherever a discount factor is given
+    import tops
+    from tops import tabular
+    from tops.objective import check_gamma
+
+    P, R, mu0 = tabular.random_mdp(3, 2, rng=0)
+    call = {"objective": lambda: check_gamma(gamma),
+            "exact": lambda: tabular.occupancy(P, mu0, gamma, np.full((3, 2), 0.5)),
+            "config": lambda: tops.make("tops-npg", "CartPole-v1", gamma=gamma)}[check]
+    with pytest.raises(ValueError, match=r"gamma must be in the open interval \(0, 1\)"):
+        call()
+    assert check_gamma(0.5) == 0.5

@@ -40,7 +40,7 @@ try:
 except ImportError as exc:  # pragma: no cover - the message is the point
     raise ImportError("tops.integrations.sb3 needs Stable-Baselines3: pip install 'tops[bench]'") from exc
 
-from ..objective import _check_lam, augmented_reward, episode_metrics, estimate_y
+from ..objective import augmented_reward, check_lam, episode_metrics, estimate_y
 
 SUPPORTED = (PPO, A2C)  # exactly these classes: a subclass may reorder the rollout's hooks
 
@@ -74,7 +74,7 @@ class TOPSVecEnv(VecEnvWrapper):
             raise ValueError(f"value_scale must be 'auto' (1 - gamma of the learner) or a positive number (1: r~ as "
                              f"it is; 1 - gamma: values on the scale of one reward), got {value_scale!r}")
         super().__init__(venv)
-        self.lam = _check_lam(lam)
+        self.lam = check_lam(lam)
         self.y = float(y0)
         self.value_scale: float | None = None if value_scale == "auto" else float(value_scale)
 
@@ -185,7 +185,7 @@ class TOPSEvalCallback(BaseCallback):
         if not all(isinstance(v, int) and v >= 1 for v in (eval_freq, n_eval_episodes)):
             raise ValueError(f"eval_freq and n_eval_episodes must be positive integers, got {eval_freq!r}, "
                              f"{n_eval_episodes!r}")
-        self.eval_env, self.lam, self.gamma = eval_env, _check_lam(lam), float(gamma)
+        self.eval_env, self.lam, self.gamma = eval_env, check_lam(lam), float(gamma)
         self.eval_freq, self.n_eval_episodes = eval_freq, n_eval_episodes
         self.deterministic, self.seed = deterministic, seed
         self.last: dict[str, float] = {}

@@ -29,24 +29,13 @@ import numpy as np
 
 from ..config import DEFAULT_NPG_STEP
 from ..models.distributions import log_softmax
-from ..objective import _check_lam, augmented_reward
+from ..objective import augmented_reward, check_gamma, check_lam
 
 ENUMERATE_LIMIT = 200_000  # "auto" enumerates when A**S is at most this
 _PROB_TOL = 1e-8  # how far a probability vector's sum may stray from 1
 
 
 # --------------------------------------------------------------------------- validation
-
-
-def _check_gamma(gamma: Any) -> float:
-    """Return ``gamma`` as a float in the open interval (0, 1)."""
-    try:
-        value = float(gamma)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"gamma must be a number in (0, 1), got {gamma!r}") from exc
-    if not 0.0 < value < 1.0:
-        raise ValueError(f"gamma must be in the open interval (0, 1), got {gamma!r}")
-    return value
 
 
 def _check_distribution(x: np.ndarray, name: str) -> None:
@@ -116,7 +105,7 @@ def validate_mdp(
     n_states, n_actions = P.shape[:2]
     R = _check_reward(R, (n_states, n_actions))
     mu0 = _check_start(mu0, n_states)
-    return P, R, mu0, _check_gamma(gamma)
+    return P, R, mu0, check_gamma(gamma)
 
 
 # --------------------------------------------------------------------------- exact evaluation
@@ -163,7 +152,7 @@ def occupancy(P: Any, mu0: Any, gamma: float, pi: Any) -> np.ndarray:
     P = _check_transitions(P)
     mu0 = _check_start(mu0, P.shape[0])
     pi = _check_policy(pi, P.shape[:2])
-    return _occupancy(P, mu0, _check_gamma(gamma), pi)
+    return _occupancy(P, mu0, check_gamma(gamma), pi)
 
 
 def reward_moments(P: Any, R: Any, mu0: Any, gamma: float, pi: Any) -> tuple[float, float]:
@@ -175,7 +164,7 @@ def reward_moments(P: Any, R: Any, mu0: Any, gamma: float, pi: Any) -> tuple[flo
 
 def j_lambda(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float) -> float:
     """Exact mean-volatility objective ``J_lambda(pi) = E[R] - lam Var(R)`` (paper §2)."""
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     mean, var = reward_moments(P, R, mu0, gamma, pi)
     return mean - lam * var
 
@@ -185,7 +174,7 @@ def q_values(P: Any, R: Any, gamma: float, pi: Any) -> np.ndarray:
     P = _check_transitions(P)
     R = _check_reward(R, P.shape[:2])
     pi = _check_policy(pi, R.shape)
-    return _values(P, R, _check_gamma(gamma), pi)[1]
+    return _values(P, R, check_gamma(gamma), pi)[1]
 
 
 def augmented_q(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float, y: float) -> np.ndarray:
@@ -197,7 +186,7 @@ def augmented_q(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float, y: 
     """
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
     pi = _check_policy(pi, R.shape)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     return _values(P, augmented_reward(R, float(y), lam), gamma, pi)[1]
 
 
@@ -231,7 +220,7 @@ def second_moment_q(P: Any, R: Any, gamma: float, pi: Any) -> tuple[np.ndarray, 
     P = _check_transitions(P)
     R = _check_reward(R, P.shape[:2])
     pi = _check_policy(pi, R.shape)
-    return _second_moments(P, R, _check_gamma(gamma), pi)
+    return _second_moments(P, R, check_gamma(gamma), pi)
 
 
 def _start_moments(P, R, mu0, gamma, pi, continuation) -> tuple[float, float]:
@@ -390,7 +379,7 @@ def _optimum_ygrid(
 def j_y(P: Any, R: Any, mu0: Any, gamma: float, pi: Any, lam: float, y: float) -> float:
     """The Fenchel form ``J^y_lambda(pi) = E_sigma[r - lam r^2 + 2 lam r y] - lam y^2`` (Eq. 8)."""
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     pi = _check_policy(pi, R.shape)
     sigma = _occupancy(P, mu0, gamma, pi)
     return float(np.sum(sigma * augmented_reward(R, y, lam)) - lam * y**2)
@@ -400,7 +389,7 @@ def augmented_optimum(P: Any, R: Any, mu0: Any, gamma: float, lam: float, y: flo
     """``max_pi J^y_lambda(pi)`` for a fixed ``y`` and a maximiser (one-hot): the exact solution
     of the augmented MDP (reward Eq. 9), which is what MVPI's inner loop approximates."""
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     actions = _policy_iteration(P, augmented_reward(R, y, lam)[None], gamma)[0]
     pi = _one_hot(actions, R.shape[1])
     return j_y(P, R, mu0, gamma, pi, lam, y), pi
@@ -420,7 +409,7 @@ def optimum(
     ``"auto"`` enumerates when ``A**S <= 200000``, else uses the grid.
     """
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     if method not in ("auto", "enumerate", "ygrid"):
         raise ValueError(f"method must be 'auto', 'enumerate' or 'ygrid', got {method!r}")
     if not isinstance(grid, (int, np.integer)) or grid < 2:
@@ -525,7 +514,7 @@ def exact_tops(
     (index 0 is the start, the last entry the returned policy).
     """
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     iterations = _check_count("iterations", iterations, 0)
     return _tops_run(P, R, mu0, gamma, lam, _start_logits(logits0, R.shape), iterations, _check_step(step))
 
@@ -557,7 +546,7 @@ def exact_global_tops(
     ``grid_y`` and ``grid_j`` (each candidate's ``y`` and ``J_lambda``) and ``cost``.
     """
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     iterations = _check_count("iterations", iterations, 0)
     grid = _check_count("grid", grid, 1)
     frozen_iterations = _check_count("frozen_iterations", frozen_iterations, 1)
@@ -615,7 +604,7 @@ def exact_mvpi(P: Any, R: Any, mu0: Any, gamma: float, lam: float, max_rounds: i
     ``max_rounds`` rounds.
     """
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     max_rounds = _check_count("max_rounds", max_rounds, 1)
     pi = np.full(R.shape, 1.0 / R.shape[1]) if pi0 is None else _check_policy(pi0, R.shape)
     return _mvpi_run(P, R, mu0, gamma, lam, pi, max_rounds)
@@ -639,7 +628,7 @@ def normalized_gap(
     already optimal (denominator below 1e-12).
     """
     P, R, mu0, gamma = validate_mdp(P, R, mu0, gamma)
-    lam = _check_lam(lam)
+    lam = check_lam(lam)
     if J_star is None:
         J_star = optimum(P, R, mu0, gamma, lam, method=method, grid=grid)[0]
     uniform = np.full(R.shape, 1.0 / R.shape[1])

@@ -13,7 +13,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .exact import _check_gamma, validate_mdp
+from ..objective import check_gamma
+from .exact import validate_mdp
 
 RISK_CHAIN_ID = "tops/RiskChain-v0"
 
@@ -57,7 +58,7 @@ def risk_chain(gamma: float = 0.9) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     iff ``lam > (1 + gamma) / gamma``. The dynamics do not depend on ``gamma``; it is
     validated only, so that the call and its threshold read with the discount in use.
     """
-    _check_gamma(gamma)
+    check_gamma(gamma)
     P = np.zeros((4, 2, 4))
     P[0, 0, 1] = P[0, 0, 2] = 0.5
     P[0, 1, 3] = 1.0

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..tabular.exact import _check_gamma
+from ..objective import check_gamma
 from ..tabular.mdps import TabularMDPEnv
 
 LAYOUT = (
@@ -134,5 +134,5 @@ def guarded_maze_env(
     """The guarded maze as a ``TabularMDPEnv``, restarting at rate ``1 - gamma``; ``horizon`` and
     ``restart`` as in ``tops.tabular.risk_chain_env`` (``restart=False, horizon=H``: the
     fixed-length episodes the return-based methods need)."""
-    return TabularMDPEnv(*guarded_maze(catch_prob, penalty, goal_reward), _check_gamma(gamma),
+    return TabularMDPEnv(*guarded_maze(catch_prob, penalty, goal_reward), check_gamma(gamma),
                          max_episode_steps=horizon, restart=restart)
