@@ -99,7 +99,7 @@ class Agent:
         from .threads import limit_threads
 
         target = self.num_timesteps + total_steps
-        self._warn_if_inside_search(target)
+        self.warn_if_inside_search(target)
         with limit_threads():  # one thread unless the user chose otherwise (tops.threads)
             while self.num_timesteps < target:
                 self.train_on(self.sampler.collect(self.policy, self.cfg.n_steps, self.gen))
@@ -115,7 +115,7 @@ class Agent:
         self.last_stats = merge_stats(self.algorithm.update(batch), self._training_episodes())
         self._check_finite(f"after iteration {self.iterations} (step {self.num_timesteps})")
 
-    def _warn_if_inside_search(self, target: int) -> None:
+    def warn_if_inside_search(self, target: int) -> None:
         """Once per agent, the algorithm's word on a budget too short for its schedule (the global
         variants' search over y)."""
         notice = getattr(self.algorithm, "budget_warning", None)
@@ -197,6 +197,11 @@ class Agent:
                 det, self.eval_gen, seed=seed,
             )
         return self.eval_metrics(rewards, terminated)
+
+    @property
+    def eval_envs(self):
+        """The vector env of the last ``eval_setup`` (None before any): the envs it evaluates on."""
+        return self._eval_envs
 
     def eval_setup(self, episodes: int | None, deterministic: bool | None, seed: int | None
                    ) -> tuple[int, bool, int | None]:

@@ -69,7 +69,7 @@ def learn(agents: list[Agent], total_steps: int, callback: Callable[[Agent], Any
     first = agents[0]
     target = first.num_timesteps + total_steps
     for a in agents:
-        a._warn_if_inside_search(target)
+        a.warn_if_inside_search(target)
         a.sampler.label = f"the run of seed {a.cfg.seed}" if len(agents) > 1 else None
     with limit_threads():
         while first.num_timesteps < target:
@@ -125,9 +125,9 @@ def evaluate(agents: list[Agent], episodes: int | None = None, deterministic: bo
         raise ValueError(f"one eval seed per agent: {len(agents)} agents, {len(seeds)} seeds")
     setups = [a.eval_setup(episodes, deterministic, s) for a, s in zip(agents, seeds)]
     first = agents[0]
-    with limit_threads(), _blame(agents, per_run=first._eval_envs.num_envs):
+    with limit_threads(), _blame(agents, per_run=first.eval_envs.num_envs):
         played = run_episodes_many(
-            [a._eval_envs for a in agents], [a.policy for a in agents], [a.normalizer for a in agents],
+            [a.eval_envs for a in agents], [a.policy for a in agents], [a.normalizer for a in agents],
             first.obs_spec, first.act_spec, setups[0][0], setups[0][1], [a.eval_gen for a in agents],
             [s[2] for s in setups],
         )

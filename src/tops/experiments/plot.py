@@ -128,7 +128,7 @@ CI_BAND = "dashed: 95% t interval of the mean (the Welch tests' scale)"
 def mean_se_ci(ys: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Over the seeds (rows of ``ys``, ``(seeds, points)``): the mean, its standard error and the
     two ends of its Student-t interval at ``level`` (n - 1 degrees of freedom; NaN for one seed)."""
-    from .stats import _scipy
+    from .stats import scipy_stats
 
     n = len(ys)
     mean = ys.mean(0)
@@ -136,7 +136,7 @@ def mean_se_ci(ys: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndar
         nan = np.full_like(mean, np.nan, dtype=float)
         return mean, np.zeros_like(mean), nan, nan
     se = ys.std(0, ddof=1) / np.sqrt(n)
-    half = _scipy().t.ppf(0.5 + level / 2, n - 1) * se
+    half = scipy_stats().t.ppf(0.5 + level / 2, n - 1) * se
     return mean, se, mean - half, mean + half
 
 

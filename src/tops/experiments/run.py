@@ -138,7 +138,7 @@ def train_seeds(
             stack.enter_context(run_lock(d))
         prepared = [prepare_new(a, env, d, {**run_args, "tensorboard": bool(tensorboard)}, command, fingerprint)
                     for a, d in zip(agents, run_dirs)]
-        done = _loop_many(prepared, progress)
+        done = loop_many(prepared, progress)
     return _all_or_raise(done)
 
 
@@ -215,7 +215,7 @@ def resume_many(run_dirs: list[str | os.PathLike], env: Any = None, progress: bo
         for p in prepared:
             if isinstance(p, LiveRun):
                 stack.callback(p.close)
-        done = _loop_many([p for p in prepared if isinstance(p, LiveRun)], progress)
+        done = loop_many([p for p in prepared if isinstance(p, LiveRun)], progress)
     _all_or_raise(done)
     return [p if isinstance(p, Path) else p.run_dir for p in prepared]
 
@@ -228,7 +228,7 @@ def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: 
                   report=None) -> Path:
     """``resume``, by a caller that holds the run directory's lock."""
     prepared = prepare_resume(run_dir, env, steps, report)
-    return prepared if isinstance(prepared, Path) else _all_or_raise(_loop_many([prepared], progress))[0]
+    return prepared if isinstance(prepared, Path) else _all_or_raise(loop_many([prepared], progress))[0]
 
 
 def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, report=None) -> "LiveRun | Path":
@@ -456,7 +456,7 @@ class LiveRun:
         self.agent.close()
 
 
-def _loop_many(runs: list[LiveRun], progress: bool = False) -> dict[Path, BaseException | None]:
+def loop_many(runs: list[LiveRun], progress: bool = False) -> dict[Path, BaseException | None]:
     """Train runs to their budgets, the runs of one configuration (seeds apart) that stand at
     the same step in lockstep (``tops.lockstep``), each writing its own directory exactly as
     it would alone. A run that fails (a diverged update, a bad reward of its env) stops with its

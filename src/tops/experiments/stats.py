@@ -28,7 +28,7 @@ TESTS = ("welch", "permutation")
 VERDICTS = ("supported", "contradicted", "not detected")
 
 
-def _scipy():
+def scipy_stats():
     try:
         import scipy.stats
     except ImportError as exc:  # pragma: no cover - the message is the point
@@ -99,7 +99,7 @@ def _bca(data: tuple, statistic, level: float, resamples: int, seed: int) -> tup
 
 
 def _bootstrap(data: tuple, statistic, level: float, resamples: int, seed: int) -> tuple[float, float]:
-    st = _scipy()
+    st = scipy_stats()
     res = st.bootstrap(data, statistic, n_resamples=resamples, confidence_level=level, method="BCa",
                        vectorized=True, random_state=np.random.default_rng(seed))
     lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
@@ -123,7 +123,7 @@ def compare(a, b, test: str = "welch", level: float = 0.95, resamples: int = 999
         raise ValueError(f"test must be one of {', '.join(TESTS)}, got {test!r}")
     if not 0 < level < 1:
         raise ValueError(f"level must be in (0, 1), got {level!r}")
-    st = _scipy()
+    st = scipy_stats()
     welch = st.ttest_ind(a, b, equal_var=False) if np.ptp(a) > 0 or np.ptp(b) > 0 else None
     if test == "welch":
         # no spread at all: the samples are equal or they are not
@@ -175,7 +175,7 @@ def welch_power(effect: float, n: int, alpha: float = 0.05, tests: int = 1) -> f
         raise ValueError(f"n must be an integer >= 2 (seeds per contender), got {n!r}")
     if not 0 < alpha < 1 or not (isinstance(tests, int) and tests >= 1):
         raise ValueError(f"alpha must be in (0, 1) and tests an integer >= 1, got {alpha!r}, {tests!r}")
-    st = _scipy()
+    st = scipy_stats()
     df, nc = 2 * n - 2, abs(effect) * math.sqrt(n / 2.0)
     crit = st.t.ppf(1 - alpha / tests / 2, df)
     return float(st.nct.sf(crit, df, nc) + st.nct.cdf(-crit, df, nc))

@@ -594,7 +594,7 @@ def run_group(runs: list[dict], sweep_dir: str) -> list[dict]:
     is skipped (status "busy")."""
     from ..persist import RunBusy, run_lock
     from ..threads import one_thread
-    from .run import LiveRun, _loop_many
+    from .run import LiveRun, loop_many
 
     one_thread()
     t0 = time.perf_counter()
@@ -623,7 +623,7 @@ def run_group(runs: list[dict], sweep_dir: str) -> list[dict]:
             else:
                 status[spec.name] = "done"
         try:
-            done = _loop_many(live)
+            done = loop_many(live)
         except Exception:  # noqa: BLE001 - not one run's failure: every run of the group records it
             text = traceback.format_exc()
             done = {r.run_dir: RuntimeError(text) for r in live}

@@ -84,7 +84,7 @@ def _simplex_qp(b: np.ndarray, H: np.ndarray) -> np.ndarray:
     return _SimplexQP(b, H)(np.ones(1))[0]
 
 
-def _check(mu, sigma, lam: float) -> tuple[np.ndarray, np.ndarray]:
+def check_problem(mu, sigma, lam: float) -> tuple[np.ndarray, np.ndarray]:
     mu, sigma = np.asarray(mu, np.float64), np.asarray(sigma, np.float64)
     if mu.ndim != 1 or sigma.shape != (mu.size, mu.size):
         raise ValueError(f"mu must be a vector of n asset means and sigma an (n, n) covariance, got shapes "
@@ -99,14 +99,14 @@ def _check(mu, sigma, lam: float) -> tuple[np.ndarray, np.ndarray]:
 def markowitz(mu, sigma, lam: float) -> np.ndarray:
     """The long-only portfolio maximising ``w . mu - lam w' Sigma w`` (the per-step ``J_lambda`` of
     i.i.d. returns ``N(mu, Sigma)``), exactly."""
-    mu, sigma = _check(mu, sigma, lam)
+    mu, sigma = check_problem(mu, sigma, lam)
     return _simplex_qp(mu, lam * sigma)
 
 
 def markowitz_closed_form(mu, sigma, lam: float) -> np.ndarray:
     """``Sigma^-1 (mu - eta 1) / (2 lam)`` with ``eta`` such that the weights sum to 1: the optimum
     over the budget plane, which is ``markowitz``'s answer when every weight is positive."""
-    mu, sigma = _check(mu, sigma, lam)
+    mu, sigma = check_problem(mu, sigma, lam)
     if lam <= 0:
         raise ValueError("the closed form needs lam > 0 (at lam = 0 the optimum is a vertex)")
     inv_mu, inv_one = np.linalg.solve(sigma, mu), np.linalg.solve(sigma, np.ones(mu.size))
@@ -149,7 +149,7 @@ def regime_objective(weights, mus, sigmas, d, lam: float) -> float:
     return m - lam * v
 
 
-def _check_regimes(mus, sigmas, d, lam: float):
+def check_regimes(mus, sigmas, d, lam: float):
     mus, sigmas, d = (np.asarray(x, np.float64) for x in (mus, sigmas, d))
     if mus.ndim != 2 or sigmas.shape != (*mus.shape, mus.shape[1]) or d.shape != (mus.shape[0],):
         raise ValueError(f"mus (regimes, assets), sigmas (regimes, assets, assets) and d (regimes,) do not "
@@ -157,7 +157,7 @@ def _check_regimes(mus, sigmas, d, lam: float):
     if d.min() < 0 or not math.isclose(float(d.sum()), 1.0, abs_tol=1e-9):
         raise ValueError(f"d must be a probability vector over regimes, got {d.tolist()}")
     for m, s in zip(mus, sigmas):
-        _check(m, s, lam)
+        check_problem(m, s, lam)
     return mus, sigmas, d
 
 
@@ -180,7 +180,7 @@ def regime_optimum(mus, sigmas, d, lam: float, grid: int = 2001, tol: float = 1e
     has ``y`` equal to its mean) by a grid of ``grid`` points and golden-section refinement
     around the best of them to ``tol`` (in y). Every candidate is scored by its own exact ``J_lambda``,
     so the answer is a policy's true objective, never an upper bound."""
-    mus, sigmas, d = _check_regimes(mus, sigmas, d, lam)
+    mus, sigmas, d = check_regimes(mus, sigmas, d, lam)
     lo, hi = float(mus.min()), float(mus.max())
     ys = np.linspace(lo, hi, grid) if lam > 0 else np.zeros(1)
     qps = [_SimplexQP(mu, lam * (s + np.outer(mu, mu))) for mu, s in zip(mus, sigmas)]

@@ -105,7 +105,7 @@ class _PortfolioBase(gym.Env):
 
     def __init__(self, mu, sigma, steps_per_year: float, horizon: int):
         _check_settings(steps_per_year, horizon)
-        mu, sigma = markowitz._check(mu, sigma, 0.0)
+        mu, sigma = markowitz.check_problem(mu, sigma, 0.0)
         self.steps_per_year, self.horizon = float(steps_per_year), horizon
         self.n_assets = mu.shape[-1]
         self.action_space = spaces.Box(-1.0, 1.0, (self.n_assets,), np.float32)
@@ -208,7 +208,7 @@ class RegimePortfolioEnv(_PortfolioBase):
         self.mus, self.sigmas = mus / self.steps_per_year, sigmas / self.steps_per_year
         self.P = P  # per step (a root of a stochastic matrix need not be one, so it is not rescaled)
         self.d = markowitz.stationary(P)
-        markowitz._check_regimes(self.mus, self.sigmas, self.d, 0.0)
+        markowitz.check_regimes(self.mus, self.sigmas, self.d, 0.0)
         self._chols = np.stack([np.linalg.cholesky(s + 1e-18 * np.eye(self.n_assets)) for s in self.sigmas])
         self.observation_space = spaces.Box(0.0, 1.0, (self.n_regimes,), np.float32)
         self.regime = 0
