@@ -18,19 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from tops.persist import atomic_write
+from tops.tabular.critic_check import MODES
 
-MODES = {
-    "Q~, expected target, per minibatch": ("tops-ppo", dict(critic="q", td_target="expected", td_hold="minibatch")),
-    "Q~, sampled target, per minibatch": ("tops-ppo", dict(critic="q", td_target="sample", td_hold="minibatch")),
-    "Q~, expected target, per epoch": ("tops-ppo", dict(critic="q", td_target="expected", td_hold="epoch")),
-    "Q~, sampled target, per epoch": ("tops-ppo", dict(critic="q", td_target="sample", td_hold="epoch")),
-    "Q~, lambda-return": ("tops-ppo", dict(critic="q", td_target="lambda")),
-    "V~ (GAE)": ("tops-ppo", dict(critic="v")),
-    "MVPI's Q~, per epoch": ("mvpi-npg", dict(critic="q", td_hold="epoch")),
-    "VARAC's Q, W, per minibatch": ("varac-ppo", dict(critic="q", td_hold="minibatch")),
-    "VARAC's Q, W, per epoch": ("varac-ppo", dict(critic="q", td_hold="epoch")),
-    "VARAC's V critics": ("varac-ppo", dict(critic="v")),
-}
 FIELDS = ("mode", "critic_lr", "mdp", "v_err", "a_corr", "a_err")
 
 

@@ -11,20 +11,8 @@ action, as the one-step Q~ critics do at 1e-2, correlates near 0 or below and er
 import numpy as np
 import pytest
 
-from tops.tabular.critic_check import critic_fit
+from tops.tabular.critic_check import MODES, critic_fit
 
-MODES = {
-    "q-expected-minibatch": ("tops-ppo", dict(critic="q", td_target="expected", td_hold="minibatch")),
-    "q-sample-minibatch": ("tops-ppo", dict(critic="q", td_target="sample", td_hold="minibatch")),
-    "q-expected-epoch": ("tops-ppo", dict(critic="q", td_target="expected", td_hold="epoch")),
-    "q-sample-epoch": ("tops-ppo", dict(critic="q", td_target="sample", td_hold="epoch")),
-    "q-lambda": ("tops-ppo", dict(critic="q", td_target="lambda")),
-    "v": ("tops-ppo", dict(critic="v")),
-    "mvpi-q-epoch": ("mvpi-npg", dict(critic="q", td_hold="epoch")),
-    "varac-q-minibatch": ("varac-ppo", dict(critic="q", td_hold="minibatch")),
-    "varac-q-epoch": ("varac-ppo", dict(critic="q", td_hold="epoch")),
-    "varac-v": ("varac-ppo", dict(critic="v")),
-}
 FAST_MDPS, ALL_MDPS = (0, 1, 2), tuple(range(6))
 
 
@@ -53,10 +41,10 @@ def test_every_critic_mode_fits_the_exact_values_and_advantages_on_six_mdps(mode
 
 
 def test_the_v_critic_keeps_the_advantage_at_the_grids_largest_step():
-    _knows_the_answer(_fits("v", 1e-2, FAST_MDPS))
+    _knows_the_answer(_fits("V~ (GAE)", 1e-2, FAST_MDPS))
 
 
-@pytest.mark.parametrize("mode", ["q-expected-minibatch", "q-expected-epoch"])
+@pytest.mark.parametrize("mode", ["Q~, expected target, per minibatch", "Q~, expected target, per epoch"])
 def test_a_one_step_q_critic_loses_the_advantage_at_the_grids_largest_step(mode):
     # the measurement docs/algorithms.md reports: at critic_lr 1e-2 Adam's steps swamp advantages
     # of 1% of the values, on some MDP, whether the target moves every minibatch or every epoch

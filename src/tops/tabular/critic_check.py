@@ -31,6 +31,20 @@ from .mdps import make_env_fn, random_mdp
 MUJOCO_BATCHES = dict(n_envs=1, n_steps=2048, critic_epochs=10, critic_minibatch=256)
 """The critic's batch, epochs and minibatch in the MuJoCo studies (a batch of 2048 transitions)."""
 
+MODES = {
+    "Q~, expected target, per minibatch": ("tops-ppo", dict(critic="q", td_target="expected", td_hold="minibatch")),
+    "Q~, sampled target, per minibatch": ("tops-ppo", dict(critic="q", td_target="sample", td_hold="minibatch")),
+    "Q~, expected target, per epoch": ("tops-ppo", dict(critic="q", td_target="expected", td_hold="epoch")),
+    "Q~, sampled target, per epoch": ("tops-ppo", dict(critic="q", td_target="sample", td_hold="epoch")),
+    "Q~, lambda-return": ("tops-ppo", dict(critic="q", td_target="lambda")),
+    "V~ (GAE)": ("tops-ppo", dict(critic="v")),
+    "MVPI's Q~, per epoch": ("mvpi-npg", dict(critic="q", td_hold="epoch")),
+    "VARAC's Q, W, per minibatch": ("varac-ppo", dict(critic="q", td_hold="minibatch")),
+    "VARAC's Q, W, per epoch": ("varac-ppo", dict(critic="q", td_hold="epoch")),
+    "VARAC's V critics": ("varac-ppo", dict(critic="v")),
+}
+"""Every critic mode by name: the algorithm and settings that give it."""
+
 
 @dataclass(frozen=True)
 class CriticFit:
