@@ -37,6 +37,14 @@ def grid(paper_scale: str, matched: str, metric: str, window: int) -> dict[tuple
     return out
 
 
+def by_critic_lr(scores: dict) -> list[tuple[float, int, int]]:
+    """``(critic_lr, points where the held Q~ is ahead, points)`` per critic step size of ``grid``'s output."""
+    out: dict[float, list[bool]] = {}
+    for (_, _, point), (a, b) in scores.items():
+        out.setdefault(json.loads(point)["critic_lr"], []).append(b > a)
+    return [(lr, sum(v), len(v)) for lr, v in sorted(out.items(), reverse=True)]
+
+
 def table(paper_scale: str, matched: str) -> str:
     ret = grid(paper_scale, matched, "return_mean", 1)
     j = grid(paper_scale, matched, "j_lambda_sigma", 3)
@@ -48,7 +56,8 @@ def table(paper_scale: str, matched: str) -> str:
         (ra, rb), (ja, jb) = ret[key], j.get(key, (float("nan"), float("nan")))
         lines.append(f"| {f.upper()} | {task} | {p} | {ra:.0f} / {rb:.0f} | {ja:.3f} / {jb:.3f} |")
     better = sum(rb > ra for ra, rb in ret.values())
-    lines.append(f"\nHeld per epoch ahead on the final return at {better} of {len(ret)} grid points.")
+    lines.append(f"\nHeld per epoch ahead on the final return at {better} of {len(ret)} grid points"
+                 + "".join(f"; at critic_lr {lr:g}: {n} of {m}" for lr, n, m in by_critic_lr(ret)) + ".")
     return "\n".join(lines)
 
 

@@ -158,4 +158,4 @@ def test_the_hold_grid_pairs_each_tops_point_with_its_held_twin(monkeypatch):
     assert hold_grid.grid("ps", "mc", "return_mean", 1) == {("ppo", "Hopper-v5", point): (150.0, 1100.0)}
     text = hold_grid.table("ps", "mc")
     assert "| PPO | Hopper-v5 | actor_lr=0.003, critic_lr=0.01 | 150 / 1100 |" in text
-    assert "ahead on the final return at 1 of 1 grid points" in text
+    assert "ahead on the final return at 1 of 1 grid points; at critic_lr 0.01: 1 of 1." in text
