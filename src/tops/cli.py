@@ -125,6 +125,7 @@ def train(
 ) -> None:
     """Train one agent (or one per seed of --seeds) and write a run directory: config.json,
     evaluations.csv, checkpoints, model.pt."""
+    from .algorithms import lookup
     from .experiments.run import default_run_dir, train_seeds
     from .experiments.run import train as run_train
 
@@ -145,6 +146,7 @@ def train(
         settings = parse_settings(set_)
         named = _named_in_settings(ctx, settings)
         lam, seed = named.get("lam", lam), named.get("seed", seed)
+        run_lam = lookup(algo).resolved_lam(lam)  # what the run's directory is named after
         eval_episodes = named.get("eval_episodes", eval_episodes)
         run_args = dict(lam=lam, eval_interval=eval_interval, eval_episodes=eval_episodes,
                         final_eval_episodes=final_eval_episodes, checkpoint_every=checkpoint_every,
@@ -153,12 +155,12 @@ def train(
             if _given(ctx, "seed") or "seed" in named:
                 raise ValueError("give --seed for one run or --seeds for several, not both")
             seed_list = parse_seeds(seeds)
-            base = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed_list[0]).with_name(
-                f"{algo}_{env.replace('/', '_')}_lam{1.0 if lam is None else lam:g}_seeds{seeds.replace(',', '_')}")
+            base = out or default_run_dir(algo, env, run_lam, seed_list[0]).with_name(
+                f"{algo}_{env.replace('/', '_')}_lam{run_lam:g}_seeds{seeds.replace(',', '_')}")
             paths = train_seeds(algo, env, steps, seed_list, [base / f"seed-{s}" for s in seed_list],
                                 **run_args, **settings)
         else:
-            run_dir = out or default_run_dir(algo, env, 1.0 if lam is None else lam, seed)
+            run_dir = out or default_run_dir(algo, env, run_lam, seed)
             paths = [run_train(algo, env, steps, run_dir, seed=seed, **run_args, **settings)]
     except (ValueError, OSError) as exc:
         _fail(exc)

@@ -296,3 +296,25 @@ def test_bench_side_by_side_contender_sums_both_processes(tmp_path):
     assert raw["steps"] == 2 * 2048 and raw["sps"] == pytest.approx(raw["steps"] / raw["seconds"])
     res = runner.invoke(app, ["bench", "--contender", "contention-x2"])
     assert res.exit_code == 2 and "unknown contender" in res.output
+
+
+@pytest.mark.parametrize("algo, lam, name", [("npg", None, "npg_CartPole-v1_lam0_s0_"),
+                                             ("tops-npg", None, "tops-npg_CartPole-v1_lam1_s0_"),
+                                             ("tops-npg", "3", "tops-npg_CartPole-v1_lam3_s0_")])
+def test_a_default_run_directory_is_named_after_the_runs_own_lam(tmp_path, monkeypatch, algo, lam, name):
+    # npg fixes lam = 0: its directory says so, not the default 1 of the risk-averse algorithms
+    monkeypatch.chdir(tmp_path)
+    args = ["train", "--algo", algo, "--env", "CartPole-v1", "--steps", "64", "--eval-interval", "64",
+            "--eval-episodes", "1", "--final-eval-episodes", "1", "--set", "n_steps=32", "--quiet"]
+    res = runner.invoke(app, args + (["--lam", lam] if lam else []))
+    assert res.exit_code == 0, res.output
+    (made,) = (tmp_path / "runs").iterdir()
+    assert made.name.startswith(name)
+    assert json.loads((made / "config.json").read_text())["config"]["lam"] == float(lam or (0 if algo == "npg" else 1))
+
+
+def test_a_lam_for_an_algorithm_that_fixes_it_is_refused_before_anything_is_made(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = runner.invoke(app, ["train", "--algo", "ppo", "--env", "CartPole-v1", "--lam", "2", "--quiet"])
+    assert res.exit_code != 0 and "fixes lam=0.0" in res.output
+    assert not (tmp_path / "runs").exists()

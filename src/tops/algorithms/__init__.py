@@ -80,14 +80,19 @@ class AlgoSpec:
     def doc(self) -> str:
         return f"{self.name}: {self.summary} [{self.paper}]\n\n{self.cls.__doc__}"
 
+    def resolved_lam(self, lam: float | None) -> float:
+        """The ``lam`` a run of this algorithm has: the one it fixes (``npg``, ``ppo``: 0), else
+        the given one, else the default 1 (the one place that default is applied)."""
+        fixed_lam = self.fixed.get("lam")
+        if fixed_lam is not None and lam is not None and lam != fixed_lam:
+            raise ValueError(f"{self.name} fixes lam={fixed_lam} (risk-neutral); got lam={lam}")
+        return fixed_lam if fixed_lam is not None else (1.0 if lam is None else lam)
+
     def config(self, lam: float | None, gamma: float, seed: int, settings: dict[str, Any]) -> Config:
         """The ``Config`` of explicitly given settings: names checked (close matches suggested),
         settings that do not apply refused, this algorithm's defaults and fixed values applied,
         types checked (before any env is built from ``env_kwargs``)."""
-        fixed_lam = self.fixed.get("lam")
-        if fixed_lam is not None and lam is not None and lam != fixed_lam:
-            raise ValueError(f"{self.name} fixes lam={fixed_lam} (risk-neutral); got lam={lam}")
-        lam = fixed_lam if fixed_lam is not None else (1.0 if lam is None else lam)
+        lam = self.resolved_lam(lam)
         check_names(settings)
         not_applicable = sorted(k for k in settings if k not in self.accepts)
         if not_applicable:
