@@ -400,9 +400,7 @@ def check_types(cfg: Config) -> None:
         kind, optional = _kind(f.type)
         v = getattr(cfg, f.name)
         if not (v is None and optional) and not _type_ok(kind, v):
-            bounds = f.metadata.get("range")  # a ranged number is described by its range
-            what = _describe_range(kind, *bounds) if bounds and kind in ("int", "float") else _DESCRIBE[kind]
-            raise ValueError(f"{f.name} must be {what}{' or null' if optional else ''}, got {v!r}")
+            raise ValueError(f"{f.name} must be {_DESCRIBE[kind]}{' or null' if optional else ''}, got {v!r}")
     check_env_kwargs(cfg.env_kwargs)
     check_ranges(cfg)
 

@@ -278,6 +278,8 @@ def test_every_validator_of_gamma_accepts_the_same_open_interval(check, gamma):
     call = {"objective": lambda: check_gamma(gamma),
             "exact": lambda: tabular.occupancy(P, mu0, gamma, np.full((3, 2), 0.5)),
             "config": lambda: tops.make("tops-npg", "CartPole-v1", gamma=gamma)}[check]
-    with pytest.raises(ValueError, match=r"gamma must be in the open interval \(0, 1\)"):
+    # (Config refuses a NaN as not a finite number first, as it does for every float setting)
+    interval = r"gamma must be in the open interval \(0, 1\)"
+    with pytest.raises(ValueError, match=interval if gamma == gamma or check != "config" else "gamma must be a finite"):
         call()
     assert check_gamma(0.5) == 0.5
