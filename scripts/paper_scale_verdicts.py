@@ -54,6 +54,8 @@ def main() -> None:
                   f"[{c.diff_ci[0]:.4g}, {c.diff_ci[1]:.4g}] | {c.g:.2f} [{c.g_ci[0]:.2f}, {c.g_ci[1]:.2f}] | "
                   f"{c.t:.2f} ({c.df:.1f}) | {c.p:.3g} | {r.p_adjusted:.3g} | {r.verdict} |")
         print("\nCells: " + ", ".join(f"{t} {f}: {x}" for (t, f), x in v.cells.items()) + "\n")
+        print(f"Six-way reading of the cells (added 2026-12-24, after the runs; not the plan's roll-up): "
+              f"{claims.reading(list(v.cells.values()))}\n")
 
 
 def runs_of(sweeps: list[str], rule: str | None) -> list:

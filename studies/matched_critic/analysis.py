@@ -46,7 +46,8 @@ NAMES = {"tops": "TOPS", "mvpi": "MVPI", "varac": "VARAC", "q": "Q~ per minibatc
          "v": "V~ (GAE)"}
 # the paper-scale study's labels for the arms it ran (its MVPI had V~, its VARAC the per-minibatch Q~)
 REUSED = {("mvpi", "v"): "mvpi-{f}", ("varac", "q"): "varac-{f}"}
-VERDICTS = ("supported", "partly supported", "not detected", "mixed", "partly contradicted", "contradicted")
+VERDICTS = claims.READINGS
+roll_up = claims.reading  # a question's verdict from its cells' (module docstring)
 LARGE = 0.8
 
 
@@ -139,20 +140,6 @@ def cell_verdict(verdicts: list[str]) -> str:
     if verdicts and all(v == "supported" for v in verdicts):
         return "supported"
     return "contradicted" if "contradicted" in verdicts else "not detected"
-
-
-def roll_up(cells: list[str]) -> str:
-    """A question's verdict from its cells' (module docstring): ``VERDICTS``' six readings."""
-    if not cells:
-        raise ValueError("a question needs at least one cell")
-    n, s, c = len(cells), cells.count("supported"), cells.count("contradicted")
-    if s and c:
-        return "mixed"
-    if s:
-        return "supported" if 2 * s > n else "partly supported"
-    if c:
-        return "contradicted" if 2 * c > n else "partly contradicted"
-    return "not detected"
 
 
 def _judge(rows: list[Row], measure: str, q: Question, test: str, alpha: float) -> None:

@@ -227,3 +227,15 @@ def test_the_verdict_script_picks_each_rules_final_runs_and_waits_for_them(tmp_p
         script.runs_of([str(chosen)], "steps")
     with pytest.raises(ValueError, match="records no select block"):
         selected_runs(chosen)
+
+
+@pytest.mark.parametrize("cells, reading", [
+    (["contradicted"] * 3 + ["not detected"] * 3, "partly contradicted"),  # the paper-scale (c)'s cells
+    (["contradicted"] * 4 + ["not detected"] * 2, "contradicted"),
+    (["supported"] * 2 + ["not detected"] * 4, "partly supported"),
+    (["supported", "contradicted"] + ["not detected"] * 4, "mixed"),
+    (["not detected"] * 6, "not detected"),
+])
+def test_the_six_way_reading_names_what_the_three_way_roll_up_calls_not_detected(cells, reading):
+    assert claims.reading(cells) == reading
+    assert claims._roll_up(cells) == ("contradicted" if reading == "contradicted" else "not detected")

@@ -151,6 +151,28 @@ def _roll_up(verdicts: list[str]) -> str:
     return "not detected"
 
 
+READINGS = ("supported", "partly supported", "not detected", "mixed", "partly contradicted", "contradicted")
+
+
+def reading(cells: list[str]) -> str:
+    """A claim's verdict from its cells' in six ways (``READINGS``): supported (a majority of cells
+    supported, none contradicted), contradicted (a majority contradicted, none supported), partly
+    supported / partly contradicted (some, not a majority, none the other way), mixed (some each
+    way), not detected (none either way). The paper-scale study's plan rolled up in three
+    (``_roll_up``); this reading names what its "not detected" hid, and the matched-critic study's
+    plan uses it."""
+    if not cells:
+        raise ValueError("a claim needs at least one cell")
+    n, s, c = len(cells), cells.count("supported"), cells.count("contradicted")
+    if s and c:
+        return "mixed"
+    if s:
+        return "supported" if 2 * s > n else "partly supported"
+    if c:
+        return "contradicted" if 2 * c > n else "partly contradicted"
+    return "not detected"
+
+
 def judge(claim: Claim, values: dict, tasks: list[str], critic: str = "q", test: str = "welch",
           alpha: float = 0.05) -> list[Verdict]:
     """``claim``'s verdict on each of its measures, from ``seed_values``' output over ``tasks``,
@@ -199,5 +221,5 @@ def side_by_side(this: list[Verdict], other: list[Verdict], names: tuple[str, st
     return "\n".join(lines)
 
 
-__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "Verdict", "final_runs", "incomplete_runs",
-           "judge", "measures", "seed_values", "side_by_side"]
+__all__ = ["BETTER", "CLAIMS", "Claim", "EARLY", "FAMILIES", "Finding", "READINGS", "Verdict", "final_runs",
+           "incomplete_runs", "judge", "measures", "reading", "seed_values", "side_by_side"]
