@@ -47,9 +47,13 @@ page() {  # file, title, command...: the command's output under its header, writ
   local file=$1 title=$2; shift 2
   wanted "$file" || return 0
   local tmp; tmp=$(mktemp "$out/.$file.XXXXXX")
-  { header "$title" "$*"; "$@"; } > "$tmp"
-  mv "$tmp" "$out/$file"
-  echo "page: $out/$file"
+  if { header "$title" "$*"; "$@"; } > "$tmp"; then
+    mv "$tmp" "$out/$file"
+    echo "page: $out/$file"
+  else
+    rm -f "$tmp"  # a page whose command failed leaves nothing behind
+    return 1
+  fi
 }
 
 page selection.md "Paper-scale study: the tuning's selection and its sensitivity" \
