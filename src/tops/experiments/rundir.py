@@ -342,6 +342,11 @@ def write_error(run_dir: str | os.PathLike, text: str) -> None:
     atomic_write(Path(run_dir) / ERROR, text)
 
 
+def clear_error(run_dir: str | os.PathLike) -> None:
+    """Remove a failed run's error.txt before it is tried again (none: nothing to do)."""
+    (Path(run_dir) / ERROR).unlink(missing_ok=True)
+
+
 # --- a run's state -----------------------------------------------------------------------
 def is_finished(run_dir: str | os.PathLike) -> bool:
     """Whether a run directory holds a finished run (its final.json, or an older run's model.pt)."""

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import rundir
 from .sweep import best_points, point_scores
 
 
@@ -36,7 +37,7 @@ def scale_factors(sweep_dir: str | Path, selection: dict) -> dict[tuple[str, str
     ``{(label, env): {setting: factor}}``."""
     from ..algorithms import REGISTRY
 
-    sweep = json.loads((Path(sweep_dir) / "sweep.json").read_text())
+    sweep = rundir.read_sweep(sweep_dir)
     scale_grid, runs = sweep["spec"].get("scale_grid") or {}, sweep["runs"]
     out: dict[tuple[str, str], dict[str, float]] = {}
     for label, by_env in selection.items():
@@ -86,7 +87,7 @@ def _side_by_side(first: dict, second: dict, envs: list[str], heads: tuple[str, 
 
 def _envs(sweep_dir: str | Path, selection: dict) -> list[str]:
     """The sweep's envs in its order (those of ``selection`` where its sweep.json names none)."""
-    return json.loads((Path(sweep_dir) / "sweep.json").read_text())["spec"].get("envs") or sorted(
+    return rundir.read_sweep(sweep_dir)["spec"].get("envs") or sorted(
         {e for by_env in selection.values() for e in by_env})
 
 
@@ -162,7 +163,7 @@ def grid_edges(sweep_dir: str | Path, selection: dict) -> tuple[str, int, int, f
     chance)``, ``chance`` the number of cells expected at an edge were each point chosen uniformly
     at random from its grid (with two axes of three or four values most cells are). A choice at an
     edge says the best setting may lie beyond the grid."""
-    runs = json.loads((Path(sweep_dir) / "sweep.json").read_text())["runs"]
+    runs = rundir.read_sweep(sweep_dir)["runs"]
     lines = ["| contender | task | chosen | at the edge |", "|---|---|---|---|"]
     edge = cells = 0
     chance = 0.0

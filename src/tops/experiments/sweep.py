@@ -612,7 +612,7 @@ def run_group(runs: list[dict], sweep_dir: str) -> list[dict]:
             except Exception:  # noqa: BLE001 - e.g. a run directory that cannot be made
                 continue
             try:
-                (run_dir / "error.txt").unlink(missing_ok=True)
+                rundir.clear_error(run_dir)
                 prepared = _prepare(spec, run_dir)
             except Exception:  # noqa: BLE001 - a failing run must not stop its sweep
                 rundir.write_error(run_dir, traceback.format_exc())
@@ -681,7 +681,7 @@ def study_cost(sweep_dir: str | os.PathLike, seeds_per_process: int = 1, workers
     of its runs' (runs in lockstep share the process's clock); ``process_hours`` in all, and
     ``seeds_per_hour`` on ``workers`` cores, those hours spread evenly over them."""
     sweep_dir = Path(sweep_dir)
-    runs = [RunSpec(**r) for r in json.loads((sweep_dir / "sweep.json").read_text())["runs"]]
+    runs = [RunSpec(**r) for r in rundir.read_sweep(sweep_dir)["runs"]]
     known = sorted({r.label for r in runs})
     unknown = sorted(set(labels or ()) - set(known))
     if unknown:
@@ -691,7 +691,7 @@ def study_cost(sweep_dir: str | os.PathLike, seeds_per_process: int = 1, workers
         raise ValueError(f"{sweep_dir}: no runs to cost (labels {labels!r}; its contenders are {known})")
     seconds = []
     for group in pack(runs, seeds_per_process):
-        times = [rundir.read_seconds(sweep_dir / "runs" / r.name) for r in group]
+        times = [rundir.read_seconds(run_path(sweep_dir, r.name)) for r in group]
         missing = [r.name for r, t in zip(group, times) if t is None]
         if missing:
             raise ValueError(f"{sweep_dir}: runs not finished, so their cost is unknown: {', '.join(missing)} "
@@ -723,7 +723,7 @@ def drifted_defaults(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
     lines, seen = {}, set()  # a dict keeps the first of identical lines, in order
     for r in runs:
         group = (r.algo, r.env, json.dumps(r.settings, sort_keys=True, default=repr))
-        run_dir = sweep_dir / "runs" / r.name
+        run_dir = run_path(sweep_dir, r.name)
         if group in seen or rundir.status(run_dir) not in STARTED:
             continue
         seen.add(group)
@@ -752,7 +752,7 @@ def software_changes(runs: list[RunSpec], sweep_dir: Path) -> list[str]:
 
     now, seen = software(), {}
     for r in runs:
-        run_dir = sweep_dir / "runs" / r.name
+        run_dir = run_path(sweep_dir, r.name)
         if rundir.status(run_dir) == "done":
             for name, was in rundir.read_config(run_dir).get("software", {}).items():
                 if now.get(name) != was:
@@ -836,7 +836,7 @@ def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int
              seeds_per_process: int = 1, deadline: float | None = None) -> list[dict]:
     """``run_sweep`` once the sweep's record is written."""
     # seed by seed: an interrupted sweep holds the first seeds of every contender, not all of a few
-    statuses = [rundir.status(sweep_dir / "runs" / r.name) for r in runs]
+    statuses = [rundir.status(run_path(sweep_dir, r.name)) for r in runs]
     todo = sorted((r for r, st in zip(runs, statuses) if st != "done"),
                   key=lambda r: r.seed)  # a stable sort keeps each seed's runs in order
     # runs trained afresh would take today's defaults beside started runs made under others
