@@ -25,9 +25,9 @@ one_thread()
 import gymnasium as gym  # noqa: E402
 import mujoco  # noqa: E402
 
-from tops.experiments import rundir  # noqa: E402
-from tops.experiments.bench import PROTOCOL, PROTOCOL_EVAL  # noqa: E402
-from tops.experiments.run import train_seeds  # noqa: E402
+from tops.runs import rundir  # noqa: E402
+from tops.bench.measure import PROTOCOL, PROTOCOL_EVAL  # noqa: E402
+from tops.runs.train import train_seeds  # noqa: E402
 
 _step = mujoco.mj_step
 _spent = [0.0]

@@ -6,7 +6,7 @@ update and evaluation, in microseconds per training environment step.
 
 Evaluation is charged at the protocol of the paper's experiments (``--eval-episodes`` episodes
 every ``--eval-interval`` training steps), measured on the agent being trained. With ``--seeds K``
-the K seeds train in lockstep (``tops.lockstep``, ``tops train --seeds``) and the figures are per
+the K seeds train in lockstep (``tops.runs.lockstep``, ``tops train --seeds``) and the figures are per
 training step of any seed (all seeds' steps counted). The last column, the total over the env's
 own time in the same run, is the overhead measured against the env's steps as this run took them
 (not the random-action rate of ``tops bench``, whose episodes on a falling robot are shorter).
@@ -27,7 +27,7 @@ import torch
 from threadpoolctl import threadpool_limits
 
 import tops
-from tops.experiments.bench import SB3_IDENTICAL
+from tops.bench.measure import SB3_IDENTICAL
 
 CLOCK = {"env": 0.0}
 
@@ -67,7 +67,7 @@ def profile(name: str, env_id: str, steps: int, eval_interval: int, eval_episode
     if seeds == 1:
         agent.learn(warm)
     else:
-        from tops import lockstep
+        from tops.runs import lockstep
 
         lockstep.learn(agents, warm)
     t = {"collect": 0.0, "env_train": 0.0, "update": 0.0, "eval": 0.0, "env_eval": 0.0}
@@ -104,7 +104,7 @@ def profile(name: str, env_id: str, steps: int, eval_interval: int, eval_episode
     if seeds == 1:
         agent.evaluate(eval_episodes)
     else:
-        from tops import lockstep
+        from tops.runs import lockstep
 
         lockstep.evaluate(agents, eval_episodes)
     per_eval = time.perf_counter() - t0

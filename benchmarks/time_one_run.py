@@ -16,7 +16,7 @@ from tops.threads import one_thread
 
 one_thread()
 try:
-    from tops.experiments.run import train
+    from tops.runs.train import train
 except ImportError:  # the layout before 2026-12-15
     from tops.run import train
 

@@ -44,12 +44,12 @@ def count_env(terminate_at=None, max_steps=None, continuous=False, reward=None):
 
 
 def fake_run(run_dir, evaluations, steps: int, algo: str = "tops-npg", final: bool = True, **config) -> None:
-    """A run directory written by hand through ``tops.experiments.rundir``: ``evaluations`` is a
+    """A run directory written by hand through ``tops.runs.rundir``: ``evaluations`` is a
     list of ``(step, kind, metrics)``, every evaluation metric not given is 0; ``final``: write
     final.json (a finished run)."""
     from pathlib import Path
 
-    from tops.experiments import rundir
+    from tops.runs import rundir
     from tops.objective import METRIC_NAMES
 
     run_dir = Path(run_dir)

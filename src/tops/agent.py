@@ -109,7 +109,7 @@ class Agent:
 
     def train_on(self, batch) -> None:
         """One iteration on a batch this agent's sampler collected (``learn``'s step, and a
-        lockstep loop's, ``tops.lockstep``)."""
+        lockstep loop's, ``tops.runs.lockstep``)."""
         self.num_timesteps += len(batch)
         self.iterations += 1
         self.last_stats = merge_stats(self.algorithm.update(batch), self._training_episodes())

@@ -62,7 +62,7 @@ def _given(ctx: typer.Context, name: str) -> bool:
 
 
 def _resume(ctx: typer.Context, resume: list[Path], settings: dict, quiet: bool) -> list[Path]:
-    from .experiments.run import check_unchanged, resume_many
+    from .runs.train import check_unchanged, resume_many
 
     given = {k: ctx.params[k] for k in RUN_OPTIONS if _given(ctx, k)} | settings
     for run in resume:
@@ -126,8 +126,9 @@ def train(
     """Train one agent (or one per seed of --seeds) and write a run directory: config.json,
     evaluations.csv, checkpoints, model.pt."""
     from .algorithms import lookup
-    from .experiments.run import default_run_dir, train_seeds
-    from .experiments.run import train as run_train
+    from .runs.rundir import default_run_dir
+    from .runs.train import train_seeds
+    from .runs.train import train as run_train
 
     if resume:
         try:
@@ -189,7 +190,7 @@ def evaluate(
     deterministic: bool = typer.Option(False, help="Use the policy's mode."),
 ) -> None:
     """Rebuild the agent from a run directory alone and print its evaluation metrics."""
-    from .experiments.run import load_run
+    from .runs.train import load_run
 
     try:
         agent = load_run(run_dir, report=lambda t: typer.echo(t, err=True))
@@ -209,8 +210,8 @@ def rerun(
     """Re-train a finished run from step 0 with the settings and protocol its config.json records,
     and compare the results: exit 0 if evaluations.csv and final.json are byte-identical, 1 if not
     (with each differing metric, and the commit and package versions that differ)."""
-    from .experiments.rerun import compare_runs
-    from .experiments.rerun import rerun as run_again
+    from .runs.rerun import compare_runs
+    from .runs.rerun import rerun as run_again
 
     try:
         run_again(run_dir, out, progress=not quiet, report=typer.echo)
@@ -244,7 +245,7 @@ def verify(
     set_: list[str] = typer.Option([], "--set", help="KEY=VALUE: a setting for every algorithm's runs (repeatable)."),
 ) -> None:
     """Run TOPS on random small MDPs and compare with the exact global optimum."""
-    from .tabular import verify as V
+    from .verify import optimality as V
 
     done = [0]
     total = len(algo) * len(lam) * instances * seeds
@@ -305,8 +306,10 @@ def sweep(
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
     CONFIG is a YAML file or a preset name (reproduction, paper, paper-small)."""
-    from .experiments.sweep import (SweepSpec, expand, read_sweep_file, run_sweep, select_best, selected_spec,
-                                    waiting_runs)
+    from .sweeps.spec import SweepSpec, expand, read_sweep_file
+    from .sweeps.execute import run_sweep
+    from .sweeps.selection import select_best, selected_spec, waiting_runs
+    from .runs import rundir
 
     try:
         if config is not None:
@@ -331,7 +334,7 @@ def sweep(
             raise ValueError("--final-seeds reruns the selected grid points, and nothing selects them: give "
                              "--select METRIC (or a select block in the sweep)")
         if select:  # a typo is refused now, not after the whole grid has trained
-            from .experiments.plot import check_metric
+            from .analysis.plot import check_metric
 
             check_metric(select)
         limit = None if start_within is None else parse_duration(start_within, "--start-within")
@@ -359,7 +362,7 @@ def sweep(
             if final_seeds and left is not None and left <= 0:
                 typer.echo("the time to start runs (--start-within) is over: the final runs wait for the next call")
             elif final_seeds:
-                results += run_sweep(selected_spec(spec, selection, final_seeds), out / "selected", workers=workers,
+                results += run_sweep(selected_spec(spec, selection, final_seeds), rundir.selected_dir(out), workers=workers,
                                      backend=backend, address=address, report=typer.echo, allow_drift=allow_drift,
                                      max_runs=max_runs, seeds_per_process=seeds_per_process, start_within=left)
     except (ValueError, OSError) as exc:
@@ -377,7 +380,7 @@ def status(
     """How far a sweep has come: runs done, unfinished, failed and not started, and the share of
     the steps evaluated, per contender and env; the same for its selected sweep once there is one.
     It only reads, so it is safe while the sweep runs."""
-    from .experiments.progress import progress_report
+    from .sweeps.progress import progress_report
 
     try:
         typer.echo(progress_report(sweep_dir))
@@ -397,7 +400,7 @@ def plot(
     ci: bool = typer.Option(False, "--ci", help="Also draw each curve's 95% t interval of the mean (dashed)."),
 ) -> None:
     """Draw the paper's figure layout for a sweep and write its final-performance and learning tables."""
-    from .experiments.plot import final_table, learning_table, left_out, left_out_summary, plot_sweep
+    from .analysis.plot import final_table, learning_table, left_out, left_out_summary, plot_sweep
 
     dirs = [sweep_dir, *with_]
     try:
@@ -413,7 +416,7 @@ def plot(
         typer.echo(f"tables: {md}, {csv_path}, {learning_table(dirs, out)[0]}")
         pairs = parse_pairs(pair)
         if aggregate:
-            from .experiments.aggregate import aggregate as rliable_aggregate
+            from .analysis.aggregate import aggregate as rliable_aggregate
 
             for m in aggregate:
                 typer.echo(f"aggregates: {', '.join(map(str, rliable_aggregate(dirs, m, out, pairs=pairs or None)))}")
@@ -435,7 +438,7 @@ def frontier(
 ) -> None:
     """Draw the lam frontier: mean against spread of each contender's final policy as lam grows, in
     the return plane and the per-step plane, with the exact frontier on tasks that have one."""
-    from .experiments.frontier import plot_frontier
+    from .analysis.frontier import plot_frontier
 
     try:
         png, md = plot_frontier([sweep_dir, *with_], out, step_std=step_std)
@@ -475,15 +478,15 @@ def bench(
     out: Optional[Path] = typer.Option(None, help="Also write the raw results as JSON here."),
     table: Optional[Path] = typer.Option(
         None, help="Measure nothing: print the protocol-cost table of the bench results this manifest "
-        "lists (JSON: files with their commit and date, tops.experiments.bench_table)."),
+        "lists (JSON: files with their commit and date, tops.bench.table)."),
 ) -> None:
     """Training throughput of tops against the raw env rate and SB3 PPO, side by side."""
-    from .experiments.bench import CONTENDERS, run
+    from .bench.measure import CONTENDERS, run
     from .persist import atomic_write
 
     try:
         if table is not None:
-            from .experiments.bench_table import protocol_table
+            from .bench.table import protocol_table
 
             typer.echo(protocol_table(table))
             return

@@ -64,7 +64,7 @@ MVPI_DISCRETE_MAX_KL = 0.3
 """MVPI's trust region with Discrete actions. The energy policies' every-action advantages need no
 ratio, but the Q critic learns an action's value only from the batch: inner rounds that drove the
 policy far from the sampling policy optimised values it never saw and, on a random 6-state MDP,
-fixed the policy before ``y`` had settled. Measured there (docs/algorithms.md): 0.01-0.03 leave
+fixed the policy before ``y`` had settled. Measured there (docs/guide/algorithms.md): 0.01-0.03 leave
 MVPI little more than TOPS's one step per batch; 0.3 keeps its inner loop and ends the stall."""
 PREDATED = {"mvpi_max_kl": None, "seeding": "offset"}
 """For a setting added with a behaviour change: the value that stands for how runs made before it
@@ -163,7 +163,7 @@ class Config:
     bootstrapping E_pi Q at every cut and at the batch's end, fixed for the update as the V~
     critic's GAE returns are. It needs the batch's sequences (not single transitions) and
     on-policy data; on MuJoCo the one-step targets leave the advantage of Box actions mostly
-    noise, the lambda-return does not (docs/reproduction.md)."""
+    noise, the lambda-return does not (docs/studies/reproduction.md)."""
     td_hold: str = setting("minibatch", choices=("minibatch", "epoch"), applies=("critic", "moments"))
     """How long the bootstrapped one-step target (``td_target`` "sample" or "expected") is held
     fixed while a critic update fits it. "minibatch": re-evaluated with the current weights
@@ -172,7 +172,7 @@ class Config:
     and fixed during it. Eq. 13 is small-step TD, where the target moves by little between steps;
     at the step sizes of MuJoCo training, holding it fixed keeps each pass a regression. The
     lambda-return target is computed once per update and does not read this. "minibatch" is tops'
-    behaviour before this setting existed (docs/algorithms.md compares the two)."""
+    behaviour before this setting existed (docs/guide/algorithms.md compares the two)."""
     critic_action_samples: int = setting(4, above=0, applies=("critic", "moments"))
     """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
     gae_lambda: float = setting(0.95, at_least=0, at_most=1, applies=("critic", "moments"))
@@ -211,7 +211,7 @@ class Config:
     """PPO clipping range."""
     target_kl: float | None = setting(0.03, above=0, applies="ppo")
     """Stop PPO epochs early when approx-KL exceeds 1.5 x this (None: never). 0.01 held PPO on
-    InvertedDoublePendulum-v5 to half of SB3 PPO's return at equal budget (docs/ppo-defaults.md)."""
+    InvertedDoublePendulum-v5 to half of SB3 PPO's return at equal budget (docs/studies/ppo-defaults.md)."""
     normalize_advantage: bool = setting(True, applies="ppo")
     """Standardise advantages per minibatch in the PPO surrogate (the policy signal only; rewards
     are never rescaled)."""
@@ -239,7 +239,7 @@ class Config:
     0.3 with Discrete actions; with Box actions (None) "batch" keeps the actor's own region
     (``npg_max_kl``, 1.5 ``target_kl`` for PPO) and "fresh" has no limit. Without it the energy
     policies' rounds turned deterministic on values of actions the batch barely held, and MVPI
-    stalled on small exact MDPs where the exact MVPI iteration does not (docs/algorithms.md)."""
+    stalled on small exact MDPs where the exact MVPI iteration does not (docs/guide/algorithms.md)."""
     mvpi_tol: float | None = setting(None, at_least=0, applies="mvpi")
     """Inner rounds on one batch stop when the critic's estimate of the last policy step's gain
     in ``J^y`` falls below this. Default 1e-5 for ``mvpi_inner="batch"``; "fresh" runs all

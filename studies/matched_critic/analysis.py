@@ -1,4 +1,4 @@
-"""The matched-critic study's analysis, as docs/matched-critic.md fixes it before the final runs.
+"""The matched-critic study's analysis, as docs/studies/matched-critic.md fixes it before the final runs.
 
 Nine arms per actor family: each of TOPS, MVPI and VARAC with each of three critics,
 
@@ -35,8 +35,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tops.experiments import claims, rundir, stats
-from tops.experiments.sweep import selected_runs
+from studies.paper_scale import claims
+from tops.runs import rundir
+from tops.analysis import stats
+from tops.sweeps.selection import selected_runs
 
 ALGOS = ("tops", "mvpi", "varac")
 CRITICS = ("q", "q-epoch", "v")

@@ -18,7 +18,7 @@ import json
 
 import numpy as np
 
-from tops.experiments.sweep import point_scores
+from tops.sweeps.selection import point_scores
 
 from .analysis import FAMILIES, TASKS
 

@@ -1,5 +1,5 @@
 """The matched-critic study's plan in figures: the power of its tests at ten seeds and its compute,
-estimated from the paper-scale study's committed final runs (``tops.experiments.budget``).
+estimated from the paper-scale study's committed final runs (``tops.sweeps.budget``).
 
     python -m studies.matched_critic.plan results/paper-scale
 
@@ -15,8 +15,11 @@ import argparse
 
 from pathlib import Path
 
-from tops.experiments import budget, rundir
-from tops.experiments.sweep import SweepSpec, best_points, drifted_defaults, expand, selected_spec
+from tops.sweeps import budget
+from tops.runs import rundir
+from tops.sweeps.spec import SweepSpec, expand
+from tops.sweeps.selection import best_points, selected_spec
+from tops.sweeps.execute import drifted_defaults
 
 from .analysis import TASKS as STUDY_TASKS
 from .analysis import arm_of, power_table

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Run (or resume) the matched-critic study on this machine, in the background, as
-# docs/matched-critic.md says: the lock's virtual environment, a worktree of the study's commit,
+# docs/studies/matched-critic.md says: the lock's virtual environment, a worktree of the study's commit,
 # the tuning, then the paper-scale correction's 30 final runs, then this study's 200 final runs,
 # and a committer per results directory. A re-run skips every committed run; runs in flight with a
 # checkpoint on this machine resume from it.
@@ -38,6 +38,6 @@ SH
 chmod +x "$work/matched-critic-chain.sh"
 nohup "$work/matched-critic-chain.sh" > "$work/matched-critic.log" 2>&1 &
 for d in results/matched-critic results/paper-scale; do
-  (cd "$repo" && nohup scripts/commit_finished_runs.sh "$d" 300 > "$work/commit-$(basename "$d").log" 2>&1 &)
+  (cd "$repo" && nohup studies/tools/commit_finished_runs.sh "$d" 300 > "$work/commit-$(basename "$d").log" 2>&1 &)
 done
 echo "started: tail -f $work/matched-critic.log"

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Whether two checkouts train the same: five short fixed-seed runs (Q~ and V~ critics, NPG and PPO
 # actors, TOPS, MVPI and VARAC, Box and Discrete actions) from each, their evaluations.csv and
-# final.json compared byte for byte. The matched-critic study's reuse check (docs/matched-critic.md).
+# final.json compared byte for byte. The matched-critic study's reuse check (docs/studies/matched-critic.md).
 #
 #   studies/matched_critic/same_runs.sh OLD_CHECKOUT NEW_CHECKOUT
 set -euo pipefail

@@ -1,5 +1,5 @@
 # The matched-critic study: every risk-averse contender with every critic, on the paper-scale
-# protocol. Plan, analysis and compute: docs/matched-critic.md. Run from a checkout's root:
+# protocol. Plan, analysis and compute: docs/studies/matched-critic.md. Run from a checkout's root:
 #
 #   tops sweep studies/matched_critic/sweep.yaml --out results/matched-critic --workers 2 --seeds-per-process 10
 #

@@ -1,4 +1,4 @@
-"""The protocol-cost table of docs/performance.md, from bench result files and their manifest."""
+"""The protocol-cost table of docs/studies/performance.md, from bench result files and their manifest."""
 
 import json
 
@@ -6,7 +6,7 @@ import pytest
 from typer.testing import CliRunner
 
 from tops.cli import app
-from tops.experiments.bench_table import protocol_costs, protocol_table
+from tops.bench.table import protocol_costs, protocol_table
 
 
 def _result(path, env, sps, rss=None):

@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from tops.experiments import budget
-from tops.experiments.rundir import Row, write_rows, write_timing
-from tops.experiments.sweep import expand
+from tops.sweeps import budget
+from tops.runs.rundir import Row, write_rows, write_timing
+from tops.sweeps.spec import expand
 
 
 def _sweep(tmp_path, lengths_by_seed: dict, seconds_by_seed: dict):

@@ -9,6 +9,7 @@ import torch
 from typer.testing import CliRunner
 
 from tops.cli import app
+from tops.runs import checkpoints
 
 runner = CliRunner()
 
@@ -137,23 +138,23 @@ def test_sigkill_then_resume_loses_and_duplicates_no_rows(tmp_path):
 
 
 def test_damaged_checkpoint_is_named_and_the_previous_one_used(tmp_path, capsys):
-    from tops.experiments import run as R
+    from tops.runs import train as R
 
     run = tmp_path / "run"
     R.train("tops-npg", "tops/RiskChain-v0", 8192, run, gamma=0.9, eval_interval=2048, eval_episodes=2,
             final_eval_episodes=0, progress=False)
     (run / "model.pt").unlink()
-    files = R.checkpoint_files(run)
+    files = checkpoints.checkpoint_files(run)
     assert len(files) == 2
     files[-1].write_bytes(files[-1].read_bytes()[:100])  # truncated
-    payload, used = R.latest_checkpoint(run)
+    payload, used = checkpoints.latest_checkpoint(run)
     assert used == files[0]
     assert files[-1].name in capsys.readouterr().err
     files[0].write_bytes(b"garbage")
     import pytest
 
     with pytest.raises(ValueError, match="no readable checkpoint.*ckpt-"):
-        R.latest_checkpoint(run)
+        checkpoints.latest_checkpoint(run)
 
 
 def test_pickle_carrying_file_is_refused(tmp_path):
@@ -177,7 +178,7 @@ def test_tensorboard_events_are_written(tmp_path):
     import pytest
 
     pytest.importorskip("tensorboard")
-    from tops.experiments import run as R
+    from tops.runs import train as R
 
     run = tmp_path / "run"
     R.train("tops-npg", "tops/RiskChain-v0", 4096, run, gamma=0.9, eval_interval=2048, eval_episodes=2,
@@ -202,7 +203,7 @@ def test_bench_prints_medians_and_ratios():
 
 
 def test_bench_protocol_run_counts_training_and_evaluation_steps(monkeypatch):
-    import tops.experiments.bench as bench
+    import tops.bench.measure as bench
     from tops.tabular import make_env_fn, random_mdp
 
     monkeypatch.setattr(bench, "PROTOCOL_STEPS", 2048)
@@ -234,7 +235,7 @@ def _periodic_steps(run):
 
 
 def test_evaluations_fall_at_the_first_batch_boundary_after_each_multiple(tmp_path):
-    from tops.experiments import run as R
+    from tops.runs import train as R
 
     run = tmp_path / "run"
     # batches of 300 steps (1 env x 300), eval_interval 1000, 3000 steps. Boundaries: 300, 600, ...
@@ -246,13 +247,13 @@ def test_evaluations_fall_at_the_first_batch_boundary_after_each_multiple(tmp_pa
     assert _periodic_steps(run) == [0, 1200, 2100, 3000]
     # a run killed after its evaluation at 2100 resumes onto the same steps, with no row twice
     (run / "model.pt").unlink()
-    R.checkpoint_files(run)[-1].unlink()  # ckpt at 3000; the one at 2100 is left
+    checkpoints.checkpoint_files(run)[-1].unlink()  # ckpt at 3000; the one at 2100 is left
     R.resume(run, progress=False)
     assert _periodic_steps(run) == [0, 1200, 2100, 3000]
 
 
 def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
-    from tops.experiments import run as R
+    from tops.runs import train as R
 
     run = tmp_path / "run"
     # batches of 300, eval_interval 100, 700 steps: the first batch passes 100, 200 and 300 and
@@ -263,7 +264,7 @@ def test_a_batch_that_crosses_several_multiples_is_evaluated_once(tmp_path):
 
 
 def test_contention_workers_train_side_by_side_on_one_thread():
-    from tops.experiments.bench import CONTENTION_STEPS, _side_by_side
+    from tops.bench.measure import CONTENTION_STEPS, _side_by_side
 
     out = _side_by_side(2, limited=True)
     assert len(out) == 2

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tops.experiments.curves import curve, figure, first_step_at, reach_table
-from tops.experiments.rundir import Row, write_rows
+from tops.analysis.curves import curve, figure, first_step_at, reach_table
+from tops.runs.rundir import Row, write_rows
 
 
 def _run(path, returns):

@@ -11,9 +11,13 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from tops.experiments import run as R
+from tops.agent import agent_from_payload
+from tops.persist import read_model
+from tops.runs import checkpoints
+from tops.runs import train as R
 from tops.cli import app
-from tops.experiments.sweep import expand, run_sweep
+from tops.sweeps.spec import expand
+from tops.sweeps.execute import run_sweep
 from tops.objective import METRIC_NAMES
 from tests.helpers import fake_run, held_by_another_process
 
@@ -62,7 +66,7 @@ def test_grid_values_cannot_write_outside_the_sweep(tmp_path, axis):
 
 
 def test_run_path_refuses_names_that_leave_runs(tmp_path):
-    from tops.experiments.sweep import run_path
+    from tops.runs.rundir import run_path
 
     for bad in ("../x", "..", "a/../../b", "/etc/x"):
         with pytest.raises(ValueError, match="would leave"):
@@ -102,7 +106,7 @@ def test_a_second_sweep_skips_the_runs_another_process_holds(tmp_path):
 def test_atomic_writes_use_unique_temp_names(tmp_path, monkeypatch):
     import tempfile
 
-    from tops.experiments.rundir import atomic_write  # where run directories get it from
+    from tops.runs.rundir import atomic_write  # where run directories get it from
 
     names = []
     real = tempfile.mkstemp
@@ -174,7 +178,7 @@ def test_resume_without_a_checkpoint_says_it_starts_over(tmp_path):
     run = tiny_run(tmp_path / "run", steps=256)
     (run / "model.pt").unlink()
     (run / "final.json").unlink()
-    for f in R.checkpoint_files(run):
+    for f in checkpoints.checkpoint_files(run):
         f.unlink()
     said = []
     R.resume(run, progress=False, report=said.append)
@@ -224,7 +228,7 @@ def test_a_run_on_a_callable_env_says_how_to_resume_and_resumes_from_python(tmp_
     (run / "model.pt").unlink()
     (run / "final.json").unlink()
     res, _ = cli("train", "--resume", str(run), "--quiet")
-    assert_one_error_line(res, "callable", "tops.experiments.run.resume(")
+    assert_one_error_line(res, "callable", "tops.runs.train.resume(")
     R.resume(run, env=env, progress=False)
     assert (run / "model.pt").exists() and rows_of(run)[-1]["kind"] == "final"
 
@@ -339,8 +343,8 @@ def test_non_finite_weights_stop_the_run_naming_the_iteration(tmp_path, monkeypa
     with pytest.raises(ValueError, match="diverged after iteration 2 .*non-finite weights in policy"):
         tiny_run(tmp_path / "run", steps=1024)
     assert not (tmp_path / "run" / "model.pt").exists()
-    for f in R.checkpoint_files(tmp_path / "run"):  # every checkpoint left is finite
-        R.agent_from_payload(R.read_model(f))._check_finite("on load")
+    for f in checkpoints.checkpoint_files(tmp_path / "run"):  # every checkpoint left is finite
+        agent_from_payload(read_model(f))._check_finite("on load")
 
 
 def test_a_non_finite_model_is_never_saved(tmp_path):
@@ -379,9 +383,9 @@ def test_flipped_tensor_bytes_inside_an_intact_zip_are_caught(tmp_path):
 def test_a_damaged_checkpoint_never_suggests_weights_only_false(tmp_path, capsys):
     run = tiny_run(tmp_path / "run")
     (run / "model.pt").unlink()
-    files = R.checkpoint_files(run)
+    files = checkpoints.checkpoint_files(run)
     files[-1].write_bytes(b"garbage")
-    R.latest_checkpoint(run)
+    checkpoints.latest_checkpoint(run)
     err = capsys.readouterr().err
     assert files[-1].name in err and "weights_only" not in err and "trusted" not in err
 
@@ -493,7 +497,7 @@ def test_plot_warns_and_lists_the_runs_it_leaves_out(tmp_path):
 
 
 def test_a_crafted_sweep_json_cannot_point_outside_runs(tmp_path):
-    from tops.experiments.sweep import select_best
+    from tops.sweeps.selection import select_best
 
     out = fake_sweep(tmp_path, {"a": 1.0})
     (tmp_path / "elsewhere").mkdir()
@@ -507,7 +511,7 @@ def test_a_crafted_sweep_json_cannot_point_outside_runs(tmp_path):
 
 
 def test_select_never_picks_a_nan_score(tmp_path):
-    from tops.experiments.sweep import select_best
+    from tops.sweeps.selection import select_best
 
     out = fake_sweep(tmp_path, {"a": float("nan"), "b": 0.5})
     sel = select_best(out, "return_mean")

@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from tops.cli import app
-from tops.experiments.frontier import frontier_points, frontier_records, frontier_summary
-from tops.experiments.sweep import run_sweep
+from tops.analysis.frontier import frontier_points, frontier_records, frontier_summary
+from tops.sweeps.execute import run_sweep
 
 
 def _sweep(tmp_path, **kw):

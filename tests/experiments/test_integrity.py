@@ -18,8 +18,8 @@ import pytest
 import tops
 from tops.agent import Agent, merge_stats
 from tops.algorithms import REGISTRY
-from tops.experiments import rundir
-from tops.experiments import run as R
+from tops.runs import rundir
+from tops.runs import train as R
 from tops.objective import METRIC_NAMES
 from tests.helpers import fake_run
 
@@ -221,7 +221,8 @@ def test_a_longer_resume_keeps_the_shorter_result_beside_it(tmp_path):
 
 
 def test_selection_refuses_contenders_without_a_complete_run(tmp_path):
-    from tops.experiments.sweep import SweepSpec, selected_spec
+    from tops.sweeps.spec import SweepSpec
+    from tops.sweeps.selection import selected_spec
 
     spec = SweepSpec.parse({"algos": ["tops-npg", "npg"], "envs": ["CartPole-v1"], "steps": 100,
                             "grid": {"npg_step": [0.1, 1.0]}})
@@ -233,7 +234,7 @@ def test_selection_refuses_contenders_without_a_complete_run(tmp_path):
 def test_a_second_sweep_of_another_definition_on_one_directory_is_refused(tmp_path):
     import fcntl
 
-    from tops.experiments.sweep import _sweep_lock
+    from tops.sweeps.execute import _sweep_lock
 
     a = {"spec": {"algos": ["a"]}, "runs": []}
     rundir.write_sweep(tmp_path, a)
@@ -267,7 +268,7 @@ def _table_sweep(tmp_path) -> Path:
 
 
 def test_tables_take_complete_runs_of_the_stated_budget_only_and_list_the_rest(tmp_path):
-    from tops.experiments.plot import final_table, learning_table, left_out, left_out_summary
+    from tops.analysis.plot import final_table, learning_table, left_out, left_out_summary
 
     d = _table_sweep(tmp_path)
     md, csv_path = final_table(d)
@@ -284,12 +285,12 @@ def test_tables_take_complete_runs_of_the_stated_budget_only_and_list_the_rest(t
 
 # --- 4. sweep processes --------------------------------------------------------------------------
 def test_a_worker_killed_like_an_out_of_memory_kill_fails_its_run_alone(tmp_path):
-    from tops.experiments.sweep import run_sweep
+    from tops.sweeps.execute import run_sweep
 
     spec = {"algos": ["tops-npg"], "envs": ["tops/RiskChain-v0"], "seeds": 2, "steps": 256, "eval_interval": 128,
             "eval_episodes": 2, "final_eval_episodes": 2,
             "settings": {"gamma": 0.9, "n_envs": 2, "n_steps": 64}, "grid": {"npg_step": [0.5, 1.0]}}
-    import tops.experiments.sweep as S
+    import tops.sweeps.execute as S
 
     real = S.run_group
 
@@ -389,7 +390,7 @@ def test_a_yaml_alias_bomb_is_refused_unexpanded(tmp_path):
 
 
 def test_yaml_exponents_without_a_dot_are_numbers(tmp_path):
-    from tops.experiments.sweep import load_sweep
+    from tops.sweeps.spec import load_sweep
 
     spec = load_sweep(_sweep_file(tmp_path, BASE + "settings: {critic_lr: 1e-3}\n"))
     assert spec.settings["critic_lr"] == 1e-3

@@ -12,8 +12,9 @@ from typer.testing import CliRunner
 
 from tops.agent import Agent
 from tops.cli import app, parse_seeds
-from tops.experiments import rundir
-from tops.experiments import run as R
+from tops.runs import rundir
+from tops.runs import checkpoints
+from tops.runs import train as R
 from tops.seeding import stream_seed
 from tests.helpers import CountEnv
 
@@ -70,9 +71,9 @@ def test_killed_lockstep_runs_resume_together_even_when_one_is_behind(tmp_path, 
         with pytest.raises(Killed):
             _together(tmp_path, "discrete")
     runs = [tmp_path / "k" / f"seed-{s}" for s in SEEDS]
-    newest = R.checkpoint_files(runs[1])[-1]
+    newest = checkpoints.checkpoint_files(runs[1])[-1]
     newest.unlink()  # seed 0 now stands an evaluation behind the others
-    steps = {R.latest_checkpoint(r)[0]["state"]["num_timesteps"] for r in runs}
+    steps = {checkpoints.latest_checkpoint(r)[0]["state"]["num_timesteps"] for r in runs}
     assert len(steps) == 2
     assert R.resume_many(runs, progress=False, report=lambda s: None) == runs
     for a, b in zip(solo, runs):
@@ -108,7 +109,7 @@ def test_a_failing_seed_stops_alone_and_the_others_finish_as_alone(tmp_path):
         alone = R.train(algo, _poisoned_env, 512, tmp_path / f"solo{s}", seed=s, **OPTS, **settings)
         _same_files(alone, tmp_path / "k" / f"seed-{s}")
     failed = tmp_path / "k" / "seed-1"
-    assert not rundir.is_finished(failed) and R.checkpoint_files(failed)  # its checkpoints are kept as they were
+    assert not rundir.is_finished(failed) and checkpoints.checkpoint_files(failed)  # its checkpoints are kept as they were
 
 
 class Raising(gym.Wrapper):
@@ -206,7 +207,8 @@ def test_tops_train_seeds_writes_one_run_directory_per_seed(tmp_path):
 
 
 def test_a_sweep_packing_seeds_into_processes_writes_the_runs_of_one_seed_per_process(tmp_path):
-    from tops.experiments.sweep import expand, pack, run_sweep
+    from tops.sweeps.spec import expand
+    from tops.sweeps.execute import pack, run_sweep
 
     spec = {"algos": ["tops-ppo", "tops-npg"], "envs": ["tops/RiskChain-v0"], "seeds": 3, "steps": 256,
             "eval_interval": 128, "eval_episodes": 2, "final_eval_episodes": 2,

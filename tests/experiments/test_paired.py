@@ -1,9 +1,9 @@
-"""The seed-for-seed table of contenders from several sweeps (``tops.experiments.paired``)."""
+"""The seed-for-seed table of contenders from several sweeps (``tops.analysis.paired``)."""
 
 import pytest
 
 from tests.helpers import fake_run, sweep_entry, write_sweep
-from tops.experiments.paired import paired_table, parse_contender
+from tops.analysis.paired import paired_table, parse_contender
 
 
 def _sweep(root, label, finals: dict, unfinished=()):
@@ -43,7 +43,7 @@ def test_bad_contenders_are_refused(tmp_path):
 
 
 def test_at_step_reads_each_seeds_periodic_evaluation_there(tmp_path):
-    from tops.experiments.paired import at_step
+    from tops.analysis.paired import at_step
 
     root = tmp_path / "s"
     runs = []

@@ -1,4 +1,4 @@
-"""A sweep's progress read from its directory (``tops status``, ``tops.experiments.progress``)."""
+"""A sweep's progress read from its directory (``tops status``, ``tops.sweeps.progress``)."""
 
 import json
 
@@ -6,8 +6,8 @@ from typer.testing import CliRunner
 
 from tests.helpers import fake_run, sweep_entry, write_sweep
 from tops.cli import app
-from tops.experiments import rundir
-from tops.experiments.progress import progress_report, sweep_progress
+from tops.runs import rundir
+from tops.sweeps.progress import progress_report, sweep_progress
 
 
 def _sweep(root, states):

@@ -58,7 +58,7 @@ def test_plot_draws_several_sweeps_by_group_and_writes_both_tables(tmp_path):
 
 def test_aggregates_of_a_dominant_contender(tmp_path):
     pytest.importorskip("rliable")
-    from tops.experiments.aggregate import aggregate, normalised_scores
+    from tops.analysis.aggregate import aggregate, normalised_scores
 
     d = fake_sweep(tmp_path, {("good", e): [10.0, 12.0, 11.0] for e in ENVS} | {("bad", e): [1.0, 3.0, 2.0] for e in ENVS})
     tasks, scores, notes = normalised_scores(d, "return_mean")
@@ -80,7 +80,7 @@ def test_aggregates_of_a_dominant_contender(tmp_path):
 
 def test_a_task_without_spread_between_contenders_is_left_out_of_the_aggregates(tmp_path):
     pytest.importorskip("rliable")
-    from tops.experiments.aggregate import aggregate, normalised_scores
+    from tops.analysis.aggregate import aggregate, normalised_scores
 
     # on B-v0 both contenders average 5: no scale to normalise by; A-v0 still ranks them
     d = fake_sweep(tmp_path / "two", {("good", "A-v0"): [10.0, 12.0], ("bad", "A-v0"): [1.0, 3.0],
@@ -102,7 +102,7 @@ def test_each_profile_legend_entry_has_its_contenders_colour(tmp_path):
     matplotlib.use("Agg")
     from matplotlib.colors import to_rgba
 
-    from tops.experiments.aggregate import profile_figure
+    from tops.analysis.aggregate import profile_figure
 
     names = ["a", "b", "c"]
     tau = np.linspace(0, 1, 5)
@@ -119,7 +119,7 @@ def test_each_profile_legend_entry_has_its_contenders_colour(tmp_path):
 def test_variance_curves_are_drawn_on_a_log_scale_and_captions_name_the_band(tmp_path, monkeypatch):
     import matplotlib.pyplot as plt
 
-    from tops.experiments import plot as P
+    from tops.analysis import plot as P
 
     d = fake_sweep(tmp_path, {("good", e): [10.0, 12.0] for e in ENVS})
     seen = {}
@@ -141,7 +141,7 @@ def test_the_ci_band_is_the_student_t_interval_of_the_mean(tmp_path, monkeypatch
     import matplotlib.pyplot as plt
     import scipy.stats
 
-    from tops.experiments import plot as P
+    from tops.analysis import plot as P
 
     ys = np.array([[1.0, 2.0], [3.0, 2.0], [8.0, 2.0]])  # 3 seeds, 2 points (the second without spread)
     mean, se, lo, hi = P.mean_se_ci(ys)

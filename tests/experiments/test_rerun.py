@@ -10,8 +10,8 @@ import pytest
 from typer.testing import CliRunner
 
 from tops.cli import app
-from tops.experiments import run as R
-from tops.experiments.rerun import compare_runs, rerun
+from tops.runs import train as R
+from tops.runs.rerun import compare_runs, rerun
 
 OPTS = dict(eval_interval=256, eval_episodes=2, final_eval_episodes=3, progress=False)
 RUN = ("tops-ppo", "InvertedPendulum-v5", 512)

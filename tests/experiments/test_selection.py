@@ -1,13 +1,13 @@
-"""Selection tables and the two-rule sensitivity report (``tops.experiments.selection``)."""
+"""Selection tables and the two-rule sensitivity report (``tops.sweeps.selection``)."""
 
 import json
 
 import pytest
 
 from tests.helpers import fake_run, sweep_entry, write_sweep
-from tops.experiments.selection import (grid_edges, rule_agreement, scale_factors, selection_table, tied_best,
+from tops.sweeps.selection import (grid_edges, rule_agreement, scale_factors, selection_table, tied_best,
                                         window_rule_agreement)
-from tops.experiments.sweep import best_points
+from tops.sweeps.selection import best_points
 
 ENVS = ["Hopper-v5", "Walker2d-v5"]
 

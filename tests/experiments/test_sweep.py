@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from tops.experiments.sweep import SweepSpec, expand, run_count, run_sweep
+from tops.sweeps.spec import SweepSpec, expand, run_count
+from tops.sweeps.execute import run_sweep
 
 SPEC = {
     "name": "tiny",
@@ -36,7 +37,7 @@ def test_local_sweep_runs_skips_finished_and_plots(tmp_path):
     results = run_sweep(SPEC, out, workers=2, report=lambda s: None)
     assert len(results) == 8 and all(r["status"] == "done" for r in results)
     assert run_sweep(SPEC, out, workers=2, report=lambda s: None) == []  # nothing repeated
-    from tops.experiments.plot import final_table, plot_sweep
+    from tops.analysis.plot import final_table, plot_sweep
 
     png = plot_sweep(out, "return_mean")
     assert png.stat().st_size > 20_000
@@ -57,7 +58,7 @@ def test_ray_sweep_gives_the_same_layout(tmp_path):
         ray.shutdown()
     run_sweep(SPEC, tmp_path / "local", workers=2, report=lambda s: None)
     assert len(results) == 8 and all(r["status"] == "done" for r in results)
-    from tops.experiments.plot import final_table, plot_sweep
+    from tops.analysis.plot import final_table, plot_sweep
 
     for d in (tmp_path / "ray", tmp_path / "local"):
         plot_sweep(d)
@@ -126,7 +127,7 @@ def test_missing_runs_are_refused_where_a_default_changed_since_the_finished_one
 def test_a_changed_default_of_a_setting_that_did_not_apply_is_no_drift(tmp_path):
     # Eq. 12's regression (PPO on Discrete actions) reads no target_kl: a full config.json of before
     # the record (every field, read or not) with another target_kl blocks nothing
-    from tops.experiments.sweep import drifted_defaults
+    from tops.sweeps.execute import drifted_defaults
 
     spec = dict(SPEC, algos=["tops-ppo"], envs=["tops/RiskChain-v0"], steps=1024, eval_interval=1024)
     run_sweep(spec, tmp_path, report=lambda s: None)
@@ -155,7 +156,7 @@ def test_grid_expands_every_combination():
 
 
 def test_select_picks_the_best_grid_point_and_reruns_it_on_fresh_seeds(tmp_path):
-    from tops.experiments.sweep import select_best, selected_spec
+    from tops.sweeps.selection import select_best, selected_spec
 
     spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], grid={"npg_step": [0.01, 5.0]})
     run_sweep(spec, tmp_path, workers=2, report=lambda s: None)
@@ -171,8 +172,8 @@ def test_select_picks_the_best_grid_point_and_reruns_it_on_fresh_seeds(tmp_path)
 
 
 def test_select_window_scores_a_run_by_the_mean_of_its_last_evaluations(tmp_path):
-    from tops.experiments.rundir import read_rows, write_rows
-    from tops.experiments.sweep import select_best
+    from tops.runs.rundir import read_rows, write_rows
+    from tops.sweeps.selection import select_best
 
     spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=1, steps=512, eval_interval=128,
                 grid={"npg_step": [0.01, 5.0]})
@@ -215,7 +216,7 @@ def _scored_sweep(root, evaluations: dict) -> Path:
 
 
 def test_the_window_rule_steps_counts_each_evaluation_step_once_and_rows_counts_the_last_rows(tmp_path):
-    from tops.experiments.sweep import point_scores
+    from tops.sweeps.selection import point_scores
 
     tail = [(160_000, "periodic", 1.0), (180_000, "periodic", 2.0), (200_000, "periodic", 4.0)]
     d = _scored_sweep(tmp_path, {
@@ -241,7 +242,8 @@ def test_the_window_rule_steps_counts_each_evaluation_step_once_and_rows_counts_
 
 
 def test_a_window_rule_other_than_steps_or_rows_is_refused_by_name(tmp_path):
-    from tops.experiments.sweep import Selection, best_points, select_best
+    from tops.sweeps.spec import Selection
+    from tops.sweeps.selection import best_points, select_best
 
     d = _scored_sweep(tmp_path, {0.1: [(100, "periodic", 1.0), (200, "final", 2.0)]})
     for call in (lambda: select_best(d, "j_lambda_sigma", window=2, window_rule="row"),
@@ -268,7 +270,8 @@ def test_a_recorded_select_block_names_its_window_rule_and_reads_back_as_it_mean
     assert SweepSpec.parse(json.loads(json.dumps(old.to_dict()))).select == old.select
     # the paper-scale study's committed record names the rule its selection.json was made by (rows
     # until the final runs of the selection by steps are in), and reads back so
-    from tops.experiments.sweep import best_points, load_sweep
+    from tops.sweeps.selection import best_points
+    from tops.sweeps.spec import load_sweep
 
     study = Path(__file__).parents[2] / "results/paper-scale"
     recorded = SweepSpec.parse(json.loads((study / "sweep.json").read_text())["spec"]).select
@@ -285,7 +288,7 @@ def test_the_paper_scale_selection_by_steps_has_thirty_final_runs_of_its_own_bes
     """What ``tops sweep paper-scale`` trains for the selection by steps, listed without training:
     the final runs of the selection by rows (the 330 committed first, all kept) but in three
     cells, whose 30 runs are new; the selected sweep.json lists one rule's runs or the other's."""
-    from tops.experiments.sweep import best_points, selected_runs
+    from tops.sweeps.selection import best_points, selected_runs
 
     study = Path(__file__).parents[2] / "results/paper-scale"
     listed = [r["name"] for r in json.loads((study / "selected/sweep.json").read_text())["runs"]]
@@ -305,7 +308,7 @@ def test_the_paper_scale_selection_by_steps_has_thirty_final_runs_of_its_own_bes
 
 
 def test_presets_expand():
-    from tops.experiments.sweep import load_sweep
+    from tops.sweeps.spec import load_sweep
 
     paper = expand(load_sweep("paper"))
     assert len(paper) == 11 * 6 * 10
@@ -332,7 +335,7 @@ def test_presets_expand():
     baseline = [r for r in ablations if r.label == "q"]
     assert tuned and baseline and all(r.settings == tuned[0].settings for r in baseline)
     # the lambda-return runs are the study's selected Q~ runs with only td_target changed
-    from tops.experiments.sweep import selected_spec
+    from tops.sweeps.selection import selected_spec
 
     recorded = json.loads((Path(__file__).parents[2] / "results/reproduction/selection.json").read_text())["selection"]
     chosen = {(r.algo, r.env, r.seed): r.settings for r in expand(selected_spec(load_sweep("reproduction"), recorded))
@@ -352,7 +355,7 @@ def test_presets_expand():
                                     "reproduction-ablations", "reproduction-qlambda", "reproduction-idp",
                                     "ppo-defaults"])
 def test_a_parsed_sweep_gives_back_the_mapping_it_was_parsed_from(preset):
-    from tops.experiments.sweep import SweepSpec, read_sweep_file
+    from tops.sweeps.spec import SweepSpec, read_sweep_file
 
     raw = read_sweep_file(preset)
     assert json.dumps(SweepSpec.parse(raw).to_dict()) == json.dumps(raw)  # keys and their order: sweep.json
@@ -396,7 +399,7 @@ def _old_sweep(d: Path) -> Path:
 
 
 def test_plot_reads_old_runs_for_the_metrics_they_have(tmp_path):
-    from tops.experiments.plot import final_table, plot_sweep
+    from tops.analysis.plot import final_table, plot_sweep
 
     d = _old_sweep(tmp_path)
     assert plot_sweep(d, "return_mean").stat().st_size > 10_000
@@ -498,7 +501,7 @@ def test_select_block_reruns_each_contender_on_fresh_seeds_and_a_committed_resul
     from typer.testing import CliRunner
 
     from tops.cli import app
-    from tops.experiments.plot import final_table
+    from tops.analysis.plot import final_table
 
     cfg = tmp_path / "study.yaml"
     cfg.write_text(yaml.safe_dump(STUDY))
@@ -560,7 +563,7 @@ def test_eval_lam_scores_a_risk_neutral_run_on_the_risk_averse_objective():
 def test_a_run_from_before_a_setting_with_a_behaviour_change_counts_as_drifted(tmp_path):
     # mvpi_max_kl came with MVPI's trust region on Discrete actions: a finished mvpi run whose
     # config.json predates the setting behaved as PREDATED says (no region), not as today's 0.3
-    from tops.experiments.sweep import drifted_defaults
+    from tops.sweeps.execute import drifted_defaults
 
     spec = dict(SPEC, algos=["mvpi-npg", "tops-npg"], envs=["tops/RiskChain-v0"], seeds=1, steps=512,
                 eval_interval=512)
@@ -595,7 +598,7 @@ def test_an_unfinished_run_made_under_other_defaults_blocks_new_runs_beside_it(t
 
 def test_a_run_from_before_independent_seeding_counts_as_drifted_and_blocks_the_missing_runs(tmp_path):
     # its streams started at the old offsets: the runs still missing would be seeded otherwise
-    from tops.experiments.sweep import drifted_defaults
+    from tops.sweeps.execute import drifted_defaults
 
     spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=2, steps=512, eval_interval=512)
     run_sweep(spec, tmp_path, report=lambda s: None)
@@ -613,8 +616,8 @@ def test_a_run_from_before_independent_seeding_counts_as_drifted_and_blocks_the_
 
 
 def test_study_cost_counts_a_lockstep_process_once_at_its_longest_run(tmp_path):
-    from tops.experiments.rundir import write_timing
-    from tops.experiments.sweep import study_cost
+    from tops.runs.rundir import write_timing
+    from tops.sweeps.budget import study_cost
 
     spec = {"algos": ["ppo", "npg"], "envs": ["CartPole-v1"], "seeds": 4, "steps": 1000}
     runs = expand(spec)
@@ -642,7 +645,7 @@ def test_study_cost_counts_a_lockstep_process_once_at_its_longest_run(tmp_path):
 
 
 def test_no_run_starts_once_the_time_to_start_runs_is_over_and_the_rest_waits(tmp_path, monkeypatch):
-    import tops.experiments.sweep as S
+    import tops.sweeps.execute as S
 
     spec = dict(SPEC, algos=["tops-npg"], envs=["tops/RiskChain-v0"], seeds=3, steps=512, eval_interval=512)
     clock = iter([0.0, 0.0])  # the deadline is set, the first run may start; then the time is over

@@ -139,32 +139,3 @@ def test_sb3_ppo_with_the_wrapper_reaches_the_risk_averse_optimum(lam, target, t
     model.learn(200_000, callback=sb3.TOPSCallback() if lam else None)
     mean = float(model.predict(np.zeros(1, np.float32), deterministic=True)[0][0])
     assert abs(np.clip(mean, -1, 1) - target) <= tol, mean
-
-
-def test_the_sb3_reference_script_writes_a_sweep_that_tops_reads(tmp_path):
-    """scripts/sb3_reference.py (the SB3 runs beside tops' in docs/) with the TOPS wrapper: a sweep
-    directory whose runs tops reads, evaluated on raw rewards through tops' own evaluation loop; a
-    re-run skips them. (Without --tops the same code runs without the wrapper.)"""
-    import json
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    from tops.experiments.rundir import sweep_runs
-
-    script = Path(__file__).resolve().parents[2] / "scripts" / "sb3_reference.py"
-    cmd = [sys.executable, str(script), "--out", str(tmp_path), "--envs", "Pendulum-v1", "--seeds", "0",
-           "--steps", "2048", "--eval-interval", "1024", "--eval-episodes", "2", "--final-episodes", "3",
-           "--workers", "1", "--tops", "--lam", "1.0"]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-3000:]
-    (run,) = sweep_runs(tmp_path)
-    assert run.label == "sb3-ppo-tops"
-    res = run.result()
-    assert res.excluded is None
-    m = res.final.eval
-    assert m["episodes"] == 3 and m["episode_length"] == 200  # Pendulum's time limit, whole episodes
-    assert -16.3 * 200 <= m["return_mean"] <= 0.0  # raw rewards (r~ at lam = 1 would fall far below)
-    assert json.loads((tmp_path / "runs" / run.name / "config.json").read_text())["tops"] is True
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0 and "1 already done, 0 to run" in again.stdout

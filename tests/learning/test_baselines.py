@@ -188,7 +188,7 @@ def test_return_mean_variance_methods_improve_their_objective(algo, lam):
 @pytest.mark.slow
 @pytest.mark.parametrize("lam", [0.0, 1.0])
 def test_mvpi_npg_reaches_global_optimum_on_random_mdps(lam):
-    from tops.tabular import verify
+    from tops.verify import optimality as verify
 
     gaps = np.array([verify.run_instance("mvpi-npg", lam, 5000 + i, seed=i).final_gap for i in range(10)])
     assert np.mean(gaps <= 0.05) >= 0.9, gaps
@@ -218,7 +218,7 @@ def test_mvpi_inner_loop_stays_in_the_trust_region_of_the_sampling_policy(algo):
 @pytest.mark.parametrize("max_kl", [None, 0.05])
 def test_mvpi_inner_loop_on_discrete_actions_stays_in_its_trust_region(algo, max_kl):
     # the energy policies need no ratios, but their rounds beyond the first are held near the
-    # sampling policy all the same (without it MVPI stalled on random MDPs: docs/algorithms.md)
+    # sampling policy all the same (without it MVPI stalled on random MDPs: docs/guide/algorithms.md)
     from tops.config import MVPI_DISCRETE_MAX_KL
     from tops.tabular.mdps import make_env_fn, random_mdp
 
@@ -273,10 +273,10 @@ def test_mvpi_refuses_inner_loops_it_cannot_make_correct(settings, match):
 # augmented MDP, from the uniform policy). random_mdp(6, 3, rng=2, reward="normal") at lam = 1 is
 # where unbounded inner rounds stalled: the policy turned deterministic in 3 batches, on the
 # values of actions the batch barely held, before y had settled, and stayed at gap 0.1665 for
-# 200k steps while the exact iteration reaches 0 (docs/algorithms.md, MVPI). In a trust region
+# 200k steps while the exact iteration reaches 0 (docs/guide/algorithms.md, MVPI). In a trust region
 # around the sampling policy it reaches 0 by 12k steps.
 def test_mvpi_does_not_stall_where_the_exact_mvpi_iteration_reaches_the_optimum():
-    from tops.tabular import verify
+    from tops.verify import optimality as verify
 
     res = verify.run_instance("mvpi-npg", 1.0, 2, steps=12_288, reward="normal")
     assert res.exact_mvpi_gap < 1e-9 and res.final_gap <= 0.05, res.gaps
@@ -292,19 +292,19 @@ def test_mvpi_does_not_stall_where_the_exact_mvpi_iteration_reaches_the_optimum(
     ("mvpi-npg", 3.0, 32, 8192, "uniform"), ("mvpi-ppo", 1.0, 2, 12_288, "normal"),
 ])
 def test_mvpi_follows_the_exact_mvpi_iteration(algo, lam, instance, steps, reward):
-    from tops.tabular import verify
+    from tops.verify import optimality as verify
 
     res = verify.run_instance(algo, lam, instance, steps=steps, reward=reward)
     assert res.final_gap - res.exact_mvpi_gap <= 0.05, (res.final_gap, res.exact_mvpi_gap)
 
 
-# The study of docs/algorithms.md (results/verify-mvpi): 10 N(0, 1)-reward MDPs per lam and algorithm,
+# The study of docs/guide/algorithms.md (results/verify-mvpi): 10 N(0, 1)-reward MDPs per lam and algorithm,
 # 50k steps, seed 0; about 40 minutes on 2 cores.
 @pytest.mark.slow
 @pytest.mark.parametrize("algo", ["mvpi-npg", "mvpi-ppo"])
 @pytest.mark.parametrize("lam", [0.0, 1.0, 3.0])
 def test_mvpi_follows_the_exact_mvpi_iteration_on_many_instances(algo, lam):
-    from tops.tabular import verify
+    from tops.verify import optimality as verify
 
     results = [verify.run_instance(algo, lam, i, steps=50_000, reward="normal") for i in range(10)]
     diffs = np.array([r.final_gap - r.exact_mvpi_gap for r in results])

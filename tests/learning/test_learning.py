@@ -9,8 +9,8 @@ import torch
 
 import tops
 from tops.tasks.noisy_gain import NoisyGainEnv
-from tops import lockstep
-from tops.tabular import verify
+from tops.runs import lockstep
+from tops.verify import optimality as verify
 
 GAMMA = 0.9
 
@@ -112,7 +112,7 @@ def test_noisy_gain_risk_averse_optimum(algo, objective, settings):
     ("mvpi-ppo", "per-step", {"critic": "v"}), ("varac-npg", "per-step", {}), ("varac-ppo", "per-step", {}),
     ("varac-ppo", "return", {"varac_critics": "return"}),
     pytest.param("mvp", "return", {}, marks=pytest.mark.xfail(
-        strict=True, reason="MVP's spread barely shrinks in 200k steps (see docs/algorithms.md)")),
+        strict=True, reason="MVP's spread barely shrinks in 200k steps (see docs/guide/algorithms.md)")),
 ])
 def test_noisy_gain_risk_averse_optimum_every_algorithm(algo, objective, settings):
     _gain_check(algo, objective, 200_000, **settings)
@@ -168,7 +168,7 @@ def test_global_tops_reaches_the_optimum_on_stalling_instances(algo, instance):
 @pytest.mark.parametrize("algo", ["tops-npg", "tops-ppo"])
 @pytest.mark.parametrize("lam, weight_tol, gap_tol", [(3.0, 0.12, 0.1), (10.0, 0.3, 0.15)])
 def test_portfolio_reaches_the_markowitz_weights(algo, lam, weight_tol, gap_tol):
-    from tops.experiments.run import exact_point
+    from tops.runs.exact_score import exact_point
     from tops.tasks.portfolio import PortfolioEnv, action_to_weights
 
     env = PortfolioEnv()

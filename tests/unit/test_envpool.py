@@ -63,7 +63,7 @@ def test_tops_train_on_envpool(tmp_path):
     from typer.testing import CliRunner
 
     from tops.cli import app
-    from tops.experiments.run import load_run
+    from tops.runs.train import load_run
 
     res = CliRunner().invoke(app, [
         "train", "--algo", "tops-npg", "--env", "CartPole-v1", "--steps", "2048", "--eval-interval", "2048",
@@ -78,7 +78,7 @@ def test_envpool_seeds_in_lockstep_are_each_seed_alone():
     # envpool pools cannot share buffers: the lockstep loop steps them one after the other
     import torch
 
-    from tops import lockstep
+    from tops.runs import lockstep
 
     kw = dict(env_backend="envpool", n_envs=2, n_steps=64)
     solo = []

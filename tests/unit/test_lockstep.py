@@ -8,7 +8,7 @@ import pytest
 import torch
 
 import tops
-from tops import lockstep
+from tops.runs import lockstep
 from tops.algorithms import REGISTRY
 from tops.models.fast import stacked_function
 from tops.models.nets import MLP, TwoLayerReLU

@@ -51,8 +51,8 @@ def test_every_algorithm_is_configured_again_from_its_record(algo, env):
 
 
 def test_the_record_of_a_run_names_the_critic_that_ran(tmp_path):
-    from tops.experiments import rundir
-    from tops.experiments.run import train
+    from tops.runs import rundir
+    from tops.runs.train import train
 
     run = train("varac-ppo", "Pendulum-v1", 64, tmp_path / "r", eval_interval=64, eval_episodes=1,
                 final_eval_episodes=1, progress=False, n_steps=64)
@@ -64,7 +64,7 @@ def test_the_record_of_a_run_names_the_critic_that_ran(tmp_path):
 def test_a_config_of_before_the_record_reads_varac_as_the_q_critics_it_ran(tmp_path):
     import json
 
-    from tops.experiments import rundir
+    from tops.runs import rundir
 
     cfg = dataclasses.asdict(Config(algo="varac-ppo", critic="v"))
     cfg["hidden"] = list(cfg["hidden"])

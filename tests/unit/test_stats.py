@@ -1,4 +1,4 @@
-"""tops.experiments.stats: answers known in closed form or by simulation."""
+"""tops.analysis.stats: answers known in closed form or by simulation."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 pytest.importorskip("scipy")
 
-from tops.experiments import stats  # noqa: E402
+from tops.analysis import stats  # noqa: E402
 
 
 def test_holm_adjusts_step_down_and_keeps_the_order():

@@ -1,4 +1,4 @@
-"""The exact checks' tables (tops.tabular.checks): the global search against plain exact TOPS,
+"""The exact checks' tables (tops.verify.checks): the global search against plain exact TOPS,
 and the sampled baselines' gains."""
 
 from __future__ import annotations
@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tops.tabular import checks
+from tops.verify import checks
 
 
 def test_risk_neutral_exact_tops_and_its_global_search_both_reach_the_optimum():

@@ -3,7 +3,7 @@ augmented reward ``r~ = r - lam r^2 + 2 lam r y`` (Eq. 9) with ``y`` the mean ra
 rollout it learns from (Eq. 10), which makes SB3's PPO TOPS-PPO with a V critic.
 
     from stable_baselines3 import PPO
-    from tops.integrations import sb3
+    from . import sb3
 
     model = PPO("MlpPolicy", sb3.wrap(env, lam=1.0))
     model.learn(100_000, callback=sb3.TOPSCallback())

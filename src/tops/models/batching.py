@@ -1,4 +1,4 @@
-"""Kernel calls of several runs gathered into one stacked call (``tops.lockstep``).
+"""Kernel calls of several runs gathered into one stacked call (``tops.runs.lockstep``).
 
 A lockstep loop runs each run's update in a thread of its own, so every algorithm keeps its
 plain one-run code. Where that code reaches a training kernel (a critic's minibatch fit, PPO's

@@ -202,7 +202,7 @@ STACKED = SimpleNamespace(linear=_stacked_linear, with_one=_with_one, matmul=np.
 1 appended to each input), ``matmul`` and the activations. NUMPY's activations overwrite their
 argument, which in the definitions below is always a pre-activation just computed (a ReLU's kept
 ``z`` then holds ``ReLU(z)``: the same sign pattern, all its backward pass reads). ``STACKED``
-runs ``K`` networks of one shape at once (several seeds in lockstep, ``tops.lockstep``): inputs
+runs ``K`` networks of one shape at once (several seeds in lockstep, ``tops.runs.lockstep``): inputs
 ``(K, B, d)``, every weight stacked along a leading seed axis; each seed's slice is computed by
 the same BLAS call on the same shapes as alone, so its numbers do not depend on ``K``."""
 

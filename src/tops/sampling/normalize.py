@@ -2,7 +2,7 @@
 
 The arithmetic is written once, on arrays with a leading axis of runs (``welford``,
 ``normalize``): a ``RunningNormalizer`` is the one-run case, ``Stacked`` holds the statistics of
-several runs trained in lockstep (``tops.lockstep``), each run's numbers the same as alone.
+several runs trained in lockstep (``tops.runs.lockstep``), each run's numbers the same as alone.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ step" with a meaningless reward ever enters a batch).
 The loop is written for throughput: actions come from the policy's NumPy twin (no per-step
 torch call or tensor bookkeeping), observations go straight into preallocated buffers, and the
 batch becomes tensors once, at the end. ``collect`` steps several runs of one configuration in
-lockstep (``tops.lockstep``): the per-step Python work is paid once for all of them, and each
+lockstep (``tops.runs.lockstep``): the per-step Python work is paid once for all of them, and each
 run's batch is bit for bit the batch it collects alone.
 """
 
@@ -62,7 +62,7 @@ def _bad_obs(samplers: list["Sampler"], obs: np.ndarray, t: int) -> None:
 
 def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators: list[torch.Generator]) -> list[Batch]:
     """``n_steps`` transitions from each env of each run, the runs stepped in lockstep: one
-    policy call and one env call per step for all of them (``tops.lockstep``). Run ``k`` acts
+    policy call and one env call per step for all of them (``tops.runs.lockstep``). Run ``k`` acts
     with ``policies[k]`` at noise from ``generators[k]`` on its own envs and normaliser, so its
     batch is the same as when it is collected alone."""
     first_s = samplers[0]

@@ -1,10 +1,9 @@
-"""Exact tools for small finite MDPs (``exact``: occupancy, values, moments, the global optimum,
-the exact TOPS and MVPI iterations), the finite MDPs and their Gymnasium env (``mdps``), and the check of
-the global-optimality claim against them (``verify``, imported on its own: it trains agents).
+"""Exact tools for small finite MDPs (``exact``: occupancy, values, moments; ``optimize``: the global
+optimum, the exact TOPS, global TOPS and MVPI iterations), and the finite MDPs and their Gymnasium env (``mdps``). Nothing
+here trains an agent: the checks that do live in ``tops.verify``.
 """
 
 from .exact import (  # noqa: F401
-    ENUMERATE_LIMIT,
     validate_mdp,
     occupancy,
     reward_moments,
@@ -14,6 +13,9 @@ from .exact import (  # noqa: F401
     second_moment_q,
     return_moments,
     episode_return_moments,
+)
+from .optimize import (  # noqa: F401
+    ENUMERATE_LIMIT,
     exact_frontier,
     deterministic_policies,
     j_y,

@@ -1,0 +1,561 @@
+"""The files of run and sweep directories: their layout, and the one reader and writer of each.
+
+Every other module reads and writes these files through here (and ``checkpoints``, for the two
+that hold an agent's state), so the rules on them hold in
+one place: evaluation metrics and training statistics live in separate namespaces and never
+overwrite each other, a damaged file is refused by name, and only a complete run of the stated
+budget counts as a result.
+
+    RUN_DIR/config.json        how the run was made (``read_config`` / ``write_config``)
+    RUN_DIR/evaluations.csv    one ``Row`` per evaluation (``read_rows`` / ``write_rows``)
+    RUN_DIR/final.json         the final evaluation; marks a finished run (``read_final`` / ``write_final``)
+    RUN_DIR/timing.csv         wall-clock seconds and steps per second at each evaluation (``write_timing``)
+    RUN_DIR/checkpoints/       full-state checkpoints (``tops.runs.checkpoints``)
+    RUN_DIR/model.pt           the final model (``tops.runs.checkpoints``; ``has_model``)
+    RUN_DIR/final-<N>-steps.json  a result kept when its run continued past N steps (``keep_shorter_result``)
+    RUN_DIR/error.txt          the traceback of a failed run (``write_error``)
+    SWEEP_DIR/sweep.json       the expanded sweep (``read_sweep`` / ``write_sweep``)
+    SWEEP_DIR/selection.json   the selected grid points (``read_selection`` / ``write_selection``)
+    SWEEP_DIR/.sweep.lock      held while the sweep runs (``sweep_lock_file``)
+    SWEEP_DIR/runs/<name>/     one run directory per run (``run_path``, ``run_names``)
+    SWEEP_DIR/selected/        the sweep of the selected settings on fresh seeds (``selected_dir``)
+
+evaluations.csv columns: ``step``, ``kind`` (``periodic`` or ``final``), ``eval/<metric>`` for
+every evaluation metric (``tops.objective.METRIC_NAMES``), ``train/<statistic>`` for what the
+last training iteration reported (``y``, ``critic_loss``, ...; empty before any training).
+Wall-clock figures live apart, in ``timing.csv``, so that a run resumed after a kill writes the
+same evaluations.csv and final.json as an uninterrupted one. Files of format 1 (bare column names, written by tops before the
+namespaces) are read too: there a training statistic could replace an evaluation metric of the
+same name (MVP's ``return_mean`` and ``episodes``), which ``read_rows`` undoes (``LEGACY_REPAIRS``).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+from ..objective import METRIC_NAMES
+from ..persist import atomic_write
+
+CONFIG, ROWS, FINAL, TIMING, ERROR, MODEL, CHECKPOINTS = (
+    "config.json", "evaluations.csv", "final.json", "timing.csv", "error.txt", "model.pt", "checkpoints")
+SWEEP, SELECTION, RUNS, SELECTED = "sweep.json", "selection.json", "runs", "selected"
+
+EVAL, TRAIN = "eval/", "train/"
+KINDS = ("periodic", "final")
+# the training statistics every algorithm may report, in the order their columns are written
+TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "episode_return_mean", "episodes")
+# format-1 column names of training statistics, and where they live now
+LEGACY_TRAIN = {"y": "y", "critic_loss": "critic_loss", "kl": "kl", "entropy": "entropy",
+                "train_return_mean": "episode_return_mean", "train_episodes": "episodes"}
+RUN_OPTIONS = {"steps": 1, "eval_interval": 1, "eval_episodes": 1, "final_eval_episodes": 0, "checkpoint_every": 1}
+
+
+class RunFileError(ValueError):
+    """A run or sweep file that is missing, damaged or not what tops writes."""
+
+
+# --- rows ------------------------------------------------------------------------------
+@dataclass
+class Row:
+    """One evaluation of a run: the metrics ``evaluate`` returned, apart from the training
+    statistics of the iteration before it."""
+
+    step: int
+    kind: str
+    eval: dict[str, float]
+    train: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        # one type for every value, so a row written live and one restored from a checkpoint
+        # are written alike (an int 10 would be "10" in one and "10.0" in the other)
+        self.step = int(self.step)
+        self.eval = {k: float(v) for k, v in self.eval.items()}
+        self.train = {k: float(v) for k, v in self.train.items()}
+        if self.kind not in KINDS:
+            raise ValueError(f"a row's kind is one of {', '.join(KINDS)}, got {self.kind!r}")
+        bad = [k for k in (*self.eval, *self.train) if "/" in k]
+        if bad:
+            raise ValueError(f"metric and statistic names carry no namespace of their own: {', '.join(bad)}")
+        unknown = sorted(set(self.eval) - set(METRIC_NAMES))
+        if unknown:
+            raise ValueError(f"unknown evaluation metric(s) {', '.join(unknown)}; evaluate returns {', '.join(METRIC_NAMES)}")
+
+    def value(self, metric: str) -> float:
+        """The value of a metric named as ``column`` accepts; NaN where this row has none (the
+        training statistics of the evaluation before any training)."""
+        col = column(metric)
+        ns, name = col.split("/", 1)
+        return float((self.eval if ns == "eval" else self.train).get(name, math.nan))
+
+    def to_dict(self) -> dict:
+        """Plain data, as checkpoints keep it."""
+        return {"step": self.step, "kind": self.kind, "eval": dict(self.eval), "train": dict(self.train)}
+
+    @classmethod
+    def from_dict(cls, d: dict, legacy: "LegacyContext | None" = None) -> Row:
+        """A row from ``to_dict``, or a format-1 flat row (checkpoints of older runs)."""
+        if "eval" in d:
+            return cls(int(d["step"]), str(d["kind"]), {k: float(v) for k, v in d["eval"].items()},
+                       {k: float(v) for k, v in d.get("train", {}).items()})
+        return _legacy_row({k: ("" if v is None else v) for k, v in d.items()}, legacy or LegacyContext())
+
+
+def column(metric: str) -> str:
+    """The evaluations.csv column of a metric: an evaluation metric by its bare name
+    (``return_mean``) or as ``eval/return_mean``; a training statistic as ``train/<name>`` or
+    by one of the bare names of ``TRAIN_FIELDS`` that no evaluation metric has."""
+    if not isinstance(metric, str) or not metric:
+        raise ValueError(f"a metric is a name, got {metric!r}")
+    if metric in METRIC_NAMES:
+        return EVAL + metric
+    if metric in TRAIN_FIELDS:
+        return TRAIN + metric
+    if metric.startswith(EVAL) and metric[len(EVAL):] in METRIC_NAMES:
+        return metric
+    if metric.startswith(TRAIN) and len(metric) > len(TRAIN):
+        return metric
+    raise ValueError(f"unknown metric {metric!r}; accepted: the evaluation metrics {', '.join(METRIC_NAMES)} "
+                     f"(bare or as eval/<name>), train/<statistic> (bare: {', '.join(TRAIN_FIELDS[:4])}, "
+                     f"{', '.join(TRAIN_FIELDS[4:])})")
+
+
+def header(rows: Iterable[Row]) -> list[str]:
+    """The columns of a file of ``rows``: every evaluation metric, every training statistic any
+    row reports (the usual ones first)."""
+    seen = {k for r in rows for k in r.train}
+    train = [k for k in TRAIN_FIELDS if k in seen] + sorted(seen - set(TRAIN_FIELDS))
+    return ["step", "kind", *(EVAL + m for m in METRIC_NAMES), *(TRAIN + k for k in train)]
+
+
+def write_rows(run_dir: str | os.PathLike, rows: list[Row]) -> None:
+    """``RUN_DIR/evaluations.csv``, all rows, atomically."""
+    names = header(rows)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(names)
+    for r in rows:
+        cells = {"step": r.step, "kind": r.kind, **{EVAL + k: v for k, v in r.eval.items()}, **{TRAIN + k: v for k, v in r.train.items()}}
+        w.writerow([_cell(cells.get(n)) for n in names])
+    atomic_write(Path(run_dir) / ROWS, buf.getvalue())
+
+
+def _cell(v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    return repr(float(v)) if isinstance(v, float) else str(v)
+
+
+@dataclass(frozen=True)
+class LegacyContext:
+    """What a format-1 file cannot say of itself: the run's algorithm and evaluation sizes."""
+
+    algo: str | None = None
+    eval_episodes: int | None = None
+    final_eval_episodes: int | None = None
+
+    @classmethod
+    def of(cls, run_dir: Path) -> LegacyContext:
+        try:
+            meta = json.loads((run_dir / CONFIG).read_text())
+        except (OSError, ValueError):
+            return cls()
+        algo = (meta.get("config") or {}).get("algo") if isinstance(meta, dict) else None
+        return cls(algo, meta.get("eval_episodes"), meta.get("final_eval_episodes") or meta.get("final_episodes"))
+
+
+# Training statistics that format-1 files let replace an evaluation metric of the same name,
+# by algorithm: each metric is recomputed from columns nothing overwrote (returns are sums of
+# the pooled per-step rewards, so their mean is reward_mean x episode_length) or from config.json.
+LEGACY_REPAIRS = {"mvp": ("return_mean", "episodes")}
+
+
+def _legacy_row(flat: dict, ctx: LegacyContext) -> Row:
+    num = lambda k: float(flat[k]) if flat.get(k, "") != "" else math.nan  # noqa: E731
+    ev = {m: num(m) for m in METRIC_NAMES if m in flat}
+    train = {new: num(old) for old, new in LEGACY_TRAIN.items() if old in flat and flat[old] != ""}
+    kind = str(flat["kind"])
+    for metric in LEGACY_REPAIRS.get(ctx.algo or "", ()):
+        if metric == "return_mean" and {"reward_mean", "episode_length"} <= set(ev):
+            ev[metric] = ev["reward_mean"] * ev["episode_length"]
+        elif metric == "episodes":
+            n = ctx.final_eval_episodes if kind == "final" else ctx.eval_episodes
+            if n:
+                ev[metric] = float(n)
+    return Row(int(float(flat["step"])), kind, ev, train)
+
+
+def read_rows(run_dir: str | os.PathLike) -> list[Row]:
+    """The rows of ``RUN_DIR/evaluations.csv`` (none if the file is missing); ``RunFileError``
+    naming the file and line where it is cut, damaged or not a tops file."""
+    run_dir = Path(run_dir)
+    path = run_dir / ROWS
+    if not path.exists():
+        return []
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise RunFileError(f"{path} is not text (a binary or damaged file); tops writes it as CSV") from None
+    lines = list(csv.reader(io.StringIO(text)))
+    if not lines:
+        return []
+    names = lines[0]
+    if "step" not in names or "kind" not in names:
+        raise RunFileError(f"{path} is not a tops evaluations file: its first line has no 'step' and 'kind' columns")
+    legacy = EVAL + "return_mean" not in names
+    ctx = LegacyContext.of(run_dir) if legacy else None
+    rows = []
+    for n, cells in enumerate(lines[1:], start=2):
+        if len(cells) != len(names):
+            raise RunFileError(f"{path} line {n} has {len(cells)} fields where the header has {len(names)} "
+                               f"(the file is cut or damaged)")
+        flat = dict(zip(names, cells))
+        try:
+            rows.append(_legacy_row(flat, ctx) if legacy else _parse(flat))
+        except ValueError as exc:
+            raise RunFileError(f"{path} line {n}: {exc}") from None
+    return rows
+
+
+def _parse(flat: dict) -> Row:
+    def num(k: str) -> float:
+        try:
+            return float(flat[k]) if flat[k] != "" else math.nan
+        except ValueError:
+            raise ValueError(f"column {k} holds {flat[k]!r}, not a number") from None
+
+    ev = {k[len(EVAL):]: num(k) for k in flat if k.startswith(EVAL)}
+    train = {k[len(TRAIN):]: num(k) for k in flat if k.startswith(TRAIN) and flat[k] != ""}
+    try:
+        step = int(flat["step"])
+    except ValueError:
+        raise ValueError(f"column step holds {flat['step']!r}, not a step count") from None
+    return Row(step, flat["kind"], ev, train)
+
+
+# --- config.json -----------------------------------------------------------------------
+RECORD = "applied"
+"""``config_record`` of a config.json whose ``config`` holds only the settings that applied
+(``AlgoSpec.record``). Without it (runs made before 2026-12-24) ``config`` holds every field of
+``tops.Config``, read or not; ``read_config`` corrects the one such field that misleads: VARAC's
+``critic``, the Box default "v" that VARAC never read (its moment critics were Q critics)."""
+
+
+def legacy_record(cfg: dict) -> dict:
+    """A config of before ``RECORD`` as it would be recorded now where it misled (see ``RECORD``)."""
+    if str(cfg.get("algo", "")).startswith("varac-"):
+        return {**cfg, "critic": "q"}
+    return cfg
+
+def write_config(run_dir: str | os.PathLike, meta: dict) -> None:
+    atomic_write(Path(run_dir) / CONFIG, json.dumps(meta, indent=2))
+
+
+def read_config(run_dir: str | os.PathLike) -> dict:
+    """``RUN_DIR/config.json``, checked: ``RunFileError`` naming the file and the key where it is
+    missing, damaged, or holds what no run has (``"steps": "4000"``, ``eval_interval: 0``)."""
+    path = Path(run_dir) / CONFIG
+    if not path.exists():
+        raise RunFileError(f"{run_dir} is not a run directory (no {CONFIG})")
+    meta = _json(path)
+    if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict) or "steps" not in meta:
+        raise RunFileError(f"{path} is not a tops run config (no 'config' or 'steps' key)")
+    for key, least in RUN_OPTIONS.items():
+        if key in meta:
+            v = meta[key]
+            if not isinstance(v, int) or isinstance(v, bool) or v < least:
+                raise RunFileError(f"{path}: {key} must be an integer >= {least}, found {v!r}")
+    cfg = meta["config"]
+    for key in ("algo", "lam", "seed", "gamma"):
+        if key not in cfg:
+            raise RunFileError(f"{path}: its 'config' has no {key!r}")
+    if meta.get("config_record") != RECORD:
+        meta["config"] = legacy_record(cfg)
+    return meta
+
+
+def _json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RunFileError(f"{path} is damaged or cut ({exc})") from None
+
+
+# --- final.json ------------------------------------------------------------------------
+def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None, exact: dict | None = None) -> None:
+    """``RUN_DIR/final.json``: the final evaluation's metrics apart from the training statistics
+    (and the policy table of a tabular task, or the exact score of the final policy on a task
+    that gives one, ``run.exact_point``); written last but one, it marks a finished run."""
+    final: dict[str, Any] = {"steps": row.step, "kind": row.kind, "metrics": dict(row.eval),
+                             "train": dict(row.train)}
+    if policy is not None:
+        final["policy"] = policy
+    if exact is not None:
+        final["exact"] = exact
+    atomic_write(Path(run_dir) / FINAL, json.dumps(final, indent=2, default=float))
+
+
+def read_final(run_dir: str | os.PathLike) -> dict | None:
+    """``RUN_DIR/final.json`` with ``metrics`` holding the evaluation metrics only (a format-1
+    file's flat metrics are split and repaired as ``read_rows`` does); None if there is none,
+    ``RunFileError`` if it is empty, cut or not a tops file."""
+    run_dir = Path(run_dir)
+    path = run_dir / FINAL
+    if not path.exists():
+        return None
+    final = _json(path)
+    if not isinstance(final, dict) or not isinstance(final.get("metrics"), dict) or not isinstance(
+            final.get("steps"), int):
+        raise RunFileError(f"{path} is not a finished run's record (no 'steps' and 'metrics')")
+    if "train" not in final:  # format 1: every figure of the final row in one mapping
+        try:
+            row = _legacy_row({k: v for k, v in final["metrics"].items()}, LegacyContext.of(run_dir))
+        except (KeyError, ValueError, TypeError) as exc:
+            raise RunFileError(f"{path}: its metrics do not read ({exc})") from None
+        final = {**final, "metrics": row.eval, "train": row.train}
+    return final
+
+
+def write_timing(run_dir: str | os.PathLike, records: list[tuple[int, float, float]]) -> None:
+    """``RUN_DIR/timing.csv``: ``(step, seconds, steps_per_second)`` at each evaluation, the
+    seconds counted over every session of the run (resumes included)."""
+    lines = ["step,seconds,steps_per_second", *(f"{s},{t!r},{sps!r}" for s, t, sps in records)]
+    atomic_write(Path(run_dir) / TIMING, "\n".join(lines) + "\n")
+
+
+def read_seconds(run_dir: str | os.PathLike) -> float | None:
+    """The wall-clock seconds a finished run took (timing.csv, or a format-1 final.json)."""
+    run_dir = Path(run_dir)
+    if (run_dir / TIMING).exists():
+        lines = (run_dir / TIMING).read_text().split()
+        try:
+            return float(lines[-1].split(",")[1]) if len(lines) > 1 else None
+        except (IndexError, ValueError):
+            raise RunFileError(f"{run_dir / TIMING} is damaged (its last line is {lines[-1]!r})") from None
+    final = _json(run_dir / FINAL) if (run_dir / FINAL).exists() else {}
+    return float(final["seconds"]) if isinstance(final, dict) and "seconds" in final else None
+
+
+def write_error(run_dir: str | os.PathLike, text: str) -> None:
+    atomic_write(Path(run_dir) / ERROR, text)
+
+
+def clear_error(run_dir: str | os.PathLike) -> None:
+    """Remove a failed run's error.txt before it is tried again (none: nothing to do)."""
+    (Path(run_dir) / ERROR).unlink(missing_ok=True)
+
+
+# --- a run's state -----------------------------------------------------------------------
+def is_finished(run_dir: str | os.PathLike) -> bool:
+    """Whether a run directory holds a finished run (its final.json, or an older run's model.pt)."""
+    return (Path(run_dir) / FINAL).exists() or (Path(run_dir) / MODEL).exists()
+
+
+def status(run_dir: str | os.PathLike) -> str:
+    """``done``, ``failed`` (error.txt), ``unfinished`` (config.json only) or ``new``."""
+    run_dir = Path(run_dir)
+    if is_finished(run_dir):
+        return "done"
+    if (run_dir / ERROR).exists():
+        return "failed"
+    if (run_dir / CONFIG).exists():
+        return "unfinished"
+    return "new"
+
+
+@dataclass
+class Result:
+    """A complete run of its stated budget: its rows and final row; or why it is not one."""
+
+    run_dir: Path
+    rows: list[Row] = field(default_factory=list)
+    excluded: str | None = None
+
+    @property
+    def final(self) -> Row:
+        return self.rows[-1]
+
+    @property
+    def periodic(self) -> list[Row]:
+        return [r for r in self.rows if r.kind == "periodic"]
+
+
+def result(run_dir: str | os.PathLike, steps: int | None = None) -> Result:
+    """The run as a result, if it is one: finished (final.json reads), its last row the final
+    evaluation of ``steps`` steps at least (``steps``: the budget the sweep states; default the
+    run's own), and not extended past the stated budget. Otherwise ``excluded`` says why."""
+    run_dir = Path(run_dir)
+    out = Result(run_dir)
+    st = status(run_dir)
+    if st != "done":
+        out.excluded = {"failed": "failed, see error.txt", "unfinished": "unfinished", "new": "not run"}[st]
+        return out
+    try:
+        final = read_final(run_dir)
+        rows = read_rows(run_dir)
+        meta = _json(run_dir / CONFIG) if (run_dir / CONFIG).exists() else {}
+    except RunFileError as exc:
+        out.excluded = f"damaged: {exc}"
+        return out
+    budget = meta.get("steps") if isinstance(meta, dict) else None
+    if final is None:
+        out.excluded = "no final.json (an older run's model.pt only)"
+    elif not rows:
+        out.excluded = "no evaluations"
+    elif steps is not None and isinstance(budget, int) and budget != steps:
+        out.excluded = f"trained to {budget} steps, not the stated {steps}"
+    elif (meta.get("final_eval_episodes", 1) if isinstance(meta, dict) else 1) and rows[-1].kind != "final":
+        out.excluded = "its last evaluation is not the final one"
+    elif rows[-1].step < (steps or budget or 0):
+        out.excluded = f"its final evaluation is at step {rows[-1].step}, before the budget of {steps or budget}"
+    else:
+        out.rows = rows
+    return out
+
+
+# --- sweeps ------------------------------------------------------------------------------
+def run_path(sweep_dir: str | os.PathLike, name: str) -> Path:
+    """``SWEEP_DIR/runs/<name>``, refused unless it resolves to a direct child of ``runs``."""
+    runs = (Path(sweep_dir) / RUNS).resolve()
+    path = (runs / str(name)).resolve()
+    if path.parent != runs or name in ("", ".", ".."):
+        raise ValueError(f"run name {name!r} would leave {runs}; run names are plain file names")
+    return path
+
+
+def run_names(sweep_dir: str | os.PathLike) -> set[str]:
+    """The names of the run directories under ``SWEEP_DIR/runs`` (whether or not sweep.json lists them)."""
+    runs = Path(sweep_dir) / RUNS
+    return {p.name for p in runs.iterdir() if p.is_dir()} if runs.is_dir() else set()
+
+
+def selected_dir(sweep_dir: str | os.PathLike) -> Path:
+    """``SWEEP_DIR/selected``: the sweep of a selection's settings on fresh seeds."""
+    return Path(sweep_dir) / SELECTED
+
+
+def has_sweep(sweep_dir: str | os.PathLike) -> bool:
+    return (Path(sweep_dir) / SWEEP).exists()
+
+
+def has_selection(sweep_dir: str | os.PathLike) -> bool:
+    return (Path(sweep_dir) / SELECTION).exists()
+
+
+def sweep_lock_file(sweep_dir: str | os.PathLike) -> Path:
+    """``SWEEP_DIR/.sweep.lock``, held by the processes running the sweep (the directory is made)."""
+    Path(sweep_dir).mkdir(parents=True, exist_ok=True)
+    return Path(sweep_dir) / ".sweep.lock"
+
+
+def write_sweep(sweep_dir: str | os.PathLike, record: dict) -> None:
+    """``SWEEP_DIR/sweep.json``, with the ``runs/`` directory beside it."""
+    (Path(sweep_dir) / RUNS).mkdir(parents=True, exist_ok=True)
+    atomic_write(Path(sweep_dir) / SWEEP, json.dumps(record, indent=2))
+
+
+def read_sweep(sweep_dir: str | os.PathLike) -> dict:
+    """``SWEEP_DIR/sweep.json``; ``RunFileError`` naming the file if it is missing or damaged."""
+    path = Path(sweep_dir) / SWEEP
+    if not path.exists():
+        raise RunFileError(f"{sweep_dir} is not a sweep directory (no {SWEEP})")
+    record = _json(path)
+    if not isinstance(record, dict) or not isinstance(record.get("runs"), list) or not all(
+            isinstance(r, dict) and {"name", "algo", "env"} <= set(r) for r in record["runs"]):
+        raise RunFileError(f"{path} is not a tops sweep record (no 'runs' list of runs with name, algo and env)")
+    return record
+
+
+@dataclass(frozen=True)
+class SweepRun:
+    """One run as a sweep states it."""
+
+    sweep_dir: Path
+    name: str
+    algo: str
+    label: str
+    env: str
+    seed: int | None
+    steps: int | None
+    grid_point: dict
+
+    @property
+    def dir(self) -> Path:
+        return run_path(self.sweep_dir, self.name)
+
+    @property
+    def group(self) -> str:
+        """The contender and its grid point: what figures and tables keep apart."""
+        point = ", ".join(f"{k}={v}" for k, v in self.grid_point.items())
+        return self.label + (f" ({point})" if point else "")
+
+    def result(self) -> Result:
+        return result(self.dir, self.steps)
+
+
+def sweep_runs(sweep_dirs: str | os.PathLike | Iterable[str | os.PathLike]) -> list[SweepRun]:
+    """Every run the sweep(s) state, in their order."""
+    dirs = [sweep_dirs] if isinstance(sweep_dirs, (str, os.PathLike)) else list(sweep_dirs)
+    out = []
+    for d in map(Path, dirs):
+        for r in read_sweep(d)["runs"]:
+            out.append(SweepRun(d, r["name"], r["algo"], r.get("label") or r["algo"], r["env"], r.get("seed"),
+                                r.get("steps"), dict(r.get("grid_point") or {})))
+    return out
+
+
+def write_selection(sweep_dir: str | os.PathLike, metric: str, selection: dict) -> None:
+    atomic_write(Path(sweep_dir) / SELECTION, json.dumps({"metric": metric, "selection": selection}, indent=2))
+
+
+def read_selection(sweep_dir: str | os.PathLike) -> dict | None:
+    """``SWEEP_DIR/selection.json`` (None if there is none)."""
+    path = Path(sweep_dir) / SELECTION
+    if not path.exists():
+        return None
+    record = _json(path)
+    if not isinstance(record, dict) or not isinstance(record.get("selection"), dict):
+        raise RunFileError(f"{path} is not a tops selection (no 'selection' mapping)")
+    return record
+
+
+# --- a run directory's name, and a run extended past its budget ----------------------------------
+
+
+def default_run_dir(algo: str, env: str, lam: float, seed: int) -> Path:
+    """Where ``tops train`` puts a run not given ``--out``: named by algorithm, env, resolved lam,
+    seed and the time."""
+    safe_env = env.replace("/", "_")
+    return Path("runs") / f"{algo}_{safe_env}_lam{lam:g}_s{seed}_{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def keep_shorter_result(run_dir: Path, steps: int) -> None:
+    """Before a finished run continues to a larger budget: its result under the old budget
+    (final.json, model.pt) renamed beside it (``final-<steps>-steps.json``), never deleted."""
+    for marker in (FINAL, MODEL):
+        if (run_dir / marker).exists():
+            stem, dot, ext = marker.partition(".")
+            os.replace(run_dir / marker, run_dir / f"{stem}-{steps}-steps{dot}{ext}")
+
+
+def has_config(run_dir: str | os.PathLike) -> bool:
+    """Whether a run was ever started here (its config.json is written first)."""
+    return (Path(run_dir) / CONFIG).exists()
+
+
+def has_model(run_dir: str | os.PathLike) -> bool:
+    """Whether a finished run kept its final weights (model.pt; a committed result keeps none)."""
+    return (Path(run_dir) / MODEL).exists()
+
+
+def model_path(run_dir: str | os.PathLike) -> Path:
+    return Path(run_dir) / MODEL
+
+

@@ -1,0 +1,1 @@
+"""inverted_pendulum study."""
