@@ -5,7 +5,7 @@
     agent.evaluate(episodes=20)
 """
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: E402
 
 from .agent import Agent, load, make  # noqa: E402
 from .algorithms import REGISTRY as ALGORITHMS  # noqa: E402

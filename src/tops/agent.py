@@ -21,6 +21,7 @@ from .sampling.evaluate import run_episodes
 from .sampling.normalize import RunningNormalizer
 from .sampling.sampler import Sampler
 from .seeding import stream_seed
+from .train_stats import EpisodeStats
 
 MAX_EVAL_ENVS = 10  # evaluation runs up to this many envs side by side
 
@@ -112,7 +113,7 @@ class Agent:
         lockstep loop's, ``tops.runs.lockstep``)."""
         self.num_timesteps += len(batch)
         self.iterations += 1
-        self.last_stats = merge_stats(self.algorithm.update(batch), self._training_episodes())
+        self.last_stats = merge_stats(self.algorithm.update(batch).as_dict(), self._training_episodes())
         self._check_finite(f"after iteration {self.iterations} (step {self.num_timesteps})")
 
     def warn_if_inside_search(self, target: int) -> None:
@@ -146,7 +147,7 @@ class Agent:
         done = self.sampler.pop_finished()
         if not done:
             return {}
-        return {"episode_return_mean": float(np.mean([d[0] for d in done])), "episodes": float(len(done))}
+        return EpisodeStats(float(np.mean([d[0] for d in done])), float(len(done))).as_dict()
 
     # --- acting -----------------------------------------------------------------------
     def policy_input(self, obs) -> torch.Tensor:

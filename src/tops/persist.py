@@ -116,7 +116,7 @@ def write_model(path: str | os.PathLike, *, config: dict, env_id: str | None, ob
     and the hash of it all."""
     import torch
 
-    from . import __version__
+    from .version import __version__
 
     path = Path(path)
     payload = {

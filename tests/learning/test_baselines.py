@@ -69,7 +69,7 @@ def test_mvpi_inner_loop_maximises_the_augmented_objective_for_fixed_y():
         gaps[region] = (best - tabular.j_y(P6, R6, mu6, GAMMA, pi, lam, y)) / (best - start)
     assert gaps[1e6] <= 0.05, gaps
     # the default region (mvpi_max_kl = 0.3 from the uniform sampling policy): a partial solve
-    assert stats["inner_iterations"] > 1 and stats["kl_to_sampling"] <= 0.3 + 1e-6, stats
+    assert stats.inner_iterations > 1 and stats.kl_to_sampling <= 0.3 + 1e-6, stats
     assert 0.05 < gaps[None] < 0.9, gaps
 
 

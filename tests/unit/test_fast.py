@@ -227,7 +227,7 @@ def test_surrogate_kernel_matches_autograd(discrete, net, loss, ent, target_kl):
         old_logp = pb.log_prob(batch.obs, batch.actions)
     opt = torch.optim.Adam(pb.parameters(), lr=cfg.actor_lr, eps=1e-5)
     epochs, stopped = _reference_surrogate(pb, opt, cfg, torch.Generator().manual_seed(1), batch, adv, old, old_logp)
-    assert sa["actor_epochs_run"] == epochs and sa["kl_stop"] == float(stopped)
+    assert sa.actor_epochs_run == epochs and sa.kl_stop == float(stopped)
     if target_kl is None:
         assert epochs == cfg.actor_epochs and not stopped
     for (name, x), y in zip(pa.named_parameters(), pb.parameters()):

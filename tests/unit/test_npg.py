@@ -136,7 +136,7 @@ def test_gaussian_npg_takes_a_step_of_kl_size_max_kl_and_backtracks_inside_an_an
     old = policy.snapshot(obs)
     anchor = anchor_of(policy, batch, 0.3e-5)  # a region smaller than one step
     stats = GaussianNPG(policy, cfg).update(policy, batch, adv)
-    assert 0.7e-5 < float(policy.kl(old, obs).detach()) <= 1.02e-5 and stats["step_fraction"] == 1.0
+    assert 0.7e-5 < float(policy.kl(old, obs).detach()) <= 1.02e-5 and stats.step_fraction == 1.0
     policy2 = GaussianPolicy(3, 2, MLP, torch.Generator().manual_seed(0))
     stats = GaussianNPG(policy2, cfg).update(policy2, batch, adv, anchor)
-    assert anchor.kl(policy2, obs) <= 0.3e-5 and 0 < stats["step_fraction"] < 1.0  # halved until inside
+    assert anchor.kl(policy2, obs) <= 0.3e-5 and 0 < stats.step_fraction < 1.0  # halved until inside

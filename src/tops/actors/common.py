@@ -8,6 +8,8 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from ..train_stats import ActorStats
+
 
 def flat_grad(y: torch.Tensor, params: list[torch.Tensor], **kw) -> torch.Tensor:
     return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, params, **kw)])
@@ -61,9 +63,10 @@ def _dots(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a.astype(np.float64) * b.astype(np.float64)).sum(1)
 
 
-def policy_stats(policy, old, obs: torch.Tensor) -> dict[str, float]:
+def policy_stats(policy, old, obs: torch.Tensor, **more: float) -> ActorStats:
+    """The KL from ``old`` to ``policy`` and ``policy``'s entropy on ``obs``, with an actor's own ``more``."""
     with torch.no_grad():
-        return {"kl": float(policy.kl(old, obs)), "entropy": float(policy.entropy(obs).mean())}
+        return ActorStats(kl=float(policy.kl(old, obs)), entropy=float(policy.entropy(obs).mean()), **more)
 
 
 @dataclass

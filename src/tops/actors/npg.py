@@ -18,6 +18,7 @@ import torch
 from ..models import batching, fast, stacked
 from ..models import distributions as D
 from ..models.nets import project_all
+from ..train_stats import ActorStats
 from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
 
 
@@ -42,7 +43,7 @@ class EnergyNPG:
         # region of its own (MVPI's inner rounds take theirs from mvpi_max_kl)
         return anchor_of(policy, batch, math.inf)
 
-    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
         cfg, obs = self.cfg, batch.obs
         alpha = float(policy.alpha)
         old = policy.snapshot(obs)
@@ -73,7 +74,7 @@ class EnergyNPG:
         add_to_params(self.params, (eta / (alpha + eta)) * delta)
         policy.alpha.fill_(alpha + eta)
         project_all(policy)
-        return policy_stats(policy, old, obs) | {"alpha": alpha + eta}
+        return policy_stats(policy, old, obs, alpha=alpha + eta)
 
 
 class GaussianNPG:
@@ -100,11 +101,11 @@ class GaussianNPG:
     def anchor(self, policy, batch) -> Anchor:
         return anchor_of(policy, batch, self.cfg.npg_max_kl)
 
-    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
         old = policy.snapshot(batch.obs)
         request = NaturalStep(self, batch.obs.numpy(), batch.actions.numpy(), adv.numpy().astype(np.float32), anchor)
         fraction = batching.run(natural_step_many, request.key, request)
-        return policy_stats(policy, old, batch.obs) | {"step_fraction": fraction}
+        return policy_stats(policy, old, batch.obs, step_fraction=fraction)
 
 
 class NaturalStep:

@@ -7,6 +7,7 @@ import torch
 
 from ..models.nets import project_all
 from ..models.stacked import clip_rows
+from ..train_stats import ActorStats
 
 
 class EpisodicPG:
@@ -19,7 +20,7 @@ class EpisodicPG:
     def anchor(self, policy, batch) -> None:
         return None  # MVP takes one step per block: no inner rounds to anchor
 
-    def update(self, policy, batch, signal: torch.Tensor, anchor: None = None) -> dict[str, float]:
+    def update(self, policy, batch, signal: torch.Tensor, anchor: None = None) -> ActorStats:
         """``batch``: the episodes completed in the sampled batch, ``(obs, actions, G)`` each;
         ``signal``: one weight per episode (MVP's ``2 y G - G^2``, centred)."""
         episodes, weights = batch, signal
@@ -40,4 +41,4 @@ class EpisodicPG:
             off += g.numel()
         self.opt.step()
         project_all(policy)
-        return {"entropy": float(entropy.detach())}
+        return ActorStats(entropy=float(entropy.detach()))

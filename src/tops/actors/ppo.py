@@ -18,6 +18,7 @@ from ..models import batching, fast, losses, stacked
 from ..models import distributions as D
 from ..models.nets import joint_inputs
 from ..models.policies import GaussianPolicy
+from ..train_stats import ActorStats
 from .common import Anchor, anchor_of, policy_stats
 
 
@@ -41,7 +42,7 @@ class EnergyPPO:
         # region of its own (MVPI's inner rounds take theirs from mvpi_max_kl)
         return anchor_of(policy, batch, math.inf)
 
-    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
         cfg, obs = self.cfg, batch.obs
         old = policy.snapshot(obs)
         alpha = float(policy.alpha)
@@ -58,7 +59,7 @@ class EnergyPPO:
         self.opt.lr = cfg.actor_lr / alpha_new
         stacked.fit(stacked.Fit(self.trainer, x, target, cfg.actor_minibatch, cfg.actor_epochs, self.gen))
         policy.alpha.fill_(alpha_new)
-        return policy_stats(policy, old, obs) | {"alpha": alpha_new}
+        return policy_stats(policy, old, obs, alpha=alpha_new)
 
 
 class SurrogatePPO:
@@ -85,7 +86,7 @@ class SurrogatePPO:
     def anchor(self, policy, batch) -> Anchor:
         return anchor_of(policy, batch, 1.5 * self.cfg.target_kl)
 
-    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> dict[str, float]:
+    def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
         if adv.dim() == 2:  # every-action advantages: the surrogate needs the taken action's
             adv = adv.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
         if anchor is None:
@@ -93,7 +94,7 @@ class SurrogatePPO:
         request = Surrogate(self, batch.obs.numpy(), batch.actions.numpy(), anchor.snapshot,
                             adv.numpy().astype(np.float32), anchor.logp.numpy())
         epochs, stopped = batching.run(surrogate_many, request.key, request)
-        return policy_stats(policy, anchor.snapshot, batch.obs) | {"actor_epochs_run": epochs, "kl_stop": float(stopped)}
+        return policy_stats(policy, anchor.snapshot, batch.obs, actor_epochs_run=epochs, kl_stop=float(stopped))
 
 
 class Surrogate:

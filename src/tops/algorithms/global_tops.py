@@ -9,6 +9,7 @@ import torch
 
 from ..models.policies import EnergyPolicy
 from ..objective import j_lambda
+from ..train_stats import SearchStats, UpdateStats
 from .snapshot import restore, snapshot
 from .tops import TOPS
 
@@ -62,7 +63,7 @@ class GlobalTOPS(TOPS):
     def searching(self) -> bool:
         return not self.candidates or len(self.scores) < len(self.candidates)
 
-    def update(self, batch) -> dict[str, float]:
+    def update(self, batch) -> UpdateStats:
         self.actor.cfg = self.search_cfg if self.searching else self.cfg
         if not self.searching:
             return super().update(batch)
@@ -83,7 +84,7 @@ class GlobalTOPS(TOPS):
             restore(self.policy, self.critic, self.actor, self.start if self.searching else self.best)
             if not self.searching:
                 self.start = None  # no longer needed
-        return stats | {"candidate": float(k)}
+        return SearchStats(y=stats.y, critic_loss=stats.critic_loss, actor=stats.actor, candidate=float(k))
 
     def state_dict(self) -> dict:
         return {"y": self.y, "candidates": list(self.candidates), "scores": list(self.scores),

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import torch
 
+from ..train_stats import EpisodicStats, UpdateStats
 from .tops import Algorithm
 
 
@@ -56,18 +57,18 @@ class MVP(Algorithm):
                 start = stop
         return done
 
-    def update(self, batch) -> dict[str, float]:
+    def update(self, batch) -> UpdateStats:
         episodes = self._episodes(batch)
         if not episodes:
-            return {"y": self.y, "batch_episodes": 0.0}
+            return EpisodicStats(y=self.y, batch_episodes=0.0)
         lam = self.cfg.lam
         returns = torch.tensor([g for _, _, g in episodes], dtype=torch.float64)
         self.y = self.y_update(returns, lam)
         weights = 2 * self.y * returns - returns**2 if lam > 0 else returns
         weights = weights - weights.mean() if len(episodes) > 1 else weights  # baseline
         stats = self.actor.update(self.policy, episodes, weights.float())
-        return {"y": self.y, "batch_episodes": float(len(episodes)), "batch_discounted_return": float(returns.mean()),
-                **stats}
+        return EpisodicStats(y=self.y, batch_episodes=float(len(episodes)),
+                             batch_discounted_return=float(returns.mean()), actor=stats)
 
     def state_dict(self) -> dict:
         # the episodes still running at the batch's end: their first part is in earlier batches

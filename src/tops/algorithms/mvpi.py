@@ -7,6 +7,7 @@ import dataclasses
 import torch
 
 from ..objective import augmented_reward
+from ..train_stats import FreshMVPIStats, MVPIStats, UpdateStats
 from .tops import TOPS
 
 DEFAULT_TOL = 1e-5
@@ -73,12 +74,12 @@ class MVPI(TOPS):
         self.rounds_left = 0  # "fresh": batches left at the current y
         self.held = None  # "fresh": (states, the policy there) where the current y was set
 
-    def update(self, batch) -> dict[str, float]:
+    def update(self, batch) -> UpdateStats:
         if self.cfg.mvpi_inner == "fresh":
             return self._fresh(batch)
         return self._on_batch(batch)
 
-    def _fresh(self, batch) -> dict[str, float]:
+    def _fresh(self, batch) -> FreshMVPIStats:
         cfg, policy = self.cfg, self.policy
         if self.rounds_left == 0:
             self.y = self.estimate_y(batch)  # Eq. 10, then fixed for up to mvpi_inner_iters batches
@@ -86,16 +87,17 @@ class MVPI(TOPS):
             self.held = None if cfg.mvpi_max_kl is None else (batch.obs, policy.snapshot(batch.obs))
         self.rounds_left -= 1
         stats = self.step(batch, self.y)
+        moved = None
         if self.held is not None:
             obs, snap = self.held
             with torch.no_grad():
                 moved = float(policy.kl(snap, obs))
             if moved > cfg.mvpi_max_kl:  # the policy left the region where y was set: a new y next batch
                 self.rounds_left = 0
-            stats["kl_since_y"] = moved
-        return stats | {"inner_rounds_left": float(self.rounds_left)}
+        return FreshMVPIStats(y=stats.y, critic_loss=stats.critic_loss, actor=stats.actor, kl_since_y=moved,
+                              inner_rounds_left=float(self.rounds_left))
 
-    def _on_batch(self, batch) -> dict[str, float]:
+    def _on_batch(self, batch) -> MVPIStats:
         cfg, policy = self.cfg, self.policy
         self.y = self.estimate_y(batch)  # Eq. 10, fixed for the whole inner loop
         r_aug = augmented_reward(batch.rewards, self.y, cfg.lam)  # Eq. 9
@@ -103,7 +105,7 @@ class MVPI(TOPS):
         if cfg.mvpi_max_kl is not None:
             anchor = dataclasses.replace(anchor, limit=cfg.mvpi_max_kl)
         obs = batch.obs.numpy()
-        before, gain, stats = None, float("nan"), {}
+        before, gain, stats = None, float("nan"), None
         for inner in range(1, cfg.mvpi_inner_iters + 1):
             critic_loss = self.critic.update(batch, r_aug, policy, self.gen)  # Eq. 13
             if before is not None:
@@ -118,11 +120,11 @@ class MVPI(TOPS):
                 if inner > 1:  # the first round is TOPS's on-policy step: MVPI never moves less
                     self._pull_back(saved, anchor, batch)  # this round left the trust region
                 break
-            if stats.get("kl_stop") or stats.get("step_fraction", 1.0) == 0.0:
+            if stats.kl_stop or stats.step_fraction == 0.0:
                 break  # the actor reached the trust region's edge
         kl = anchor.kl(policy, batch.obs) if anchor is not None else float("nan")
-        return {"y": self.y, "critic_loss": critic_loss, **stats, "inner_iterations": inner, "last_gain": gain,
-                "kl_to_sampling": kl}
+        return MVPIStats(y=self.y, critic_loss=critic_loss, actor=stats, inner_iterations=inner, last_gain=gain,
+                         kl_to_sampling=kl)
 
     def _pull_back(self, saved: dict, anchor, batch, halvings: int = 10) -> None:
         """Move the policy back along this round's step, halving it until it is inside the trust

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 import torch
 
 from ..objective import augmented_reward, estimate_y, estimate_y_discounted
+from ..train_stats import CriticActorStats, UpdateStats
 
 if TYPE_CHECKING:
     from ..models.protocols import Actor, Critic, Policy
@@ -45,17 +46,17 @@ class TOPS(Algorithm):
             return estimate_y_discounted(batch.rewards, batch.clock, batch.terminated, self.cfg.gamma)
         return estimate_y(batch.rewards)  # Eq. 10
 
-    def update(self, batch) -> dict[str, float]:
+    def update(self, batch) -> UpdateStats:
         self.y = self.estimate_y(batch)
         return self.step(batch, self.y)
 
-    def step(self, batch, y: float) -> dict[str, float]:
+    def step(self, batch, y: float) -> CriticActorStats:
         """One critic update and one actor step on the augmented MDP of ``y``."""
         r_aug = augmented_reward(batch.rewards, y, self.cfg.lam)  # Eq. 9
         critic_loss = self.critic.update(batch, r_aug, self.policy, self.gen)  # Eq. 13
         signal = self.critic.signal(batch, y, self.cfg.lam, self.policy, self.gen)
         stats = self.actor.update(self.policy, batch, signal)  # Eq. 11 / Eq. 12
-        return {"y": y, "critic_loss": critic_loss, **stats}
+        return CriticActorStats(y=y, critic_loss=critic_loss, actor=stats)
 
     def state_dict(self) -> dict:
         return {"y": self.y}

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from ..train_stats import CriticActorStats, UpdateStats
 from .tops import TOPS
 
 
@@ -40,7 +41,7 @@ class VARAC(TOPS):
     def needs_trajectories(cls, cfg) -> bool:
         return cfg.varac_critics == "return"
 
-    def update(self, batch) -> dict[str, float]:
+    def update(self, batch) -> UpdateStats:
         if self.cfg.varac_critics == "reward":
             self.y = self.estimate_y(batch)  # Alg. 4, line 5
         critic_loss = self.critic.update(batch, batch.rewards, self.policy, self.gen)
@@ -50,4 +51,4 @@ class VARAC(TOPS):
                 self.y = y
         signal = self.critic.signal(batch, self.y, self.cfg.lam, self.policy, self.gen)
         stats = self.actor.update(self.policy, batch, signal)
-        return {"y": self.y, "critic_loss": critic_loss, **stats}
+        return CriticActorStats(y=self.y, critic_loss=critic_loss, actor=stats)

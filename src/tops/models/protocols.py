@@ -17,6 +17,7 @@ import torch
 if TYPE_CHECKING:
     from ..actors.common import Anchor
     from ..sampling.batch import Batch
+    from ..train_stats import ActorStats
 
 
 @runtime_checkable
@@ -76,7 +77,7 @@ class Actor(Protocol):
         update is exact under the current policy and needs none)."""
 
     def update(self, policy: Policy, batch: Any, signal: torch.Tensor, anchor: Anchor | None = None, /
-               ) -> dict[str, float]:
-        """Update ``policy`` in place; returns training statistics. ``batch`` is a ``Batch`` of
+               ) -> ActorStats:
+        """Update ``policy`` in place; returns its statistics (``tops.train_stats.ActorStats``). ``batch`` is a ``Batch`` of
         transitions, or (``EpisodicPG``) the episodes completed in it, with one weight per episode
         as ``signal``."""

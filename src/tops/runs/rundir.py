@@ -43,6 +43,7 @@ from typing import Any, Iterable
 
 from ..objective import METRIC_NAMES
 from ..persist import atomic_write
+from ..train_stats import TRAIN_FIELDS  # the training statistics written first, in this order
 
 CONFIG, ROWS, FINAL, TIMING, ERROR, MODEL, CHECKPOINTS = (
     "config.json", "evaluations.csv", "final.json", "timing.csv", "error.txt", "model.pt", "checkpoints")
@@ -50,8 +51,6 @@ SWEEP, SELECTION, RUNS, SELECTED = "sweep.json", "selection.json", "runs", "sele
 
 EVAL, TRAIN = "eval/", "train/"
 KINDS = ("periodic", "final")
-# the training statistics every algorithm may report, in the order their columns are written
-TRAIN_FIELDS = ("y", "critic_loss", "kl", "entropy", "episode_return_mean", "episodes")
 # format-1 column names of training statistics, and where they live now
 LEGACY_TRAIN = {"y": "y", "critic_loss": "critic_loss", "kl": "kl", "entropy": "entropy",
                 "train_return_mean": "episode_return_mean", "train_episodes": "episodes"}

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 
-from .. import __version__
+from ..version import __version__
 from ..agent import Agent, agent_from_payload, make
 from ..config import with_predated
 from ..persist import run_lock
