@@ -17,8 +17,11 @@ from tops.threads import one_thread
 one_thread()
 try:
     from tops.runs.train import train
-except ImportError:  # the layout before 2026-12-15
-    from tops.run import train
+except ImportError:
+    try:  # the layout of 2026-12-15 to 2026-12-24
+        from tops.experiments.run import train
+    except ImportError:  # the layout before 2026-12-15
+        from tops.run import train
 
 steps = int(sys.argv[1]) if len(sys.argv) > 1 else 300_000
 with tempfile.TemporaryDirectory() as d:

@@ -7,24 +7,36 @@ hours of this machine's cores), and the power of its tests at ten seeds
         --speedup-from results/throughput/k1=1 results/throughput/k5=5
 
 ``--speedup-from`` names two sweeps of the same runs at two seed counts per process; their ratio
-of seeds per hour (``tops.sweeps.budget.study_cost``) is what packing seeds gains.
+of seeds per hour (``tops.sweeps.budget.study_cost``) is what packing seeds gains. The protocol
+(tasks, contenders, grids, seeds, budgets) is read from the ``paper-scale`` preset, never re-typed.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from tops.sweeps import budget
-from tops.analysis.stats import welch_power
-from tops.sweeps.budget import study_cost
+from collections import Counter
 
-ENVS = ["Walker2d-v5", "Hopper-v5", "InvertedPendulum-v5"]
-NPG = ["tops-npg-q", "tops-npg-v", "mvpi-npg", "varac-npg", "npg"]
-PPO = ["tops-ppo-q", "tops-ppo-v", "mvpi-ppo", "varac-ppo", "ppo"]
-GRID = {**{a: 4 * 3 for a in NPG}, **{a: 3 * 3 for a in PPO}, "mvp": 1}  # Appendix C.2; MVP untuned
-FINAL = budget.Protocol(1_000_000, 10_000, 20, 100)
-TUNE = budget.Protocol(200_000, 20_000, 10, 20)
-FINAL_SEEDS, TUNE_SEEDS = 10, 2
+from tops.analysis.stats import welch_power
+from tops.sweeps import budget
+from tops.sweeps.budget import study_cost
+from tops.sweeps.spec import expand, load_sweep
+
+SPEC = load_sweep("paper-scale")
+ENVS = list(SPEC.envs)
+TUNE = budget.Protocol(SPEC.steps, SPEC.eval_interval, SPEC.eval_episodes, SPEC.final_eval_episodes)
+FINAL = budget.Protocol(SPEC.select.steps, SPEC.select.eval_interval, SPEC.select.eval_episodes,
+                        SPEC.select.final_eval_episodes)
+FINAL_SEEDS = SPEC.select.seeds
+
+
+def tuning_runs(spec=SPEC) -> dict[str, int]:
+    """Tuning runs per contender on each task (grid points times seeds; Appendix C.2's grids: a
+    sweep's grid is the same on every task)."""
+    per = Counter(r.label for r in expand(spec))
+    return {label: per[label] // len(spec.envs) for label in spec.algos}
+
+
 COMPARISONS = {"(a), each criterion": 15, "(b), each criterion": 15, "(c)": 12, "(d)": 12, "(e), each metric": 6,
                "(f)": 6}
 EFFECTS = (0.8, 1.0, 1.5, 2.0)
@@ -40,12 +52,12 @@ def main() -> None:
     if a.speedup_from:
         (d1, k1), (d2, k2) = (s.rpartition("=")[::2] for s in a.speedup_from)
         speedup = study_cost(d2, int(k2))["seeds_per_hour"] / study_cost(d1, int(k1))["seeds_per_hour"]
-    labels = list(GRID)
+    labels, tune = list(SPEC.algos), tuning_runs()
     print(f"Packing seeds into processes: {speedup:.2f}x the seeds per hour of one seed per process.\n")
     print(f"| phase | protocol | runs | hours of {a.cores} cores |")
     print("|---|---|---|---|")
     total = 0.0
-    for name, proto, runs in (("tuning", TUNE, {k: v * TUNE_SEEDS for k, v in GRID.items()}),
+    for name, proto, runs in (("tuning", TUNE, tune),
                               ("final", FINAL, FINAL_SEEDS)):
         est = budget.estimate(a.sweep, proto, labels=labels, envs=ENVS, speedup=speedup)
         h = budget.hours(est, runs, a.cores)

@@ -47,3 +47,55 @@ def test_the_check_finds_private_names():
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: str(p.relative_to(ROOT)))
 def test_a_script_uses_only_public_names_of_the_package(script):
     assert private_uses(script.read_text()) == []
+
+
+def imported_names(source: str) -> list[tuple[str, str | None]]:
+    """Every ``(module, name)`` a module's source imports from ``tops`` or ``studies``, function-local
+    imports included (``name`` None for ``import module``), except the fallbacks for older layouts
+    that an ``except ImportError`` handler holds."""
+    tree = ast.parse(source)
+    fallback = {id(n) for h in ast.walk(tree) if isinstance(h, ast.ExceptHandler)
+                and isinstance(h.type, ast.Name) and h.type.id in ("ImportError", "ModuleNotFoundError")
+                for stmt in h.body for n in ast.walk(stmt)}
+    found = []
+    for node in ast.walk(tree):
+        if id(node) in fallback:
+            continue
+        if isinstance(node, ast.ImportFrom) and not node.level and (node.module or "").split(".")[0] in OURS:
+            found += [(node.module, a.name) for a in node.names]
+        elif isinstance(node, ast.Import):
+            found += [(a.name, None) for a in node.names if a.name.split(".")[0] in OURS]
+    return found
+
+
+def unresolved(source: str) -> list[str]:
+    """The imports of ``tops`` and ``studies`` in ``source`` that name no module or no name of one."""
+    import importlib
+
+    bad = []
+    for module, name in imported_names(source):
+        try:
+            mod = importlib.import_module(module)
+        except ImportError as exc:
+            bad.append(f"{module}: {exc}")
+            continue
+        if name is not None and not hasattr(mod, name):
+            try:
+                importlib.import_module(f"{module}.{name}")
+            except ImportError:
+                bad.append(f"{module}.{name}")
+    return bad
+
+
+def test_the_import_check_finds_a_moved_module_and_a_missing_name():
+    assert unresolved("def main():\n    from tops.experiments.sweep import run_sweep") == [
+        "tops.experiments.sweep: No module named 'tops.experiments'"]
+    assert unresolved("from tops.runs.rundir import no_such_name, read_rows") == ["tops.runs.rundir.no_such_name"]
+    assert unresolved("from tops.runs import rundir\nimport studies.paper_scale.claims") == []
+    assert unresolved("try:\n    from tops.runs.train import train\nexcept ImportError:\n    from tops.run import train") == []
+
+
+@pytest.mark.parametrize("script", [*SCRIPTS, *sorted((ROOT / "studies").rglob("test_*.py"))],
+                         ids=lambda p: str(p.relative_to(ROOT)))
+def test_every_import_of_a_study_or_benchmark_resolves(script):
+    assert unresolved(script.read_text()) == []
