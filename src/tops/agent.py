@@ -252,6 +252,8 @@ class Agent:
         }
 
     def load_state(self, st: dict) -> None:
+        """Restore a ``state()`` (``st``); the training envs continue from the saved episodes (at once
+        for a live agent, else once its sampler is built)."""
         self.policy.load_state_dict(st["policy"])
         if self.critic is not None:
             self.critic.load_state_dict(st["critic"])
@@ -287,6 +289,7 @@ class Agent:
                            act_spec=self.act_spec.to_dict(), state=self.state(), extra=extra or {})
 
     def close(self) -> None:
+        """Close the training and evaluation envs."""
         for v in (self._sampler.envs if self._sampler else None, self._eval_envs):
             if v is not None:
                 v.close()
@@ -346,6 +349,7 @@ def load(path: str | os.PathLike, env: EnvSpec | None = None) -> Agent:
 
 
 def agent_from_payload(payload: dict, env: EnvSpec | None = None) -> Agent:
+    """The agent a model file's payload (``read_model``) describes, on ``env`` or its recorded env id."""
     cfg = Config.from_dict(payload["config"])
     agent = Agent(
         cfg,

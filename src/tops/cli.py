@@ -508,6 +508,7 @@ def algorithms() -> None:
 
 
 def main() -> None:  # pragma: no cover
+    """Run the ``tops`` command line (``python -m tops.cli``)."""
     app()
 
 

@@ -280,6 +280,8 @@ class Config:
     objective it is compared on; sweeps do so with their ``lam``."""
 
     def to_dict(self) -> dict[str, Any]:
+        """The settings as plain values (``hidden`` a list), as config.json and model files store them;
+        ``from_dict`` reads it back."""
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
         return d

@@ -2,7 +2,7 @@
 
 A run draws from several streams: torch's global RNG, the generator of its weights and training
 actions, its training envs, its evaluation envs and the generator of its evaluation actions. A
-vector of ``n`` envs started at ``s`` seeds env ``i`` with ``s + i`` (``tops.envs.VectorEnv``), so
+vector of ``n`` envs started at ``s`` seeds env ``i`` with ``s + i`` (``tops.envs.vector.VectorEnv``), so
 streams started at nearby integers overlap: under the old ``"offset"`` scheme seed ``s + 1``'s
 evaluation env ``i`` replayed seed ``s``'s env ``i + 1`` (the same initial state and action-noise
 draws), and seed ``s``'s evaluation actions drew seed ``s + 1``'s weight stream. Runs that a

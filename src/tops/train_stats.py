@@ -21,6 +21,7 @@ class Flat:
     """Flattened in field order: a nested stats object's fields in its place, None left out."""
 
     def as_dict(self) -> dict[str, float]:
+        """``name -> value`` in field order, a nested stats object's in its place, None left out."""
         out: dict[str, float] = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)

@@ -28,7 +28,7 @@ VARIANTS = {  # one change each from the Box defaults (V/GAE critic since 2026-1
 CONTENDERS = (SB3, SB3_SETTINGS, *VARIANTS)
 ROWS = {  # the table's row for each contender, in this order
     SB3: "SB3 PPO, its defaults",
-    SB3_SETTINGS: "tops `ppo` at SB3's settings (`tops.bench.SB3_IDENTICAL`: 64x64 tanh MLPs, V/GAE critic, "
+    SB3_SETTINGS: "tops `ppo` at SB3's settings (`tops.bench.measure.SB3_IDENTICAL`: 64x64 tanh MLPs, V/GAE critic, "
                   "no `target_kl`, no observation normalisation)",
     "defaults (critic=v)": "**tops `ppo`, Box defaults** (width-256 two-layer ReLU network of Eq. 4-5, V/GAE "
                            "critic, `target_kl = 0.01`)",

@@ -68,3 +68,31 @@ def test_no_relative_link_of_a_page_points_at_a_missing_file(tmp_path):
     assert pages, "no Markdown pages found"
     broken = {os.path.relpath(p, ROOT): b for p in pages if (b := _broken_links(p))}
     assert broken == {}
+
+
+def tree_paths(text: str) -> list[str]:
+    """The paths a page's first code block draws as an indented tree (folders end in ``/``)."""
+    block = text.split("```")[1]
+    paths, stack = [], []
+    for line in block.splitlines():
+        m = re.match(r"^( *)(\S+)", line)
+        if not m or not m.group(2).endswith(("/", ".py", ".sh")):
+            continue
+        indent, name = len(m.group(1)), m.group(2)
+        while stack and stack[-1][0] >= indent:
+            stack.pop()
+        paths.append("".join(s[1] for s in stack) + name)
+        if name.endswith("/"):
+            stack.append((indent, name))
+    return paths
+
+
+def test_the_architecture_page_draws_the_tree_as_it_is():
+    assert tree_paths("```\na/\n  b.py  x\n  c/\n    d.py y\ne.sh\n```") == ["a/", "a/b.py", "a/c/", "a/c/d.py", "e.sh"]
+    drawn = tree_paths((ROOT / "docs/design/architecture.md").read_text())
+    assert [p for p in drawn if not (ROOT / p).exists()] == []
+    modules = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "src/tops").rglob("*.py"))
+               if p.name != "__init__.py" or p.parent.name == "tops"]
+    folders = [f"{p.relative_to(ROOT)}/" for p in sorted((ROOT / "studies").iterdir())
+               if p.is_dir() and (p / "__init__.py").exists()]
+    assert [m for m in modules + folders if m not in drawn] == []

@@ -12,10 +12,12 @@ from ..train_stats import ActorStats
 
 
 def flat_grad(y: torch.Tensor, params: list[torch.Tensor], **kw) -> torch.Tensor:
+    """The gradient of ``y`` in ``params`` as one flat vector (``kw`` go to ``torch.autograd.grad``)."""
     return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, params, **kw)])
 
 
 def add_to_params(params: list[torch.Tensor], step: torch.Tensor) -> None:
+    """Add the flat vector ``step`` to ``params`` in place, in ``flat_grad``'s layout."""
     with torch.no_grad():
         i = 0
         for p in params:
@@ -79,10 +81,12 @@ class Anchor:
     limit: float  # the trust region: the largest mean KL(anchor || pi) over the batch's states
 
     def kl(self, policy, obs: torch.Tensor) -> float:
+        """Mean ``KL(anchor || policy)`` over the states ``obs``: how far ``policy`` has moved."""
         with torch.no_grad():
             return float(policy.kl(self.snapshot, obs))
 
 
 def anchor_of(policy, batch, limit: float) -> Anchor:
+    """``policy`` frozen at ``batch``'s states and actions, with the trust region ``limit``."""
     with torch.no_grad():
         return Anchor(policy.snapshot(batch.obs), policy.log_prob(batch.obs, batch.actions), float(limit))

@@ -39,11 +39,14 @@ class EnergyNPG:
         self.params = [p for p in policy.parameters() if p.requires_grad]
 
     def anchor(self, policy, batch) -> Anchor:
+        """The policy frozen at the batch, with no trust region of its own (``inf``)."""
         # every-action advantages, exact under the current policy: no ratio to correct and no
         # region of its own (MVPI's inner rounds take theirs from mvpi_max_kl)
         return anchor_of(policy, batch, math.inf)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
+        """One step of Eq. 11 on ``adv`` (every action or the taken ones), ``alpha`` grown by
+        ``npg_step``; the update is exact under the current policy, so ``anchor`` is not used."""
         cfg, obs = self.cfg, batch.obs
         alpha = float(policy.alpha)
         old = policy.snapshot(obs)
@@ -99,9 +102,12 @@ class GaussianNPG:
         self.trainer = fast.trainer(policy.mean, 0.0, extra=(policy.log_std,))  # views only: no Adam here
 
     def anchor(self, policy, batch) -> Anchor:
+        """The policy frozen at the batch, with ``npg_max_kl`` as the trust region."""
         return anchor_of(policy, batch, self.cfg.npg_max_kl)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
+        """One natural-gradient step of KL size ``npg_max_kl`` on the taken actions' ``adv``;
+        with an ``anchor``, importance-weighted to it and backtracked into its trust region."""
         old = policy.snapshot(batch.obs)
         request = NaturalStep(self, batch.obs.numpy(), batch.actions.numpy(), adv.numpy().astype(np.float32), anchor)
         fraction = batching.run(natural_step_many, request.key, request)

@@ -18,6 +18,7 @@ class EpisodicPG:
         self.opt = torch.optim.RMSprop(policy.parameters(), lr=cfg.actor_lr, alpha=0.99, eps=1e-5)
 
     def anchor(self, policy, batch) -> None:
+        """None: MVP takes one step per block, with no inner rounds to anchor."""
         return None  # MVP takes one step per block: no inner rounds to anchor
 
     def update(self, policy, batch, signal: torch.Tensor, anchor: None = None) -> ActorStats:

@@ -38,11 +38,14 @@ class EnergyPPO:
         self.opt = self.trainer.opt
 
     def anchor(self, policy, batch) -> Anchor:
+        """The policy frozen at the batch, with no trust region of its own (``inf``)."""
         # every-action advantages, exact under the current policy: no ratio to correct and no
         # region of its own (MVPI's inner rounds take theirs from mvpi_max_kl)
         return anchor_of(policy, batch, math.inf)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
+        """One step of Eq. 12: ``f`` regressed onto the KL-penalised maximiser for ``adv``, ``alpha``
+        grown by ``1 / ppo_beta``; exact under the current policy, so ``anchor`` is not used."""
         cfg, obs = self.cfg, batch.obs
         old = policy.snapshot(obs)
         alpha = float(policy.alpha)
@@ -84,9 +87,13 @@ class SurrogatePPO:
         self.opt = self.trainer.opt
 
     def anchor(self, policy, batch) -> Anchor:
+        """The policy frozen at the batch, with ``1.5 target_kl`` (the ``target_kl`` stop's bound) as
+        the trust region."""
         return anchor_of(policy, batch, 1.5 * self.cfg.target_kl)
 
     def update(self, policy, batch, adv: torch.Tensor, anchor: Anchor | None = None) -> ActorStats:
+        """``actor_epochs`` of the surrogate on the taken actions' ``adv``, with ratios to ``anchor``
+        (the policy at the start of this call when None)."""
         if adv.dim() == 2:  # every-action advantages: the surrogate needs the taken action's
             adv = adv.gather(-1, batch.actions.long().unsqueeze(-1)).squeeze(-1)
         if anchor is None:

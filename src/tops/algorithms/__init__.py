@@ -143,6 +143,7 @@ REGISTRY: dict[str, AlgoSpec] = {}
 
 
 def register(spec: AlgoSpec) -> None:
+    """Add ``spec`` to ``REGISTRY`` under its name."""
     REGISTRY[spec.name] = spec
 
 

@@ -64,6 +64,8 @@ class GlobalTOPS(TOPS):
         return not self.candidates or len(self.scores) < len(self.candidates)
 
     def update(self, batch) -> UpdateStats:
+        """One batch of the search over ``y`` (the current candidate's step at its frozen ``y``), or of
+        TOPS proper once every candidate is scored."""
         self.actor.cfg = self.search_cfg if self.searching else self.cfg
         if not self.searching:
             return super().update(batch)
@@ -87,10 +89,13 @@ class GlobalTOPS(TOPS):
         return SearchStats(y=stats.y, critic_loss=stats.critic_loss, actor=stats.actor, candidate=float(k))
 
     def state_dict(self) -> dict:
+        """``y`` and the search's progress (candidates, scores, the initial and best weights), as
+        checkpoints keep them."""
         return {"y": self.y, "candidates": list(self.candidates), "scores": list(self.scores),
                 "batches_done": self.batches_done, "start": self.start, "best": self.best}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore a ``state_dict`` (or plain TOPS's, which holds ``y`` only)."""
         self.y = float(d["y"])
         if "candidates" in d:
             self.candidates = [float(v) for v in d["candidates"]]

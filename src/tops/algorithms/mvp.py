@@ -58,6 +58,8 @@ class MVP(Algorithm):
         return done
 
     def update(self, batch) -> UpdateStats:
+        """One block: ``y`` from the episodes completed in ``batch``, then a policy-gradient step with
+        the centred weights ``2 y G - G^2`` (``G`` at ``lam = 0``)."""
         episodes = self._episodes(batch)
         if not episodes:
             return EpisodicStats(y=self.y, batch_episodes=0.0)
@@ -71,9 +73,11 @@ class MVP(Algorithm):
                              batch_discounted_return=float(returns.mean()), actor=stats)
 
     def state_dict(self) -> dict:
+        """``y`` and the episodes still open at the batch's end, as checkpoints keep them."""
         # the episodes still running at the batch's end: their first part is in earlier batches
         return {"y": self.y, "open": {str(env): [torch.cat(part) for part in parts] for env, parts in self._open.items()}}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore a ``state_dict``."""
         self.y = float(d["y"])
         self._open = {int(env): tuple([t] for t in parts) for env, parts in d.get("open", {}).items()}

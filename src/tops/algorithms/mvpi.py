@@ -75,6 +75,7 @@ class MVPI(TOPS):
         self.held = None  # "fresh": (states, the policy there) where the current y was set
 
     def update(self, batch) -> UpdateStats:
+        """One batch of MVPI: inner rounds on it ("batch") or one step at the held ``y`` ("fresh")."""
         if self.cfg.mvpi_inner == "fresh":
             return self._fresh(batch)
         return self._on_batch(batch)
@@ -139,9 +140,11 @@ class MVPI(TOPS):
         policy.load_state_dict(saved)
 
     def state_dict(self) -> dict:
+        """``y`` and the "fresh" form's rounds left and held states, as checkpoints keep them."""
         return {"y": self.y, "rounds_left": self.rounds_left, "held": self.held}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore a ``state_dict``."""
         self.y = float(d["y"])
         self.rounds_left = int(d.get("rounds_left", 0))
         self.held = d.get("held")

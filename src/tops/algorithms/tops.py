@@ -42,11 +42,14 @@ class TOPS(Algorithm):
         self.y = 0.0
 
     def estimate_y(self, batch) -> float:
+        """The batch's ``y``: its mean reward (Eq. 10), or the discounted estimate for
+        ``y_estimate="discounted"``."""
         if self.cfg.y_estimate == "discounted":
             return estimate_y_discounted(batch.rewards, batch.clock, batch.terminated, self.cfg.gamma)
         return estimate_y(batch.rewards)  # Eq. 10
 
     def update(self, batch) -> UpdateStats:
+        """Algorithm 1 on one batch: ``y`` from it (Eq. 10), then ``step`` at that ``y``."""
         self.y = self.estimate_y(batch)
         return self.step(batch, self.y)
 
@@ -59,7 +62,9 @@ class TOPS(Algorithm):
         return CriticActorStats(y=y, critic_loss=critic_loss, actor=stats)
 
     def state_dict(self) -> dict:
+        """The dual variable ``y``, as checkpoints keep it."""
         return {"y": self.y}
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore ``y`` from a ``state_dict``."""
         self.y = float(d["y"])

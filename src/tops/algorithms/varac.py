@@ -42,6 +42,8 @@ class VARAC(TOPS):
         return cfg.varac_critics == "return"
 
     def update(self, batch) -> UpdateStats:
+        """Algorithm 4 on one batch: both critics fit to the raw reward, ``y`` (the batch's mean reward
+        or ``E[G]`` from the episode starts), then one actor step on the critics' combined signal."""
         if self.cfg.varac_critics == "reward":
             self.y = self.estimate_y(batch)  # Alg. 4, line 5
         critic_loss = self.critic.update(batch, batch.rewards, self.policy, self.gen)

@@ -50,6 +50,7 @@ Dirs = "str | Path | list[str | Path] | tuple[str | Path, ...]"
 
 
 def as_dirs(sweep_dirs) -> list[Path]:
+    """One sweep directory or several, as a list of paths."""
     return [Path(d) for d in (sweep_dirs if isinstance(sweep_dirs, (list, tuple)) else [sweep_dirs])]
 
 
@@ -86,6 +87,7 @@ def logged_metrics() -> tuple[str, ...]:
 
 
 def check_metric(metric: str) -> None:
+    """Refuse (``ValueError``) a metric name that names no column of evaluations.csv."""
     rundir.column(metric)
 
 

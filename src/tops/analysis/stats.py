@@ -29,6 +29,7 @@ VERDICTS = ("supported", "contradicted", "not detected")
 
 
 def scipy_stats():
+    """``scipy.stats``, or an ImportError naming the extra that installs SciPy."""
     try:
         import scipy.stats
     except ImportError as exc:  # pragma: no cover - the message is the point

@@ -328,6 +328,8 @@ def _child(name: str, env: str, steps: int, n_envs: int | None = None) -> dict:
 
 def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders=CONTENDERS, report=print,
         n_envs: int | None = None) -> dict:
+    """Measure ``contenders`` on ``env`` for ``rounds`` alternating rounds of ``steps`` steps and
+    ``report`` a table of medians and ratios; returns the medians, peak RSS and raw results."""
     if n_envs is not None and (not isinstance(n_envs, int) or isinstance(n_envs, bool) or n_envs < 1):
         raise ValueError(f"n_envs must be a positive integer or None, got {n_envs!r}")
     unknown = [c for c in contenders if c not in ACCEPTED]

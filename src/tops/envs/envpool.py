@@ -67,6 +67,8 @@ class EnvpoolVectorEnv:
         return envpool.make(self.env_id, env_type="gymnasium", num_envs=self.num_envs, seed=seed, **self.env_kwargs)
 
     def reset(self, seed: int | None = None) -> np.ndarray:
+        """Reset every env; returns a copy of the first observations. A ``seed`` rebuilds the pool (env
+        ``i`` gets ``seed + i``)."""
         if seed is not None:
             self.pool.close()
             self.pool = self._make(seed)
@@ -76,11 +78,14 @@ class EnvpoolVectorEnv:
         return self.obs.copy()
 
     def reset_one(self, i: int) -> np.ndarray:
+        """Restart env ``i`` (a segment cut); returns its new first observation."""
         o, _ = self.pool.reset(np.array([i]))
         self.obs[i] = o[0]
         return self.obs[i]
 
     def step(self, actions, active: np.ndarray | None = None):
+        """Step every env (or only the ``active`` ones), resetting finished ones in the same step;
+        returns ``(obs, rewards, terminated, truncated, final_obs)`` as ``VectorEnv.step`` does."""
         ids = self.ids if active is None else np.flatnonzero(active)
         a = np.asarray(actions) if active is None else np.asarray(actions)[ids]
         if self.noise:  # MVPI's protocol, as ActionNoise does for Gymnasium envs
@@ -102,7 +107,9 @@ class EnvpoolVectorEnv:
         return None, ["envpool's envs (a pool's simulator states cannot be read out)"]
 
     def load_state_dict(self, state) -> None:
+        """Refused: an envpool vector env saves no state to restore (``state_dict``)."""
         raise ValueError("an envpool vector env has no saved state to restore")
 
     def close(self) -> None:
+        """Close the pool."""
         self.pool.close()

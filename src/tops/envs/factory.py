@@ -13,7 +13,6 @@ import difflib
 from typing import Callable
 
 import gymnasium as gym
-import numpy as np
 
 from .envpool import EnvpoolVectorEnv
 from .spaces import SpaceSpec, describe

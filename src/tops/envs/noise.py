@@ -32,5 +32,6 @@ class ActionNoise(gym.ActionWrapper):
         self._box = env.action_space  # without the wrappers' property chain: this runs every env step
 
     def action(self, action):
+        """The chosen action plus ``N(0, std^2)`` from the env's RNG, clipped to the bounds."""
         box = self._box
         return add_noise(action, self.np_random, self.std, (box.low, box.high), box.dtype)

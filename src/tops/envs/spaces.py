@@ -40,11 +40,13 @@ class SpaceSpec:
         return np.asarray(self.low, np.float32), np.asarray(self.high, np.float32)
 
     def describe(self) -> str:
+        """The space in words for messages: ``Discrete(n, start=s)`` or ``Box of shape (...)``."""
         if self.discrete:
             return f"Discrete({self.dim}, start={self.start})"
         return f"Box of shape {tuple(self.shape)}"
 
     def to_dict(self) -> dict:
+        """The spec as a plain dict, as checkpoints store it (``from_dict`` reads it back)."""
         return {
             "kind": self.kind,
             "dim": int(self.dim),

@@ -46,6 +46,7 @@ def _static_types() -> tuple[type, ...]:
 
 
 class Unsaveable(Exception):
+    """A value of an env's state that cannot be saved; the message says what it is."""
     pass
 
 

@@ -43,6 +43,8 @@ class VectorEnv:
         self.steps = [stepper(env) for env in self.envs]
 
     def reset(self, seed: int | None = None) -> np.ndarray:
+        """Reset every env (env ``i`` seeded with ``seed + i``); returns a copy of the first
+        observations."""
         for i, env in enumerate(self.envs):
             self.obs[i], _ = env.reset(seed=None if seed is None else seed + i)
         return self.obs.copy()
@@ -102,6 +104,7 @@ class VectorEnv:
         return {"obs": torch.from_numpy(self.obs.copy()), "envs": envs}, missing
 
     def load_state_dict(self, state: dict) -> None:
+        """Restore a ``state_dict`` of as many envs: each env's running state, the last observations."""
         from .state import restore
 
         if len(state["envs"]) != self.num_envs:
@@ -112,6 +115,7 @@ class VectorEnv:
         self.obs[...] = state["obs"].numpy()
 
     def close(self) -> None:
+        """Close every env."""
         for env in self.envs:
             env.close()
 

@@ -79,9 +79,12 @@ class TOPSVecEnv(VecEnvWrapper):
         self.value_scale: float | None = None if value_scale == "auto" else float(value_scale)
 
     def reset(self):
+        """Reset the wrapped VecEnv; returns its first observations."""
         return self.venv.reset()
 
     def step_wait(self):
+        """The wrapped VecEnv's step with ``r~`` at the current ``y`` (times ``value_scale``) as the
+        reward; each ``info["raw_reward"]`` holds the raw one."""
         if self.value_scale is None:
             raise RuntimeError("value_scale='auto' is 1 - gamma of the learner, set by TOPSCallback when training "
                                "starts; train with the callback, or give value_scale a number")

@@ -36,6 +36,8 @@ class Batcher:
         self.live = 0
 
     def submit(self, many: Callable, key: Any, request: Any) -> Any:
+        """Queue ``request`` for the serving thread and wait; returns its slice of the stacked call of
+        ``many`` (or raises that call's error)."""
         slot: dict = {}
         with self.cond:
             self.pending.append((many, key, request, slot))

@@ -87,6 +87,7 @@ class QCritic(nn.Module):
         return ((np.clip(actions, low, high) - mid) / half).astype(np.float32)
 
     def q(self, obs: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """``Q(s, a)`` at the states ``obs`` and the policy's ``actions``, ``(B,)``."""
         return self.fast.forward(np.concatenate([obs, self.encode_actions(actions)], -1))[:, 0]
 
     def q_all(self, obs: np.ndarray) -> np.ndarray:
@@ -207,6 +208,7 @@ class VCritic(nn.Module):
         self._adv: np.ndarray | None = None
 
     def v(self, obs: np.ndarray) -> np.ndarray:
+        """``V(s)`` at the states ``obs``, ``(B,)``."""
         return self.fast.forward(obs)[:, 0]
 
     def gae(self, batch: Batch, r_aug: torch.Tensor) -> np.ndarray:
@@ -218,6 +220,8 @@ class VCritic(nn.Module):
         return _backward(delta, decay, batch.n_steps, batch.n_envs)
 
     def update(self, batch: Batch, r_aug: torch.Tensor, policy, generator) -> float:
+        """Fit ``V`` to the GAE(lambda) returns of ``r_aug``, keeping the advantages for ``signal``;
+        returns the mean loss."""
         obs = batch.obs.numpy()
         adv = self.gae(batch, r_aug)
         returns = adv + self.v(obs)
@@ -262,6 +266,8 @@ class RewardMomentCritic(MomentCritic):
     kind = "reward-moments"
 
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
+        """Fit the critics of ``r`` and ``r^2`` to the raw ``rewards`` (Q critics share one draw of
+        ``a'``); returns the sum of their losses."""
         r = rewards.numpy().astype(np.float64)
         if self.cfg.critic == "v":
             return (self.first.update(batch, torch.from_numpy(r), policy, generator)
@@ -272,6 +278,8 @@ class RewardMomentCritic(MomentCritic):
         return loss_q + loss_w
 
     def signal(self, batch: Batch, y: float, lam: float, policy, generator) -> torch.Tensor:
+        """The advantage of ``(1 + 2 lam y) Q - lam W``: the two critics' advantages (GAE for V
+        critics, against the same baseline draws for Q critics) combined."""
         if self.cfg.critic == "v":  # the GAE advantages of this batch's fits, of r and of r^2
             a_q = self.first.signal(batch, y, lam, policy, generator).numpy()
             a_w = self.second.signal(batch, y, lam, policy, generator).numpy()
@@ -294,6 +302,8 @@ class ReturnMomentCritic(MomentCritic):
     kind = "return-moments"
 
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
+        """Fit ``Q`` to the return's first moment, then ``M`` to its second with ``Q`` fixed, by TD on
+        the raw ``rewards``; returns the sum of their losses."""
         g = self.cfg.gamma
         nxt = self.first.next_actions(batch, policy, generator)
         r = rewards.numpy().astype(np.float64)

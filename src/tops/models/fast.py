@@ -56,6 +56,7 @@ class ParamViews:
         self._key, self.views = None, []
 
     def refresh(self) -> "ParamViews":
+        """Re-read the views if a parameter's storage changed (float32 CPU ones only); returns self."""
         key = tuple(p.data_ptr() for p in self.params)
         if key != self._key:
             for p in self.params:
@@ -81,6 +82,7 @@ class NumpyAdam:
         self.t = 0
 
     def state_dict(self) -> dict:
+        """The step count, learning rate and both moments (as tensors), as checkpoints keep them."""
         return {"kind": "numpy-adam", "t": self.t, "lr": self.lr,
                 "m": torch.from_numpy(self.m.copy()), "v": torch.from_numpy(self.v.copy())}
 

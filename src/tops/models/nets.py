@@ -67,6 +67,7 @@ class TwoLayerReLU(nn.Module):
         self.register_buffer("b", b / math.sqrt(width))
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``f(x; theta)`` of Eq. 4, ``(..., out_dim)``."""
         return relu_forward(x, self.theta, self.b, self.input_bias, TORCH)
 
     def project(self) -> None:
@@ -74,6 +75,7 @@ class TwoLayerReLU(nn.Module):
         project_to_ball(self.theta.detach().numpy(), self.theta_init.numpy(), self.radius)
 
     def distance_from_init(self) -> float:
+        """``||theta - theta_init||``: how far training moved the weights (``radius`` bounds it)."""
         return float((self.theta.detach() - self.theta_init).norm())
 
 
@@ -108,9 +110,11 @@ class MLP(nn.Module):
         return [(m.weight, m.bias) for m in self.body if isinstance(m, nn.Linear)]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The network's output at ``x``, ``(..., out_dim)``."""
         return mlp_forward(x, self.layers(), TORCH)
 
     def project(self) -> None:
+        """Nothing: the MLP's weights are unconstrained."""
         return None
 
 

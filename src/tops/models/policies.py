@@ -45,6 +45,7 @@ class EnergyPolicy(nn.Module):
         return self.f(joint_inputs(obs, self.eye)).squeeze(-1)
 
     def logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """``alpha f((s, a); theta)`` for every action, ``(B, A)``."""
         return self.alpha * self.energies(obs)
 
     def log_probs(self, obs: torch.Tensor) -> torch.Tensor:
@@ -52,6 +53,7 @@ class EnergyPolicy(nn.Module):
         return D.log_softmax(self.logits(obs))
 
     def probs(self, obs: torch.Tensor) -> torch.Tensor:
+        """``pi(.|s)``, ``(B, A)``."""
         return self.log_probs(obs).exp()
 
     def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None, draws: int | None = None) -> torch.Tensor:
@@ -62,6 +64,7 @@ class EnergyPolicy(nn.Module):
         return one() if draws is None else torch.stack([one() for _ in range(draws)])
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
+        """The most probable action of each state."""
         return self.logits(obs).argmax(-1)
 
     def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None) -> np.ndarray:
@@ -86,9 +89,11 @@ class EnergyPolicy(nn.Module):
         return act
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``log pi(a|s)`` of the given ``actions``, ``(B,)``."""
         return self.log_probs(obs).gather(-1, actions.long().unsqueeze(-1)).squeeze(-1)
 
     def snapshot(self, obs: torch.Tensor) -> torch.Tensor:
+        """``log pi(.|s)`` at ``obs``, detached: the ``old`` of ``kl``."""
         with torch.no_grad():
             return self.log_probs(obs)
 
@@ -97,6 +102,7 @@ class EnergyPolicy(nn.Module):
         return D.categorical_kl(old, self.log_probs(obs)).mean()
 
     def entropy(self, obs: torch.Tensor) -> torch.Tensor:
+        """The entropy of ``pi(.|s)`` at each state, ``(B,)``."""
         return D.categorical_entropy(self.log_probs(obs))
 
 
@@ -124,6 +130,7 @@ class GaussianPolicy(nn.Module):
         return one() if draws is None else torch.stack([one() for _ in range(draws)])
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
+        """The mean action of each state."""
         return self.mean(obs)
 
     def draw_noise(self, steps: int, batch: int, generator: torch.Generator | None) -> np.ndarray:
@@ -147,17 +154,21 @@ class GaussianPolicy(nn.Module):
         return act
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``log pi(a|s)`` of the given ``actions``, ``(B,)``."""
         return D.gaussian_log_prob(actions, self.mean(obs), self.log_std)
 
     def snapshot(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(mean, log_std)`` at ``obs``, detached: the ``old`` of ``kl``."""
         with torch.no_grad():
             return self.mean(obs), self.log_std.clone()
 
     def kl(self, old: tuple[torch.Tensor, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
+        """Mean ``KL(pi_old || pi)`` over states, ``old`` a ``snapshot``."""
         mu0, ls0 = old
         return D.gaussian_kl(mu0, ls0, self.mean(obs), self.log_std).mean()
 
     def entropy(self, obs: torch.Tensor) -> torch.Tensor:
+        """The entropy at each state, ``(B,)``: one value, as the log-std is state-independent."""
         return D.gaussian_entropy(self.log_std).expand(obs.shape[0])
 
 

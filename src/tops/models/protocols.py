@@ -25,13 +25,17 @@ class Policy(Protocol):
     """A distribution over actions given encoded observations ``(B, obs_dim)`` (an ``nn.Module``:
     its ``parameters`` and ``state_dict`` are the actor's and the checkpoint's)."""
 
-    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None, /) -> torch.Tensor: ...
+    def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None, /) -> torch.Tensor:
+        """One action per state, drawn with ``generator``."""
 
-    def mode(self, obs: torch.Tensor, /) -> torch.Tensor: ...
+    def mode(self, obs: torch.Tensor, /) -> torch.Tensor:
+        """The deterministic action of each state (the distribution's mode)."""
 
-    def log_prob(self, obs: torch.Tensor, actions: torch.Tensor, /) -> torch.Tensor: ...
+    def log_prob(self, obs: torch.Tensor, actions: torch.Tensor, /) -> torch.Tensor:
+        """``log pi(a|s)`` of ``actions`` at the states ``obs``, ``(B,)``."""
 
-    def entropy(self, obs: torch.Tensor, /) -> torch.Tensor: ...
+    def entropy(self, obs: torch.Tensor, /) -> torch.Tensor:
+        """The entropy of ``pi(.|s)`` at each state, ``(B,)``."""
 
     def snapshot(self, obs: torch.Tensor, /) -> Any:
         """The distribution's parameters at ``obs``, detached: the ``old`` of ``kl``."""

@@ -150,6 +150,7 @@ class Stack:
 
     # --- the step ---------------------------------------------------------------------
     def clip(self, max_norm: float | None) -> None:
+        """Scale each member's gradient to a norm of at most ``max_norm`` (None: left as it is)."""
         clip_rows(self.grad, max_norm)
 
     def adam(self) -> None:

@@ -66,6 +66,7 @@ class RunComparison:
         return all(self.identical.values())
 
     def lines(self) -> list[str]:
+        """The comparison as report lines: result files, metric differences, what each ran under."""
         out = [f"{name}: {'identical' if same else 'differs'}" for name, same in self.identical.items()]
         out += [f"  {line}" for line in self.differences]
         out += [f"ran under: {line}" for line in self.provenance] or ["ran under: the same commit and software"]

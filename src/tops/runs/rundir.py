@@ -254,6 +254,7 @@ def legacy_record(cfg: dict) -> dict:
     return cfg
 
 def write_config(run_dir: str | os.PathLike, meta: dict) -> None:
+    """Write ``RUN_DIR/config.json`` (``meta``) atomically."""
     atomic_write(Path(run_dir) / CONFIG, json.dumps(meta, indent=2))
 
 
@@ -343,6 +344,7 @@ def read_seconds(run_dir: str | os.PathLike) -> float | None:
 
 
 def write_error(run_dir: str | os.PathLike, text: str) -> None:
+    """Write a failed run's error.txt atomically."""
     atomic_write(Path(run_dir) / ERROR, text)
 
 
@@ -441,10 +443,12 @@ def selected_dir(sweep_dir: str | os.PathLike) -> Path:
 
 
 def has_sweep(sweep_dir: str | os.PathLike) -> bool:
+    """Whether ``sweep_dir`` holds a sweep (its sweep.json)."""
     return (Path(sweep_dir) / SWEEP).exists()
 
 
 def has_selection(sweep_dir: str | os.PathLike) -> bool:
+    """Whether a sweep holds a selection (its selection.json)."""
     return (Path(sweep_dir) / SELECTION).exists()
 
 
@@ -496,6 +500,7 @@ class SweepRun:
         return self.label + (f" ({point})" if point else "")
 
     def result(self) -> Result:
+        """The run as a result at the budget the sweep states (``result``)."""
         return result(self.dir, self.steps)
 
 
@@ -511,6 +516,7 @@ def sweep_runs(sweep_dirs: str | os.PathLike | Iterable[str | os.PathLike]) -> l
 
 
 def write_selection(sweep_dir: str | os.PathLike, metric: str, selection: dict) -> None:
+    """Write ``SWEEP_DIR/selection.json``: the ``selection`` and the ``metric`` it was made on."""
     atomic_write(Path(sweep_dir) / SELECTION, json.dumps({"metric": metric, "selection": selection}, indent=2))
 
 
@@ -555,6 +561,7 @@ def has_model(run_dir: str | os.PathLike) -> bool:
 
 
 def model_path(run_dir: str | os.PathLike) -> Path:
+    """``RUN_DIR/model.pt``: a finished run's final weights, if it kept them."""
     return Path(run_dir) / MODEL
 
 

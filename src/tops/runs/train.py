@@ -315,6 +315,8 @@ class LiveRun:
         self.finished = False
 
     def open(self) -> None:
+        """Write the rows and timings as they stand (dropping rows after the checkpoint resumed from)
+        and open the TensorBoard writer where asked."""
         write_rows(self.run_dir, self.rows)  # rows written after the checkpoint we resumed from are dropped
         rundir.write_timing(self.run_dir, self.timing)
         if self.meta.get("tensorboard"):
@@ -333,10 +335,13 @@ class LiveRun:
         return json.dumps([cfg, opts, self.agent.num_timesteps, self.agent.iterations], sort_keys=True, default=str)
 
     def eval_seed(self) -> int:
+        """The seed of the next evaluation, from its index."""
         # seeded by evaluation index: a resumed run evaluates exactly as an uninterrupted one
         return self.agent.stream_seed("eval-rounds", len(self.rows))
 
     def add(self, kind: str, metrics: dict, elapsed: float) -> Row:
+        """Record an evaluation's ``metrics`` and the last training statistics as a row, with its timing
+        (and TensorBoard scalars); returns the row."""
         row = Row(self.agent.num_timesteps, kind, eval=metrics, train=dict(self.agent.last_stats))
         self.rows.append(row)
         self.timing.append((row.step, self.before + elapsed, (row.step - self.start_steps) / max(elapsed, 1e-9)))
@@ -350,22 +355,27 @@ class LiveRun:
         return row
 
     def checkpoint_due(self) -> bool:
+        """Whether to checkpoint now: every ``checkpoint_every`` periodic evaluations, and at the end."""
         return self.periodic % self.meta.get("checkpoint_every", 1) == 0 or self.done
 
     def checkpoint(self) -> None:
+        """Write a checkpoint of the agent with the rows and timings so far."""
         write_checkpoint(self.agent, self.run_dir, self.rows, self.timing)
 
     def record(self) -> None:
+        """Write the rows and timings so far."""
         write_rows(self.run_dir, self.rows)
         rundir.write_timing(self.run_dir, self.timing)
 
     def finish(self) -> None:
+        """Write the final files (rows, final.json, model.pt), which mark the run complete; close it."""
         self.record()  # before final.json and model.pt, which mark a run complete
         rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent), exact_point(self.agent))
         write_model(self.agent, self.run_dir, self.rows, self.timing)
         self.close()
 
     def close(self) -> None:
+        """Close the TensorBoard writer and the agent's envs."""
         if self.writer is not None:
             self.writer.close()
             self.writer = None

@@ -49,6 +49,7 @@ class RunningNormalizer:
         self._scale: np.ndarray | None = None  # 1 / std, recomputed after an update
 
     def update(self, x: np.ndarray) -> None:
+        """Merge the observations ``x`` into the running statistics (nothing when disabled)."""
         if not self.enabled:
             return
         x = np.asarray(x, np.float64).reshape(1, -1, self.dim)
@@ -69,6 +70,7 @@ class RunningNormalizer:
         return normalize(x, self.mean, self.scale, self.clip)
 
     def state_dict(self) -> dict:
+        """The statistics and settings, as checkpoints keep them."""
         return {
             "mean": torch.from_numpy(self.mean.copy()),
             "var": torch.from_numpy(self.var.copy()),
@@ -78,6 +80,7 @@ class RunningNormalizer:
         }
 
     def load_state_dict(self, d: dict) -> None:
+        """Restore a ``state_dict``."""
         self.mean = d["mean"].numpy().astype(np.float64).copy()
         self.var = d["var"].numpy().astype(np.float64).copy()
         self.count, self.clip, self.enabled = float(d["count"]), float(d["clip"]), bool(d["enabled"])
@@ -99,6 +102,8 @@ class Stacked:
         self._scale: np.ndarray | None = None
 
     def update(self, x: np.ndarray) -> None:
+        """Merge each run's observations of ``x`` ``(K, n, d)`` into its statistics (nothing when
+        disabled)."""
         if self.enabled:
             self.mean, self.var, self.count = welford(self.mean, self.var, self.count, np.asarray(x, np.float64))
             self._scale = None
@@ -114,6 +119,7 @@ class Stacked:
         return normalize(x, self.mean[:, None, :], self._scale[:, None, :], self.clip)
 
     def write_back(self) -> None:
+        """Copy each run's statistics back into its own normaliser."""
         for k, n in enumerate(self.members):
             if self.enabled:
                 n.mean, n.var, n.count = self.mean[k].copy(), self.var[k].copy(), float(self.count[k, 0])

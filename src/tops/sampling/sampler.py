@@ -246,6 +246,8 @@ class Sampler:
         return state, missing
 
     def load_state_dict(self, state: dict) -> None:
+        """Restore a ``state_dict``: the envs' running episodes, the open episodes' sums, the segment
+        clock and its generator."""
         self.envs.load_state_dict(state["envs"])
         for k in self.STATE:
             setattr(self, k, state[k].numpy().copy())
@@ -257,8 +259,11 @@ class Sampler:
             self.cut_rng.bit_generator.state = state["cut_rng"]
 
     def pop_finished(self) -> list[tuple[float, int, bool]]:
+        """The episodes that ended since the last call, ``(return, length, terminated)`` each; they are
+        then forgotten."""
         out, self.finished = self.finished, []
         return out
 
     def close(self) -> None:
+        """Close the envs."""
         self.envs.close()

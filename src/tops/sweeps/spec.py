@@ -171,6 +171,8 @@ def fingerprint(algo: str, env: str, seed: int, steps: int, settings: dict, run_
 
 
 def run_name(algo: str, env: str, point: dict, seed: int, digest: str) -> str:
+    """A run's directory name: algorithm, env, grid point, seed and ``digest`` (``fingerprint``),
+    each made safe for a file name."""
     tag = "_".join(f"{k}{json.dumps(v, sort_keys=True)}" for k, v in point.items())
     return "__".join(_slug(x) for x in (algo, env, tag, f"s{seed}", digest) if x and _slug(x))
 

@@ -85,6 +85,8 @@ def _simplex_qp(b: np.ndarray, H: np.ndarray) -> np.ndarray:
 
 
 def check_problem(mu, sigma, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """``mu`` and ``sigma`` as float arrays, checked: a vector of means, a symmetric positive
+    semi-definite covariance, and ``lam >= 0``; ``ValueError`` otherwise."""
     mu, sigma = np.asarray(mu, np.float64), np.asarray(sigma, np.float64)
     if mu.ndim != 1 or sigma.shape != (mu.size, mu.size):
         raise ValueError(f"mu must be a vector of n asset means and sigma an (n, n) covariance, got shapes "
@@ -150,6 +152,8 @@ def regime_objective(weights, mus, sigmas, d, lam: float) -> float:
 
 
 def check_regimes(mus, sigmas, d, lam: float):
+    """``mus``, ``sigmas`` and ``d`` as float arrays, checked: shapes that agree, ``d`` a probability
+    vector and each regime a valid problem at ``lam``; ``ValueError`` otherwise."""
     mus, sigmas, d = (np.asarray(x, np.float64) for x in (mus, sigmas, d))
     if mus.ndim != 2 or sigmas.shape != (*mus.shape, mus.shape[1]) or d.shape != (mus.shape[0],):
         raise ValueError(f"mus (regimes, assets), sigmas (regimes, assets, assets) and d (regimes,) do not "

@@ -35,11 +35,13 @@ class NoisyGainEnv(gym.Env):
         self.t = 0
 
     def reset(self, *, seed=None, options=None):
+        """Start an episode: the one state's observation (0) and an empty info."""
         super().reset(seed=seed)
         self.t = 0
         return np.zeros(1, np.float32), {}
 
     def step(self, action):
+        """Reward ``c (1 + eps)`` for the clipped action ``c``; truncated after ``horizon`` steps."""
         a = float(np.clip(action[0], -1.0, 1.0))
         self.t += 1
         return np.zeros(1, np.float32), a * (1.0 + self.np_random.normal()), False, self.t >= self.horizon, {}

@@ -70,6 +70,7 @@ REGIME_P = np.array([[0.75, 0.10, 0.15],
 
 
 def covariance(vol, corr) -> np.ndarray:
+    """The covariance matrix of volatilities ``vol`` and correlations ``corr``."""
     vol = np.asarray(vol, np.float64)
     return np.asarray(corr, np.float64) * np.outer(vol, vol)
 
@@ -160,23 +161,28 @@ class PortfolioEnv(_PortfolioBase):
         self.observation_space = spaces.Box(-1.0, 1.0, (1,), np.float32)
 
     def reset(self, *, seed=None, options=None):
+        """Start an episode: the constant observation (0) and an empty info."""
         super().reset(seed=seed)
         self.t = 0
         return np.zeros(1, np.float32), {}
 
     def step(self, action):
+        """One period at the action's weights ``w``: reward ``w . r`` for returns ``r ~ N(mu, Sigma)``;
+        truncated after ``horizon`` steps."""
         w = self._weights(action)
         r = self._draw(self.mu, self._chol)
         self.t += 1
         return np.zeros(1, np.float32), float(w @ r), False, self.t >= self.horizon, {"weights": w}
 
     def optimum(self, lam: float) -> dict:
+        """The Markowitz optimum of the per-step ``J_lambda`` at ``lam`` (an ``exact_frontier`` entry)."""
         w = markowitz.markowitz(self.mu, self.sigma, lam)
         mean, var = float(w @ self.mu), float(w @ self.sigma @ w)
         return {"lam": lam, "mean": mean, "var": var, "j": mean - lam * var, "weights": w,
                 "return_mean": self.horizon * mean, "return_std": math.sqrt(self.horizon * var)}
 
     def naive_j(self, lam: float) -> float:
+        """The per-step ``J_lambda`` of equal weights at ``lam`` (``objective_gap``'s reference)."""
         w = np.full(self.n_assets, 1.0 / self.n_assets)
         return float(w @ self.mu - lam * w @ self.sigma @ w)
 
@@ -217,12 +223,16 @@ class RegimePortfolioEnv(_PortfolioBase):
         return np.eye(self.n_regimes, dtype=np.float32)[self.regime]
 
     def reset(self, *, seed=None, options=None):
+        """Start an episode in a regime drawn from the stationary law ``d``: its one-hot observation,
+        its name in the info."""
         super().reset(seed=seed)
         self.t = 0
         self.regime = int(self.np_random.choice(self.n_regimes, p=self.d))
         return self._obs(), {"regime": REGIMES[self.regime] if self.n_regimes == 3 else self.regime}
 
     def step(self, action):
+        """One period at the action's weights ``w``: reward ``w . r`` under the current regime's returns,
+        then the regime moves by ``P``; truncated after ``horizon`` steps."""
         w = self._weights(action)
         r = self._draw(self.mus[self.regime], self._chols[self.regime])
         self.regime = int(self.np_random.choice(self.n_regimes, p=self.P[self.regime]))
@@ -230,6 +240,8 @@ class RegimePortfolioEnv(_PortfolioBase):
         return self._obs(), float(w @ r), False, self.t >= self.horizon, {"weights": w}
 
     def optimum(self, lam: float) -> dict:
+        """The regime policy optimal for the per-step ``J_lambda`` at ``lam``, as ``exact_frontier``
+        lists it."""
         sol = markowitz.regime_optimum(self.mus, self.sigmas, self.d, lam)
         ret_mean, ret_var = markowitz.regime_return_moments(sol.weights, self.mus, self.sigmas, self.P, self.d,
                                                             self.horizon)
@@ -237,6 +249,7 @@ class RegimePortfolioEnv(_PortfolioBase):
                 "return_mean": ret_mean, "return_std": math.sqrt(max(ret_var, 0.0))}
 
     def naive_j(self, lam: float) -> float:
+        """The per-step ``J_lambda`` of equal weights in every regime at ``lam``."""
         w = np.full((self.n_regimes, self.n_assets), 1.0 / self.n_assets)
         return markowitz.regime_objective(w, self.mus, self.sigmas, self.d, lam)
 
@@ -270,11 +283,14 @@ class CostlyPortfolioEnv(PortfolioEnv):
         return h
 
     def reset(self, *, seed=None, options=None):
+        """Start an episode in cash: the holdings as the observation, an empty info."""
         super().reset(seed=seed)
         self.holdings = self._cash()
         return self.holdings.astype(np.float32), {}
 
     def step(self, action):
+        """Rebalance to the action's weights ``w``, then one period: reward ``w . r`` less ``cost`` per
+        unit of turnover; the holdings the returns leave are the observation."""
         w = self._weights(action)
         turnover = float(np.abs(w - self.holdings).sum())
         r = self._draw(self.mu, self._chol)
