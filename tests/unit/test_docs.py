@@ -26,12 +26,14 @@ def test_the_reference_pages_are_what_the_code_says():
             f"docs/reference/{name} is stale: run python docs/reference/generate.py")
 
 
-def test_every_setting_has_a_docstring_and_the_field_reader_finds_one():
+def test_every_setting_and_public_name_has_a_docstring():
     from tops.config import Config
 
     gen = _generator()
     docs = gen.field_docs(Config)
     assert "(no docstring)" not in gen.settings_page()
+    missing = [line for line in gen.api_page().splitlines() if "(no docstring)" in line]
+    assert missing == [], f"public names without a docstring: {missing[:10]}"
     assert docs["lam"].startswith("Risk aversion lambda")
 
     class Two:
