@@ -4,9 +4,10 @@ import numpy as np
 import pytest
 import torch
 
-from tops.actors.common import anchor_of, conjugate_gradient, fisher_vector_product, flat_grad
-from tops.actors.npg import EnergyNPG, GaussianNPG, _gradient
+from tops.actors.common import anchor_of, conjugate_gradient, fisher_vector_product
+from tops.actors.npg import EnergyNPG, GaussianNPG, softmax_metric
 from tops.config import Config
+from tops.models.nets import joint_inputs
 from tops.models.policies import EnergyPolicy, GaussianPolicy
 from tops.models.stacked import Stack
 from tops.sampling.batch import Batch
@@ -42,6 +43,10 @@ def _policies():
     return [GaussianPolicy(3, 2, MLP, g, log_std_init=-0.3), EnergyPolicy(3, 4, MLP, g)]
 
 
+def flat_grad(y: torch.Tensor, params: list[torch.Tensor], **kw) -> torch.Tensor:
+    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, params, **kw)])
+
+
 def _explicit_fisher(policy, obs):
     """The Fisher information of Eq. 1 written out: E_s E_a[grad log pi grad log pi^T] (Gaussian:
     by its closed form over the mean and log-std; softmax: the exact sum over actions)."""
@@ -72,15 +77,24 @@ def _moved(policy):
     return policy
 
 
-def test_fisher_vector_product_is_the_fisher_information():
-    # the energy policy's Fisher-vector product, by autograd through the KL
-    policy = _moved(_policies()[1])
+@pytest.mark.parametrize("net", [MLP, RELU], ids=["mlp", "overparam"])
+def test_energy_fisher_written_out_is_the_fisher_information(net):
+    # J^T (diag(pi) - pi pi^T) J v / N over f's weights at every (s, a) pair (Stack.jvp and
+    # Stack.backward), times alpha^2, against the Fisher of Eq. 1 written out by per-state gradients
+    policy = _moved(EnergyPolicy(3, 4, net, torch.Generator().manual_seed(0)))
+    with torch.no_grad():
+        policy.alpha.fill_(1.7)  # the chain rule through the temperature
     obs = torch.randn(5, 3, generator=torch.Generator().manual_seed(2))
-    params = [p for p in policy.parameters() if p.requires_grad]
-    fvp = fisher_vector_product(policy, policy.snapshot(obs), obs, params)
-    fisher = _explicit_fisher(policy, obs)
-    v = torch.randn(fisher.shape[0], generator=torch.Generator().manual_seed(3))
-    torch.testing.assert_close(fvp(v).double(), fisher @ v.double(), rtol=1e-4, atol=1e-5)
+    actor = EnergyNPG(policy, Config(algo="tops-npg"))
+    st = Stack([actor.trainer])
+    cache: list = []
+    x = joint_inputs(obs.numpy(), policy.eye.numpy())
+    st.forward(x.reshape(1, -1, x.shape[-1]), cache)
+    pi = policy.probs(obs).detach().numpy().astype(np.float64)
+    v = np.random.default_rng(3).standard_normal((1, st.flat.shape[1])).astype(np.float32)
+    fv = fisher_vector_product(st, cache, v, softmax_metric(pi))[0] * 1.7**2
+    fisher = _explicit_fisher(policy, obs).numpy()
+    np.testing.assert_allclose(fv, fisher @ v[0].astype(np.float64), rtol=1e-4, atol=1e-5)
 
 
 @pytest.mark.parametrize("net", [MLP, RELU], ids=["mlp", "overparam"])
@@ -95,7 +109,7 @@ def test_gaussian_fisher_written_out_is_the_fisher_information(net):
     st.forward(obs.numpy()[None], cache)
     v = np.random.default_rng(3).standard_normal((1, st.flat.shape[1])).astype(np.float32)
     inv_var = np.exp(-2.0 * st.views[-1][:, None, :]) / len(obs)
-    fv = _gradient(st, cache, st.jvp(cache, v) * inv_var, 2.0 * st.split(v)[-1])[0]
+    fv = fisher_vector_product(st, cache, v, lambda u: u * inv_var, 2.0 * st.split(v)[-1])[0]
     fisher = _explicit_fisher(policy, obs).numpy()
     k = policy.log_std.numel()  # the explicit Fisher puts the log-std first, the stack last
     order = np.r_[k : fisher.shape[0], 0:k]

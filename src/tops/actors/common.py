@@ -1,4 +1,5 @@
-"""Pieces shared by the actor updates: flat parameter vectors, Fisher-vector products, CG."""
+"""Pieces shared by the actor updates: the Fisher-vector product, conjugate gradient, the anchor
+of MVPI's inner rounds and the statistics of a step."""
 
 from __future__ import annotations
 
@@ -11,30 +12,20 @@ import torch
 from ..train_stats import ActorStats
 
 
-def flat_grad(y: torch.Tensor, params: list[torch.Tensor], **kw) -> torch.Tensor:
-    """The gradient of ``y`` in ``params`` as one flat vector (``kw`` go to ``torch.autograd.grad``)."""
-    return torch.cat([g.reshape(-1) for g in torch.autograd.grad(y, params, **kw)])
-
-
-def add_to_params(params: list[torch.Tensor], step: torch.Tensor) -> None:
-    """Add the flat vector ``step`` to ``params`` in place, in ``flat_grad``'s layout."""
-    with torch.no_grad():
-        i = 0
-        for p in params:
-            n = p.numel()
-            p.add_(step[i : i + n].view_as(p))
-            i += n
-
-
-def fisher_vector_product(policy, old, obs: torch.Tensor, params) -> Callable[[torch.Tensor], torch.Tensor]:
-    """``v -> F v`` with ``F`` the Hessian of the mean ``KL(pi_old || pi)`` at ``pi = pi_old``:
-    the Fisher information of Eq. 1, with the exact sum over actions for discrete policies."""
-    grad_kl = flat_grad(policy.kl(old, obs), params, create_graph=True)
-
-    def fvp(v: torch.Tensor) -> torch.Tensor:
-        return flat_grad(grad_kl @ v, params, retain_graph=True)
-
-    return fvp
+def fisher_vector_product(st, cache: list, v: np.ndarray, metric: Callable[[np.ndarray], np.ndarray],
+                          extra: np.ndarray | None = None) -> np.ndarray:
+    """``F v`` for each member's direction ``v`` ``(K, P)``: the Hessian of the mean
+    ``KL(pi_old || pi)`` at ``pi = pi_old`` (the Fisher information of Eq. 1) of a policy whose
+    network ``st`` (a ``Stack``) computed its output at the states of ``cache``. It is
+    ``J^T M J v``: the network's forward-mode derivative along ``v`` (``Stack.jvp``), weighed by
+    the Fisher ``metric`` of the policy's output (the Gaussian mean's ``diag(1 / std^2)``, the
+    softmax's ``diag(pi) - pi pi^T``, each over the batch's mean), then back through the network
+    (``Stack.backward``); ``extra``: the product's part in parameters outside the network (the
+    Gaussian log-std's ``2 v``), written into the last parameter's rows."""
+    st.backward(cache, metric(st.jvp(cache, v)).astype(np.float32))
+    if extra is not None:
+        st.grad_views[-1][...] = extra
+    return st.grad.copy()
 
 
 def conjugate_gradient(matvec: Callable[[np.ndarray], np.ndarray], b: np.ndarray, iters: int,

@@ -17,9 +17,9 @@ import torch
 
 from ..models import batching, fast, stacked
 from ..models import distributions as D
-from ..models.nets import project_all
+from ..models.nets import joint_inputs
 from ..train_stats import ActorStats
-from .common import Anchor, add_to_params, anchor_of, conjugate_gradient, fisher_vector_product, flat_grad, policy_stats
+from .common import Anchor, anchor_of, conjugate_gradient, fisher_vector_product, policy_stats
 
 
 class EnergyNPG:
@@ -32,11 +32,15 @@ class EnergyNPG:
     first order the logits move by exactly ``eta * A`` (a mirror-descent / soft policy iteration
     step) while ``f`` stays a bounded average of advantages, so ``theta`` stays near its
     initialisation where the network is nearly linear.
+
+    The step runs on the stacked kernels, as ``GaussianNPG``'s does: the surrogate's gradient by
+    ``Stack.backward`` through ``f`` at every ``(s, a)`` pair, the Fisher-vector product by
+    ``fisher_vector_product`` with the softmax's metric (``softmax_metric``).
     """
 
     def __init__(self, policy, cfg):
         self.cfg = cfg
-        self.params = [p for p in policy.parameters() if p.requires_grad]
+        self.trainer = fast.trainer(policy.f, 0.0)  # views only: no Adam here
 
     def anchor(self, policy, batch) -> Anchor:
         """The policy frozen at the batch, with no trust region of its own (``inf``)."""
@@ -50,34 +54,51 @@ class EnergyNPG:
         cfg, obs = self.cfg, batch.obs
         alpha = float(policy.alpha)
         old = policy.snapshot(obs)
-        pi = old.exp()
-        with torch.no_grad():
-            f_c = policy.energies(obs)
-            f_c = f_c - (pi * f_c).sum(-1, keepdim=True)
-        logp = policy.log_probs(obs)
-        if adv.dim() == 2:  # every action, weighted by pi: the exact inner expectation
+        st = stacked.Stack([self.trainer])
+        x = joint_inputs(obs.numpy(), policy.eye.numpy())  # (B, A, d): every (s, a) pair
+        rows, n_actions, d = x.shape
+        cache: list = []
+        f = st.forward(x.reshape(1, rows * n_actions, d), cache).reshape(rows, n_actions)
+        pi = np.exp(D.log_softmax(alpha * f))
+        f_c = f - (pi * f).sum(-1, keepdims=True)
+        adv = adv.numpy()
+        if adv.ndim == 2:  # every action, weighted by pi: the exact inner expectation
             c = adv - f_c
-            c = c - (pi * c).sum(-1, keepdim=True)
-            surrogate = (pi * c * logp).sum(-1).mean()
+            w = pi * (c - (pi * c).sum(-1, keepdims=True))
         else:  # the paper's estimator over sampled (s_t, a_t)
-            a = batch.actions.long().unsqueeze(-1)
-            c = adv - f_c.gather(-1, a).squeeze(-1)
-            surrogate = (c * logp.gather(-1, a).squeeze(-1)).mean()
-        # grad log pi = alpha * psi, and the KL Hessian is alpha^2 E[psi psi^T]: divide both out so
-        # the least-squares problem (and its damping) is posed on f, independent of alpha.
-        g = flat_grad(surrogate, self.params) / alpha
-        fvp = fisher_vector_product(policy, old, obs, self.params)
+            taken = batch.actions.numpy().astype(np.int64)
+            w = np.zeros_like(pi)
+            w[np.arange(rows), taken] = adv - f_c[np.arange(rows), taken]
+        # d logp / d theta = alpha psi and the KL Hessian is alpha^2 E[psi psi^T]: both are divided
+        # by alpha, so the least-squares problem (and its damping) is posed on f, independent of alpha
+        st.backward(cache, ((w - pi * w.sum(-1, keepdims=True)) / rows).reshape(1, -1, 1).astype(np.float32))
+        g = st.grad.copy()
 
-        def damped(v: np.ndarray) -> np.ndarray:  # one run: the (1, P) row of conjugate_gradient
-            t = torch.from_numpy(v[0])
-            return (fvp(t) / alpha**2 + cfg.cg_damping * t).numpy()[None]
+        metric = softmax_metric(pi)
 
-        delta = torch.from_numpy(conjugate_gradient(damped, g.numpy()[None], cfg.cg_iters)[0])
+        def damped(v: np.ndarray) -> np.ndarray:
+            return fisher_vector_product(st, cache, v, metric) + cfg.cg_damping * v
+
+        delta = conjugate_gradient(damped, g, cfg.cg_iters)
         eta = cfg.npg_step
-        add_to_params(self.params, (eta / (alpha + eta)) * delta)
+        st.flat += ((eta / (alpha + eta)) * delta).astype(st.flat.dtype)
+        st.project()
+        st.scatter()
         policy.alpha.fill_(alpha + eta)
-        project_all(policy)
         return policy_stats(policy, old, obs, alpha=alpha + eta)
+
+
+def softmax_metric(pi: np.ndarray):
+    """The Fisher metric of a softmax over ``f``'s outputs at the policy ``pi`` ``(B, A)``:
+    ``u -> (diag(pi) - pi pi^T) u / B`` per state, on the ``(1, B * A, 1)`` outputs of a stacked
+    pass over every ``(s, a)`` pair (``fisher_vector_product``'s ``metric``)."""
+    rows = pi.shape[0]
+
+    def metric(u: np.ndarray) -> np.ndarray:
+        u = u.reshape(pi.shape)
+        return (pi * (u - (pi * u).sum(-1, keepdims=True)) / rows).reshape(1, -1, 1)
+
+    return metric
 
 
 class GaussianNPG:
@@ -90,9 +111,9 @@ class GaussianNPG:
     NPG step more exactly instead of walking away from the data.
 
     The step runs on the stacked kernels (``natural_step_many``), batched with the other runs of
-    a lockstep loop: the Fisher-vector product is written out, ``F v = J^T diag(1/std^2) J v / N``
-    over the mean's weights (``J`` the Jacobian of the mean, ``Stack.jvp`` and
-    ``Stack.backward``) and ``2 v`` over the log-std, the Hessian of the mean ``KL(pi_old || pi)``
+    a lockstep loop: the Fisher-vector product is written out (``fisher_vector_product``),
+    ``F v = J^T diag(1/std^2) J v / N`` over the mean's weights (``J`` the Jacobian of the mean,
+    ``Stack.jvp`` and ``Stack.backward``) and ``2 v`` over the log-std, the Hessian of the mean ``KL(pi_old || pi)``
     at ``pi = pi_old``; ``tests/unit/test_npg.py`` checks it against the Fisher of Eq. 1."""
 
     BACKTRACK = 10
@@ -157,9 +178,8 @@ def _natural_step(requests: list[NaturalStep]) -> list[float]:
     g = _gradient(st, cache, (w / n)[..., None] * d_mu, ((w / n)[..., None] * d_log_std).sum(1))
     inv_var = np.exp(-2.0 * log_std) / n
 
-    def damped_fisher(v: np.ndarray) -> np.ndarray:
-        fv = _gradient(st, cache, st.jvp(cache, v) * inv_var, 2.0 * st.split(v)[-1])  # KL Hessian at pi_old
-        return fv + cfg.cg_damping * v
+    def damped_fisher(v: np.ndarray) -> np.ndarray:  # the KL Hessian at pi_old
+        return fisher_vector_product(st, cache, v, lambda u: u * inv_var, 2.0 * st.split(v)[-1]) + cfg.cg_damping * v
 
     s = conjugate_gradient(damped_fisher, g, cfg.cg_iters)
     shs = (s.astype(np.float64) * damped_fisher(s)).sum(1)

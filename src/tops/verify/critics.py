@@ -24,9 +24,11 @@ from typing import Any
 
 import numpy as np
 
+from ..agent import make
 from ..objective import augmented_reward
 from ..tabular import exact
 from ..tabular.mdps import make_env_fn, random_mdp
+from ..threads import limit_threads
 
 MUJOCO_BATCHES = dict(n_envs=1, n_steps=2048, critic_epochs=10, critic_minibatch=256)
 """The critic's batch, epochs and minibatch in the MuJoCo studies (a batch of 2048 transitions)."""
@@ -68,9 +70,13 @@ def critic_fit(algo: str, settings: dict[str, Any], mdp: int, *, batches: int = 
                lam: float = 1.0) -> CriticFit:
     """``algo``'s critic (with ``settings`` over ``MUJOCO_BATCHES``) fit for ``batches`` batches to
     the agent's initial policy on ``random_mdp(n_states, n_actions, rng=mdp)``, against the exact
-    answer (module docstring)."""
-    from .. import make
+    answer (module docstring). Threads are limited as in ``Agent.learn`` (``tops.threads``): at a
+    step size where the fit is unstable, the BLAS pools' summation order alone changes the answer."""
+    with limit_threads():
+        return _critic_fit(algo, settings, mdp, batches, average, seed, n_states, n_actions, gamma, lam)
 
+
+def _critic_fit(algo, settings, mdp, batches, average, seed, n_states, n_actions, gamma, lam) -> CriticFit:
     if not isinstance(batches, int) or not isinstance(average, int) or not 0 < average <= batches:
         raise ValueError(f"batches and average must be integers with 0 < average <= batches, got {batches}, {average}")
     P, R, mu0 = random_mdp(n_states, n_actions, rng=mdp)
