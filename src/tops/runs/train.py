@@ -23,16 +23,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-
-from ..version import __version__
 from ..agent import Agent, agent_from_payload, make
 from ..config import with_predated
 from ..persist import run_lock
+from ..version import __version__
 from . import rundir
-from .exact_score import exact_point, policy_table
-from .provenance import git_commit, software
 from .checkpoints import (checkpoint_files, latest_checkpoint, read_final_model, rebuild_rows, saved_rows,
                           write_checkpoint, write_model)
+from .exact_score import exact_point, policy_table
+from .provenance import git_commit, software
 from .rundir import Row, read_config, write_config, write_rows
 
 RUN_DEFAULTS = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=100, checkpoint_every=1,
