@@ -173,6 +173,14 @@ class Agent:
         out = decode_actions(a.numpy(), self.act_spec)
         return out[0] if single else out
 
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        """``act`` with Stable-Baselines3's signature and return: ``(actions, None)``, for code
+        written for SB3 models (``state`` and ``episode_start`` are for recurrent policies, which
+        tops has none of, and must stay None)."""
+        if state is not None:
+            raise ValueError("tops policies are not recurrent: predict takes no state (give state=None)")
+        return self.act(observation, deterministic=deterministic), None
+
     def action_probabilities(self, obs) -> np.ndarray:
         """``pi(a|s)`` as ``(batch, n_actions)`` for Discrete action spaces."""
         if not self.act_spec.discrete:

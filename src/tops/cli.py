@@ -140,8 +140,7 @@ def train(
             paths = _resume(ctx, resume, parse_settings(set_), quiet)
         except (ValueError, OSError) as exc:
             _fail(exc)
-        for path in paths:
-            typer.echo(f"run directory: {path}")
+        _report_finished(paths)
         return
     try:
         settings = parse_settings(set_)
@@ -165,8 +164,16 @@ def train(
             paths = [run_train(algo, env, steps, run_dir, seed=seed, **run_args, **settings)]
     except (ValueError, OSError) as exc:
         _fail(exc)
+    _report_finished(paths)
+
+
+def _report_finished(paths: list[Path]) -> None:
+    """Each run's directory, then what the runs measured (``tops.analysis.summary``)."""
+    from .analysis.summary import run_summary, seeds_summary
+
     for path in paths:
         typer.echo(f"run directory: {path}")
+    typer.echo(run_summary(paths[0]) if len(paths) == 1 else seeds_summary(paths))
 
 
 def _named_in_settings(ctx: typer.Context, settings: dict) -> dict:
@@ -206,16 +213,18 @@ def rerun(
     run_dir: Path = typer.Argument(..., help="A finished run directory (config.json, evaluations.csv, final.json)."),
     out: Path = typer.Option(..., help="Directory of the re-trained run (resumed if an earlier rerun was interrupted)."),
     quiet: bool = typer.Option(False, help="No progress bar."),
+    rtol: float = typer.Option(0.0, help="Count metrics within this relative difference as the same (0: byte-identical files only)."),
 ) -> None:
     """Re-train a finished run from step 0 with the settings and protocol its config.json records,
-    and compare the results: exit 0 if evaluations.csv and final.json are byte-identical, 1 if not
-    (with each differing metric, and the commit and package versions that differ)."""
+    and compare the results: exit 0 if evaluations.csv and final.json are byte-identical (or, with
+    --rtol, every metric is within it), 1 if not (with each differing metric, and the commit and
+    package versions that differ)."""
     from .runs.rerun import compare_runs
     from .runs.rerun import rerun as run_again
 
     try:
         run_again(run_dir, out, progress=not quiet, report=typer.echo)
-        comparison = compare_runs(run_dir, out)
+        comparison = compare_runs(run_dir, out, rtol)
     except (ValueError, OSError) as exc:
         _fail(exc)
     for line in comparison.lines():
@@ -390,16 +399,16 @@ def status(
 
 @app.command()
 def plot(
-    sweep_dir: Path = typer.Argument(..., help="A sweep directory."),
+    sweep_dir: Path = typer.Argument(..., help="A sweep directory, or one run's directory (tops train --out)."),
     metric: list[str] = typer.Option(["return_mean"], help="Logged metric(s) to draw (repeatable)."),
-    with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable), e.g. reference runs."),
+    with_: list[Path] = typer.Option([], "--with", help="More sweep or run directories to draw beside it (repeatable), e.g. reference runs."),
     group: list[str] = typer.Option([], help="NAME=LABEL1,LABEL2,...: one figure per metric of these contenders only, in this order (repeatable)."),
     aggregate: list[str] = typer.Option([], help="Metric(s) to aggregate across tasks with rliable: IQM, P(improvement), performance profile (the report extra)."),
     pair: list[str] = typer.Option([], help="X,Y: with --aggregate, report P(X > Y) (repeatable; default every pair). X1/X2,Y1/Y2: every X against every Y."),
     out: Optional[Path] = typer.Option(None, help="Directory for figures and tables (default: SWEEP_DIR)."),
     ci: bool = typer.Option(False, "--ci", help="Also draw each curve's 95% t interval of the mean (dashed)."),
 ) -> None:
-    """Draw the paper's figure layout for a sweep and write its final-performance and learning tables."""
+    """Draw the paper's figure layout for a sweep (or for runs) and write its final-performance and learning tables."""
     from .analysis.plot import final_table, learning_table, left_out, left_out_summary, plot_sweep
 
     dirs = [sweep_dir, *with_]

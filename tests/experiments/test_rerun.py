@@ -106,3 +106,29 @@ def test_bad_reruns_are_refused_with_the_reason(original, tmp_path, case, messag
         (src / "config.json").write_text(json.dumps({**meta, "env": "<function make>", "env_is_id": False}))
     res = CliRunner().invoke(app, ["rerun", str(src), "--out", str(out), "--quiet"])
     assert res.exit_code != 0 and message in res.output, res.output
+
+
+def _nudged(original, where, factor):
+    """A copy of ``original`` whose last return_mean is multiplied by ``factor``."""
+    shutil.copytree(original, where)
+    lines = (where / "evaluations.csv").read_text().splitlines()
+    head, last = lines[0].split(","), lines[-1].split(",")
+    col = head.index("eval/return_mean")
+    last[col] = repr(float(last[col]) * factor)
+    (where / "evaluations.csv").write_text("\n".join(lines[:-1] + [",".join(last)]) + "\n")
+    return where
+
+
+def test_rtol_accepts_differences_in_the_last_digits_and_no_more(original, tmp_path):
+    close = _nudged(original, tmp_path / "close", 1 + 1e-7)
+    assert not compare_runs(original, close).same  # byte for byte, by default
+    within = compare_runs(original, close, rtol=1e-6)
+    assert within.same and within.differences == []
+    assert "  every metric is within rtol 1e-06 of the original's" in within.lines()
+    far = compare_runs(original, _nudged(original, tmp_path / "far", 1.01), rtol=1e-6)
+    assert not far.same and far.differences[0].startswith("eval/return_mean: differs")
+    for bad in (-1e-3, 1.0, True, "0.1"):
+        with pytest.raises(ValueError, match=r"rtol must be a number in \[0, 1\)"):
+            compare_runs(original, close, rtol=bad)
+    res = CliRunner().invoke(app, ["rerun", "--help"])
+    assert "--rtol" in res.output

@@ -20,9 +20,6 @@ from ..config import with_predated
 from . import rundir
 from .train import recorded_settings, resume, train
 
-RESULT_FILES = (rundir.ROWS, rundir.FINAL)
-
-
 def rerun(run_dir: str | os.PathLike, out: str | os.PathLike, progress: bool = True, report=None) -> Path:
     """Train the finished run in ``run_dir`` again, from step 0, into ``out`` with the settings and
     protocol its config.json records. An unfinished ``out`` from an earlier call is resumed; a
@@ -60,31 +57,46 @@ class RunComparison:
     identical: dict[str, bool]
     differences: list[str] = field(default_factory=list)
     provenance: list[str] = field(default_factory=list)
+    rtol: float = 0.0
+    """The relative difference a metric may have and still count as the same (0: none)."""
 
     @property
     def same(self) -> bool:
-        return all(self.identical.values())
+        """Byte-identical result files, or (with ``rtol``) every metric within ``rtol``."""
+        return all(self.identical.values()) or (self.rtol > 0 and not self.differences)
 
     def lines(self) -> list[str]:
         """The comparison as report lines: result files, metric differences, what each ran under."""
         out = [f"{name}: {'identical' if same else 'differs'}" for name, same in self.identical.items()]
+        if not all(self.identical.values()) and self.same:
+            out.append(f"  every metric is within rtol {self.rtol:g} of the original's")
         out += [f"  {line}" for line in self.differences]
         out += [f"ran under: {line}" for line in self.provenance] or ["ran under: the same commit and software"]
         return out
 
 
-def compare_runs(original: str | os.PathLike, other: str | os.PathLike) -> RunComparison:
-    """``original``'s results against ``other``'s (both finished runs)."""
+def compare_runs(original: str | os.PathLike, other: str | os.PathLike, rtol: float = 0.0) -> RunComparison:
+    """``original``'s results against ``other``'s (both finished runs); with ``rtol`` > 0, metrics
+    whose relative difference is at most ``rtol`` count as the same (another CPU or BLAS build can
+    change the last digits of a result without changing the run)."""
+    if isinstance(rtol, bool) or not isinstance(rtol, (int, float)) or not 0 <= rtol < 1:
+        raise ValueError(f"rtol must be a number in [0, 1), got {rtol!r}")
     a, b = Path(original), Path(other)
     for d in (a, b):
         if not rundir.is_finished(d):
             raise ValueError(f"{d} is not a finished run (no {rundir.FINAL})")
-    identical = {name: (a / name).read_bytes() == (b / name).read_bytes() for name in RESULT_FILES}
-    differences = [] if all(identical.values()) else _metric_differences(rundir.read_rows(a), rundir.read_rows(b))
-    return RunComparison(identical, differences, _provenance(rundir.read_config(a), rundir.read_config(b)))
+    identical = rundir.same_result_files(a, b)
+    differences = ([] if all(identical.values())
+                   else _metric_differences(rundir.read_rows(a), rundir.read_rows(b), float(rtol)))
+    return RunComparison(identical, differences, _provenance(rundir.read_config(a), rundir.read_config(b)),
+                         float(rtol))
 
 
-def _metric_differences(rows_a: list[rundir.Row], rows_b: list[rundir.Row]) -> list[str]:
+def _close(x: float, y: float, rtol: float) -> bool:
+    return x == y or (math.isnan(x) and math.isnan(y)) or abs(x - y) <= rtol * max(abs(x), abs(y))
+
+
+def _metric_differences(rows_a: list[rundir.Row], rows_b: list[rundir.Row], rtol: float = 0.0) -> list[str]:
     steps_a, steps_b = [(r.step, r.kind) for r in rows_a], [(r.step, r.kind) for r in rows_b]
     if steps_a != steps_b:
         return [f"the evaluations fall at other steps ({len(rows_a)} rows against {len(rows_b)})"]
@@ -95,7 +107,7 @@ def _metric_differences(rows_a: list[rundir.Row], rows_b: list[rundir.Row]) -> l
             worst, first = 0.0, None
             for ra, rb in zip(rows_a, rows_b):
                 x, y = getattr(ra, ns).get(name, math.nan), getattr(rb, ns).get(name, math.nan)
-                if x == y or (math.isnan(x) and math.isnan(y)):
+                if _close(x, y, rtol):
                     continue
                 first = ra.step if first is None else first
                 worst = max(worst, abs(x - y)) if not (math.isnan(x) or math.isnan(y)) else math.inf

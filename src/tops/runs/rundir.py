@@ -488,10 +488,13 @@ class SweepRun:
     seed: int | None
     steps: int | None
     grid_point: dict
+    path: Path | None = None
+    """The run directory itself, for a run outside any sweep (``sweep_dir`` is then that directory)."""
 
     @property
     def dir(self) -> Path:
-        return run_path(self.sweep_dir, self.name)
+        """The run's directory: ``SWEEP_DIR/runs/<name>``, or ``path`` for a run outside a sweep."""
+        return self.path if self.path is not None else run_path(self.sweep_dir, self.name)
 
     @property
     def group(self) -> str:
@@ -505,10 +508,20 @@ class SweepRun:
 
 
 def sweep_runs(sweep_dirs: str | os.PathLike | Iterable[str | os.PathLike]) -> list[SweepRun]:
-    """Every run the sweep(s) state, in their order."""
+    """Every run the sweep(s) state, in their order; a run directory given in place of a sweep
+    (``tops train --out DIR``) is one run, labelled by its algorithm."""
     dirs = [sweep_dirs] if isinstance(sweep_dirs, (str, os.PathLike)) else list(sweep_dirs)
     out = []
     for d in map(Path, dirs):
+        if not has_sweep(d) and has_config(d):
+            meta = read_config(d)
+            cfg = meta.get("config", {})
+            algo = cfg.get("algo", meta.get("contender", "?"))
+            out.append(SweepRun(d, d.name, algo, meta.get("contender") or algo, str(meta["env"]), cfg.get("seed"),
+                                meta.get("steps"), {}, path=d))
+            continue
+        if not has_sweep(d):
+            raise RunFileError(f"{d} is neither a sweep directory (no {SWEEP}) nor a run directory (no {CONFIG})")
         for r in read_sweep(d)["runs"]:
             out.append(SweepRun(d, r["name"], r["algo"], r.get("label") or r["algo"], r["env"], r.get("seed"),
                                 r.get("steps"), dict(r.get("grid_point") or {})))
@@ -548,6 +561,11 @@ def keep_shorter_result(run_dir: Path, steps: int) -> None:
         if (run_dir / marker).exists():
             stem, dot, ext = marker.partition(".")
             os.replace(run_dir / marker, run_dir / f"{stem}-{steps}-steps{dot}{ext}")
+
+
+def same_result_files(a: str | os.PathLike, b: str | os.PathLike) -> dict[str, bool]:
+    """Whether two finished runs' result files (evaluations.csv, final.json) are byte-identical."""
+    return {name: (Path(a) / name).read_bytes() == (Path(b) / name).read_bytes() for name in (ROWS, FINAL)}
 
 
 def has_config(run_dir: str | os.PathLike) -> bool:

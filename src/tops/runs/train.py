@@ -293,6 +293,12 @@ def same_value(a: Any, b: Any) -> bool:
         return a == b
 
 
+def budget_end(steps: int, batch: int) -> int:
+    """The step count a run of ``steps`` training steps ends at: training moves in whole batches of
+    ``batch`` transitions, so the last one may cross the budget (the progress bar's total)."""
+    return -(-steps // batch) * batch
+
+
 def _next_eval_step(step: int, interval: int, steps: int) -> int:
     """The step count to train to before the next periodic evaluation: the first multiple of
     ``interval`` after ``step``, or the end of training. Computed from the step count alone, so
@@ -394,7 +400,8 @@ def loop_many(runs: list[LiveRun], progress: bool = False) -> dict[Path, BaseExc
     live = list(runs)
     for r in live:
         r.open()
-    bar = _progress(sum(r.meta["steps"] for r in live), sum(r.agent.num_timesteps for r in live), progress)
+    bar = _progress(sum(budget_end(r.meta["steps"], r.agent.cfg.n_envs * r.agent.cfg.n_steps) for r in live),
+                    sum(r.agent.num_timesteps for r in live), progress)
     t0 = time.perf_counter()
 
     def evaluate(group: list[LiveRun], kind: str) -> None:

@@ -1,0 +1,72 @@
+"""What a user sees of a run: the summary ``tops train`` prints at the end, a progress total that
+is the step count the run really reaches, and ``tops plot`` of a run directory."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from tops.analysis.summary import run_summary, seeds_summary
+from tops.cli import app
+from tops.runs.train import budget_end
+
+runner = CliRunner()
+TINY = ["--env", "tops/RiskChain-v0", "--lam", "1", "--steps", "300", "--eval-interval", "200",
+        "--eval-episodes", "2", "--final-eval-episodes", "3", "--set", "gamma=0.9", "--set", "n_envs=2",
+        "--set", "n_steps=64", "--quiet"]
+
+
+def test_a_budget_ends_at_the_first_whole_batch_at_or_past_it():
+    assert [budget_end(s, 128) for s in (1, 127, 128, 129, 300, 384)] == [128, 128, 128, 256, 384, 384]
+
+
+def test_train_prints_a_summary_of_the_final_evaluation_and_plot_draws_the_run(tmp_path):
+    run = tmp_path / "run"
+    res = runner.invoke(app, ["train", "--algo", "tops-npg", *TINY, "--out", str(run)])
+    assert res.exit_code == 0, res.output
+    final = json.loads((run / "final.json").read_text())
+    assert final["steps"] == budget_end(300, 2 * 64) == 384  # what the progress bar counts to
+    m = final["metrics"]
+    assert f"run directory: {run}" in res.output
+    assert "tops-npg on tops/RiskChain-v0, seed 0, lam 1: 384 steps" in res.output
+    assert f"return      {m['return_mean']:.4g} +- {m['return_std']:.3g}" in res.output
+    assert f"J_lambda    {m['j_lambda_sigma']:.4g} = mean - 1 x variance" in res.output
+    drawn = runner.invoke(app, ["plot", str(run), "--out", str(tmp_path / "fig")])
+    assert drawn.exit_code == 0, drawn.output
+    assert (tmp_path / "fig" / "return_mean.png").stat().st_size > 0
+    table = (tmp_path / "fig" / "final_table.md").read_text()
+    assert "tops-npg" in table and "tops/RiskChain-v0" in table
+
+
+def test_several_seeds_print_a_line_each_and_their_median(tmp_path):
+    res = runner.invoke(app, ["train", "--algo", "tops-ppo", *TINY, "--seeds", "0-1", "--out", str(tmp_path / "s")])
+    assert res.exit_code == 0, res.output
+    dirs = [tmp_path / "s" / f"seed-{s}" for s in (0, 1)]
+    assert seeds_summary(dirs) in res.output
+    returns = [json.loads((d / "final.json").read_text())["metrics"]["return_mean"] for d in dirs]
+    assert f"{'median':>6} {sum(returns) / 2:>10.4g}" in res.output
+
+
+def test_a_summary_and_a_plot_refuse_what_is_not_a_finished_run(tmp_path):
+    with pytest.raises(ValueError, match="not a finished run"):
+        run_summary(tmp_path)
+    res = runner.invoke(app, ["plot", str(tmp_path)])
+    assert res.exit_code != 0 and "neither a sweep directory" in res.output
+
+
+def test_predict_is_act_with_sb3s_signature():
+    import numpy as np
+
+    import tops
+
+    agent = tops.make("tops-ppo", "Pendulum-v1", n_envs=1, n_steps=64)
+    obs = np.zeros((3, 3), np.float32)
+    actions, state = agent.predict(obs, deterministic=True)
+    assert state is None and actions.shape == (3, 1)
+    np.testing.assert_array_equal(actions, agent.act(obs, deterministic=True))
+    single, _ = agent.predict(obs[0], episode_start=np.array([True]), deterministic=True)
+    assert single.shape == (1,)
+    with pytest.raises(ValueError, match="not recurrent"):
+        agent.predict(obs, state=(np.zeros(1),))
