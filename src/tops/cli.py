@@ -11,7 +11,15 @@ from typing import Optional
 
 import typer
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, help="Risk-averse RL with TOPS and its baselines.")
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Risk-averse RL with TOPS and its baselines.")
+
+
+def preset_names() -> list[str]:
+    """The sweep presets shipped with the package (``tops/sweeps/presets``), by name."""
+    from .sweeps.spec import PRESETS
+
+    return sorted(p.stem for p in PRESETS.glob("*.yaml"))
 
 
 def parse_value(v: str):
@@ -104,7 +112,7 @@ def train(
     ctx: typer.Context,
     algo: str = typer.Option("tops-npg", help="Registered algorithm (see `tops algorithms`)."),
     env: str = typer.Option("CartPole-v1", help="Gymnasium env id."),
-    lam: Optional[float] = typer.Option(None, help="Risk aversion lambda (default 1; npg/ppo fix 0)."),
+    lam: Optional[float] = typer.Option(None, help="Risk aversion lambda >= 0, in units of 1 / reward (J = mean - lam x variance).  [default: 1; npg and ppo fix 0]"),
     steps: int = typer.Option(50_000, help="Environment steps."),
     seed: int = typer.Option(0, help="Random seed."),
     seeds: Optional[str] = typer.Option(
@@ -204,8 +212,9 @@ def evaluate(
         metrics = agent.evaluate(episodes, deterministic=deterministic)
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         _fail(exc)
+    width = max(map(len, metrics))
     for k, v in metrics.items():
-        typer.echo(f"{k:>16s}  {v:.6g}")
+        typer.echo(f"{k:>{width}s}  {v:.6g}")
 
 
 @app.command()
@@ -288,7 +297,7 @@ def verify(
 
 @app.command()
 def sweep(
-    config: Optional[Path] = typer.Argument(None, help="Sweep file (YAML) or preset (reproduction, paper, paper-small); or use the flags."),
+    config: Optional[Path] = typer.Argument(None, help=f"Sweep file (YAML) or preset ({', '.join(preset_names())}); or use the flags."),
     out: Path = typer.Option(Path("sweeps/sweep"), help="Sweep directory."),
     workers: int = typer.Option(1, help="Local worker processes (one torch thread each)."),
     seeds_per_process: int = typer.Option(
@@ -314,7 +323,7 @@ def sweep(
 ) -> None:
     """Run every run of a sweep; re-running skips finished runs and resumes unfinished ones.
 
-    CONFIG is a YAML file or a preset name (reproduction, paper, paper-small)."""
+    CONFIG is a YAML file or the name of a preset (listed under Arguments)."""
     from .sweeps.spec import SweepSpec, expand, read_sweep_file
     from .sweeps.execute import run_sweep
     from .sweeps.selection import select_best, selected_spec, waiting_runs
@@ -406,7 +415,7 @@ def plot(
     aggregate: list[str] = typer.Option([], help="Metric(s) to aggregate across tasks with rliable: IQM, P(improvement), performance profile (the report extra)."),
     pair: list[str] = typer.Option([], help="X,Y: with --aggregate, report P(X > Y) (repeatable; default every pair). X1/X2,Y1/Y2: every X against every Y."),
     out: Optional[Path] = typer.Option(None, help="Directory for figures and tables (default: SWEEP_DIR)."),
-    ci: bool = typer.Option(False, "--ci", help="Also draw each curve's 95% t interval of the mean (dashed)."),
+    ci: bool = typer.Option(False, "--ci/--no-ci", help="Also draw each curve's 95% t interval of the mean (dashed)."),
 ) -> None:
     """Draw the paper's figure layout for a sweep (or for runs) and write its final-performance and learning tables."""
     from .analysis.plot import final_table, learning_table, left_out, left_out_summary, plot_sweep
@@ -442,7 +451,7 @@ def frontier(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory whose runs differ in lam (e.g. grid: {lam: [0, 0.1, 0.3, 1, 3, 10]})."),
     with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable)."),
     out: Optional[Path] = typer.Option(None, help="Directory for frontier.png, frontier.md and frontier.csv (default: SWEEP_DIR)."),
-    step_std: bool = typer.Option(False, "--step-std", help="Per-step plane against the reward's standard "
+    step_std: bool = typer.Option(False, "--step-std/--no-step-std", help="Per-step plane against the reward's standard "
                                   "deviation (Markowitz's picture) instead of its variance."),
 ) -> None:
     """Draw the lam frontier: mean against spread of each contender's final policy as lam grows, in

@@ -70,3 +70,17 @@ def test_predict_is_act_with_sb3s_signature():
     assert single.shape == (1,)
     with pytest.raises(ValueError, match="not recurrent"):
         agent.predict(obs, state=(np.zeros(1),))
+
+
+def test_the_help_shows_whole_option_names_defaults_and_every_preset():
+    from tops.cli import preset_names
+
+    train = runner.invoke(app, ["train", "--help"], terminal_width=80).output
+    assert "--final-eval-episodes <int>" in train  # not cut short at 80 columns
+    assert "tops[tensorboard]" in train  # brackets are text, not markup
+    assert "[default: 1; npg and ppo fix 0]" in " ".join(train.split())
+    sweep = " ".join(runner.invoke(app, ["sweep", "--help"], terminal_width=200).output.split())
+    names = preset_names()
+    assert len(names) >= 10 and all(n in sweep for n in names)
+    assert "--no-ci" in runner.invoke(app, ["plot", "--help"]).output
+    assert "--no-step-std" in runner.invoke(app, ["frontier", "--help"]).output
