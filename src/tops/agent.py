@@ -89,11 +89,14 @@ class Agent:
             self._sampler_state = None
         return self._sampler
 
-    def learn(self, total_steps: int, callback: Callable[["Agent"], Any] | None = None) -> "Agent":
+    def learn(self, total_steps: int, callback: Callable[["Agent"], Any] | None = None,
+              progress_bar: bool = False) -> "Agent":
         """Train for ``total_steps`` more environment steps (rounded up to whole batches).
 
         A second call continues where the first stopped. ``callback(agent)`` runs after every
-        iteration; returning ``False`` stops training.
+        iteration; returning ``False`` stops training. ``progress_bar``: a bar of the steps (to the
+        whole batch where training ends) with the latest training episodes' mean return, as
+        Stable-Baselines3's ``learn(..., progress_bar=True)``.
         """
         if not isinstance(total_steps, int) or isinstance(total_steps, bool) or total_steps < 0:
             raise ValueError(f"total_steps must be a non-negative integer, got {total_steps!r}")
@@ -101,11 +104,25 @@ class Agent:
 
         target = self.num_timesteps + total_steps
         self.warn_if_inside_search(target)
-        with limit_threads():  # one thread unless the user chose otherwise (tops.threads)
-            while self.num_timesteps < target:
-                self.train_on(self.sampler.collect(self.policy, self.cfg.n_steps, self.gen))
-                if callback is not None and callback(self) is False:
-                    break
+        batch = self.cfg.n_envs * self.cfg.n_steps
+        bar = None
+        if progress_bar:
+            from tqdm import tqdm
+
+            bar = tqdm(total=-(-total_steps // batch) * batch, unit="step", dynamic_ncols=True)
+        try:
+            with limit_threads():  # one thread unless the user chose otherwise (tops.threads)
+                while self.num_timesteps < target:
+                    self.train_on(self.sampler.collect(self.policy, self.cfg.n_steps, self.gen))
+                    if bar is not None:
+                        bar.update(batch)
+                        if "episode_return_mean" in self.last_stats:
+                            bar.set_postfix(ret=f"{self.last_stats['episode_return_mean']:.3g}")
+                    if callback is not None and callback(self) is False:
+                        break
+        finally:
+            if bar is not None:
+                bar.close()
         return self
 
     def train_on(self, batch) -> None:

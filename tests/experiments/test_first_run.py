@@ -4,6 +4,7 @@ is the step count the run really reaches, and ``tops plot`` of a run directory."
 from __future__ import annotations
 
 import json
+import sys
 
 import pytest
 from typer.testing import CliRunner
@@ -84,3 +85,26 @@ def test_the_help_shows_whole_option_names_defaults_and_every_preset():
     assert len(names) >= 10 and all(n in sweep for n in names)
     assert "--no-ci" in runner.invoke(app, ["plot", "--help"]).output
     assert "--no-step-std" in runner.invoke(app, ["frontier", "--help"]).output
+
+
+def test_plot_needs_scipy_only_for_the_t_interval(tmp_path, monkeypatch):
+    from tops.analysis.plot import plot_sweep
+
+    run = tmp_path / "run"
+    assert runner.invoke(app, ["train", "--algo", "tops-npg", *TINY, "--out", str(run)]).exit_code == 0
+    monkeypatch.setitem(sys.modules, "scipy", None)  # as on a base install, without the report extra
+    monkeypatch.setitem(sys.modules, "scipy.stats", None)
+    assert plot_sweep(run, out=tmp_path / "a.png").stat().st_size > 0
+    with pytest.raises(ImportError, match=r"tops\[report\]"):
+        plot_sweep([run, run], out=tmp_path / "b.png", ci=True)
+
+
+def test_learn_shows_a_progress_bar_to_the_whole_batch_where_it_ends(capsys):
+    import tops
+
+    agent = tops.make("tops-npg", "tops/RiskChain-v0", gamma=0.9, n_envs=2, n_steps=64)
+    agent.learn(300, progress_bar=True)
+    err = capsys.readouterr().err
+    assert agent.num_timesteps == 384 and "384/384" in err
+    agent.learn(128)
+    assert "step" not in capsys.readouterr().err  # no bar unless asked

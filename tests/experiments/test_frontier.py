@@ -106,4 +106,4 @@ def test_summary_counts_rises_of_risk_and_efficient_points():
 
 def test_frontier_refuses_a_directory_without_runs(tmp_path):
     res = CliRunner().invoke(app, ["frontier", str(tmp_path)])
-    assert res.exit_code == 2 and "not a sweep directory" in res.output
+    assert res.exit_code == 2 and "neither a sweep directory (no sweep.json) nor a run directory" in res.output

@@ -127,17 +127,20 @@ def _curves(runs: list[SweepRun], metric: str) -> list[tuple[np.ndarray, np.ndar
 CI_BAND = "dashed: 95% t interval of the mean (the Welch tests' scale)"
 
 
-def mean_se_ci(ys: np.ndarray, level: float = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def mean_se_ci(ys: np.ndarray, level: float | None = 0.95) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Over the seeds (rows of ``ys``, ``(seeds, points)``): the mean, its standard error and the
-    two ends of its Student-t interval at ``level`` (n - 1 degrees of freedom; NaN for one seed)."""
-    from .stats import scipy_stats
-
+    two ends of its Student-t interval at ``level`` (n - 1 degrees of freedom; NaN for one seed,
+    and for ``level=None``, which needs no SciPy)."""
     n = len(ys)
     mean = ys.mean(0)
+    nan = np.full_like(mean, np.nan, dtype=float)
     if n < 2:
-        nan = np.full_like(mean, np.nan, dtype=float)
         return mean, np.zeros_like(mean), nan, nan
     se = ys.std(0, ddof=1) / np.sqrt(n)
+    if level is None:
+        return mean, se, nan, nan
+    from .stats import scipy_stats
+
     half = scipy_stats().t.ppf(0.5 + level / 2, n - 1) * se
     return mean, se, mean - half, mean + half
 
@@ -147,7 +150,7 @@ def mean_band(ax, curves: list[tuple[np.ndarray, np.ndarray]], label: str, ci: b
     band, and with ``ci`` the 95% t interval of the mean as dashed lines."""
     n = min(len(c[1]) for c in curves)
     steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
-    mean, se, lo, hi = mean_se_ci(ys)
+    mean, se, lo, hi = mean_se_ci(ys, 0.95 if ci else None)  # the interval alone needs SciPy
     (line,) = ax.plot(steps, mean, label=label)
     ax.fill_between(steps, mean - se, mean + se, alpha=0.2, color=line.get_color())
     if ci and len(ys) > 1:

@@ -340,7 +340,7 @@ def run(env: str = "Hopper-v5", steps: int = 20_480, rounds: int = 3, contenders
         try:
             import stable_baselines3  # noqa: F401
         except ImportError:
-            report("stable-baselines3 not installed (pip install 'tops[bench]'): skipping sb3-ppo")
+            report("stable-baselines3 not installed (pip install 'tops[sb3]'): skipping sb3-ppo")
             contenders = [c for c in contenders if _base(c) != "sb3-ppo"]
     if any(_base(c) in ENVPOOL for c in contenders):
         from ..envs.envpool import envpool_ids

@@ -38,7 +38,7 @@ try:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecEnvWrapper, VecNormalize
 except ImportError as exc:  # pragma: no cover - the message is the point
-    raise ImportError("tops.integrations.sb3 needs Stable-Baselines3: pip install 'tops[bench]'") from exc
+    raise ImportError("tops.integrations.sb3 needs Stable-Baselines3: pip install 'tops[sb3]'") from exc
 
 from ..objective import augmented_reward, check_lam, episode_metrics, estimate_y
 
