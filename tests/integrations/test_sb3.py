@@ -139,3 +139,21 @@ def test_sb3_ppo_with_the_wrapper_reaches_the_risk_averse_optimum(lam, target, t
     model.learn(200_000, callback=sb3.TOPSCallback() if lam else None)
     mean = float(model.predict(np.zeros(1, np.float32), deterministic=True)[0][0])
     assert abs(np.clip(mean, -1, 1) - target) <= tol, mean
+
+
+def test_lam_y_and_the_value_scale_are_saved_with_the_model_and_restored_on_load(tmp_path):
+    env = sb3.wrap(DummyVecEnv([count_env(terminate_at=5, max_steps=7)]), lam=0.7)
+    model = PPO("MlpPolicy", env, n_steps=16, batch_size=16, n_epochs=1, gamma=0.9, seed=0)
+    model.learn(32, callback=sb3.TOPSCallback())
+    trained = sb3.find_wrapper(model.get_env())
+    assert model.tops == {"lam": 0.7, "y": trained.y, "value_scale": pytest.approx(0.1)}
+    model.save(tmp_path / "m.zip")
+    loaded = sb3.load(tmp_path / "m.zip", DummyVecEnv([count_env(terminate_at=5, max_steps=7)]))
+    w = sb3.find_wrapper(loaded.get_env())
+    assert (w.lam, w.y, w.value_scale) == (0.7, trained.y, pytest.approx(0.1))
+    obs = loaded.get_env().reset()
+    np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
+    assert sb3.load(tmp_path / "m.zip").get_env() is None  # no env given: none attached
+    PPO("MlpPolicy", DummyVecEnv([count_env(terminate_at=5, max_steps=7)]), n_steps=16, batch_size=16).save(tmp_path / "plain")
+    with pytest.raises(ValueError, match="holds no TOPS settings"):
+        sb3.load(tmp_path / "plain.zip", env)

@@ -22,7 +22,9 @@ Refused, because they break the definition: reward normalisation anywhere around
 (``VecNormalize(norm_reward=True)``: the variance term depends on the reward's scale), and
 algorithms whose rollout loop is not SB3's ``OnPolicyAlgorithm.collect_rollouts`` with a
 ``RolloutBuffer`` (off-policy algorithms, sb3-contrib's recurrent or maskable variants).
-``TOPSEvalCallback`` logs the risk metrics of ``tops evaluate`` to SB3's logger.
+``TOPSEvalCallback`` logs the risk metrics of ``tops evaluate`` to SB3's logger. The callback
+keeps ``lam``, ``y`` and ``value_scale`` on the model (``model.tops``), which SB3's ``save``
+stores; ``load(path, env)`` restores the model with its env wrapped at those values.
 """
 
 from __future__ import annotations
@@ -134,6 +136,27 @@ def find_wrapper(venv: Any) -> TOPSVecEnv:
     return found[0]
 
 
+def wrapper_settings(wrapper: TOPSVecEnv) -> dict[str, float]:
+    """What a model trained through ``wrapper`` keeps of it (``model.tops``, saved by SB3's
+    ``save`` with the model's other attributes): ``lam``, the last ``y`` and ``value_scale``."""
+    return {"lam": wrapper.lam, "y": wrapper.y, "value_scale": wrapper.value_scale}
+
+
+def load(path: Any, env: Any = None, algo: type = PPO, **kwargs: Any):
+    """An SB3 model saved after training with ``TOPSCallback`` (``algo.load(path, **kwargs)``),
+    with ``env`` (as ``wrap`` takes it; None: no env) wrapped at the ``lam``, ``y`` and
+    ``value_scale`` it was trained with, so a loaded model continues (or is evaluated) on the
+    objective it learnt; a model saved without them is refused by name."""
+    model = algo.load(path, **kwargs)
+    settings = getattr(model, "tops", None)
+    if not isinstance(settings, dict) or "lam" not in settings:
+        raise ValueError(f"{path} holds no TOPS settings: it was not trained with tops.integrations.sb3's "
+                         f"TOPSCallback (load it with {algo.__name__}.load and wrap its env with the lam it used)")
+    if env is not None:
+        model.set_env(wrap(env, settings["lam"], settings["y"], settings["value_scale"]))
+    return model
+
+
 class TOPSCallback(BaseCallback):
     """Sets ``y`` (Eq. 10) from each rollout's raw rewards and makes that rollout's rewards,
     returns and advantages those of its own ``y`` before SB3 learns from it. ``y`` is logged as
@@ -155,6 +178,7 @@ class TOPSCallback(BaseCallback):
         if self.wrapper.value_scale is None:  # "auto": values on the scale of one reward, as tops' critics'
             gamma = float(self.model.gamma)
             self.wrapper.value_scale = 1.0 - gamma if gamma < 1.0 else 1.0
+        self.model.tops = wrapper_settings(self.wrapper)
 
     def _on_rollout_start(self) -> None:
         self.raw = []
@@ -172,6 +196,7 @@ class TOPSCallback(BaseCallback):
         buf.rewards += (w.value_scale * 2.0 * w.lam * raw * (y - w.y)).astype(buf.rewards.dtype)  # Eq. 9 at the new y
         buf.compute_returns_and_advantage(last_values=self.locals["values"], dones=self.locals["dones"])
         w.y = y
+        self.model.tops = wrapper_settings(w)  # saved with the model (model.save), read back by load
         self.logger.record("tops/y", y)
 
 
