@@ -157,3 +157,21 @@ def test_lam_y_and_the_value_scale_are_saved_with_the_model_and_restored_on_load
     PPO("MlpPolicy", DummyVecEnv([count_env(terminate_at=5, max_steps=7)]), n_steps=16, batch_size=16).save(tmp_path / "plain")
     with pytest.raises(ValueError, match="holds no TOPS settings"):
         sb3.load(tmp_path / "plain.zip", env)
+
+
+def test_the_eval_callback_samples_by_default_and_plays_a_vecenv_as_the_env_itself():
+    make = lambda: gym.wrappers.TimeLimit(NoisyGainEnv(), 50)  # noqa: E731
+    model = PPO("MlpPolicy", sb3.wrap(make, lam=1.0), n_steps=64, batch_size=64, n_epochs=1, seed=0)
+    model.learn(64, callback=sb3.TOPSCallback())
+    assert sb3.TOPSEvalCallback(make(), lam=1.0, gamma=0.9).deterministic is False  # as tops evaluate
+    got = {}
+    for name, env in (("gym", make()), ("vec", DummyVecEnv([make])), ("tops", sb3.wrap(make, lam=1.0, value_scale=1.0))):
+        ev = sb3.TOPSEvalCallback(env, lam=1.0, gamma=0.9, n_eval_episodes=3, deterministic=True)
+        ev.init_callback(model)
+        got[name] = ev.evaluate()
+    assert got["gym"]["episodes"] == 3 and got["gym"]["failure_rate"] == 0.0  # time limits, not failures
+    # the same episodes, seeded alike (a VecEnv keeps rewards in float32); raw rewards through the wrapper
+    assert got["vec"] == pytest.approx(got["gym"], rel=1e-6)
+    assert got["tops"] == pytest.approx(got["gym"], rel=1e-6)
+    with pytest.raises(ValueError, match="a VecEnv of one env"):
+        sb3.TOPSEvalCallback(DummyVecEnv([make, make]), lam=1.0, gamma=0.9)

@@ -202,17 +202,22 @@ class TOPSCallback(BaseCallback):
 
 class TOPSEvalCallback(BaseCallback):
     """Every ``eval_freq`` steps, ``n_eval_episodes`` episodes of the model on ``eval_env`` (a
-    gymnasium env, raw rewards) and the risk metrics ``tops evaluate`` reports, logged as
-    ``tops_eval/<metric>``: every metric of ``tops evaluate`` (``tops.objective.METRIC_NAMES``:
-    return mean and variance, ``j_lambda_sigma``, the per-step objective under the discounted
-    occupancy, CVaR 10%, failure rate, ...)."""
+    gymnasium env, or an SB3 VecEnv of one env; raw rewards, also through a ``TOPSVecEnv``) and the
+    risk metrics ``tops evaluate`` reports, logged as ``tops_eval/<metric>``: every metric of
+    ``tops evaluate`` (``tops.objective.METRIC_NAMES``: return mean and variance,
+    ``j_lambda_sigma``, the per-step objective under the discounted occupancy, CVaR 10%, failure
+    rate, ...). Actions are sampled from the policy, as ``tops evaluate`` and ``Agent.evaluate``
+    do (``deterministic=True``: the policy's mode)."""
 
     def __init__(self, eval_env: Any, lam: float, gamma: float, eval_freq: int = 10_000, n_eval_episodes: int = 20,
-                 deterministic: bool = True, seed: int | None = 0, verbose: int = 0):
+                 deterministic: bool = False, seed: int | None = 0, verbose: int = 0):
         super().__init__(verbose)
         if not all(isinstance(v, int) and v >= 1 for v in (eval_freq, n_eval_episodes)):
             raise ValueError(f"eval_freq and n_eval_episodes must be positive integers, got {eval_freq!r}, "
                              f"{n_eval_episodes!r}")
+        if isinstance(eval_env, VecEnv) and eval_env.num_envs != 1:
+            raise ValueError(f"TOPSEvalCallback plays one episode at a time: give a VecEnv of one env, got "
+                             f"{eval_env.num_envs}")
         self.eval_env, self.lam, self.gamma = eval_env, check_lam(lam), float(gamma)
         self.eval_freq, self.n_eval_episodes = eval_freq, n_eval_episodes
         self.deterministic, self.seed = deterministic, seed
@@ -221,18 +226,31 @@ class TOPSEvalCallback(BaseCallback):
 
     def evaluate(self) -> dict[str, float]:
         """The metrics of ``n_eval_episodes`` episodes of the model now."""
-        rewards, terminated = [], []
-        for i in range(self.n_eval_episodes):
-            obs, _ = self.eval_env.reset(seed=None if self.seed is None else self.seed + i)
-            ep, done = [], False
-            while not done:
-                action, _ = self.model.predict(obs, deterministic=self.deterministic)
-                obs, r, term, trunc, _ = self.eval_env.step(action)
-                ep.append(float(r))
-                done = term or trunc
-            rewards.append(np.array(ep))
-            terminated.append(bool(term))
-        return episode_metrics(rewards, terminated, self.lam, self.gamma)
+        play = self._vec_episode if isinstance(self.eval_env, VecEnv) else self._episode
+        episodes = [play(None if self.seed is None else self.seed + i) for i in range(self.n_eval_episodes)]
+        return episode_metrics([e for e, _ in episodes], [t for _, t in episodes], self.lam, self.gamma)
+
+    def _episode(self, seed: int | None) -> tuple[np.ndarray, bool]:
+        obs, _ = self.eval_env.reset(seed=seed)
+        ep, done, term = [], False, False
+        while not done:
+            action, _ = self.model.predict(obs, deterministic=self.deterministic)
+            obs, r, term, trunc, _ = self.eval_env.step(action)
+            ep.append(float(r))
+            done = term or trunc
+        return np.array(ep), bool(term)
+
+    def _vec_episode(self, seed: int | None) -> tuple[np.ndarray, bool]:
+        env = self.eval_env
+        if seed is not None:
+            env.seed(seed)
+        obs, ep = env.reset(), []
+        while True:
+            action, _ = self.model.predict(obs, deterministic=self.deterministic)
+            obs, rewards, dones, infos = env.step(action)
+            ep.append(float(infos[0].get("raw_reward", rewards[0])))  # raw, also through a TOPSVecEnv
+            if dones[0]:  # the VecEnv has already reset: the episode's end is in the info
+                return np.array(ep), not infos[0].get("TimeLimit.truncated", False)
 
     def _on_step(self) -> bool:
         if self.num_timesteps >= self._next:
