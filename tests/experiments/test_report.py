@@ -163,3 +163,41 @@ def test_the_ci_band_is_the_student_t_interval_of_the_mean(tmp_path, monkeypatch
     plain = seen["lines"]
     P.plot_sweep(d, "return_mean", tmp_path / "ci.png", ci=True)
     assert "95% t interval" in seen["title"] and seen["lines"] == 3 * plain  # each mean line gains two
+
+
+def test_a_lam_sweep_is_drawn_in_the_order_of_its_values_with_distinct_colours_and_one_legend_outside(tmp_path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tops.analysis import plot as P
+    from tops.analysis.plot import distinct_colours
+    from tops.sweeps.execute import run_sweep
+
+    spec = {"algos": ["tops-npg"], "envs": ["tops/RiskChain-v0"], "seeds": 1, "steps": 256, "eval_interval": 128,
+            "eval_episodes": 2, "final_eval_episodes": 2, "settings": {"gamma": 0.9, "n_envs": 2, "n_steps": 64},
+            "grid": {"lam": [0.3, 3.0, 10.0, 1.0]}}
+    run_sweep(spec, tmp_path, report=lambda s: None)
+    saved = {}
+    real = plt.Figure.savefig
+
+    def keep(fig, *a, **kw):
+        saved["fig"] = fig
+        return real(fig, *a, **kw)
+
+    plt.Figure.savefig = keep
+    try:
+        P.plot_sweep(tmp_path, "return_mean", tmp_path / "f.png")
+    finally:
+        plt.Figure.savefig = real
+    fig = saved["fig"]
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == [f"tops-npg (lam={v}) (1 seeds)" for v in (0.3, 1.0, 3.0, 10.0)]
+    assert fig.axes[0].get_legend() is None  # nothing over the data
+    colours = [tuple(line.get_color()) for line in fig.axes[0].lines]
+    assert len(set(colours)) == 4
+    md, _ = P.final_table(tmp_path)
+    rows = [line for line in md.read_text().splitlines() if "lam=" in line]
+    assert [r.split("lam=")[1].split(")")[0] for r in rows] == ["0.3", "1.0", "3.0", "10.0"]
+    assert len(set(distinct_colours(25))) == 25 and len(set(distinct_colours(15))) == 15

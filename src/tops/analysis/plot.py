@@ -68,10 +68,22 @@ def results(runs: list[SweepRun]) -> list[Result]:
     return [res for res in (r.result() for r in runs) if res.excluded is None]
 
 
+def _value_key(v) -> tuple:
+    return (0, float(v), "") if isinstance(v, (int, float)) and not isinstance(v, bool) else (1, 0.0, str(v))
+
+
+def natural_key(item: tuple[tuple[str, str], list[SweepRun]]) -> tuple:
+    """A group's place in figures and tables: by env, contender, then its grid point's values as
+    numbers (lam=3 before lam=10, where text would put 10 first)."""
+    (env, _), runs = item
+    r = runs[0]
+    return (env, r.label, tuple((k, _value_key(v)) for k, v in sorted(r.grid_point.items())))
+
+
 def _pick(groups: dict, labels: list[str] | None) -> list[tuple[tuple[str, str], list[SweepRun]]]:
-    """The groups of ``labels`` in that order (all, sorted, when None)."""
+    """The groups of ``labels`` in that order (all, in ``natural_key`` order, when None)."""
     if labels is None:
-        return sorted(groups.items())
+        return sorted(groups.items(), key=natural_key)
     have = {label for _, label in groups}
     unknown = [x for x in labels if x not in have]
     if unknown:
@@ -145,17 +157,30 @@ def mean_se_ci(ys: np.ndarray, level: float | None = 0.95) -> tuple[np.ndarray, 
     return mean, se, mean - half, mean + half
 
 
-def mean_band(ax, curves: list[tuple[np.ndarray, np.ndarray]], label: str, ci: bool = False) -> None:
+def mean_band(ax, curves: list[tuple[np.ndarray, np.ndarray]], label: str, ci: bool = False,
+              color=None) -> None:
     """Plot the mean over ``(steps, values)`` curves (cut to the shortest) with a standard-error
-    band, and with ``ci`` the 95% t interval of the mean as dashed lines."""
+    band, and with ``ci`` the 95% t interval of the mean as dashed lines (``color``: the line's,
+    default the axes' next)."""
     n = min(len(c[1]) for c in curves)
     steps, ys = curves[0][0][:n], np.array([c[1][:n] for c in curves])
     mean, se, lo, hi = mean_se_ci(ys, 0.95 if ci else None)  # the interval alone needs SciPy
-    (line,) = ax.plot(steps, mean, label=label)
+    (line,) = ax.plot(steps, mean, label=label, color=color)
     ax.fill_between(steps, mean - se, mean + se, alpha=0.2, color=line.get_color())
     if ci and len(ys) > 1:
         ax.plot(steps, lo, "--", lw=0.8, color=line.get_color())
         ax.plot(steps, hi, "--", lw=0.8, color=line.get_color())
+
+
+def distinct_colours(n: int) -> list:
+    """``n`` colours no two alike: matplotlib's ten, then twenty, then a continuous map's."""
+    import matplotlib
+
+    if n <= 10:
+        return [matplotlib.colormaps["tab10"](i) for i in range(n)]
+    if n <= 20:
+        return [matplotlib.colormaps["tab20"](i) for i in range(n)]
+    return [matplotlib.colormaps["turbo"](i / (n - 1)) for i in range(n)]
 
 
 def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | None = None, *,
@@ -181,11 +206,15 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     for ax in axes.flat[len(envs):]:
         ax.set_visible(False)
     log = metric in VARIANCES or rundir.column(metric)[len(rundir.EVAL):] in VARIANCES
+    contenders = list(dict.fromkeys(label for (_, label), _ in chosen))
+    colour = dict(zip(contenders, distinct_colours(len(contenders))))  # one per contender, in every panel
+    seeds: dict[str, set[int]] = defaultdict(set)
     for ax, env in zip(axes.flat, envs):
         for (e, label), runs in chosen:
             curves = _curves(runs, metric) if e == env else []
             if curves:
-                mean_band(ax, curves, f"{label} ({len(curves)} seeds)", ci)
+                mean_band(ax, curves, label, ci, colour[label])
+                seeds[label].add(len(curves))
         ax.set_title(env)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(LABELS.get(metric, metric) + (" (log scale)" if log else ""))
@@ -193,13 +222,15 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
         if log and top > 0:  # symlog: a variance can be 0 (every episode alike); linear below top / 1e4
             ax.set_yscale("symlog", linthresh=top * 1e-4)
         ax.grid(alpha=0.3)
-        if ax.lines:  # a task none of the drawn contenders has finished stays an empty panel
-            ax.legend(fontsize=7)
+    # one legend beside the panels, never over the data: a contender keeps its colour in every panel
+    handles = [plt.Line2D([], [], color=colour[c]) for c in contenders if c in seeds]
+    names = [f"{c} ({'-'.join(map(str, sorted({min(seeds[c]), max(seeds[c])})))} seeds)" for c in contenders if c in seeds]
+    legend = fig.legend(handles, names, loc="upper left", bbox_to_anchor=(1.0, 0.95), fontsize=8, frameon=False)
     bands = f"{BAND}; {CI_BAND}" if ci else BAND
     fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds; {bands}")
     fig.tight_layout()
     out = Path(out) if out is not None else as_dirs(sweep_dir)[0] / f"{metric}.png"
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=110, bbox_extra_artists=[legend], bbox_inches="tight")
     plt.close(fig)
     return out
 
@@ -217,7 +248,7 @@ def bootstrap_ci(x: np.ndarray, reps: int = 2000, level: float = 0.95, seed: int
 def _final_rows(sweep_dirs: Dirs) -> list[tuple[str, str, list[tuple[Path, Row]]]]:
     """``(env, label, [(run dir, final row)])`` of the complete runs."""
     out = []
-    for (env, label), runs in sorted(groups(sweep_dirs).items()):
+    for (env, label), runs in sorted(groups(sweep_dirs).items(), key=natural_key):
         finals = [(res.run_dir, res.final) for res in results(runs)]
         if finals:
             out.append((env, label, finals))
@@ -282,7 +313,7 @@ def learning_table(sweep_dir: Dirs, out_dir: str | Path | None = None, early: fl
     the return's variance (variance during learning); ``late_return``, the mean return over the
     last ``early`` of the budget (steady state). Written as ``learning_table.md``/``.csv``."""
     records = []
-    for (env, label), runs in sorted(groups(sweep_dir).items()):
+    for (env, label), runs in sorted(groups(sweep_dir).items(), key=natural_key):
         cols: dict[str, list[float]] = {m: [] for m in LEARNING_METRICS}
         for res in results(runs):
             rows, d = res.periodic, res.run_dir
