@@ -283,3 +283,16 @@ def test_every_validator_of_gamma_accepts_the_same_open_interval(check, gamma):
     with pytest.raises(ValueError, match=interval if gamma == gamma or check != "config" else "gamma must be a finite"):
         call()
     assert check_gamma(0.5) == 0.5
+
+
+def test_lambda_has_units_of_one_over_reward_as_the_choosing_guide_says():
+    # docs/guide/choosing.md: rewards times c make the same policy optimal at lam / c, since
+    # J_lam(cR) = c (E[R] - lam c Var(R)) = c J_{lam c}(R)
+    import numpy as np
+
+    from tops.objective import j_lambda
+
+    r = np.random.default_rng(0).normal(0.3, 2.0, 1000)
+    for c, lam in ((10.0, 0.5), (0.01, 3.0)):
+        assert j_lambda(c * r, lam / c) == pytest.approx(c * j_lambda(r, lam))
+        assert j_lambda(c * r, lam) != pytest.approx(c * j_lambda(r, lam))
