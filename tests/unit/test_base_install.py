@@ -42,3 +42,24 @@ def test_a_run_directory_lock_refuses_a_second_descriptor(tmp_path):
         assert try_lock(b)  # closing the holder released it
     finally:
         os.close(b)
+
+
+def test_the_command_line_trains_summarises_plots_and_reloads_without_the_optional_packages(tmp_path):
+    run, fig = tmp_path / "run", tmp_path / "fig"
+    code = ("from tops.cli import app\n"
+            "import sys\n"
+            "def call(*args):\n"
+            "    try:\n"
+            "        app(list(args), standalone_mode=False)\n"
+            "    except SystemExit as e:\n"
+            "        if e.code: raise\n"
+            f"call('train', '--algo', 'tops-ppo', '--env', 'tops/Portfolio-v0', '--lam', '3', '--steps', '256',"
+            f" '--eval-interval', '256', '--eval-episodes', '2', '--final-eval-episodes', '2', '--set', 'n_envs=2',"
+            f" '--set', 'n_steps=64', '--quiet', '--out', {str(run)!r})\n"
+            f"call('plot', {str(run)!r}, '--out', {str(fig)!r})\n"
+            f"call('evaluate', {str(run)!r}, '--episodes', '2')\n")
+    done = _python(code, (*HIDDEN, "rliable", "pandas"))
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert "J_lambda" in done.stdout and "files" in done.stdout  # the summary
+    assert (fig / "return_mean.png").exists() and (fig / "final_table.md").exists()
+    assert "return_mean" in done.stdout.split("figure:")[-1]  # evaluate's table, after the plot
