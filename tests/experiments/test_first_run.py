@@ -108,3 +108,19 @@ def test_learn_shows_a_progress_bar_to_the_whole_batch_where_it_ends(capsys):
     assert agent.num_timesteps == 384 and "384/384" in err
     agent.learn(128)
     assert "step" not in capsys.readouterr().err  # no bar unless asked
+
+
+def test_plot_keeps_runs_at_two_lams_apart_and_seeds_of_one_together(tmp_path):
+    from tops.analysis.plot import groups
+
+    dirs = []
+    for lam, seed in (("0", 0), ("3", 0), ("3", 1)):
+        d = tmp_path / f"lam{lam}-s{seed}"
+        args = ["train", "--algo", "tops-ppo", *TINY, "--seed", str(seed), "--out", str(d)]
+        args[args.index("--lam") + 1] = lam
+        assert runner.invoke(app, args).exit_code == 0
+        dirs.append(d)
+    found = {label: len(runs) for (_, label), runs in groups(dirs).items()}
+    assert found == {"tops-ppo (lam=0.0)": 1, "tops-ppo (lam=3.0)": 2}
+    res = runner.invoke(app, ["plot", str(dirs[0]), "--with", str(dirs[1]), "--with", str(dirs[2]), "--out", str(tmp_path / "f")])
+    assert res.exit_code == 0, res.output

@@ -225,12 +225,12 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     # one legend beside the panels, never over the data: a contender keeps its colour in every panel
     handles = [plt.Line2D([], [], color=colour[c]) for c in contenders if c in seeds]
     names = [f"{c} ({'-'.join(map(str, sorted({min(seeds[c]), max(seeds[c])})))} seeds)" for c in contenders if c in seeds]
-    legend = fig.legend(handles, names, loc="upper left", bbox_to_anchor=(1.0, 0.95), fontsize=8, frameon=False)
+    fig.legend(handles, names, loc="upper left", bbox_to_anchor=(1.0, 0.95), fontsize=8, frameon=False)
     bands = f"{BAND}; {CI_BAND}" if ci else BAND
     fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds; {bands}")
     fig.tight_layout()
     out = Path(out) if out is not None else as_dirs(sweep_dir)[0] / f"{metric}.png"
-    fig.savefig(out, dpi=110, bbox_extra_artists=[legend], bbox_inches="tight")
+    fig.savefig(out, dpi=110, bbox_inches="tight")  # the legend beside the panels included
     plt.close(fig)
     return out
 

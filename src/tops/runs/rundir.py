@@ -509,7 +509,8 @@ class SweepRun:
 
 def sweep_runs(sweep_dirs: str | os.PathLike | Iterable[str | os.PathLike]) -> list[SweepRun]:
     """Every run the sweep(s) state, in their order; a run directory given in place of a sweep
-    (``tops train --out DIR``) is one run, labelled by its algorithm."""
+    (``tops train --out DIR``) is one run, labelled by its algorithm and lam (runs of one
+    configuration on several seeds, given one by one, are that contender's seeds)."""
     dirs = [sweep_dirs] if isinstance(sweep_dirs, (str, os.PathLike)) else list(sweep_dirs)
     out = []
     for d in map(Path, dirs):
@@ -517,8 +518,9 @@ def sweep_runs(sweep_dirs: str | os.PathLike | Iterable[str | os.PathLike]) -> l
             meta = read_config(d)
             cfg = meta.get("config", {})
             algo = cfg.get("algo", meta.get("contender", "?"))
+            point = {"lam": cfg["lam"]} if "lam" in cfg else {}  # runs at two lams stay apart in a figure
             out.append(SweepRun(d, d.name, algo, meta.get("contender") or algo, str(meta["env"]), cfg.get("seed"),
-                                meta.get("steps"), {}, path=d))
+                                meta.get("steps"), point, path=d))
             continue
         if not has_sweep(d):
             raise RunFileError(f"{d} is neither a sweep directory (no {SWEEP}) nor a run directory (no {CONFIG})")
