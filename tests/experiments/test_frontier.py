@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+import tops
 from tops.cli import app
 from tops.analysis.frontier import frontier_points, frontier_records, frontier_summary
 from tops.sweeps.execute import run_sweep
@@ -41,6 +42,19 @@ def test_tabular_runs_store_their_policy_and_are_scored_exactly(chain_sweep):
     assert records[5.0]["step_mean"] == pytest.approx(-0.9 / 1.9, abs=0.02)
     assert records[5.0]["step_var"] < records[0.0]["step_var"] - 0.2
     assert max(r["gap"] for r in records.values()) < 0.05
+    # the deterministic policy takes each state's likeliest action of the stored table
+    import gymnasium as gym
+
+    from tops.tabular import normalized_gap
+
+    mdp = gym.make("tops/RiskChain-v0", gamma=0.9).unwrapped
+    points = {p["lam"]: p for p in frontier_points(chain_sweep)}
+    for f in finals:
+        lam = json.loads((f.parent / "config.json").read_text())["config"]["lam"]
+        greedy = np.eye(2)[np.array(json.loads(f.read_text())["policy"]).argmax(1)]
+        gap = normalized_gap(mdp.P, mdp.R, mdp.mu0, mdp.gamma, lam, greedy)
+        assert points[lam]["gap_deterministic"] == pytest.approx(gap, abs=1e-12)
+        assert 0 <= gap < 0.05
 
 
 def test_frontier_command_writes_figure_table_and_the_exact_switch(chain_sweep, tmp_path):
@@ -79,6 +93,16 @@ def test_portfolio_runs_are_scored_exactly_by_their_env_and_drawn_beside_its_fro
         assert iid["gap"] > 0.5
         costly = points[("tops/CostlyPortfolio-v0", lam)]
         assert costly["source"] == "evaluation" and costly["gap"] > 0  # below the frictionless bound
+        # the mean action, scored exactly: the model's deterministic weights at the constant observation
+        (run,) = [n for n in finals if "Costly" not in n and f"lam{lam:g}-0" in n]
+        agent = tops.load(out / "runs" / run / "model.pt")
+        w = action_to_weights(np.asarray(agent.act(np.zeros(1, np.float32), deterministic=True), np.float64))
+        det = finals[run]["exact"]["deterministic"]
+        assert det["step_mean"] == pytest.approx(w @ env.mu, abs=1e-12)
+        assert det["step_var"] == pytest.approx(w @ env.sigma @ w, abs=1e-12)
+        assert iid["gap_deterministic"] == pytest.approx(env.objective_gap(lam, det["j_lambda"]))
+        assert iid["gap_deterministic"] < iid["gap"]  # the policy's own spread only costs
+        assert np.isnan(costly["gap_deterministic"])  # no exact score on the costly task
     np.testing.assert_allclose(action_to_weights(np.zeros(4)), 0.25)
     res = CliRunner().invoke(app, ["frontier", str(out), "--out", str(tmp_path / "fr"), "--step-std"])
     assert res.exit_code == 0, res.output

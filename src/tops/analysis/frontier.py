@@ -16,6 +16,10 @@ An env that knows its own optimum (the portfolio tasks) offers the same through 
 env: ``exact_frontier(lams)`` (the optimum's per-step and return moments at each lam, or an upper
 bound on them, marked ``bound``), ``objective_gap(lam, j)``, and a final policy's exact score,
 which training keeps in final.json (``run.exact_point``).
+
+Each point's ``gap`` scores the stochastic policy, its own randomness included; where the score
+is exact, ``gap_deterministic`` scores the deterministic policy a user deploys: the mean action
+(kept in final.json by ``exact_point``) or, on a tabular task, each state's likeliest action.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ from ..persist import atomic_write
 from ..runs import rundir
 from .plot import Dirs, as_dirs
 
-AXES = ("return_mean", "return_std", "step_mean", "step_var", "gap")
+AXES = ("return_mean", "return_std", "step_mean", "step_var", "gap", "gap_deterministic")
 
 
 EPISODE_KWARGS = ("restart", "horizon", "max_episode_steps")  # how episodes are cut, not the MDP
@@ -64,9 +68,9 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
     final = rundir.read_final(res.run_dir) or {}
     policy, scored = final.get("policy"), final.get("exact")
     if scored is not None:  # scored at the end of training by the env itself (run.exact_point)
-        gap = scored.get("gap", math.nan)
+        det = scored.get("deterministic") or {}  # runs before 2026-12-25 kept the stochastic score only
         return {**{k: scored[k] for k in ("return_mean", "return_std", "step_mean", "step_var")},
-                "gap": math.nan if gap is None else gap, "source": "exact"}
+                "gap": _nan(scored.get("gap")), "gap_deterministic": _nan(det.get("gap")), "source": "exact"}
     raw_env = mdp
     if not isinstance(mdp, TabularMDPEnv):
         mdp = None
@@ -76,8 +80,11 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
         step_mean, step_var = exact.reward_moments(mdp.P, mdp.R, mdp.mu0, mdp.gamma, pi)
         ret_mean, ret_var = exact.episode_return_moments(mdp.P, mdp.R, mdp.mu0, mdp.gamma, pi)
         gap = exact.normalized_gap(mdp.P, mdp.R, mdp.mu0, mdp.gamma, lam, pi)
+        greedy = np.eye(pi.shape[1])[pi.argmax(1)]  # the deterministic policy: each state's likeliest action
         return {"return_mean": ret_mean, "return_std": math.sqrt(ret_var), "step_mean": step_mean,
-                "step_var": step_var, "gap": gap, "source": "exact"}
+                "step_var": step_var, "gap": gap,
+                "gap_deterministic": exact.normalized_gap(mdp.P, mdp.R, mdp.mu0, mdp.gamma, lam, greedy),
+                "source": "exact"}
     row = res.final.eval
     pooled = mdp is not None and mdp.restart
     m, v = ("reward_mean", "reward_var") if pooled else ("reward_mean_sigma", "reward_var_sigma")
@@ -85,7 +92,12 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
     if raw_env is not None and hasattr(raw_env, "objective_gap"):  # against the env's optimum or bound
         gap = raw_env.objective_gap(lam, row[m] - lam * row[v])
     return {"return_mean": row["return_mean"], "return_std": math.sqrt(row["return_var"]),
-            "step_mean": row[m], "step_var": row[v], "gap": gap, "source": "evaluation"}
+            "step_mean": row[m], "step_var": row[v], "gap": gap, "gap_deterministic": math.nan,
+            "source": "evaluation"}
+
+
+def _nan(x) -> float:
+    return math.nan if x is None else x
 
 
 def frontier_points(sweep_dirs: Dirs) -> list[dict]:
@@ -203,17 +215,19 @@ def _exact_curves(points: list[dict], lams: np.ndarray) -> dict[str, list[dict]]
 
 def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
     lines = ["| env | algo | lam | seeds | return mean | return std | per-step mean | per-step var | gap to J* | "
-             "scored by |", "|---|---|---|---|---|---|---|---|---|---|"]
+             "gap, deterministic | scored by |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     f = lambda r, a: "" if math.isnan(r[a]) else f"{r[a]:.4g} ± {r[a + '_se']:.2g}"  # noqa: E731
     for r in records:
         lines.append(f"| {r['env']} | {r['algo']} | {r['lam']:g} | {r['seeds']} | {f(r, 'return_mean')} | "
                      f"{f(r, 'return_std')} | {f(r, 'step_mean')} | {f(r, 'step_var')} | {f(r, 'gap')} | "
-                     f"{r['source']} |")
+                     f"{f(r, 'gap_deterministic')} | {r['source']} |")
     lines += ["", "Mean ± standard error over seeds of each run's final position. Gap to J*: on tabular tasks, "
               "(J* - J(pi)) / (J* - J(uniform)) for J_lambda at the run's lam; on the portfolio tasks "
               "(J* - J(pi)) / (J* - J(equal weights)), with J* the frictionless optimum where costs make it a "
               "bound (0: the exact optimum; the objective of TOPS and MVPI, not of the return-variance methods "
-              "VARAC and MVP).", "",
+              "VARAC and MVP). The other columns score the stochastic policy, its own randomness included; "
+              "'gap, deterministic' scores the policy a user deploys: its mean action (on a Box task), or each "
+              "state's likeliest action (on a tabular one), where an exact score can say.", "",
               "| env | algo | lam points | per-step variance rises | return std rises | "
               "efficient points (per-step) | efficient points (return) |", "|---|---|---|---|---|---|---|"]
     for s in summary:

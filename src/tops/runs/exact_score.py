@@ -31,7 +31,10 @@ def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
     (a ``policy_point(act, draws)`` method on the unwrapped env, such as the portfolio tasks):
     per-step ``step_mean`` / ``step_var`` under ``sigma_pi`` and the episode return's mean and
     std, averaged over ``draws`` of the policy's actions (and the run's action noise) from a
-    generator of its own, so the agent's evaluation stream is untouched. None for other envs."""
+    generator of its own, so the agent's evaluation stream is untouched; with ``j_lambda`` and,
+    where the env knows its optimum, the normalised ``gap``. Under ``deterministic`` the same for
+    the policy's mean action (the task's action noise still added): the policy a user deploys,
+    whose gap the policy's own spread does not inflate. None for other envs."""
     import torch
 
     from ..envs.factory import env_factory
@@ -46,16 +49,25 @@ def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
         gen, noise = torch.Generator().manual_seed(0), np.random.default_rng(0)
         std = agent.cfg.action_noise
 
-        def act(obs: np.ndarray) -> np.ndarray:
-            a = agent.act(obs, generator=gen)
-            return add_noise(a, noise, std) if std else a  # the env clips, as ActionNoise does
+        def policy(deterministic: bool):
+            def act(obs: np.ndarray) -> np.ndarray:
+                a = agent.act(obs, deterministic=deterministic, generator=gen)
+                return add_noise(a, noise, std) if std else a  # the env clips, as ActionNoise does
+            return act
 
-        out = point(act, draws)
+        out = _scored(point(policy(False), draws), env.unwrapped, agent.cfg.lam)
+        # the mean action is one action per observation, unless the task's action noise spreads it
+        out["deterministic"] = _scored(point(policy(True), draws if std else 1), env.unwrapped, agent.cfg.lam)
     finally:
         env.close()
-    lam = agent.cfg.lam
-    out["j_lambda"] = out["step_mean"] - lam * out["step_var"]
-    gap = getattr(env.unwrapped, "objective_gap", None)
-    if gap is not None:
-        out["gap"] = gap(lam, out["j_lambda"])
     return out
+
+
+def _scored(point: dict, env, lam: float) -> dict:
+    """``point`` with its ``j_lambda`` (the per-step objective of section 2) at ``lam`` and, where
+    ``env`` knows its optimum, its gap."""
+    point["j_lambda"] = point["step_mean"] - lam * point["step_var"]
+    gap = getattr(env, "objective_gap", None)
+    if gap is not None:
+        point["gap"] = gap(lam, point["j_lambda"])
+    return point
