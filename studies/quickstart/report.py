@@ -44,7 +44,10 @@ def quickstart_block(results: Path, text: str) -> str:
                        f"(episode return {m['return_mean']:.2f} +- {m['return_std']:.2f})")
     less_mean = 1 - m1["reward_mean_sigma"] / m0["reward_mean_sigma"]
     var_share = m1["reward_var_sigma"] / m0["reward_var_sigma"]
-    return _wrap(f"Each run ends with a summary of its final evaluation. Measured on {h0['date']} (seed "
+    sampled = not (c0.get("eval_deterministic") or c1.get("eval_deterministic"))
+    policy = ("the stochastic policy, as every tops evaluation by default; `tops evaluate RUN --deterministic` "
+              "scores the mean action" if sampled else "the mean action")
+    return _wrap(f"Each run ends with a summary of its final evaluation ({policy}). Measured on {h0['date']} (seed "
             f"{', '.join(map(str, seeds))}, {s0:.0f} s and {s1:.0f} s on {_machine(h0)}): at `lambda = "
             f"{c0['lam']:g}` the per-step reward had {point(m0)}; at `lambda = {c1['lam']:g}`, "
             f"{point(m1)}. The risk-averse policy gives up {less_mean:.0%} of the mean for "
