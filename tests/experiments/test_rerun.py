@@ -65,9 +65,21 @@ def test_a_result_that_is_not_reproduced_is_named_and_exits_1(original, tmp_path
 def test_an_interrupted_rerun_resumes_in_its_own_directory(original, tmp_path):
     again = tmp_path / "again"
     again.mkdir()
-    shutil.copy(original / "config.json", again / "config.json")  # killed before its first checkpoint
+    meta = json.loads((original / "config.json").read_text())  # a rerun killed before its first checkpoint
+    meta["command"] = ["tops", "rerun", str(original), "--out", str(again)]
+    (again / "config.json").write_text(json.dumps(meta))
     rerun(original, again, progress=False, report=lambda s: None)
     assert compare_runs(original, again).same
+    with pytest.raises(ValueError, match="holds a finished rerun of .* already; a rerun always trains"):
+        rerun(original, again, progress=False, report=lambda s: None)
+
+
+def test_a_copy_of_the_run_is_not_taken_for_its_rerun(original, tmp_path):
+    copy = tmp_path / "copy"
+    shutil.copytree(original, copy)
+    with pytest.raises(ValueError, match="not an interrupted rerun of"):
+        rerun(original, copy, progress=False, report=lambda s: None)
+    assert compare_runs(original, copy).same  # nothing was written into it
 
 
 def test_the_comparison_names_the_settings_and_software_that_differ(original, tmp_path):

@@ -22,8 +22,9 @@ from .train import recorded_settings, resume, train
 
 def rerun(run_dir: str | os.PathLike, out: str | os.PathLike, progress: bool = True, report=None) -> Path:
     """Train the finished run in ``run_dir`` again, from step 0, into ``out`` with the settings and
-    protocol its config.json records. An unfinished ``out`` from an earlier call is resumed; a
-    finished one is left as it is."""
+    protocol its config.json records (and its fingerprint: it is the same run). An unfinished
+    ``out`` from an earlier call is resumed; anything else in ``out`` is refused, a finished run
+    too (a rerun always trains: a copy of the run must not pass for its re-training)."""
     run_dir, out = Path(run_dir), Path(out)
     if not rundir.is_finished(run_dir):
         raise ValueError(f"{run_dir} is not a finished run (no {rundir.FINAL}): there is nothing to re-train against")
@@ -34,18 +35,26 @@ def rerun(run_dir: str | os.PathLike, out: str | os.PathLike, progress: bool = T
         raise ValueError(f"{run_dir} was trained on an env-building callable ({meta['env']}), which a run "
                          f"directory cannot rebuild; re-train it from Python with tops.runs.train.train")
     algo, lam, seed, settings = recorded_settings(meta)
-    if rundir.has_config(out):  # an earlier rerun: it must be this run's
+    fingerprint = meta.get("fingerprint")  # None for a run made before every run kept one: computed anew
+    if rundir.has_config(out):  # an earlier, interrupted rerun: it must be this run's
         other = rundir.read_config(out)
-        if (other["env"], other["steps"], recorded_settings(other)[:3]) != (meta["env"], meta["steps"], (algo, lam, seed)):
+        same = (other["env"], other["steps"], recorded_settings(other)[:3]) == (meta["env"], meta["steps"], (algo, lam, seed))
+        ours = same and other.get("command", [])[:2] == ["tops", "rerun"] and other.get("fingerprint") == fingerprint
+        if not ours:
             raise ValueError(f"{out} holds another run ({other['config']['algo']} on {other['env']}, seed "
-                             f"{other['config']['seed']}); give a new directory for the re-trained run")
-        return out if rundir.is_finished(out) else resume(out, progress=progress, report=report)
+                             f"{other['config']['seed']}, not an interrupted rerun of {run_dir}); give a new "
+                             f"directory for the re-trained run")
+        if rundir.is_finished(out):
+            raise ValueError(f"{out} holds a finished rerun of {run_dir} already; a rerun always trains, so give "
+                             f"a new directory")
+        return resume(out, progress=progress, report=report)
     options = {k: meta[k] for k in rundir.RUN_OPTIONS if k in meta and k != "steps"}
     # the protocol's eval_episodes is the run's; the setting of that name is only evaluate()'s
     # default, which a run keeps at its default (compare_runs lists it if it differs)
     settings.pop("eval_episodes", None)
     return train(algo, meta["env"], meta["steps"], out, seed=seed, lam=lam, progress=progress,
-                 command=["tops", "rerun", str(run_dir), "--out", str(out)], **options, **settings)
+                 command=["tops", "rerun", str(run_dir), "--out", str(out)], fingerprint=fingerprint,
+                 **options, **settings)
 
 
 @dataclass

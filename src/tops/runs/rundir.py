@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from ..objective import METRIC_NAMES
-from ..persist import atomic_write
+from ..persist import LOCK_NAME, atomic_write
 from ..train_stats import TRAIN_FIELDS  # the training statistics written first, in this order
 
 CONFIG, ROWS, FINAL, TIMING, ERROR, MODEL, CHECKPOINTS = (
@@ -289,16 +289,20 @@ def _json(path: Path) -> Any:
 
 
 # --- final.json ------------------------------------------------------------------------
-def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None, exact: dict | None = None) -> None:
+def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None, exact: dict | None = None,
+                fingerprint: str | None = None) -> None:
     """``RUN_DIR/final.json``: the final evaluation's metrics apart from the training statistics
     (and the policy table of a tabular task, or the exact score of the final policy on a task
-    that gives one, ``run.exact_point``); written last but one, it marks a finished run."""
+    that gives one, ``run.exact_point``) and the run's fingerprint; written last but one, it
+    marks a finished run."""
     final: dict[str, Any] = {"steps": row.step, "kind": row.kind, "metrics": dict(row.eval),
                              "train": dict(row.train)}
     if policy is not None:
         final["policy"] = policy
     if exact is not None:
         final["exact"] = exact
+    if fingerprint is not None:
+        final["fingerprint"] = fingerprint
     atomic_write(Path(run_dir) / FINAL, json.dumps(final, indent=2, default=float))
 
 
@@ -314,6 +318,11 @@ def read_final(run_dir: str | os.PathLike) -> dict | None:
     if not isinstance(final, dict) or not isinstance(final.get("metrics"), dict) or not isinstance(
             final.get("steps"), int):
         raise RunFileError(f"{path} is not a finished run's record (no 'steps' and 'metrics')")
+    meta = _json(run_dir / CONFIG) if (run_dir / CONFIG).exists() else None
+    want = meta.get("fingerprint") if isinstance(meta, dict) else None
+    if want is not None and final.get("fingerprint", want) != want:
+        raise RunFileError(f"{path} belongs to another run (fingerprint {final['fingerprint']}; this run's "
+                           f"config.json has {want})")
     if "train" not in final:  # format 1: every figure of the final row in one mapping
         try:
             row = _legacy_row({k: v for k, v in final["metrics"].items()}, LegacyContext.of(run_dir))
@@ -360,9 +369,16 @@ def is_finished(run_dir: str | os.PathLike) -> bool:
 
 
 def status(run_dir: str | os.PathLike) -> str:
-    """``done``, ``failed`` (error.txt), ``unfinished`` (config.json only) or ``new``."""
+    """``done``, ``damaged`` (finished, but its final.json or evaluations.csv does not read, or
+    belongs to another run), ``failed`` (error.txt), ``unfinished`` (config.json only) or ``new``."""
     run_dir = Path(run_dir)
     if is_finished(run_dir):
+        if (run_dir / FINAL).exists():
+            try:
+                read_final(run_dir)
+                read_rows(run_dir)
+            except RunFileError:
+                return "damaged"
         return "done"
     if (run_dir / ERROR).exists():
         return "failed"
@@ -395,7 +411,7 @@ def result(run_dir: str | os.PathLike, steps: int | None = None) -> Result:
     run_dir = Path(run_dir)
     out = Result(run_dir)
     st = status(run_dir)
-    if st != "done":
+    if st not in ("done", "damaged"):
         out.excluded = {"failed": "failed, see error.txt", "unfinished": "unfinished", "new": "not run"}[st]
         return out
     try:
@@ -566,8 +582,36 @@ def keep_shorter_result(run_dir: Path, steps: int) -> None:
 
 
 def same_result_files(a: str | os.PathLike, b: str | os.PathLike) -> dict[str, bool]:
-    """Whether two finished runs' result files (evaluations.csv, final.json) are byte-identical."""
-    return {name: (Path(a) / name).read_bytes() == (Path(b) / name).read_bytes() for name in (ROWS, FINAL)}
+    """Whether two finished runs' result files (evaluations.csv, final.json) are byte-identical,
+    final.json apart from its fingerprint (a rerun of a run made before fingerprints were kept
+    has one where the original has none)."""
+    def final(d) -> bytes:
+        record = _json(Path(d) / FINAL)
+        record.pop("fingerprint", None)
+        return json.dumps(record, indent=2).encode()
+
+    return {ROWS: (Path(a) / ROWS).read_bytes() == (Path(b) / ROWS).read_bytes(), FINAL: final(a) == final(b)}
+
+
+def check_empty(run_dir: str | os.PathLike) -> None:
+    """Refuse to start a new run in ``run_dir`` unless it is absent or empty (its own lock file
+    aside): files left by another run would be taken for this one's."""
+    run_dir = Path(run_dir)
+    if not run_dir.exists():
+        return
+    if not run_dir.is_dir():
+        raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
+    if has_config(run_dir):
+        raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
+    try:
+        found = sorted(p.name for p in run_dir.iterdir() if p.name != LOCK_NAME)
+    except OSError as exc:
+        raise ValueError(f"cannot use {run_dir} as a run directory: {exc.strerror or exc}") from None
+    if found:
+        listed = ", ".join(found[:5]) + (f" and {len(found) - 5} more" if len(found) > 5 else "")
+        raise ValueError(f"{run_dir} is not empty (it holds {listed}); a new run starts only in an empty or "
+                         f"absent directory, so that no file of another run is taken for its own: give --out a "
+                         f"new directory")
 
 
 def has_config(run_dir: str | os.PathLike) -> bool:

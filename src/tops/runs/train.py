@@ -28,10 +28,10 @@ from ..config import with_predated
 from ..persist import run_lock
 from ..version import __version__
 from . import rundir
-from .checkpoints import (checkpoint_files, latest_checkpoint, read_final_model, rebuild_rows, saved_rows,
+from .checkpoints import (latest_checkpoint, read_final_model, rebuild_rows, saved_rows,
                           write_checkpoint, write_model)
 from .exact_score import exact_point, policy_table
-from .provenance import git_commit, software
+from .provenance import env_name, fingerprint as run_fingerprint, git_commit, software
 from .rundir import Row, read_config, write_config, write_rows
 
 RUN_DEFAULTS = dict(eval_interval=10_000, eval_episodes=20, final_eval_episodes=100, checkpoint_every=1,
@@ -92,16 +92,20 @@ def train_seeds(
         raise ValueError(f"one run directory per seed: {len(seeds)} seeds, {len(run_dirs)} directories")
     if len(set(seeds)) != len(seeds) or len({d.resolve() for d in run_dirs}) != len(run_dirs):
         raise ValueError(f"seeds and run directories must be distinct, got seeds {seeds}")
+    if fingerprint is not None and len(seeds) > 1:
+        raise ValueError("a fingerprint names one run; give it with one seed (each seed's run has its own)")
     for d in run_dirs:
-        _refuse_existing(d)
+        rundir.check_empty(d)
     agents = [make(algo, env, lam=lam, seed=s, **settings) for s in seeds]  # bad settings refused first
+    given = {**settings, **({} if lam is None else {"lam": lam})}
+    prints = [fingerprint or run_fingerprint(algo, env_name(env), s, steps, given, run_args) for s in seeds]
     with ExitStack() as stack:
         for a in agents:
             stack.callback(a.close)
         for d in run_dirs:
             stack.enter_context(run_lock(d))
-        prepared = [prepare_new(a, env, d, {**run_args, "tensorboard": bool(tensorboard)}, command, fingerprint)
-                    for a, d in zip(agents, run_dirs)]
+        prepared = [prepare_new(a, env, d, {**run_args, "tensorboard": bool(tensorboard)}, command, fp)
+                    for a, d, fp in zip(agents, run_dirs, prints)]
         done = loop_many(prepared, progress)
     return _all_or_raise(done)
 
@@ -117,17 +121,11 @@ def _all_or_raise(done: dict[Path, BaseException | None]) -> list[Path]:
     return list(done)
 
 
-def _refuse_existing(run_dir: Path) -> None:
-    if run_dir.exists() and not run_dir.is_dir():
-        raise ValueError(f"{run_dir} is a file, not a run directory; give --out a directory")
-    if rundir.has_config(run_dir):
-        raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
-
-
 def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: list[str] | None,
-                fingerprint: str | None = None) -> "LiveRun":
-    """A new run's config.json written and its loop made ready (the caller holds the lock)."""
-    _refuse_existing(run_dir)  # again under the lock: another writer may have started meanwhile
+                fingerprint: str) -> "LiveRun":
+    """A new run's config.json written and its loop made ready (the caller holds the lock), in an
+    empty directory (``rundir.check_empty``); ``fingerprint`` names the run on every file it writes."""
+    rundir.check_empty(run_dir)  # again under the lock: another writer may have started meanwhile
     check_run_options(**{k: v for k, v in run_args.items() if k in rundir.RUN_OPTIONS})
     meta = {
         "tops_version": __version__,
@@ -139,9 +137,8 @@ def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: 
         **run_args,
         "config": agent.spec.record(agent.cfg, agent.act_spec.discrete),
         "config_record": rundir.RECORD,
+        "fingerprint": fingerprint,
     }
-    if fingerprint is not None:
-        meta["fingerprint"] = fingerprint
     write_config(run_dir, meta)
     return LiveRun(agent, run_dir, meta, rows=[], timing=[])
 
@@ -205,14 +202,17 @@ def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, rep
             f"cannot rebuild; resume it from Python: tops.runs.train.resume({str(run_dir)!r}, env=<the same callable>)"
         )
     env = env if env is not None else meta["env"]
+    found = _UNREAD
     if steps is not None and steps != meta["steps"]:
+        found = _check_extension(run_dir, meta, steps)  # everything it needs, before anything changes
         _extend(run_dir, meta, steps, report)
     if rundir.has_model(run_dir):
         rebuild_rows(run_dir)
         return run_dir  # finished
     if rundir.is_finished(run_dir):
         return run_dir  # finished, its weights not kept (a committed result)
-    found = latest_checkpoint(run_dir)
+    if found is _UNREAD:
+        found = latest_checkpoint(run_dir)
     if found is None:  # killed before the first checkpoint: start over with the same settings
         _say(report, f"note: {run_dir} has no checkpoint yet; starting over from step 0 with its settings")
         algo, lam, seed, settings = recorded_settings(meta)
@@ -247,19 +247,37 @@ def _record_inexact(run_dir: Path, meta: dict, step: int, gaps: list[str], repor
     write_config(run_dir, meta)
 
 
-def _extend(run_dir: Path, meta: dict, steps: int, report) -> None:
-    """Raise the run's budget to ``steps``; a finished run is reopened at its last checkpoint
-    (written at the end of training, so nothing is retrained). A finished run that kept no
-    checkpoint is refused: its result is never deleted."""
+_UNREAD = object()  # prepare_resume has not looked for a checkpoint yet
+
+
+def _check_extension(run_dir: Path, meta: dict, steps: int):
+    """Everything a continuation to ``steps`` needs, checked while nothing has changed: a larger
+    budget, a directory it may write, and for a finished run a readable checkpoint of its own
+    to continue from (which it returns; ``latest_checkpoint``'s answer)."""
     check_run_options(steps=steps)
     if steps < meta["steps"]:
         raise ValueError(f"--steps {steps} is below the run's budget of {meta['steps']} steps "
                          f"({run_dir / rundir.CONFIG}); a resume can only continue to a larger budget")
-    if rundir.is_finished(run_dir) and not checkpoint_files(run_dir):
+    if not os.access(run_dir, os.W_OK):
+        raise ValueError(f"{run_dir} is not writable, so it cannot continue to {steps} steps; its files are unchanged")
+    try:
+        found = latest_checkpoint(run_dir)
+    except ValueError as exc:
+        if not rundir.is_finished(run_dir):
+            raise
+        raise ValueError(f"{run_dir} cannot continue to {steps} steps: {exc}. Its result is left as it is") from None
+    if rundir.is_finished(run_dir) and found is None:
         raise ValueError(
             f"{run_dir} is a finished run of {meta['steps']} steps that kept no checkpoint (as a committed "
             f"result keeps only config.json, evaluations.csv and final.json), so it cannot continue to {steps} "
             f"steps; its result is left as it is. Train a new run with --steps {steps} in another directory")
+    return found
+
+
+def _extend(run_dir: Path, meta: dict, steps: int, report) -> None:
+    """Raise the run's budget to ``steps`` (checked by ``_check_extension``); a finished run is
+    reopened at its last checkpoint (written at the end of training, so nothing is retrained),
+    its result under the old budget kept beside it."""
     _say(report, f"continuing {run_dir} to {steps} steps (its budget was {meta['steps']})")
     old = meta["steps"]
     meta["steps"] = steps
@@ -365,7 +383,7 @@ class LiveRun:
 
     def checkpoint(self) -> None:
         """Write a checkpoint of the agent with the rows and timings so far."""
-        write_checkpoint(self.agent, self.run_dir, self.rows, self.timing)
+        write_checkpoint(self.agent, self.run_dir, self.rows, self.timing, self.meta.get("fingerprint"))
 
     def record(self) -> None:
         """Write the rows and timings so far."""
@@ -375,8 +393,9 @@ class LiveRun:
     def finish(self) -> None:
         """Write the final files (rows, final.json, model.pt), which mark the run complete; close it."""
         self.record()  # before final.json and model.pt, which mark a run complete
-        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent), exact_point(self.agent))
-        write_model(self.agent, self.run_dir, self.rows, self.timing)
+        fp = self.meta.get("fingerprint")
+        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent), exact_point(self.agent), fp)
+        write_model(self.agent, self.run_dir, self.rows, self.timing, fp)
         self.close()
 
     def close(self) -> None:

@@ -54,7 +54,6 @@ traceback and never stops the others; a run another process holds (its lock) is 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import itertools
 import json
 import math
@@ -65,6 +64,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from ..runs import rundir
+from ..runs.provenance import fingerprint
 
 @dataclass
 class RunSpec:
@@ -162,12 +162,6 @@ def _slug(text: str, limit: int = 48) -> str:
     """``text`` reduced to characters that are safe in a file name (no separators, no dots at
     the start): a run name is read by people, the hash beside it makes it unique."""
     return re.sub(r"[^A-Za-z0-9_=+-]+", "-", text).strip("-")[:limit]
-
-
-def fingerprint(algo: str, env: str, seed: int, steps: int, settings: dict, run_args: dict) -> str:
-    """A short hash of everything that shapes a run: two runs share it only if they are the same."""
-    blob = json.dumps([algo, env, seed, steps, settings, run_args], sort_keys=True, default=repr)
-    return hashlib.sha256(blob.encode()).hexdigest()[:10]
 
 
 def run_name(algo: str, env: str, point: dict, seed: int, digest: str) -> str:
