@@ -29,6 +29,9 @@ def parse_value(v: str):
         return json.loads(v)
     except json.JSONDecodeError:
         return v
+    except RecursionError:
+        raise ValueError(f"the value {v[:12]}... nests deeper than JSON can be read here; no setting takes "
+                         f"more than a few levels") from None
 
 
 def parse_settings(pairs: list[str], option: str = "--set") -> dict:
@@ -93,15 +96,23 @@ def parse_duration(text: str, option: str) -> float:
     return seconds
 
 
+MAX_LOCKSTEP_SEEDS = 256  # seeds one `tops train --seeds` process trains side by side
+
+
 def parse_seeds(text: str) -> list[int]:
-    """``"0-9"``, ``"0,3,7"`` or ``"0-4,10"`` -> the seeds, in order (each at most once)."""
+    """``"0-9"``, ``"0,3,7"`` or ``"0-4,10"`` -> the seeds, in order (each at most once); at most
+    ``MAX_LOCKSTEP_SEEDS`` of them, counted before any list is made."""
     seeds: list[int] = []
     for part in text.split(","):
         lo, dash, hi = part.strip().partition("-")
         try:
-            seeds += list(range(int(lo), int(hi) + 1)) if dash else [int(lo)]
+            first, last = int(lo), int(hi) if dash else int(lo)
         except ValueError:
             raise ValueError(f"--seeds takes integers and ranges such as 0-9 or 0,3,7 or 0-4,10; got {text!r}") from None
+        if len(seeds) + max(last - first + 1, 0) > MAX_LOCKSTEP_SEEDS:
+            raise ValueError(f"--seeds {text} names more than {MAX_LOCKSTEP_SEEDS} seeds, the most one process trains "
+                             f"in lockstep; for more, run a sweep (tops sweep --seeds N --workers W)")
+        seeds += list(range(first, last + 1))
     if not seeds or min(seeds) < 0 or len(set(seeds)) != len(seeds):
         raise ValueError(f"--seeds must name distinct seeds >= 0 (such as 0-9), got {text!r}")
     return seeds
@@ -135,12 +146,13 @@ def train(
     evaluations.csv, checkpoints, model.pt."""
     from .algorithms import lookup
     from .runs.rundir import default_run_dir
+    from .persist import real_path
     from .runs.train import train_seeds
     from .runs.train import train as run_train
 
     if resume:
         try:
-            if out is not None and (len(resume) > 1 or Path(out).resolve() != Path(resume[0]).resolve()):
+            if out is not None and (len(resume) > 1 or real_path(out) != real_path(resume[0])):
                 raise ValueError(f"--resume continues {resume[0]} in its own directory; --out {out} is refused "
                                  f"(to continue a copy, copy {resume[0]} to {out} and --resume {out})")
             if seeds is not None:
@@ -273,8 +285,10 @@ def verify(
         typer.echo(f"[{done[0]}/{total}] {r.algo} lam={r.lam:g} mdp={r.instance} seed={r.seed}: gap {r.final_gap:.4f} "
                    f"(exact TOPS iteration {r.exact_gap:.4f}, exact MVPI iteration {r.exact_mvpi_gap:.4f})")
 
+    from .persist import real_path
+
     try:
-        parent = Path(plot).resolve().parent
+        parent = real_path(plot).parent
         if not parent.is_dir():  # found now, not after every run
             raise ValueError(f"--plot {plot}: the directory {parent} does not exist")
         settings = parse_settings(set_)
@@ -327,7 +341,7 @@ def sweep(
     from .sweeps.spec import SweepSpec, expand, read_sweep_file
     from .sweeps.execute import run_sweep
     from .sweeps.selection import select_best, selected_spec, waiting_runs
-    from .runs import rundir
+    from .runs import sweepdir
 
     try:
         if config is not None:
@@ -380,7 +394,7 @@ def sweep(
             if final_seeds and left is not None and left <= 0:
                 typer.echo("the time to start runs (--start-within) is over: the final runs wait for the next call")
             elif final_seeds:
-                results += run_sweep(selected_spec(spec, selection, final_seeds), rundir.selected_dir(out), workers=workers,
+                results += run_sweep(selected_spec(spec, selection, final_seeds), sweepdir.selected_dir(out), workers=workers,
                                      backend=backend, address=address, report=typer.echo, allow_drift=allow_drift,
                                      max_runs=max_runs, seeds_per_process=seeds_per_process, start_within=left)
     except (ValueError, OSError) as exc:
@@ -419,6 +433,7 @@ def plot(
 ) -> None:
     """Draw the paper's figure layout for a sweep (or for runs) and write its final-performance and learning tables."""
     from .analysis.plot import final_table, learning_table, left_out, left_out_summary, plot_sweep
+    from .persist import file_name
 
     dirs = [sweep_dir, *with_]
     try:
@@ -428,7 +443,7 @@ def plot(
         where = out or sweep_dir
         for name, labels in groups:
             for m in metric:
-                png = where / (f"{name}_{m}.png" if name else f"{m}.png")
+                png = where / file_name(name or "", m, suffix=".png")  # user input: kept inside WHERE
                 typer.echo(f"figure: {plot_sweep(dirs, m, png, labels=labels, title=name, ci=ci)}")
         md, csv_path = final_table(dirs, out)
         typer.echo(f"tables: {md}, {csv_path}, {learning_table(dirs, out)[0]}")

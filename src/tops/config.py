@@ -59,6 +59,7 @@ MAX_SEED = 2**32 - 1
 MAX_ENVS = 1024  # envs side by side in one process
 MAX_BATCH = 10_000_000  # transitions per batch, n_envs * n_steps: beyond it the buffers alone take GBs
 MAX_WIDTH = 65_536  # units per layer
+MAX_LAYER_WEIGHTS = 50_000_000  # weights between two hidden layers: 200 MB of float32, 800 MB with Adam's moments
 ENV_KWARGS_REFUSED = {"render_mode": "tops trains and evaluates headless; record videos from a saved model instead"}
 MVPI_DISCRETE_MAX_KL = 0.3
 """MVPI's trust region with Discrete actions. The energy policies' every-action advantages need no
@@ -356,6 +357,9 @@ def config_from_settings(**settings: Any) -> Config:
     """Build a ``Config`` from keywords, refusing unknown names with close matches."""
     check_names(settings)
     if "hidden" in settings:
+        if not isinstance(settings["hidden"], (list, tuple)):
+            raise ValueError(f"hidden must be a list of layer widths such as [64, 64] (--set 'hidden=[64,64]'), "
+                             f"got {settings['hidden']!r}")
         settings["hidden"] = tuple(settings["hidden"])
     return Config(**settings)
 
@@ -463,6 +467,10 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
         raise ValueError(f"width must be even (symmetric initialisation), got {cfg.width}")
     if not cfg.hidden or any(not isinstance(h, int) or isinstance(h, bool) or not 0 < h <= MAX_WIDTH for h in cfg.hidden):
         raise ValueError(f"hidden must be a non-empty tuple of integers in [1, {MAX_WIDTH}], got {cfg.hidden!r}")
+    widest = max((a * b for a, b in zip(cfg.hidden, cfg.hidden[1:])), default=0)
+    if widest > MAX_LAYER_WEIGHTS:
+        raise ValueError(f"hidden={list(cfg.hidden)} puts {widest:,} weights between two layers (more than "
+                         f"{MAX_LAYER_WEIGHTS:,}, about {4 * MAX_LAYER_WEIGHTS // 2**20} MiB each); use narrower layers")
     if cfg.n_envs is not None and cfg.n_steps is not None and cfg.n_envs * cfg.n_steps > MAX_BATCH:
         raise ValueError(f"a batch of n_envs * n_steps = {cfg.n_envs * cfg.n_steps} transitions is more than "
                          f"{MAX_BATCH} (its buffers alone would not fit in memory); lower n_envs or n_steps")

@@ -56,6 +56,30 @@ FORMAT_VERSION = 3  # 3: the sampler's and envs' running state, rows by namespac
 READABLE_VERSIONS = (1, 2, 3)
 
 
+def real_path(path: str | os.PathLike) -> Path:
+    """``path`` with its symbolic links followed; ``ValueError`` naming it where that cannot be
+    done (a loop of symbolic links, a directory that cannot be read)."""
+    try:
+        return Path(path).resolve()
+    except RuntimeError:  # Python's answer to a loop of links
+        raise ValueError(f"{path} cannot be used: it is in a loop of symbolic links (too many levels of "
+                         f"symbolic links)") from None
+    except OSError as exc:
+        raise ValueError(f"{path} cannot be used: {exc.strerror or exc}") from None
+
+
+def file_name(*parts: str, suffix: str = "") -> str:
+    """One file name made of ``parts`` (user input such as a metric or a figure group), joined by
+    ``_``: path separators, ``..`` and any character outside ``[A-Za-z0-9_=+.-]`` become ``-``
+    and no name starts with a dot, so the file it names stays in the directory it is written to
+    (``train/y`` -> ``train-y``)."""
+    import re
+
+    text = "_".join(p for p in parts if p)
+    name = re.sub(r"-{2,}", "-", re.sub(r"\.{2,}", "-", re.sub(r"[^A-Za-z0-9_=+.-]+", "-", text))).strip(".-") or "unnamed"
+    return name[:200] + suffix
+
+
 class RunBusy(ValueError):
     """The run directory is locked by another process."""
 
@@ -135,37 +159,55 @@ def write_model(path: str | os.PathLike, *, config: dict, env_id: str | None, ob
     return path
 
 
+MAX_MODEL_DEPTH = 64  # nesting of a model file's contents (tops writes about 8)
+MAX_MODEL_NODES = 2_000_000  # values the hash visits, shared references counted each time (a run keeps ~40 per evaluation)
+
+
+class _Emit(bytes):
+    """Bytes the hash walk feeds as they are (a marker, a key), kept apart from values to walk."""
+
+
 def content_hash(payload: dict) -> str:
     """SHA-256 of a payload's contents (tensor bytes, dtypes, shapes, every key and value), so a
-    file whose tensor data changed under an intact zip is caught on load."""
+    file whose tensor data changed under an intact zip is caught on load. The walk is iterative and
+    bounded (``MAX_MODEL_DEPTH`` levels, ``MAX_MODEL_NODES`` values, a shared value counted each
+    time it is reached): a small crafted file of nested or shared references is refused
+    (``ValueError``) instead of exhausting the stack or running for ever."""
     import hashlib
 
     import torch
 
     h = hashlib.sha256()
-
-    def feed(obj: Any) -> None:
+    stack: list[tuple[Any, int]] = [({k: v for k, v in payload.items() if k != "sha256"}, 0)]
+    visited = 0
+    while stack:
+        obj, depth = stack.pop()
+        if isinstance(obj, _Emit):
+            h.update(obj)
+            continue
+        visited += 1
+        if visited > MAX_MODEL_NODES:
+            raise ValueError(f"its contents reach more than {MAX_MODEL_NODES:,} values (shared references?); "
+                             f"no tops model holds that many")
+        if depth > MAX_MODEL_DEPTH:
+            raise ValueError(f"its contents nest deeper than {MAX_MODEL_DEPTH} levels; no tops model does")
         if isinstance(obj, dict):
-            h.update(b"{%d" % len(obj))
+            todo: list[tuple[Any, int]] = [(_Emit(b"{%d" % len(obj)), 0)]
             for k in sorted(obj, key=repr):
-                h.update(repr(k).encode())
-                feed(obj[k])
+                todo += [(_Emit(repr(k).encode()), 0), (obj[k], depth + 1)]
+            stack.extend(reversed(todo))
         elif isinstance(obj, (list, tuple)):  # torch.load may give either: hashed alike
-            h.update(b"[%d" % len(obj))
-            for v in obj:
-                feed(v)
+            stack.extend(reversed([(_Emit(b"[%d" % len(obj)), 0), *((v, depth + 1) for v in obj)]))
         elif isinstance(obj, torch.Tensor):
             t = obj.detach().cpu().contiguous()
             h.update(f"T{t.dtype}{tuple(t.shape)}".encode())
             h.update(t.reshape(-1).view(torch.uint8).numpy().tobytes())
         elif isinstance(obj, np.generic):  # NumPy scalars may come back as Python numbers
-            feed(obj.item())
+            stack.append((obj.item(), depth))
         elif isinstance(obj, float):  # np.float64 is a float, with a repr of its own
             h.update(repr(float(obj)).encode())
         else:
             h.update(repr(obj).encode())
-
-    feed({k: v for k, v in payload.items() if k != "sha256"})
     return h.hexdigest()
 
 
@@ -226,7 +268,11 @@ def read_model(path: str | os.PathLike) -> dict:
     if missing:
         raise ValueError(f"{path} is not a complete tops model: it lacks {', '.join(missing)} "
                          f"(a model file holds {', '.join(PAYLOAD_KEYS)})")
-    if "sha256" in payload and payload["sha256"] != content_hash(payload):
+    try:
+        same = "sha256" not in payload or payload["sha256"] == content_hash(payload)
+    except ValueError as exc:
+        raise ValueError(f"{path} is not a tops model: {exc}") from None
+    if not same:
         raise ValueError(f"{path} is damaged: its contents do not match the hash saved with them")
     if payload["format_version"] == 1:
         warnings.warn(

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from studies.paper_scale import claims
-from tops.runs import rundir
+from tops.runs import sweepdir
 from tops.analysis import stats
 from tops.sweeps.selection import selected_runs
 
@@ -184,7 +184,7 @@ def answer(q: Question, values: dict, tasks=TASKS, alpha: float = 0.05, resample
     return out
 
 
-def arm_runs(paper_scale: str | Path, matched: str | Path, rule: str = "steps") -> list[rundir.SweepRun]:
+def arm_runs(paper_scale: str | Path, matched: str | Path, rule: str = "steps") -> list[sweepdir.SweepRun]:
     """The final runs of every arm on the study's tasks: the paper-scale study's selection and this
     study's, each by the window ``rule``; runs of other contenders or tasks are left out."""
     runs = [*selected_runs(paper_scale, rule), *selected_runs(matched, rule)]

@@ -16,7 +16,7 @@ import argparse
 from pathlib import Path
 
 from tops.sweeps import budget
-from tops.runs import rundir
+from tops.runs import sweepdir
 from tops.sweeps.spec import SweepSpec, expand
 from tops.sweeps.selection import best_points, selected_spec
 from tops.sweeps.execute import drifted_defaults
@@ -55,7 +55,7 @@ def reused_drift(sweep: str) -> tuple[int, list[str]]:
     selection by the plan's window rule) and where today's code would configure them otherwise
     (``drifted_defaults``: a changed default of a setting that applies to them); an arm is reused
     only if there is none."""
-    record = rundir.read_sweep(sweep)
+    record = sweepdir.read_sweep(sweep)
     spec = SweepSpec.parse(record["spec"])
     chosen = spec.select
     selection = best_points(sweep, chosen.metric, chosen.minimize, window=chosen.window, window_rule="steps")

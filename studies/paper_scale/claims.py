@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from tops.runs import rundir
+
+from tops.runs import sweepdir
 from tops.analysis import stats
 
 EARLY = 1 / 3  # "initial learning speed": the evaluations in the first third of the budget
@@ -112,13 +114,13 @@ class Verdict:
     rows: list[Finding] = field(default_factory=list)
 
 
-def final_runs(sweeps) -> list[rundir.SweepRun]:
+def final_runs(sweeps) -> list[sweepdir.SweepRun]:
     """The runs of ``sweeps``: sweep directories (the runs their sweep.json lists), or the runs
-    themselves (``rundir.SweepRun``, e.g. ``sweep.selected_runs``' final runs of a selection by
+    themselves (``sweepdir.SweepRun``, e.g. ``sweep.selected_runs``' final runs of a selection by
     one window rule, which its selected sweep.json need not list)."""
-    if isinstance(sweeps, (list, tuple)) and sweeps and all(isinstance(r, rundir.SweepRun) for r in sweeps):
+    if isinstance(sweeps, (list, tuple)) and sweeps and all(isinstance(r, sweepdir.SweepRun) for r in sweeps):
         return list(sweeps)
-    return rundir.sweep_runs(sweeps)
+    return sweepdir.sweep_runs(sweeps)
 
 
 def seed_values(sweep_dirs) -> dict[tuple[str, str], dict[str, list[float]]]:

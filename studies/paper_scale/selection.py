@@ -18,7 +18,7 @@ import argparse
 import json
 from pathlib import Path
 
-from tops.runs.rundir import sweep_runs
+from tops.runs.sweepdir import sweep_runs
 from tops.sweeps.selection import grid_edges, rule_agreement, selection_table, tied_best, window_rule_agreement
 from tops.sweeps.selection import best_points
 

@@ -139,7 +139,7 @@ def _study(root):
     ``selected/``, the sweep.json there listing those of steps, as ``tops sweep`` leaves them."""
     from dataclasses import asdict
 
-    from tops.runs import rundir
+    from tops.runs import sweepdir
     from tops.sweeps.spec import SweepSpec, expand
     from tops.sweeps.selection import best_points, selected_runs, selected_spec
 
@@ -160,7 +160,7 @@ def _study(root):
                                           (300, "periodic", {"j_lambda_sigma": j[1]}),
                                           (400, "periodic", {"j_lambda_sigma": j[2]}),
                                           (400, "final", {"j_lambda_sigma": j[3]})], 400, algo=r.algo)
-    rundir.write_sweep(root, {"spec": spec.to_dict(), "runs": [asdict(r) for r in grid]})
+    sweepdir.write_sweep(root, {"spec": spec.to_dict(), "runs": [asdict(r) for r in grid]})
     finals = {rule: selected_runs(root, rule) for rule in ("steps", "rows")}
     returns = {"npg": 10.0, "steps": 1.0, "rows": 20.0}  # tops-npg-q far below npg by steps, far above by rows
     for rule, runs in finals.items():
@@ -170,7 +170,7 @@ def _study(root):
                              (400, "final", {"return_mean": ret, "return_var": 1.0, "j_lambda_sigma": ret})],
                      400, algo=r.algo)
     chosen = selected_spec(spec, best_points(root, "j_lambda_sigma", window=3, window_rule="steps"))
-    rundir.write_sweep(root / "selected", {"spec": chosen.to_dict(), "runs": [
+    sweepdir.write_sweep(root / "selected", {"spec": chosen.to_dict(), "runs": [
         {"name": r.name, "algo": r.algo, "label": r.label, "env": r.env, "seed": r.seed, "steps": r.steps,
          "grid_point": r.grid_point} for r in finals["steps"]]})
     return finals

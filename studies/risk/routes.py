@@ -18,6 +18,7 @@ import numpy as np
 from tops import tabular as T
 from tops.tasks import maze as M
 from tops.runs import rundir
+from tops.runs import sweepdir
 
 CHAIN = "tops/RiskChain-v0"
 MAZE = "tops/GuardedMaze-v0"
@@ -38,11 +39,11 @@ def tasks() -> dict:
 def routes_report(sweep_dir) -> str:
     """The Markdown page: per task a table of lam x contender (each seed's route) beside the optima."""
     out: list[str] = []
-    runs = rundir.read_sweep(sweep_dir)["runs"]
+    runs = sweepdir.read_sweep(sweep_dir)["runs"]
     defs = tasks()
     got: dict[tuple, list[str]] = defaultdict(list)
     for r in runs:
-        run_dir = rundir.run_path(sweep_dir, r["name"])
+        run_dir = sweepdir.run_path(sweep_dir, r["name"])
         if r["env"] not in defs or rundir.result(run_dir, r.get("steps")).excluded is not None:
             continue
         pi = np.array(rundir.read_final(run_dir)["policy"])

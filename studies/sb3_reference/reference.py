@@ -136,7 +136,7 @@ def reference_runs(out: str | Path, envs: list[str], seeds: list[int], steps: in
     ``max_grad_norm`` replaces SB3's default 0.5 (the label gains ``-mgn<value>``); with ``tops``,
     ``value_scale`` multiplies ``r~`` (label ``-vs<value>``). ``seeding``: the evaluation envs'
     seeding scheme of the tops runs compared with ("offset" for runs made before 2026-12-23)."""
-    from tops.runs import rundir
+    from tops.runs import rundir, sweepdir
     from tops.seeding import SCHEMES
 
     if seeding not in SCHEMES:
@@ -144,8 +144,8 @@ def reference_runs(out: str | Path, envs: list[str], seeds: list[int], steps: in
     if value_scale is not None and not tops:
         raise ValueError("value_scale scales the augmented reward: it needs tops=True")
     out = Path(out)
-    if rundir.has_sweep(out):  # its finished runs are skipped: they must have been evaluated alike
-        was = rundir.read_sweep(out)["spec"].get("seeding", "offset")
+    if sweepdir.has_sweep(out):  # its finished runs are skipped: they must have been evaluated alike
+        was = sweepdir.read_sweep(out)["spec"].get("seeding", "offset")
         if was != seeding:
             raise ValueError(f"the runs in {out} were evaluated under seeding={was!r}; give seeding={was!r} "
                              f"to add to them, or another directory")
@@ -158,20 +158,20 @@ def reference_runs(out: str | Path, envs: list[str], seeds: list[int], steps: in
             job = {"label": label, "tops": tops, "max_grad_norm": max_grad_norm, "value_scale": value_scale,
                    "env": env, "seed": seed, "steps": steps, "eval_interval": eval_interval,
                    "eval_episodes": eval_episodes, "final_episodes": final_episodes, "action_noise": action_noise,
-                   "lam": lam, "gamma": gamma, "seeding": seeding, "run_dir": str(rundir.run_path(out, name))}
+                   "lam": lam, "gamma": gamma, "seeding": seeding, "run_dir": str(sweepdir.run_path(out, name))}
             settings = ({"action_noise": action_noise, "gamma": gamma, "seeding": seeding}
                         | ({"lam": lam} if tops else {})
                         | ({} if max_grad_norm is None else {"max_grad_norm": max_grad_norm})
                         | ({} if value_scale is None else {"value_scale": value_scale}))
             runs.append({"name": name, "algo": label, "label": label, "env": env, "seed": seed, "steps": steps,
                          "settings": settings, "grid_point": {}})
-            if not rundir.is_finished(rundir.run_path(out, name)):
+            if not rundir.is_finished(sweepdir.run_path(out, name)):
                 jobs.append(job)
     spec = {"name": label, "envs": envs, "seeds": seeds, "steps": steps, "eval_interval": eval_interval,
             "eval_episodes": eval_episodes, "final_episodes": final_episodes, "action_noise": action_noise,
             "lam": lam, "gamma": gamma, "tops": tops, "max_grad_norm": max_grad_norm, "value_scale": value_scale,
             "seeding": seeding, "out": str(out)}
-    rundir.write_sweep(out, {"spec": spec, "runs": runs})
+    sweepdir.write_sweep(out, {"spec": spec, "runs": runs})
     report(f"{len(runs)} runs: {len(runs) - len(jobs)} already done, {len(jobs)} to run")
     done = []
     with ProcessPoolExecutor(workers) if workers > 1 else contextlib.nullcontext() as pool:

@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from tops.runs import rundir  # noqa: E402
+from tops.runs import sweepdir  # noqa: E402
 from studies.sb3_reference.reference import evaluate_model, reference_runs  # noqa: E402
 
 
@@ -47,7 +47,7 @@ def test_reference_runs_write_a_sweep_that_tops_reads_and_skip_what_is_finished(
     said = []
     kw = dict(eval_interval=1024, eval_episodes=2, final_episodes=2, workers=1, report=said.append)
     reference_runs(tmp_path, ["Pendulum-v1"], [0], 2048, **kw)
-    (run,) = rundir.sweep_runs(tmp_path)
+    (run,) = sweepdir.sweep_runs(tmp_path)
     res = run.result()
     assert res.excluded is None and [r.kind for r in res.rows] == ["periodic", "periodic", "final"]
     assert run.label == "sb3-ppo" and json.loads((run.dir / "config.json").read_text())["seeding"] == "independent"
@@ -85,7 +85,7 @@ def test_the_sb3_reference_script_writes_a_sweep_that_tops_reads(tmp_path):
     import sys
     from pathlib import Path
 
-    from tops.runs.rundir import sweep_runs
+    from tops.runs.sweepdir import sweep_runs
 
     root = Path(__file__).resolve().parents[2]
     cmd = [sys.executable, "-m", "studies.sb3_reference.run", "--out", str(tmp_path), "--envs", "Pendulum-v1", "--seeds", "0",

@@ -30,7 +30,7 @@ def _sweep(tmp_path, lengths_by_seed: dict, seconds_by_seed: dict):
 def test_a_run_is_priced_at_its_cost_per_env_step_over_the_planned_env_steps(tmp_path):
     # seed 0 evaluates at 0, 100 (2 episodes each) and 200 (4 episodes): lengths 10, 20, 50
     runs = _sweep(tmp_path, {0: [(0, 10.0), (100, 20.0), (200, 50.0)]}, {0: 84.0})
-    cost = budget.run_cost(budget.rundir.sweep_runs(tmp_path)[0])
+    cost = budget.run_cost(budget.sweepdir.sweep_runs(tmp_path)[0])
     assert cost.train_steps == 200 and cost.eval_env_steps == 2 * 10 + 2 * 20 + 4 * 50  # 260
     assert cost.seconds_per_env_step == pytest.approx(84.0 / 460)
     assert [cost.length_at(s) for s in (0, 99, 100, 150, 200, 10**6)] == [10, 10, 20, 20, 50, 50]

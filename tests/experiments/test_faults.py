@@ -66,7 +66,7 @@ def test_grid_values_cannot_write_outside_the_sweep(tmp_path, axis):
 
 
 def test_run_path_refuses_names_that_leave_runs(tmp_path):
-    from tops.runs.rundir import run_path
+    from tops.runs.sweepdir import run_path
 
     for bad in ("../x", "..", "a/../../b", "/etc/x"):
         with pytest.raises(ValueError, match="would leave"):

@@ -19,6 +19,7 @@ import tops
 from tops.agent import Agent, merge_stats
 from tops.algorithms import REGISTRY
 from tops.runs import rundir
+from tops.runs import sweepdir
 from tops.runs import train as R
 from tops.objective import METRIC_NAMES
 from tests.helpers import fake_run
@@ -237,7 +238,7 @@ def test_a_second_sweep_of_another_definition_on_one_directory_is_refused(tmp_pa
     from tops.sweeps.execute import _sweep_lock
 
     a = {"spec": {"algos": ["a"]}, "runs": []}
-    rundir.write_sweep(tmp_path, a)
+    sweepdir.write_sweep(tmp_path, a)
     fd = os.open(tmp_path / ".sweep.lock", os.O_RDWR | os.O_CREAT)
     fcntl.flock(fd, fcntl.LOCK_EX)  # a sweep is running there
     try:
@@ -263,7 +264,7 @@ def _table_sweep(tmp_path) -> Path:
     (d / "runs" / "empty" / "final.json").write_text("")
     runs = [{"name": n, "algo": "tops-npg", "env": "X-v0", "seed": i, "steps": 200, "grid_point": {}}
             for i, n in enumerate(("complete", "unfinished", "extended", "empty"))]
-    rundir.write_sweep(d, {"spec": {}, "runs": runs})
+    sweepdir.write_sweep(d, {"spec": {}, "runs": runs})
     return d
 
 

@@ -212,8 +212,8 @@ def test_bad_settings_and_actions_are_refused_with_what_is_accepted():
         CostlyPortfolioEnv(cost=1.5)
     with pytest.raises(ValueError, match="row-stochastic"):
         RegimePortfolioEnv(transition=np.full((3, 3), 0.5))
-    with pytest.raises(ValueError, match="positive semi-definite"):
-        PortfolioEnv(corr=-np.eye(4))
+    with pytest.raises(ValueError, match="positive semi-definite"):  # a correlation matrix no returns have
+        PortfolioEnv(corr=np.where(np.eye(4) > 0, 1.0, -0.9))
     with pytest.raises(ValueError, match="lam must be"):
         mk.markowitz(np.zeros(2), np.eye(2), -1.0)
     env = PortfolioEnv()

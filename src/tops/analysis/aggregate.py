@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..persist import atomic_write
+from ..persist import atomic_write, file_name
 from .plot import Dirs, as_dirs, check_metric, groups, results
 
 
@@ -127,13 +127,13 @@ def aggregate(sweep_dir: Dirs, metric: str, out_dir: str | Path | None = None, *
                          f"[{float(np.ravel(p_ci[key][0])[0]):.3f}, {float(np.ravel(p_ci[key][1])[0]):.3f}] |")
     if notes:
         lines += ["", *(f"Note: {n}." for n in notes)]
-    md = out_dir / f"aggregate_{metric}.md"
+    md = out_dir / file_name("aggregate", metric, suffix=".md")
     atomic_write(md, "\n".join(lines) + "\n")
     thresholds = np.linspace(-0.25, 1.25, 61)
     profiles, profile_cis = rly.create_performance_profile(scores, thresholds, reps=reps)
     fig = profile_figure(profiles, profile_cis, thresholds, names, f"performance profile of {metric} over "
                          f"{len(tasks)} tasks (fraction of runs with score > tau)")
-    png = out_dir / f"profile_{metric}.png"
+    png = out_dir / file_name("profile", metric, suffix=".png")
     fig.savefig(png, dpi=110)
     plt.close(fig)
     return [md, png]

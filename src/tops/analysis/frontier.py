@@ -33,6 +33,7 @@ import numpy as np
 
 from ..persist import atomic_write
 from ..runs import rundir
+from ..runs import sweepdir
 from .plot import Dirs, as_dirs
 
 AXES = ("return_mean", "return_std", "step_mean", "step_var", "gap", "gap_deterministic")
@@ -89,7 +90,8 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
     pooled = mdp is not None and mdp.restart
     m, v = ("reward_mean", "reward_var") if pooled else ("reward_mean_sigma", "reward_var_sigma")
     gap = math.nan
-    if raw_env is not None and hasattr(raw_env, "objective_gap"):  # against the env's optimum or bound
+    # against the env's optimum or bound, where it has one it can compute
+    if raw_env is not None and hasattr(raw_env, "objective_gap") and getattr(raw_env, "exact_optimum", True):
         gap = raw_env.objective_gap(lam, row[m] - lam * row[v])
     return {"return_mean": row["return_mean"], "return_std": math.sqrt(row["return_var"]),
             "step_mean": row[m], "step_var": row[v], "gap": gap, "gap_deterministic": math.nan,
@@ -105,7 +107,7 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
     and its ``AXES``."""
     mdps: dict[tuple, object] = {}
     out = []
-    for r in rundir.sweep_runs(as_dirs(sweep_dirs)):
+    for r in sweepdir.sweep_runs(as_dirs(sweep_dirs)):
         res = r.result()
         if res.excluded is not None:
             continue
@@ -208,7 +210,7 @@ def _exact_curves(points: list[dict], lams: np.ndarray) -> dict[str, list[dict]]
         env = _exact_env(p["env"], p["env_kwargs"])
         if isinstance(env, TabularMDPEnv) and p["source"] == "exact":
             out[p["env"]] = exact_frontier(env.P, env.R, env.mu0, env.gamma, lams)
-        elif env is not None and hasattr(env, "exact_frontier"):
+        elif env is not None and hasattr(env, "exact_frontier") and getattr(env, "exact_optimum", True):
             out[p["env"]] = env.exact_frontier(lams)
     return out
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..runs.rundir import sweep_runs
+from ..runs.sweepdir import sweep_runs
 
 
 def finals(sweep_dir: str | Path, label: str) -> dict[tuple[str, int], dict]:

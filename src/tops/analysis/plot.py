@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from ..objective import METRIC_NAMES
-from ..persist import atomic_write
-from ..runs import rundir
-from ..runs.rundir import Result, Row, SweepRun
+from ..persist import atomic_write, file_name
+from ..runs import rundir, sweepdir
+from ..runs.rundir import Result, Row
+from ..runs.sweepdir import SweepRun
 
 
 TABLE_METRICS = ("return_mean", "return_var", "j_lambda_sigma", "cvar_10", "failure_rate")
@@ -58,7 +59,7 @@ def groups(sweep_dirs: Dirs) -> dict[tuple[str, str], list[SweepRun]]:
     """``(env, label) -> runs`` (one per seed) over one or more sweeps; the label is the
     contender (algorithm or variant) plus its grid point."""
     out: dict[tuple[str, str], list[SweepRun]] = defaultdict(list)
-    for r in rundir.sweep_runs(as_dirs(sweep_dirs)):
+    for r in sweepdir.sweep_runs(as_dirs(sweep_dirs)):
         out[(r.env, r.group)].append(r)
     return out
 
@@ -229,7 +230,7 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
     bands = f"{BAND}; {CI_BAND}" if ci else BAND
     fig.suptitle(f"{title + ': ' if title else ''}{LABELS.get(metric, metric)}: mean over seeds; {bands}")
     fig.tight_layout()
-    out = Path(out) if out is not None else as_dirs(sweep_dir)[0] / f"{metric}.png"
+    out = Path(out) if out is not None else as_dirs(sweep_dir)[0] / file_name(metric, suffix=".png")
     fig.savefig(out, dpi=110, bbox_inches="tight")  # the legend beside the panels included
     plt.close(fig)
     return out

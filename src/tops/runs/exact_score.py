@@ -68,6 +68,6 @@ def _scored(point: dict, env, lam: float) -> dict:
     ``env`` knows its optimum, its gap."""
     point["j_lambda"] = point["step_mean"] - lam * point["step_var"]
     gap = getattr(env, "objective_gap", None)
-    if gap is not None:
+    if gap is not None and getattr(env, "exact_optimum", True):  # too many assets: no optimum, no gap
         point["gap"] = gap(lam, point["j_lambda"])
     return point

@@ -23,7 +23,8 @@ from typing import Any, Callable
 from ..agent import Agent
 from ..models.batching import Batcher
 from ..sampling.evaluate import run_episodes_many
-from ..sampling.sampler import RunFailure, collect
+from ..sampling.checks import RunFailure
+from ..sampling.sampler import collect
 from ..threads import limit_threads
 
 

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..config import with_predated
+from ..persist import real_path
 from . import rundir
 from .train import recorded_settings, resume, train
 
@@ -28,7 +29,7 @@ def rerun(run_dir: str | os.PathLike, out: str | os.PathLike, progress: bool = T
     run_dir, out = Path(run_dir), Path(out)
     if not rundir.is_finished(run_dir):
         raise ValueError(f"{run_dir} is not a finished run (no {rundir.FINAL}): there is nothing to re-train against")
-    if run_dir.resolve() == out.resolve():
+    if real_path(run_dir) == real_path(out):
         raise ValueError(f"--out {out} is the run itself; give a new directory for the re-trained run")
     meta = rundir.read_config(run_dir)
     if not meta.get("env_is_id", True):

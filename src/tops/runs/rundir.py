@@ -1,8 +1,8 @@
 """The files of run and sweep directories: their layout, and the one reader and writer of each.
 
 Every other module reads and writes these files through here (and ``checkpoints``, for the two
-that hold an agent's state), so the rules on them hold in
-one place: evaluation metrics and training statistics live in separate namespaces and never
+that hold an agent's state; ``sweepdir`` owns a sweep directory's own files), so the rules on them
+hold in one place: evaluation metrics and training statistics live in separate namespaces and never
 overwrite each other, a damaged file is refused by name, and only a complete run of the stated
 budget counts as a result.
 
@@ -14,11 +14,6 @@ budget counts as a result.
     RUN_DIR/model.pt           the final model (``tops.runs.checkpoints``; ``has_model``)
     RUN_DIR/final-<N>-steps.json  a result kept when its run continued past N steps (``keep_shorter_result``)
     RUN_DIR/error.txt          the traceback of a failed run (``write_error``)
-    SWEEP_DIR/sweep.json       the expanded sweep (``read_sweep`` / ``write_sweep``)
-    SWEEP_DIR/selection.json   the selected grid points (``read_selection`` / ``write_selection``)
-    SWEEP_DIR/.sweep.lock      held while the sweep runs (``sweep_lock_file``)
-    SWEEP_DIR/runs/<name>/     one run directory per run (``run_path``, ``run_names``)
-    SWEEP_DIR/selected/        the sweep of the selected settings on fresh seeds (``selected_dir``)
 
 evaluations.csv columns: ``step``, ``kind`` (``periodic`` or ``final``), ``eval/<metric>`` for
 every evaluation metric (``tops.objective.METRIC_NAMES``), ``train/<statistic>`` for what the
@@ -264,7 +259,7 @@ def read_config(run_dir: str | os.PathLike) -> dict:
     path = Path(run_dir) / CONFIG
     if not path.exists():
         raise RunFileError(f"{run_dir} is not a run directory (no {CONFIG})")
-    meta = _json(path)
+    meta = read_json(path)
     if not isinstance(meta, dict) or not isinstance(meta.get("config"), dict) or "steps" not in meta:
         raise RunFileError(f"{path} is not a tops run config (no 'config' or 'steps' key)")
     for key, least in RUN_OPTIONS.items():
@@ -281,7 +276,8 @@ def read_config(run_dir: str | os.PathLike) -> dict:
     return meta
 
 
-def _json(path: Path) -> Any:
+def read_json(path: Path) -> Any:
+    """The JSON a run or sweep file holds; ``RunFileError`` naming the file if it is damaged or cut."""
     try:
         return json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -314,11 +310,11 @@ def read_final(run_dir: str | os.PathLike) -> dict | None:
     path = run_dir / FINAL
     if not path.exists():
         return None
-    final = _json(path)
+    final = read_json(path)
     if not isinstance(final, dict) or not isinstance(final.get("metrics"), dict) or not isinstance(
             final.get("steps"), int):
         raise RunFileError(f"{path} is not a finished run's record (no 'steps' and 'metrics')")
-    meta = _json(run_dir / CONFIG) if (run_dir / CONFIG).exists() else None
+    meta = read_json(run_dir / CONFIG) if (run_dir / CONFIG).exists() else None
     want = meta.get("fingerprint") if isinstance(meta, dict) else None
     if want is not None and final.get("fingerprint", want) != want:
         raise RunFileError(f"{path} belongs to another run (fingerprint {final['fingerprint']}; this run's "
@@ -348,7 +344,7 @@ def read_seconds(run_dir: str | os.PathLike) -> float | None:
             return float(lines[-1].split(",")[1]) if len(lines) > 1 else None
         except (IndexError, ValueError):
             raise RunFileError(f"{run_dir / TIMING} is damaged (its last line is {lines[-1]!r})") from None
-    final = _json(run_dir / FINAL) if (run_dir / FINAL).exists() else {}
+    final = read_json(run_dir / FINAL) if (run_dir / FINAL).exists() else {}
     return float(final["seconds"]) if isinstance(final, dict) and "seconds" in final else None
 
 
@@ -417,7 +413,7 @@ def result(run_dir: str | os.PathLike, steps: int | None = None) -> Result:
     try:
         final = read_final(run_dir)
         rows = read_rows(run_dir)
-        meta = _json(run_dir / CONFIG) if (run_dir / CONFIG).exists() else {}
+        meta = read_json(run_dir / CONFIG) if (run_dir / CONFIG).exists() else {}
     except RunFileError as exc:
         out.excluded = f"damaged: {exc}"
         return out
@@ -435,131 +431,6 @@ def result(run_dir: str | os.PathLike, steps: int | None = None) -> Result:
     else:
         out.rows = rows
     return out
-
-
-# --- sweeps ------------------------------------------------------------------------------
-def run_path(sweep_dir: str | os.PathLike, name: str) -> Path:
-    """``SWEEP_DIR/runs/<name>``, refused unless it resolves to a direct child of ``runs``."""
-    runs = (Path(sweep_dir) / RUNS).resolve()
-    path = (runs / str(name)).resolve()
-    if path.parent != runs or name in ("", ".", ".."):
-        raise ValueError(f"run name {name!r} would leave {runs}; run names are plain file names")
-    return path
-
-
-def run_names(sweep_dir: str | os.PathLike) -> set[str]:
-    """The names of the run directories under ``SWEEP_DIR/runs`` (whether or not sweep.json lists them)."""
-    runs = Path(sweep_dir) / RUNS
-    return {p.name for p in runs.iterdir() if p.is_dir()} if runs.is_dir() else set()
-
-
-def selected_dir(sweep_dir: str | os.PathLike) -> Path:
-    """``SWEEP_DIR/selected``: the sweep of a selection's settings on fresh seeds."""
-    return Path(sweep_dir) / SELECTED
-
-
-def has_sweep(sweep_dir: str | os.PathLike) -> bool:
-    """Whether ``sweep_dir`` holds a sweep (its sweep.json)."""
-    return (Path(sweep_dir) / SWEEP).exists()
-
-
-def has_selection(sweep_dir: str | os.PathLike) -> bool:
-    """Whether a sweep holds a selection (its selection.json)."""
-    return (Path(sweep_dir) / SELECTION).exists()
-
-
-def sweep_lock_file(sweep_dir: str | os.PathLike) -> Path:
-    """``SWEEP_DIR/.sweep.lock``, held by the processes running the sweep (the directory is made)."""
-    Path(sweep_dir).mkdir(parents=True, exist_ok=True)
-    return Path(sweep_dir) / ".sweep.lock"
-
-
-def write_sweep(sweep_dir: str | os.PathLike, record: dict) -> None:
-    """``SWEEP_DIR/sweep.json``, with the ``runs/`` directory beside it."""
-    (Path(sweep_dir) / RUNS).mkdir(parents=True, exist_ok=True)
-    atomic_write(Path(sweep_dir) / SWEEP, json.dumps(record, indent=2))
-
-
-def read_sweep(sweep_dir: str | os.PathLike) -> dict:
-    """``SWEEP_DIR/sweep.json``; ``RunFileError`` naming the file if it is missing or damaged."""
-    path = Path(sweep_dir) / SWEEP
-    if not path.exists():
-        raise RunFileError(f"{sweep_dir} is not a sweep directory (no {SWEEP})")
-    record = _json(path)
-    if not isinstance(record, dict) or not isinstance(record.get("runs"), list) or not all(
-            isinstance(r, dict) and {"name", "algo", "env"} <= set(r) for r in record["runs"]):
-        raise RunFileError(f"{path} is not a tops sweep record (no 'runs' list of runs with name, algo and env)")
-    return record
-
-
-@dataclass(frozen=True)
-class SweepRun:
-    """One run as a sweep states it."""
-
-    sweep_dir: Path
-    name: str
-    algo: str
-    label: str
-    env: str
-    seed: int | None
-    steps: int | None
-    grid_point: dict
-    path: Path | None = None
-    """The run directory itself, for a run outside any sweep (``sweep_dir`` is then that directory)."""
-
-    @property
-    def dir(self) -> Path:
-        """The run's directory: ``SWEEP_DIR/runs/<name>``, or ``path`` for a run outside a sweep."""
-        return self.path if self.path is not None else run_path(self.sweep_dir, self.name)
-
-    @property
-    def group(self) -> str:
-        """The contender and its grid point: what figures and tables keep apart."""
-        point = ", ".join(f"{k}={v}" for k, v in self.grid_point.items())
-        return self.label + (f" ({point})" if point else "")
-
-    def result(self) -> Result:
-        """The run as a result at the budget the sweep states (``result``)."""
-        return result(self.dir, self.steps)
-
-
-def sweep_runs(sweep_dirs: str | os.PathLike | Iterable[str | os.PathLike]) -> list[SweepRun]:
-    """Every run the sweep(s) state, in their order; a run directory given in place of a sweep
-    (``tops train --out DIR``) is one run, labelled by its algorithm and lam (runs of one
-    configuration on several seeds, given one by one, are that contender's seeds)."""
-    dirs = [sweep_dirs] if isinstance(sweep_dirs, (str, os.PathLike)) else list(sweep_dirs)
-    out = []
-    for d in map(Path, dirs):
-        if not has_sweep(d) and has_config(d):
-            meta = read_config(d)
-            cfg = meta.get("config", {})
-            algo = cfg.get("algo", meta.get("contender", "?"))
-            point = {"lam": cfg["lam"]} if "lam" in cfg else {}  # runs at two lams stay apart in a figure
-            out.append(SweepRun(d, d.name, algo, meta.get("contender") or algo, str(meta["env"]), cfg.get("seed"),
-                                meta.get("steps"), point, path=d))
-            continue
-        if not has_sweep(d):
-            raise RunFileError(f"{d} is neither a sweep directory (no {SWEEP}) nor a run directory (no {CONFIG})")
-        for r in read_sweep(d)["runs"]:
-            out.append(SweepRun(d, r["name"], r["algo"], r.get("label") or r["algo"], r["env"], r.get("seed"),
-                                r.get("steps"), dict(r.get("grid_point") or {})))
-    return out
-
-
-def write_selection(sweep_dir: str | os.PathLike, metric: str, selection: dict) -> None:
-    """Write ``SWEEP_DIR/selection.json``: the ``selection`` and the ``metric`` it was made on."""
-    atomic_write(Path(sweep_dir) / SELECTION, json.dumps({"metric": metric, "selection": selection}, indent=2))
-
-
-def read_selection(sweep_dir: str | os.PathLike) -> dict | None:
-    """``SWEEP_DIR/selection.json`` (None if there is none)."""
-    path = Path(sweep_dir) / SELECTION
-    if not path.exists():
-        return None
-    record = _json(path)
-    if not isinstance(record, dict) or not isinstance(record.get("selection"), dict):
-        raise RunFileError(f"{path} is not a tops selection (no 'selection' mapping)")
-    return record
 
 
 # --- a run directory's name, and a run extended past its budget ----------------------------------
@@ -586,7 +457,7 @@ def same_result_files(a: str | os.PathLike, b: str | os.PathLike) -> dict[str, b
     final.json apart from its fingerprint (a rerun of a run made before fingerprints were kept
     has one where the original has none)."""
     def final(d) -> bytes:
-        record = _json(Path(d) / FINAL)
+        record = read_json(Path(d) / FINAL)
         record.pop("fingerprint", None)
         return json.dumps(record, indent=2).encode()
 

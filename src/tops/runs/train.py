@@ -25,7 +25,7 @@ from typing import Any
 
 from ..agent import Agent, agent_from_payload, make
 from ..config import with_predated
-from ..persist import run_lock
+from ..persist import real_path, run_lock
 from ..version import __version__
 from . import rundir
 from .checkpoints import (latest_checkpoint, read_final_model, rebuild_rows, saved_rows,
@@ -90,7 +90,7 @@ def train_seeds(
     seeds, run_dirs = list(seeds), [Path(d) for d in run_dirs]
     if not seeds or len(seeds) != len(run_dirs):
         raise ValueError(f"one run directory per seed: {len(seeds)} seeds, {len(run_dirs)} directories")
-    if len(set(seeds)) != len(seeds) or len({d.resolve() for d in run_dirs}) != len(run_dirs):
+    if len(set(seeds)) != len(seeds) or len({real_path(d) for d in run_dirs}) != len(run_dirs):
         raise ValueError(f"seeds and run directories must be distinct, got seeds {seeds}")
     if fingerprint is not None and len(seeds) > 1:
         raise ValueError("a fingerprint names one run; give it with one seed (each seed's run has its own)")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import torch
@@ -10,7 +9,7 @@ import torch
 from ..envs.spaces import decode_actions, encode_obs
 from ..envs.vector import join
 from .normalize import Stacked
-from .sampler import RunFailure
+from .checks import OBS_RULE, REWARD_RULE, RunFailure, bad_obs, bad_reward, obs_ok, rewards_ok
 
 MAX_EPISODE_STEPS = 100_000  # an evaluation episode is refused beyond this many steps
 NOISE_BLOCK = 256  # evaluation draws the noise of this many steps at a time
@@ -86,10 +85,10 @@ def run_episodes_many(
                 if f is not None:
                     noise[:, k] = f
         x = encode_obs(raw, obs_spec)
-        if not math.isfinite(float(x.sum())):  # one sum per step; the rows only if it fails
-            j = int(np.flatnonzero(~np.isfinite(x).all(1))[0])
+        if not obs_ok(x):
+            j = bad_obs(x)
             raise RunFailure(f"eval env {_name(j, n, kk)} returned a non-finite observation {raw[j].tolist()!r} after "
-                             f"{length[j]} steps of an evaluation episode; observations must be finite numbers", j // n)
+                             f"{length[j]} steps of an evaluation episode; {OBS_RULE}", j // n)
         if length.max() >= max_steps:
             raise RunFailure(f"eval env {_name(int(length.argmax()), n, kk)} has not ended an evaluation episode in "
                              f"{max_steps} steps; evaluation needs episodes that end: give the env a time limit "
@@ -97,6 +96,10 @@ def run_episodes_many(
         a = act(norm(x.reshape(kk, n, -1)), None if noise is None else noise[step % NOISE_BLOCK])
         step += 1
         raw, r, term, trunc, _ = joined.step(decode_actions(a.reshape(kk * n, *a.shape[2:]), act_spec), active)
+        if not rewards_ok(np.where(active, r, 0.0)):  # the check training makes, at the same point
+            j, what = bad_reward(np.where(active, r, 0.0))
+            raise RunFailure(f"eval env {_name(j, n, kk)} returned {what} at step {length[j] + 1} of an evaluation "
+                             f"episode; {REWARD_RULE}", j // n)
         if length.max() >= rewards.shape[1]:
             rewards = np.concatenate([rewards, np.zeros_like(rewards)], 1)
         rewards[active, length[active]] = r[active]

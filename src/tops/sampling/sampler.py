@@ -15,7 +15,6 @@ run's batch is bit for bit the batch it collects alone.
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import torch
@@ -24,40 +23,24 @@ from ..envs.envpool import EnvpoolVectorEnv
 from ..envs.spaces import SpaceSpec, decode_actions, encode_obs
 from ..envs.vector import VectorEnv, join
 from .batch import Batch
+from .checks import OBS_RULE, REWARD_RULE, RunFailure, bad_obs, bad_reward, obs_ok, rewards_ok
 from .normalize import RunningNormalizer, Stacked
 
-F32_MAX = float(np.finfo(np.float32).max)  # the batch stores rewards as float32
-
-
-class RunFailure(ValueError):
-    """A loop of several runs met bad data from run ``run``'s envs (its message says what)."""
-
-    def __init__(self, message: str, run: int):
-        super().__init__(message)
-        self.run = run
-
-
 def _bad_reward(samplers: list["Sampler"], r: np.ndarray, t: int) -> None:
-    # a reward beyond float32's range would become inf in the batch (stored as float32)
-    bad = np.flatnonzero(~np.isfinite(r) | (np.abs(r) > F32_MAX))
-    if not bad.size:  # only the sum of the envs' rewards was large: each one is fine
+    found = bad_reward(r)
+    if found is None:  # only the sum of the envs' rewards was large: each one is fine
         return
-    j = int(bad[0])
+    j, what = found
     s, i = samplers[j // samplers[0].n_envs], j % samplers[0].n_envs
-    kind = "a non-finite reward" if not math.isfinite(r[j]) else "a reward beyond float32's range,"
-    raise RunFailure(
-        f"{s._env_name(i)} returned {kind} {float(r[j])!r} at environment step {s._step_of(t, i)}; rewards "
-        f"must be finite numbers with |r| <= {F32_MAX:.3g}", j // samplers[0].n_envs
-    )
+    raise RunFailure(f"{s._env_name(i)} returned {what} at environment step {s._step_of(t, i)}; {REWARD_RULE}",
+                     j // samplers[0].n_envs)
 
 
 def _bad_obs(samplers: list["Sampler"], obs: np.ndarray, t: int) -> None:
-    j = int(np.flatnonzero(~np.isfinite(np.asarray(obs, np.float64).reshape(len(obs), -1)).all(1))[0])
+    j = bad_obs(obs)
     s, i = samplers[j // samplers[0].n_envs], j % samplers[0].n_envs
-    raise RunFailure(
-        f"{s._env_name(i)} returned a non-finite observation {np.asarray(obs[j]).tolist()!r} at environment "
-        f"step {s._step_of(t, i)}; observations must be finite numbers", j // samplers[0].n_envs
-    )
+    raise RunFailure(f"{s._env_name(i)} returned a non-finite observation {np.asarray(obs[j]).tolist()!r} at "
+                     f"environment step {s._step_of(t, i)}; {OBS_RULE}", j // samplers[0].n_envs)
 
 
 def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators: list[torch.Generator]) -> list[Batch]:
@@ -90,11 +73,11 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
         obs = current
         a = act(obs, noise[t])
         raw_next, r, term, trunc, final = envs.step(decode_actions(a.reshape(kk * e, *a.shape[2:]), act_spec))
-        if not abs(float(r.sum())) <= F32_MAX:  # NaN, inf or beyond float32; before the statistics see it
+        if not rewards_ok(r):  # NaN, inf or beyond float32; before the statistics see it
             _bad_reward(samplers, r, t)
         rew_buf[t], term_buf[t] = r.reshape(kk, e), term.reshape(kk, e)
         next_enc = encode_obs(raw_next, obs_spec)
-        if not math.isfinite(next_enc.sum()) and not np.isfinite(next_enc).all():  # cheap test first
+        if not obs_ok(next_enc):
             _bad_obs(samplers, next_enc, t)
         next_enc = next_enc.reshape(kk, e, od)
         norm.update(next_enc)

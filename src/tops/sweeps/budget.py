@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..runs import rundir
-from ..runs.rundir import run_path
+from ..runs import rundir, sweepdir
+from ..runs.sweepdir import run_path
 from .execute import pack
 from .spec import RunSpec
 
@@ -49,7 +49,7 @@ class RunCost:
         return at[-1] if at else self.lengths[0][1]
 
 
-def run_cost(run: rundir.SweepRun) -> RunCost:
+def run_cost(run: sweepdir.SweepRun) -> RunCost:
     """The cost of a finished run of a sweep; ``ValueError`` if it is not finished."""
     seconds = rundir.read_seconds(run.dir)
     rows = rundir.read_rows(run.dir)
@@ -92,7 +92,7 @@ def estimate(sweep_dirs, protocol: Protocol, *, labels: list[str] | None = None,
     if not (math.isfinite(speedup) and speedup > 0):
         raise ValueError(f"speedup must be a positive number, got {speedup!r}")
     per: dict[tuple[str, str], list[float]] = {}
-    for run in rundir.sweep_runs(sweep_dirs):
+    for run in sweepdir.sweep_runs(sweep_dirs):
         if (labels is not None and run.label not in labels) or (envs is not None and run.env not in envs):
             continue
         cost = run_cost(run)
@@ -123,7 +123,7 @@ def study_cost(sweep_dir: str | os.PathLike, seeds_per_process: int = 1, workers
     of its runs' (runs in lockstep share the process's clock); ``process_hours`` in all, and
     ``seeds_per_hour`` on ``workers`` cores, those hours spread evenly over them."""
     sweep_dir = Path(sweep_dir)
-    runs = [RunSpec(**r) for r in rundir.read_sweep(sweep_dir)["runs"]]
+    runs = [RunSpec(**r) for r in sweepdir.read_sweep(sweep_dir)["runs"]]
     known = sorted({r.label for r in runs})
     unknown = sorted(set(labels or ()) - set(known))
     if unknown:

@@ -15,8 +15,8 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Callable
 
-from ..runs import rundir
-from ..runs.rundir import run_path
+from ..runs import rundir, sweepdir
+from ..runs.sweepdir import run_path
 from .spec import MAX_RUNS, RunSpec, SweepSpec, expand
 
 
@@ -201,7 +201,7 @@ def run_sweep(
     sweep_dir = Path(sweep_dir)
     record = {"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}
     with _sweep_lock(sweep_dir, record):
-        rundir.write_sweep(sweep_dir, record)
+        sweepdir.write_sweep(sweep_dir, record)
         return _run_all(spec, runs, sweep_dir, workers, backend, address, report, allow_drift, seeds_per_process,
                         deadline)
 
@@ -213,12 +213,12 @@ def _sweep_lock(sweep_dir: Path, record: dict):
     replace the sweep.json the first one reads."""
     from ..persist import try_lock
 
-    lock = rundir.sweep_lock_file(sweep_dir)
+    lock = sweepdir.sweep_lock_file(sweep_dir)
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     try:
         if not try_lock(fd):
             try:
-                running = rundir.read_sweep(sweep_dir)
+                running = sweepdir.read_sweep(sweep_dir)
             except rundir.RunFileError:
                 running = None
             if running is None or json.loads(json.dumps(running.get("spec"))) != json.loads(json.dumps(record["spec"])):
@@ -256,7 +256,7 @@ def _run_all(spec: SweepSpec, runs: list[RunSpec], sweep_dir: Path, workers: int
             report(f"note: finished runs of this sweep ran under other software ({'; '.join(changed)}); "
                    f"the missing runs cannot reproduce them bit for bit")
     report(f"{len(runs)} runs: {len(runs) - len(todo)} already done, {len(todo)} to run ({backend}, {workers} workers)")
-    others = sorted(rundir.run_names(sweep_dir) - {r.name for r in runs})
+    others = sorted(sweepdir.run_names(sweep_dir) - {r.name for r in runs})
     if others:  # runs of earlier settings keep their directories; the sweep neither uses nor mixes them
         report(f"note: {len(others)} run director{'y' if len(others) == 1 else 'ies'} under {sweep_dir / rundir.RUNS} "
                f"belong to other settings and are not part of this sweep")

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..runs import rundir
-from ..runs.rundir import run_path
+from ..runs import rundir, sweepdir
+from ..runs.sweepdir import run_path
 from .spec import RUN_KEYS, RunSpec, SweepSpec, expand, window_rows
 
 
@@ -26,7 +26,7 @@ def select_best(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
                 runs: list[RunSpec] | None = None, window: int = 1, window_rule: str = "steps") -> dict:
     """``best_points``, saved to ``SWEEP_DIR/selection.json`` and returned."""
     selection = best_points(sweep_dir, metric, minimize, runs, window, window_rule)
-    rundir.write_selection(Path(sweep_dir), metric, selection)
+    sweepdir.write_selection(Path(sweep_dir), metric, selection)
     return selection
 
 
@@ -40,7 +40,7 @@ def point_scores(sweep_dir: str | os.PathLike, metric: str, runs: list[RunSpec] 
     rundir.column(metric)  # an unknown metric is refused by name
     window_rows([], window, window_rule)  # so are a bad window and rule, before any run is read
     sweep_dir = Path(sweep_dir)
-    stated = rundir.sweep_runs(sweep_dir) if runs is None else [r.in_sweep(sweep_dir) for r in runs]
+    stated = sweepdir.sweep_runs(sweep_dir) if runs is None else [r.in_sweep(sweep_dir) for r in runs]
     scores: dict[tuple[str, str, str], list[float]] = {}
     for r in stated:
         res = r.result()
@@ -97,14 +97,14 @@ def waiting_runs(sweep_dir: str | os.PathLike, names: list[str]) -> list[str]:
     return [n for n in names if rundir.status(run_path(sweep_dir, n)) in ("new", "unfinished")]
 
 
-def selected_runs(sweep_dir: str | os.PathLike, window_rule: str | None = None) -> list[rundir.SweepRun]:
+def selected_runs(sweep_dir: str | os.PathLike, window_rule: str | None = None) -> list[sweepdir.SweepRun]:
     """The final runs (under ``SWEEP_DIR/selected``) of the selection a sweep's finished grid makes
     by its recorded select block, read with ``window_rule`` in place of the block's own where given:
     the runs ``tops sweep`` trains for that selection, named as it names them, whether or not
     ``selected/sweep.json`` lists them now (a selection by another rule lists others, and the
     directories of both stay side by side). Refused while a grid run is not finished."""
     sweep_dir = Path(sweep_dir)
-    record = rundir.read_sweep(sweep_dir)
+    record = sweepdir.read_sweep(sweep_dir)
     spec = SweepSpec.parse(record["spec"])
     if spec.select is None:
         raise ValueError(f"{sweep_dir / rundir.SWEEP} records no select block: its sweep selects nothing")
@@ -115,7 +115,7 @@ def selected_runs(sweep_dir: str | os.PathLike, window_rule: str | None = None) 
     chosen = spec.select
     rule = chosen.window_rule if window_rule is None else window_rule
     selection = best_points(sweep_dir, chosen.metric, chosen.minimize, window=chosen.window, window_rule=rule)
-    return [r.in_sweep(rundir.selected_dir(sweep_dir)) for r in expand(selected_spec(spec, selection))]
+    return [r.in_sweep(sweepdir.selected_dir(sweep_dir)) for r in expand(selected_spec(spec, selection))]
 
 
 
@@ -141,7 +141,7 @@ def scale_factors(sweep_dir: str | Path, selection: dict) -> dict[tuple[str, str
     ``{(label, env): {setting: factor}}``."""
     from ..algorithms import REGISTRY
 
-    sweep = rundir.read_sweep(sweep_dir)
+    sweep = sweepdir.read_sweep(sweep_dir)
     scale_grid, runs = sweep["spec"].get("scale_grid") or {}, sweep["runs"]
     out: dict[tuple[str, str], dict[str, float]] = {}
     for label, by_env in selection.items():
@@ -191,7 +191,7 @@ def _side_by_side(first: dict, second: dict, envs: list[str], heads: tuple[str, 
 
 def _envs(sweep_dir: str | Path, selection: dict) -> list[str]:
     """The sweep's envs in its order (those of ``selection`` where its sweep.json names none)."""
-    return rundir.read_sweep(sweep_dir)["spec"].get("envs") or sorted(
+    return sweepdir.read_sweep(sweep_dir)["spec"].get("envs") or sorted(
         {e for by_env in selection.values() for e in by_env})
 
 
@@ -267,7 +267,7 @@ def grid_edges(sweep_dir: str | Path, selection: dict) -> tuple[str, int, int, f
     chance)``, ``chance`` the number of cells expected at an edge were each point chosen uniformly
     at random from its grid (with two axes of three or four values most cells are). A choice at an
     edge says the best setting may lie beyond the grid."""
-    runs = rundir.read_sweep(sweep_dir)["runs"]
+    runs = sweepdir.read_sweep(sweep_dir)["runs"]
     lines = ["| contender | task | chosen | at the edge |", "|---|---|---|---|"]
     edge = cells = 0
     chance = 0.0

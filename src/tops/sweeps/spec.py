@@ -63,7 +63,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
-from ..runs import rundir
+from ..runs import sweepdir
 from ..runs.provenance import fingerprint
 
 @dataclass
@@ -85,9 +85,9 @@ class RunSpec:
     def __post_init__(self) -> None:
         self.label = self.label or self.algo
 
-    def in_sweep(self, sweep_dir: str | os.PathLike) -> rundir.SweepRun:
-        """The run as ``rundir.sweep_runs`` states it, in ``sweep_dir``."""
-        return rundir.SweepRun(Path(sweep_dir), self.name, self.algo, self.label, self.env, self.seed, self.steps,
+    def in_sweep(self, sweep_dir: str | os.PathLike) -> sweepdir.SweepRun:
+        """The run as ``sweepdir.sweep_runs`` states it, in ``sweep_dir``."""
+        return sweepdir.SweepRun(Path(sweep_dir), self.name, self.algo, self.label, self.env, self.seed, self.steps,
                                self.grid_point)
 
 
@@ -107,6 +107,8 @@ def read_sweep_file(path: str | os.PathLike) -> dict:
     try:
         with open(path) as f:
             spec = yaml.load(f, Loader=_loader())
+    except ValueError as exc:  # the loader's depth bound
+        raise ValueError(f"{path} {exc}") from None
     except yaml.YAMLError as exc:  # one line: where the file stops being YAML
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
@@ -125,7 +127,18 @@ def _loader():
     import yaml
 
     class Loader(yaml.SafeLoader):
-        pass
+        depth = 0
+
+        def compose_node(self, parent, index):  # YAML's composer recurses once per level
+            self.depth += 1
+            try:
+                if self.depth > MAX_SWEEP_DEPTH:
+                    mark = self.peek_event().start_mark
+                    raise ValueError(f"nests deeper than {MAX_SWEEP_DEPTH} levels at line {mark.line + 1}; no "
+                                     f"sweep needs that")
+                return super().compose_node(parent, index)
+            finally:
+                self.depth -= 1
 
     Loader.add_implicit_resolver(
         "tag:yaml.org,2002:float",
@@ -134,6 +147,7 @@ def _loader():
 
 
 MAX_SWEEP_VALUES = 100_000  # nodes of a sweep file, aliases expanded
+MAX_SWEEP_DEPTH = 50  # levels of nesting of a sweep file (a sweep uses about 5)
 
 
 def _bounded(value: Any, where: str, limit: int = MAX_SWEEP_VALUES) -> None:
@@ -504,7 +518,8 @@ MAX_RUNS = 10_000  # runs a sweep may expand to unless its caller raises the bou
 def run_count(spec: SweepSpec) -> int:
     """How many runs a sweep expands to at most (a risk-neutral contender's runs do not multiply
     over a ``lam`` axis), counted without expanding it."""
-    per_point = len(spec.algos) * len(spec.envs) * len(spec.seed_list)
+    seeds = spec.seeds if isinstance(spec.seeds, int) else len(spec.seeds)  # a count is never listed out here
+    per_point = len(spec.algos) * len(spec.envs) * seeds
     axes = [len(v) for v in spec.grid.values()]
     families = set(spec.scale_grid) | set(spec.actor_grid)
     scaled = max((math.prod(len(f) for k, f in {**spec.scale_grid.get(a, {}), **spec.actor_grid.get(a, {})}.items()

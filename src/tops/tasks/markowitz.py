@@ -35,6 +35,11 @@ from dataclasses import dataclass
 import numpy as np
 
 KKT_TOL = 1e-9  # residual of a face's KKT system, and the slack of w >= 0, in the solver
+MAX_EXACT_ASSETS = 12  # the solver enumerates the simplex's 2^n - 1 faces: 4,095 at 12 assets, a second or less
+
+
+class TooManyAssets(ValueError):
+    """The exact solver was asked for more assets than ``MAX_EXACT_ASSETS``."""
 
 
 class _SimplexQP:
@@ -43,6 +48,9 @@ class _SimplexQP:
     ``(b_S, 0)`` plus the one for ``(0, 1)``), so each face is solved once, here."""
 
     def __init__(self, b: np.ndarray, H: np.ndarray):
+        if b.size > MAX_EXACT_ASSETS:
+            raise TooManyAssets(f"the exact optimum enumerates the 2^n - 1 faces of the simplex, so it is computed "
+                                f"for at most {MAX_EXACT_ASSETS} assets; this task has {b.size}")
         self.b, self.H = b, H
         self.faces = []
         for k in range(1, b.size + 1):
@@ -88,9 +96,11 @@ def check_problem(mu, sigma, lam: float) -> tuple[np.ndarray, np.ndarray]:
     """``mu`` and ``sigma`` as float arrays, checked: a vector of means, a symmetric positive
     semi-definite covariance, and ``lam >= 0``; ``ValueError`` otherwise."""
     mu, sigma = np.asarray(mu, np.float64), np.asarray(sigma, np.float64)
-    if mu.ndim != 1 or sigma.shape != (mu.size, mu.size):
+    if mu.ndim != 1 or mu.size < 1 or sigma.shape != (mu.size, mu.size):
         raise ValueError(f"mu must be a vector of n asset means and sigma an (n, n) covariance, got shapes "
                          f"{mu.shape} and {sigma.shape}")
+    if not (np.isfinite(mu).all() and np.isfinite(sigma).all()):
+        raise ValueError(f"mu and sigma must hold finite numbers, got mu={mu.tolist()}")
     if not np.allclose(sigma, sigma.T) or np.linalg.eigvalsh(sigma).min() < -1e-12:
         raise ValueError("sigma must be a symmetric positive semi-definite covariance matrix")
     if not (math.isfinite(lam) and lam >= 0):

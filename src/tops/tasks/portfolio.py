@@ -69,10 +69,26 @@ REGIME_P = np.array([[0.75, 0.10, 0.15],
                      [0.20, 0.10, 0.70]])
 
 
+MAX_ASSETS = 1024  # a task's assets (its exact optimum is computed for up to markowitz.MAX_EXACT_ASSETS)
+
+
 def covariance(vol, corr) -> np.ndarray:
-    """The covariance matrix of volatilities ``vol`` and correlations ``corr``."""
-    vol = np.asarray(vol, np.float64)
-    return np.asarray(corr, np.float64) * np.outer(vol, vol)
+    """The covariance matrix of volatilities ``vol`` (finite, >= 0) and correlations ``corr`` (a
+    symmetric matrix with unit diagonal and entries in [-1, 1]); ``ValueError`` naming what is wrong."""
+    try:
+        vol, corr = np.asarray(vol, np.float64), np.asarray(corr, np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"vol must be a list of numbers and corr a square matrix of numbers, got {vol!r}, {corr!r}") from None
+    if vol.ndim != 1 or not 1 <= vol.size <= MAX_ASSETS:
+        raise ValueError(f"vol must be a list of 1 to {MAX_ASSETS} volatilities, one per asset, got shape {vol.shape}")
+    if not (np.isfinite(vol).all() and (vol >= 0).all()):
+        raise ValueError(f"vol must hold finite volatilities >= 0 (a standard deviation has no sign), got {vol.tolist()}")
+    if corr.shape != (vol.size, vol.size):
+        raise ValueError(f"corr must be a ({vol.size}, {vol.size}) matrix for {vol.size} assets, got shape {corr.shape}")
+    if not (np.isfinite(corr).all() and np.allclose(corr, corr.T) and np.allclose(np.diag(corr), 1.0)
+            and np.abs(corr).max() <= 1.0 + 1e-12):
+        raise ValueError("corr must be a correlation matrix: symmetric, ones on the diagonal, entries in [-1, 1]")
+    return corr * np.outer(vol, vol)
 
 
 def action_to_weights(action) -> np.ndarray:
@@ -130,6 +146,12 @@ class _PortfolioBase(gym.Env):
         """The optimum of the per-step ``J_lambda`` at each ``lam`` and where it sits: per-step
         ``mean`` and ``var``, ``return_mean`` and ``return_std`` of an episode, ``j``, ``weights``."""
         return [self.optimum(float(lam)) for lam in np.atleast_1d(np.asarray(lams, np.float64))]
+
+    @property
+    def exact_optimum(self) -> bool:
+        """Whether ``optimum`` can be computed (at most ``markowitz.MAX_EXACT_ASSETS`` assets); the
+        exact scores and frontiers of ``tops`` skip the gap where it cannot."""
+        return self.n_assets <= markowitz.MAX_EXACT_ASSETS
 
     def objective_gap(self, lam: float, j: float) -> float:
         """``(J* - J) / (J* - J(1/n))``: 0 at the optimum, 1 for no better than equal weights."""

@@ -126,6 +126,9 @@ def _saved(path: Path) -> InstanceResult | None:
         return None  # missing or damaged: run it (again)
 
 
+MAX_VERIFY_RUNS = 100_000  # runs one verify call may list
+
+
 def run_many(
     algos: list[str],
     lams: list[float],
@@ -143,9 +146,15 @@ def run_many(
     instead of run again, so an interrupted study resumes."""
     from ..persist import atomic_write
 
-    for name, v in (("seeds", seeds), ("seeds_per_process", seeds_per_process)):
+    for name, v in (("instances", instances), ("seeds", seeds), ("seeds_per_process", seeds_per_process)):
         if not isinstance(v, int) or isinstance(v, bool) or v < 1:
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    total = len(algos) * len(lams) * instances * seeds  # counted before any job is listed
+    if total > MAX_VERIFY_RUNS:
+        raise ValueError(f"{len(algos)} algorithms x {len(lams)} lams x {instances} instances x {seeds} seeds is "
+                         f"{total:,} runs, more than {MAX_VERIFY_RUNS:,}; lower --instances or --seeds")
+    if not algos or not lams:
+        raise ValueError("give at least one algorithm and one lam")
     jobs = [(a, l, i, s, kw) for a in algos for l in lams for i in range(instances) for s in range(seeds)]
     out: list[InstanceResult] = []
     todo = jobs
