@@ -35,6 +35,21 @@ class CountEnv(gym.Env):
         return np.array([float(self.t)], np.float32), r, term, False, {}
 
 
+class NanRewardEnv(CountEnv):
+    """``CountEnv`` with a time limit of 20 whose reward is NaN from its ``nan_at``-th step of an
+    episode on (never, by default): a run that fails at run time."""
+
+    def __init__(self, nan_at: int | None = None):
+        super().__init__()
+        self.nan_at = nan_at
+
+    def step(self, action):
+        obs, r, term, _, info = super().step(action)
+        if self.nan_at is not None and self.t >= self.nan_at:
+            r = float("nan")
+        return obs, r, term, self.t >= 20, info
+
+
 def count_env(terminate_at=None, max_steps=None, continuous=False, reward=None):
     def build():
         e = CountEnv(terminate_at, continuous, reward)

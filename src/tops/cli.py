@@ -152,6 +152,10 @@ def train(
 
     if resume:
         try:
+            given = [real_path(r) for r in resume]
+            if len(set(given)) != len(given):
+                twice = next(r for r, g in zip(resume, given) if given.count(g) > 1)
+                raise ValueError(f"--resume {twice} is given twice; name each run once")
             if out is not None and (len(resume) > 1 or real_path(out) != real_path(resume[0])):
                 raise ValueError(f"--resume continues {resume[0]} in its own directory; --out {out} is refused "
                                  f"(to continue a copy, copy {resume[0]} to {out} and --resume {out})")
@@ -472,12 +476,16 @@ def frontier(
     """Draw the lam frontier: mean against spread of each contender's final policy as lam grows, in
     the return plane and the per-step plane, with the exact frontier on tasks that have one."""
     from .analysis.frontier import plot_frontier
+    from .analysis.plot import left_out, left_out_summary
 
     try:
         png, md = plot_frontier([sweep_dir, *with_], out, step_std=step_std)
+        skipped = left_out([sweep_dir, *with_])
     except (ValueError, OSError) as exc:
         _fail(exc)
     typer.echo(f"figure: {png}\ntable: {md}")
+    if skipped:
+        typer.secho(f"warning: left out of the frontier: {left_out_summary(skipped)}", fg=typer.colors.YELLOW, err=True)
 
 
 def parse_pairs(texts: list[str]) -> list[tuple[str, str]]:

@@ -353,9 +353,21 @@ def check_names(settings: dict[str, Any]) -> None:
         )
 
 
+def _plain(v: Any) -> Any:
+    """A NumPy scalar as the Python number it holds (``np.float32(1)`` is the setting ``1.0``), in a
+    list or tuple too; anything else as it is."""
+    if hasattr(v, "dtype") and hasattr(v, "item") and getattr(v, "shape", None) == ():
+        return v.item()
+    if isinstance(v, (list, tuple)):
+        return type(v)(_plain(x) for x in v)
+    return v
+
+
 def config_from_settings(**settings: Any) -> Config:
-    """Build a ``Config`` from keywords, refusing unknown names with close matches."""
+    """Build a ``Config`` from keywords, refusing unknown names with close matches (NumPy scalars
+    taken as the numbers they hold)."""
     check_names(settings)
+    settings = {k: _plain(v) for k, v in settings.items()}
     if "hidden" in settings:
         if not isinstance(settings["hidden"], (list, tuple)):
             raise ValueError(f"hidden must be a list of layer widths such as [64, 64] (--set 'hidden=[64,64]'), "

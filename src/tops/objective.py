@@ -49,15 +49,22 @@ def _as_float_array(values: Any, name: str) -> np.ndarray:
     return arr
 
 
+def check_number(name: str, value: Any, minimum: float | None = None) -> float:
+    """``value`` as a float: a real number (a NumPy scalar too), finite, and ``>= minimum`` where
+    given; ``ValueError`` naming ``name`` otherwise (a string such as ``"1"`` or a bool is no number)."""
+    import numbers
+
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.number)):
+        raise ValueError(f"{name} must be a real number{'' if minimum is None else f' >= {minimum:g}'}, got {value!r}")
+    out = float(value)
+    if not math.isfinite(out) or (minimum is not None and out < minimum):
+        raise ValueError(f"{name} must be a finite number{'' if minimum is None else f' >= {minimum:g}'}, got {value!r}")
+    return out
+
+
 def check_lam(lam: Any) -> float:
-    """Return ``lam`` as a float, refusing negative or non-finite values."""
-    try:
-        value = float(lam)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"lam must be a real number >= 0, got {lam!r}") from exc
-    if not math.isfinite(value) or value < 0:
-        raise ValueError(f"lam must be a finite number >= 0, got {lam!r}")
-    return value
+    """Return ``lam`` as a float, refusing anything but a finite real number >= 0."""
+    return check_number("lam", lam, 0.0)
 
 
 def estimate_y(rewards: Any) -> float:

@@ -100,9 +100,15 @@ def atomic_write(path: str | os.PathLike, content: str | bytes | Callable[[Binar
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(exc, RuntimeError) and "write" in str(exc).lower():  # torch.save's words for a failed write
+            detail = " ".join(str(exc).split("\n")[0].split("]")[-1].split()).lstrip(". ")
+            raise OSError(f"cannot write {path}: the write failed ({detail}); is the disk full? The file it "
+                          f"would have replaced is unchanged") from None
+        if isinstance(exc, OSError) and exc.filename is None:
+            raise OSError(exc.errno, f"cannot write {path}: {exc.strerror or exc}") from None
         raise
 
 

@@ -68,13 +68,26 @@ def test_ray_sweep_gives_the_same_layout(tmp_path):
 
 
 def test_a_failing_run_is_recorded_and_does_not_stop_the_sweep(tmp_path):
-    # a keyword the env does not take fails at run time (bad settings are refused before any run)
-    spec = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1, algo_settings={"tops-ppo": {"env_kwargs": {"no_such": 1}}})
+    # an env whose reward turns NaN for one contender's runs fails at run time
+    import gymnasium as gym
+
+    if "tests/NanReward-v0" not in gym.registry:
+        gym.register("tests/NanReward-v0", entry_point="tests.helpers:NanRewardEnv")
+    spec = dict(SPEC, envs=["tests/NanReward-v0"], seeds=1, env_settings={},
+                algo_settings={"tops-ppo": {"env_kwargs": {"nan_at": 5}}})
     results = run_sweep(spec, tmp_path, workers=1, report=lambda s: None)
     status = {r["name"].split("__")[0]: r["status"] for r in results}
     assert status == {"tops-npg": "done", "tops-ppo": "failed"}
     err = next((tmp_path / "runs").glob("tops-ppo*/error.txt")).read_text()
-    assert "Traceback" in err and "no_such" in err
+    assert "Traceback" in err and "non-finite reward nan" in err
+
+
+def test_an_env_keyword_the_env_refuses_fails_the_sweep_before_any_run(tmp_path):
+    spec = dict(SPEC, envs=["tops/RiskChain-v0"], seeds=1, algo_settings={"tops-ppo": {"env_kwargs": {"no_such": 1}}})
+    with pytest.raises(ValueError, match="tops-ppo on tops/RiskChain-v0: .*takes no keyword 'no_such'.*nothing of "
+                                         "the sweep has run"):
+        run_sweep(spec, tmp_path, workers=1, report=lambda s: None)
+    assert not (tmp_path / "runs").exists()
 
 
 def test_a_setting_out_of_range_is_refused_before_any_run_trains(tmp_path):

@@ -32,6 +32,32 @@ def lean_spec(env_id: str) -> gym.envs.registration.EnvSpec:
     return dataclasses.replace(gym.spec(env_id), disable_env_checker=True, order_enforce=False)
 
 
+_MAKE_KWARGS = ("max_episode_steps", "autoreset", "apply_api_compatibility", "disable_env_checker", "render_mode")
+
+
+def _accepted_kwargs(spec) -> list[str]:
+    """The keywords the env's constructor names (``gymnasium.make``'s own included); empty where
+    they cannot be read."""
+    import inspect
+
+    try:
+        creator = spec.entry_point if callable(spec.entry_point) else gym.envs.registration.load_env_creator(
+            spec.entry_point)
+        params = inspect.signature(creator).parameters.values()
+    except (ValueError, TypeError, ImportError, AttributeError):
+        return []
+    named = [p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    return list(dict.fromkeys(named + list(_MAKE_KWARGS)))
+
+
+def _unknown_kwarg(exc: TypeError) -> str | None:
+    """The keyword a constructor's ``TypeError`` says it does not take, if that is what it says."""
+    import re
+
+    m = re.search(r"unexpected keyword argument '(\w+)'", str(exc))
+    return m.group(1) if m else None
+
+
 def env_factory(env: EnvSpec, env_kwargs: dict, action_noise: float = 0.0) -> Callable[[], gym.Env]:
     """A zero-argument callable building one env: ``gymnasium.make`` of the id's ``lean_spec``,
     or the user's callable."""
@@ -40,7 +66,15 @@ def env_factory(env: EnvSpec, env_kwargs: dict, action_noise: float = 0.0) -> Ca
         spec = lean_spec(env)
 
         def build() -> gym.Env:
-            return gym.make(spec, **env_kwargs)
+            try:
+                return gym.make(spec, **env_kwargs)
+            except TypeError as exc:
+                unknown = _unknown_kwarg(exc)
+                if unknown is None or unknown not in env_kwargs:
+                    raise
+                accepted = _accepted_kwargs(spec)
+                raise ValueError(f"{env} takes no keyword {unknown!r} (env_kwargs)"
+                                 + (f"; its constructor names {', '.join(accepted)}" if accepted else "")) from None
 
     elif callable(env):
         if env_kwargs:

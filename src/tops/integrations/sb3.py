@@ -31,6 +31,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import gymnasium as gym
 import numpy as np
 
 try:
@@ -42,7 +43,9 @@ try:
 except ImportError as exc:  # pragma: no cover - the message is the point
     raise ImportError("tops.integrations.sb3 needs Stable-Baselines3: pip install 'tops[sb3]'") from exc
 
-from ..objective import augmented_reward, check_lam, episode_metrics, estimate_y
+from ..objective import augmented_reward, check_lam, check_number, episode_metrics, estimate_y
+from ..sampling.checks import REWARD_RULE, bad_reward, rewards_ok
+from ..sampling.evaluate import MAX_EPISODE_STEPS
 
 SUPPORTED = (PPO, A2C)  # exactly these classes: a subclass may reorder the rollout's hooks
 
@@ -77,7 +80,7 @@ class TOPSVecEnv(VecEnvWrapper):
                              f"it is; 1 - gamma: values on the scale of one reward), got {value_scale!r}")
         super().__init__(venv)
         self.lam = check_lam(lam)
-        self.y = float(y0)
+        self.y = check_number("y0", y0)
         self.value_scale: float | None = None if value_scale == "auto" else float(value_scale)
 
     def reset(self):
@@ -94,9 +97,19 @@ class TOPSVecEnv(VecEnvWrapper):
         raw = np.asarray(rewards, np.float64)
         for info, r in zip(infos, raw):
             info["raw_reward"] = float(r)
+        if not rewards_ok(raw):
+            j, what = bad_reward(raw)
+            raise ValueError(f"env {j} of the wrapped VecEnv returned {what}; {REWARD_RULE}")
         # value_scale multiplies r~ after it is formed from the raw reward: the objective is unchanged
         # (PPO standardises its advantages), only the values the critic must output shrink
-        return obs, (self.value_scale * augmented_reward(raw, self.y, self.lam)).astype(np.float32), dones, infos
+        tilde = self.value_scale * augmented_reward(raw, self.y, self.lam)
+        if not rewards_ok(tilde):  # r^2 of a large reward: SB3 stores rewards as float32
+            j = bad_reward(tilde)[0]
+            raise ValueError(f"env {j}'s reward {raw[j]!r} gives the augmented reward r~ = {tilde[j]!r} at lam="
+                             f"{self.lam:g}, y={self.y:g}, beyond float32's range, where SB3 keeps rewards; tops "
+                             f"never rescales rewards (the variance term depends on their scale): rescale the "
+                             f"env's rewards yourself, or lower lam")
+        return obs, tilde.astype(np.float32), dones, infos
 
 
 def wrap(env: Any, lam: float, y0: float = 0.0, value_scale: float | str = "auto") -> TOPSVecEnv:
@@ -218,7 +231,15 @@ class TOPSEvalCallback(BaseCallback):
         if isinstance(eval_env, VecEnv) and eval_env.num_envs != 1:
             raise ValueError(f"TOPSEvalCallback plays one episode at a time: give a VecEnv of one env, got "
                              f"{eval_env.num_envs}")
-        self.eval_env, self.lam, self.gamma = eval_env, check_lam(lam), float(gamma)
+        if isinstance(eval_env, str):  # an id, as SB3's own callbacks do not take; made here
+            eval_env = gym.make(eval_env)
+        if not isinstance(eval_env, (VecEnv, gym.Env)):
+            raise TypeError(f"eval_env must be a gymnasium env, an env id or an SB3 VecEnv of one env, got "
+                            f"{type(eval_env).__name__}")
+        gamma = check_number("gamma", gamma)
+        if not 0 < gamma < 1:
+            raise ValueError(f"gamma must be in (0, 1), got {gamma!r}")
+        self.eval_env, self.lam, self.gamma = eval_env, check_lam(lam), gamma
         self.eval_freq, self.n_eval_episodes = eval_freq, n_eval_episodes
         self.deterministic, self.seed = deterministic, seed
         self.last: dict[str, float] = {}
@@ -234,11 +255,19 @@ class TOPSEvalCallback(BaseCallback):
         obs, _ = self.eval_env.reset(seed=seed)
         ep, done, term = [], False, False
         while not done:
+            self._check_length(len(ep))
             action, _ = self.model.predict(obs, deterministic=self.deterministic)
             obs, r, term, trunc, _ = self.eval_env.step(action)
             ep.append(float(r))
             done = term or trunc
         return np.array(ep), bool(term)
+
+    @staticmethod
+    def _check_length(steps: int) -> None:
+        """The cap of tops' own evaluation: an episode that has not ended by then never will."""
+        if steps >= MAX_EPISODE_STEPS:
+            raise ValueError(f"eval_env has not ended an evaluation episode in {MAX_EPISODE_STEPS} steps; evaluation "
+                             f"needs episodes that end: give the env a time limit (gymnasium.wrappers.TimeLimit)")
 
     def _vec_episode(self, seed: int | None) -> tuple[np.ndarray, bool]:
         env = self.eval_env
@@ -246,6 +275,7 @@ class TOPSEvalCallback(BaseCallback):
             env.seed(seed)
         obs, ep = env.reset(), []
         while True:
+            self._check_length(len(ep))
             action, _ = self.model.predict(obs, deterministic=self.deterministic)
             obs, rewards, dones, infos = env.step(action)
             ep.append(float(infos[0].get("raw_reward", rewards[0])))  # raw, also through a TOPSVecEnv

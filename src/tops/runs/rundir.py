@@ -475,7 +475,8 @@ def check_empty(run_dir: str | os.PathLike) -> None:
     if has_config(run_dir):
         raise ValueError(f"{run_dir} already holds a run; resume it with `tops train --resume {run_dir}`")
     try:
-        found = sorted(p.name for p in run_dir.iterdir() if p.name != LOCK_NAME)
+        found = sorted(p.name for p in run_dir.iterdir() if p.name != LOCK_NAME and not
+                       (p.name.startswith(f".{CONFIG}.") and p.name.endswith(".tmp")))  # a start killed mid-write
     except OSError as exc:
         raise ValueError(f"cannot use {run_dir} as a run directory: {exc.strerror or exc}") from None
     if found:
@@ -483,6 +484,18 @@ def check_empty(run_dir: str | os.PathLike) -> None:
         raise ValueError(f"{run_dir} is not empty (it holds {listed}); a new run starts only in an empty or "
                          f"absent directory, so that no file of another run is taken for its own: give --out a "
                          f"new directory")
+
+
+def clean_temp(run_dir: str | os.PathLike) -> list[Path]:
+    """Remove the temp files that killed writes left in a run directory (``atomic_write``'s
+    ``.<name>.<random>.tmp``, beside the run's files and its checkpoints); the caller holds the run's
+    lock, so no write of this run is in flight. Returns what was removed."""
+    run_dir, gone = Path(run_dir), []
+    for d in (run_dir, run_dir / CHECKPOINTS):
+        for f in d.glob(".*.tmp") if d.is_dir() else []:
+            f.unlink(missing_ok=True)
+            gone.append(f)
+    return gone
 
 
 def has_config(run_dir: str | os.PathLike) -> bool:

@@ -126,6 +126,7 @@ def prepare_new(agent: Agent, env: Any, run_dir: Path, run_args: dict, command: 
     """A new run's config.json written and its loop made ready (the caller holds the lock), in an
     empty directory (``rundir.check_empty``); ``fingerprint`` names the run on every file it writes."""
     rundir.check_empty(run_dir)  # again under the lock: another writer may have started meanwhile
+    rundir.clean_temp(run_dir)
     check_run_options(**{k: v for k, v in run_args.items() if k in rundir.RUN_OPTIONS})
     meta = {
         "tops_version": __version__,
@@ -194,8 +195,9 @@ def resume_locked(run_dir: Path, env: Any = None, progress: bool = True, steps: 
 
 def prepare_resume(run_dir: Path, env: Any = None, steps: int | None = None, report=None) -> "LiveRun | Path":
     """A run's loop made ready to continue from its newest checkpoint (the caller holds the lock),
-    or its directory when it is finished."""
+    or its directory when it is finished; temp files of killed writes are removed."""
     meta = read_config(run_dir)
+    rundir.clean_temp(run_dir)
     if env is None and not meta.get("env_is_id", not str(meta["env"]).startswith("<")):
         raise ValueError(
             f"{run_dir} was trained on an env-building callable ({meta['env']}), which a run directory "

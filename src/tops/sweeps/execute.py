@@ -93,6 +93,26 @@ def _prepare(spec: RunSpec, run_dir: Path):
         raise
 
 
+def check_configurable(runs: list[RunSpec]) -> None:
+    """Configure each distinct contender, env and setting of the runs as training will (its env
+    built once, for its spaces) before any run starts: a setting the algorithm does not take, a
+    value out of its choices or an env keyword the env refuses fails the sweep here, not after
+    other runs have trained."""
+    from ..agent import configure
+
+    seen = set()
+    for r in runs:
+        key = json.dumps([r.algo, r.env, r.settings], sort_keys=True, default=repr)
+        if key in seen:
+            continue
+        seen.add(key)
+        try:
+            configure(r.algo, r.env, seed=r.seed, **r.settings)
+        except ValueError as exc:
+            raise ValueError(f"{r.label} on {r.env}{f' at {r.grid_point}' if r.grid_point else ''}: {exc}; nothing "
+                             f"of the sweep has run") from None
+
+
 def pack(runs: list[RunSpec], size: int) -> list[list[RunSpec]]:
     """The runs in groups of at most ``size`` seeds of one grid point (one contender, env and set
     of settings), each group one process of seeds in lockstep; groups in the order of their first
@@ -198,6 +218,7 @@ def run_sweep(
     pack([], seeds_per_process)  # a bad size is refused before anything is written
     spec = SweepSpec.parse(spec)
     runs = expand(spec, max_runs)
+    check_configurable(runs)
     sweep_dir = Path(sweep_dir)
     record = {"spec": spec.to_dict(), "runs": [asdict(r) for r in runs]}
     with _sweep_lock(sweep_dir, record):

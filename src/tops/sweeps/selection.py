@@ -37,18 +37,29 @@ def point_scores(sweep_dir: str | os.PathLike, metric: str, runs: list[RunSpec] 
     included), read by ``window_rule`` (``window_rows``); runs that failed, are unfinished or were
     extended past the sweep's budget, and NaN scores, do not count. ``runs``: the sweep's runs
     (default: those its sweep.json lists)."""
+    return _scores(sweep_dir, metric, runs, window, window_rule)[0]
+
+
+def _scores(sweep_dir, metric: str, runs: list[RunSpec] | None, window: int, window_rule: str
+            ) -> tuple[dict[tuple[str, str, str], list[float]], dict[tuple[str, str], tuple[str, int]]]:
+    """``point_scores``, and per (label, env) with complete runs none of which gave a finite score:
+    its algorithm and how many complete runs it has."""
     rundir.column(metric)  # an unknown metric is refused by name
     window_rows([], window, window_rule)  # so are a bad window and rule, before any run is read
     sweep_dir = Path(sweep_dir)
     stated = sweepdir.sweep_runs(sweep_dir) if runs is None else [r.in_sweep(sweep_dir) for r in runs]
     scores: dict[tuple[str, str, str], list[float]] = {}
+    complete: dict[tuple[str, str], tuple[str, int]] = {}
     for r in stated:
         res = r.result()
         value = (float(np.mean([row.value(metric) for row in window_rows(res.rows, window, window_rule)]))
                  if res.excluded is None else math.nan)
+        if res.excluded is None:
+            complete[(r.label, r.env)] = (r.algo, complete.get((r.label, r.env), ("", 0))[1] + 1)
         if math.isfinite(value):  # NaN never wins
             scores.setdefault((r.label, r.env, json.dumps(r.grid_point, sort_keys=True)), []).append(value)
-    return scores
+    scored = {(label, env) for label, env, _ in scores}
+    return scores, {k: v for k, v in complete.items() if k not in scored}
 
 
 def best_points(sweep_dir: str | os.PathLike, metric: str, minimize: bool = False,
@@ -57,8 +68,14 @@ def best_points(sweep_dir: str | os.PathLike, metric: str, minimize: bool = Fals
     over seeds (``point_scores``); a tie keeps the grid point whose settings come first as sorted
     JSON text (string order: 0.0003 before 0.003 before 3e-05): ``{label: {env: {"settings",
     "score", "seeds"}}}``. ``runs``: the sweep's runs (default: those its sweep.json lists)."""
+    scores, unscored = _scores(sweep_dir, metric, runs, window, window_rule)
+    if unscored:
+        listed = "; ".join(f"{label} on {env} ({algo}): {n} complete run(s)" for (label, env), (algo, n) in unscored.items())
+        raise ValueError(f"no complete run of {listed} gives a finite {metric}: the metric is not logged by that "
+                         f"algorithm, or is NaN in every run; select by a metric every contender logs (such as "
+                         f"j_lambda_sigma or return_mean)")
     selection: dict[str, dict[str, dict]] = {}
-    for (algo, env, point), vals in sorted(point_scores(sweep_dir, metric, runs, window, window_rule).items()):
+    for (algo, env, point), vals in sorted(scores.items()):
         mean = float(np.mean(vals))
         best = selection.setdefault(algo, {}).get(env)
         if best is None or (mean < best["score"] if minimize else mean > best["score"]):
