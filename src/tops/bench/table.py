@@ -49,6 +49,12 @@ def _manifest(path: Path) -> dict:
     return manifest
 
 
+def _positive(x) -> bool:
+    import math
+
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
 def protocol_costs(manifest_path: str | Path) -> list[Cost]:
     """Every protocol cell of the manifest's files, the newest measurement of each, in table
     order (task, then ``PROTOCOL``'s order of variants, one seed before ten)."""
@@ -61,8 +67,14 @@ def protocol_costs(manifest_path: str | Path) -> list[Cost]:
             task, sps, rss = res["env"], res["median_sps"], res["peak_rss_mb"]
         except (FileNotFoundError, json.JSONDecodeError, KeyError, TypeError):
             raise ValueError(f"{result_path} (named in {path}) is not a readable tops bench result") from None
+        if not isinstance(sps, dict) or not isinstance(rss, dict):
+            raise ValueError(f"{result_path}: median_sps and peak_rss_mb must be mappings of contender to number")
         if "env-random" not in sps:
             raise ValueError(f"{result_path} has no env-random rate: its protocol runs have no yardstick")
+        for name, rate in sps.items():
+            if not _positive(rate):
+                raise ValueError(f"{result_path}: the rate of {name} must be a positive number of steps per second, "
+                                 f"got {rate!r}")
         for name, rate in sps.items():
             if not name.startswith("protocol-") or name.endswith(f"-x{SIDE_BY_SIDE}"):
                 continue  # side-by-side processes measure scaling, not a run's cost
@@ -70,6 +82,9 @@ def protocol_costs(manifest_path: str | Path) -> list[Cost]:
             seeds = 1
             if variant.endswith(f"-k{PROTOCOL_SEEDS}"):
                 variant, seeds = variant.removesuffix(f"-k{PROTOCOL_SEEDS}"), PROTOCOL_SEEDS
+            if name not in rss or not _positive(rss[name]):
+                raise ValueError(f"{result_path}: {name} has no peak_rss_mb (a positive number of MB), got "
+                                 f"{rss.get(name)!r}")
             cells[(task, variant, seeds)] = Cost(task, variant, seeds, sps["env-random"] / rate, rss[name],
                                                  entry["commit"], entry["date"], entry["file"])
     order = {v: i for i, v in enumerate(PROTOCOL)}
