@@ -90,13 +90,14 @@ def test_the_help_shows_whole_option_names_defaults_and_every_preset():
 def test_plot_needs_scipy_only_for_the_t_interval(tmp_path, monkeypatch):
     from tops.analysis.plot import plot_sweep
 
-    run = tmp_path / "run"
+    run, other = tmp_path / "run", tmp_path / "other"
     assert runner.invoke(app, ["train", "--algo", "tops-npg", *TINY, "--out", str(run)]).exit_code == 0
+    assert runner.invoke(app, ["train", "--algo", "tops-npg", *TINY, "--seed", "1", "--out", str(other)]).exit_code == 0
     monkeypatch.setitem(sys.modules, "scipy", None)  # as on a base install, without the report extra
     monkeypatch.setitem(sys.modules, "scipy.stats", None)
     assert plot_sweep(run, out=tmp_path / "a.png").stat().st_size > 0
     with pytest.raises(ImportError, match=r"tops\[report\]"):
-        plot_sweep([run, run], out=tmp_path / "b.png", ci=True)
+        plot_sweep([run, other], out=tmp_path / "b.png", ci=True)  # two seeds: an interval to draw
 
 
 def test_learn_shows_a_progress_bar_to_the_whole_batch_where_it_ends(capsys):
