@@ -59,7 +59,8 @@ def test_grid_values_cannot_write_outside_the_sweep(tmp_path, axis):
     spec = {**SPEC, "grid": axis}
     runs = expand(spec)
     assert all("/" not in r.name and not r.name.startswith(".") for r in runs)
-    run_sweep(spec, tmp_path / "sw", report=lambda s: None)
+    with pytest.raises(ValueError, match="nothing of the sweep has run"):  # such a value is refused up front
+        run_sweep(spec, tmp_path / "sw", report=lambda s: None)
     made = {p.resolve() for p in tmp_path.rglob("*")}
     assert all(str(p).startswith(str((tmp_path / "sw").resolve())) for p in made)
     assert not list(tmp_path.rglob("ESCAPED_RUN"))
@@ -517,14 +518,17 @@ def test_select_never_picks_a_nan_score(tmp_path):
     sel = select_best(out, "return_mean")
     assert sel["tops-npg"]["CartPole-v1"]["settings"] == {"critic_lr": 1}
     out2 = fake_sweep(tmp_path / "2", {"a": float("nan")})
-    assert select_best(out2, "return_mean") == {}
+    with pytest.raises(ValueError, match="gives a finite return_mean"):  # said, not an empty selection
+        select_best(out2, "return_mean")
 
 
 def test_plot_takes_any_logged_metric(tmp_path):
     out = fake_sweep(tmp_path, {"a": 1.0})
-    res = runner.invoke(app, ["plot", str(out), "--metric", "y", "--metric", "critic_loss"])
+    res = runner.invoke(app, ["plot", str(out), "--metric", "y"])
     assert res.exit_code == 0, res.output
     assert (out / "y.png").exists()
+    res = runner.invoke(app, ["plot", str(out), "--metric", "critic_loss"])  # a name tops logs, not these runs
+    assert_one_error_line(res, "logs critic_loss")
     res = runner.invoke(app, ["plot", str(out), "--metric", "yy"])
     assert_one_error_line(res, "unknown metric 'yy'", "accepted", "critic_loss", "train/<statistic>")
 

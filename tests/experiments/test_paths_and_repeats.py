@@ -35,7 +35,6 @@ def _plot(*args):
 @pytest.mark.parametrize("args, written", [
     (["--group", "../../x/grp=tops-npg (lam=0.0)"], "x-grp_return_mean.png"),
     (["--group", "/etc/grp=tops-npg (lam=0.0)"], "etc-grp_return_mean.png"),
-    (["--metric", "train/../../../x/m"], "train-x-m.png"),
     (["--metric", "train/y"], "train-y.png"),  # the form the docs give for a training statistic
 ])
 def test_figures_named_from_user_input_stay_in_the_output_directory(sweep, args, written):
@@ -46,6 +45,14 @@ def test_figures_named_from_user_input_stay_in_the_output_directory(sweep, args,
     new = _tree(top) - before
     assert sweep / written in new
     assert all(sweep in p.parents for p in new), sorted(new)
+
+
+def test_a_metric_no_run_logs_is_refused_and_writes_nothing(sweep):
+    top = sweep.parents[2]
+    before = _tree(top)
+    res = _plot(sweep, "--metric", "train/../../../x/m")
+    assert res.exit_code == 2 and "logs train/../../../x/m" in res.output and "Warning" not in res.output
+    assert _tree(top) == before
 
 
 @pytest.mark.parametrize("text, name", [("..", "unnamed"), ("a/../b", "a-b"), ("~/x", "x"), ("C:\\x", "C-x"),

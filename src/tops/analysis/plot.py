@@ -132,8 +132,9 @@ def _curves(runs: list[SweepRun], metric: str) -> list[tuple[np.ndarray, np.ndar
     curves = []
     for res in results(runs):
         rows = res.periodic
-        if rows:
-            curves.append((np.array([r.step for r in rows]), metric_values(rows, metric, res.run_dir)))
+        values = metric_values(rows, metric, res.run_dir) if rows else None
+        if values is not None and np.isfinite(values).any():  # a run that does not log the metric draws nothing
+            curves.append((np.array([r.step for r in rows]), values))
     return curves
 
 
@@ -219,10 +220,15 @@ def plot_sweep(sweep_dir: Dirs, metric: str = "return_mean", out: str | Path | N
         ax.set_title(env)
         ax.set_xlabel("environment steps")
         ax.set_ylabel(LABELS.get(metric, metric) + (" (log scale)" if log else ""))
-        top = max((float(np.nanmax(np.abs(line.get_ydata()))) for line in ax.lines), default=0.0)
+        finite = [np.abs(y)[np.isfinite(y)] for y in (np.asarray(line.get_ydata(), float) for line in ax.lines)]
+        top = max((float(y.max()) for y in finite if y.size), default=0.0)
         if log and top > 0:  # symlog: a variance can be 0 (every episode alike); linear below top / 1e4
             ax.set_yscale("symlog", linthresh=top * 1e-4)
         ax.grid(alpha=0.3)
+    if not seeds:
+        plt.close(fig)
+        raise ValueError(f"no complete run of {', '.join(map(str, as_dirs(sweep_dir)))} logs {metric}; the metrics "
+                         f"every run logs: {', '.join(logged_metrics())} (and the train/ statistics of its algorithm)")
     # one legend beside the panels, never over the data: a contender keeps its colour in every panel
     handles = [plt.Line2D([], [], color=colour[c]) for c in contenders if c in seeds]
     names = [f"{c} ({'-'.join(map(str, sorted({min(seeds[c]), max(seeds[c])})))} seeds)" for c in contenders if c in seeds]

@@ -73,8 +73,11 @@ def progress_report(sweep_dir: str | os.PathLike) -> str:
     ``SWEEP_DIR/selected`` when it exists, or whether a selection has been saved."""
     sweep_dir = Path(sweep_dir)
     parts = []
-    for title, d in (("grid", sweep_dir), ("selected", sweepdir.selected_dir(sweep_dir))):
+    first = "grid" if sweepdir.has_sweep(sweep_dir) else "run"
+    for title, d in ((first, sweep_dir), ("selected", sweepdir.selected_dir(sweep_dir))):
         if title == "selected":
+            if not sweepdir.has_sweep(sweep_dir):  # a run directory: no grid, so no selection
+                break
             if not sweepdir.has_sweep(d):
                 saved = sweepdir.has_selection(sweep_dir)
                 parts.append("selection saved, its runs not started" if saved else "no selection yet")
