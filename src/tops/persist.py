@@ -226,7 +226,10 @@ def _load_error(exc: Exception) -> str:
         detail = str(exc).split("WeightsUnpickler error:")[-1].split("Check the documentation")[0]
         detail = " ".join(detail.split()) if "WeightsUnpickler error:" in str(exc) else "not a torch zip file"
         return f"damaged, or it holds objects other than tensors and plain data ({detail})"
-    return " ".join(str(exc).splitlines()[:1]) or type(exc).__name__
+    first = " ".join(str(exc).splitlines()[:1])
+    for advice in (" This is an internal", " If you are seeing"):  # torch's words for its own developers
+        first = first.split(advice)[0]
+    return first or type(exc).__name__
 
 
 PAYLOAD_KEYS = {"config": dict, "obs_spec": dict, "act_spec": dict, "state": dict, "extra": dict}
