@@ -215,6 +215,11 @@ def _exact_curves(points: list[dict], lams: np.ndarray) -> dict[str, list[dict]]
     return out
 
 
+def _g(x: float) -> str:
+    """An exact optimum's figure to four digits, its rounding residue (|x| < 1e-12) shown as 0."""
+    return f"{0.0 if abs(x) < 1e-12 else x:.4g}"
+
+
 def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
     lines = ["| env | algo | lam | seeds | return mean | return std | per-step mean | per-step var | gap to J* | "
              "gap, deterministic | scored by |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -249,8 +254,8 @@ def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
             for c in curve:
                 if any(math.isclose(c["lam"], lam) for lam in lams):
                     w = np.asarray(c["weights"]).round(3).tolist()
-                    lines.append(f"| {c['lam']:g} | {w} | {c['mean']:.4g} | {c['var']:.4g} | {c['j']:.4g} | "
-                                 f"{c['return_mean']:.4g} | {c['return_std']:.4g} |")
+                    lines.append(f"| {c['lam']:g} | {w} | {_g(c['mean'])} | {_g(c['var'])} | {_g(c['j'])} | "
+                                 f"{_g(c['return_mean'])} | {_g(c['return_std'])} |")
             continue
         optima = []  # distinct optima in lam order
         for c in curve:
@@ -263,8 +268,8 @@ def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
                   "| optimal for lam in | per-step mean | per-step var | return mean | return std |",
                   "|---|---|---|---|---|"]
         for c, lo, hi in zip(optima, bounds, bounds[1:]):
-            lines.append(f"| [{lo:.4g}, {hi:.4g}] | {c['mean']:.4g} | {c['var']:.4g} | {c['return_mean']:.4g} | "
-                         f"{c['return_std']:.4g} |")
+            lines.append(f"| [{lo:.4g}, {hi:.4g}] | {_g(c['mean'])} | {_g(c['var'])} | {_g(c['return_mean'])} | "
+                         f"{_g(c['return_std'])} |")
     return "\n".join(lines) + "\n"
 
 
