@@ -81,22 +81,28 @@ def saved_rows(extra: dict, run_dir: Path) -> list[Row]:
     return [Row.from_dict(r, LegacyContext.of(run_dir)) for r in extra.get("rows", [])]
 
 
-def checkpoint_files(run_dir: Path, fingerprint: str | None = None) -> list[Path]:
-    """A run's checkpoint files, oldest first: with ``fingerprint``, only those named with it."""
+def checkpoint_files(run_dir: Path, named: tuple[str | None, ...] | None = None) -> list[Path]:
+    """A run's checkpoint files, oldest first: with ``named``, only those whose name carries one of
+    these fingerprints (``None``: the names of runs made before fingerprints, ``ckpt-<step>.pt``)."""
     found = []
     for f in (run_dir / CHECKPOINTS).glob("ckpt-*.pt"):
         m = _NAME.fullmatch(f.name)
-        if m and (fingerprint is None or m.group(2) == fingerprint):
+        if m and (named is None or m.group(2) in named):
             found.append((int(m.group(1)), f.name, f))
     return [f for *_, f in sorted(found)]
+
+
+def _own_names(fingerprint: str | None) -> tuple[str | None, ...]:
+    """The name fingerprints a run's own checkpoints may carry: its own, and the unnamed ones a
+    run made before fingerprints wrote (for a run with one, recognised by their contents)."""
+    return (None,) if fingerprint is None else (fingerprint, None)
 
 
 def latest_checkpoint(run_dir: Path) -> tuple[dict, Path] | None:
     """The newest checkpoint of this run that reads; a damaged one, or one of another run, is
     reported by name and skipped. None if there are no checkpoint files at all."""
     meta = read_config(run_dir)
-    want = meta.get("fingerprint")
-    files = [f for f in checkpoint_files(run_dir) if _NAME.fullmatch(f.name).group(2) in (None, want)]
+    files = checkpoint_files(run_dir, _own_names(meta.get("fingerprint")))
     foreign = len(checkpoint_files(run_dir)) - len(files)
     errors = []
     for f in reversed(files):
@@ -114,12 +120,10 @@ def latest_checkpoint(run_dir: Path) -> tuple[dict, Path] | None:
 
 def write_checkpoint(agent: Any, run_dir: Path, rows: list[Row], timing: list, fingerprint: str | None) -> None:
     """The agent's full state with the rows and timings so far, as the newest checkpoint; only the
-    newest ``KEEP_CHECKPOINTS`` of this run's own are kept (files of other runs are left alone)."""
+    newest ``KEEP_CHECKPOINTS`` named for this run are kept (files of other runs are left alone)."""
     name = f"ckpt-{agent.num_timesteps:012d}" + (f"-{fingerprint}" if fingerprint else "") + ".pt"
     agent.save(run_dir / CHECKPOINTS / name, extra=_history(rows, timing, fingerprint))
-    own = checkpoint_files(run_dir, fingerprint) if fingerprint else [
-        f for f in checkpoint_files(run_dir) if _NAME.fullmatch(f.name).group(2) is None]
-    for old in own[:-KEEP_CHECKPOINTS]:
+    for old in checkpoint_files(run_dir, (fingerprint,))[:-KEEP_CHECKPOINTS]:
         old.unlink(missing_ok=True)
 
 

@@ -364,12 +364,13 @@ def is_finished(run_dir: str | os.PathLike) -> bool:
     return (Path(run_dir) / FINAL).exists() or (Path(run_dir) / MODEL).exists()
 
 
-def status(run_dir: str | os.PathLike) -> str:
+def status(run_dir: str | os.PathLike, check: bool = True) -> str:
     """``done``, ``damaged`` (finished, but its final.json or evaluations.csv does not read, or
-    belongs to another run), ``failed`` (error.txt), ``unfinished`` (config.json only) or ``new``."""
+    belongs to another run), ``failed`` (error.txt), ``unfinished`` (config.json only) or ``new``;
+    with ``check=False`` a finished run is ``done`` unread (for a caller that reads it next)."""
     run_dir = Path(run_dir)
     if is_finished(run_dir):
-        if (run_dir / FINAL).exists():
+        if check and (run_dir / FINAL).exists():
             try:
                 read_final(run_dir)
                 read_rows(run_dir)
@@ -406,8 +407,8 @@ def result(run_dir: str | os.PathLike, steps: int | None = None) -> Result:
     run's own), and not extended past the stated budget. Otherwise ``excluded`` says why."""
     run_dir = Path(run_dir)
     out = Result(run_dir)
-    st = status(run_dir)
-    if st not in ("done", "damaged"):
+    st = status(run_dir, check=False)  # its files are read, and refused by name, below
+    if st != "done":
         out.excluded = {"failed": "failed, see error.txt", "unfinished": "unfinished", "new": "not run"}[st]
         return out
     try:

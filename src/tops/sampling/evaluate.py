@@ -96,8 +96,8 @@ def run_episodes_many(
         a = act(norm(x.reshape(kk, n, -1)), None if noise is None else noise[step % NOISE_BLOCK])
         step += 1
         raw, r, term, trunc, _ = joined.step(decode_actions(a.reshape(kk * n, *a.shape[2:]), act_spec), active)
-        if not rewards_ok(np.where(active, r, 0.0)):  # the check training makes, at the same point
-            j, what = bad_reward(np.where(active, r, 0.0))
+        if not rewards_ok(r):  # the check training makes; an idle env's reward was checked when it stepped
+            j, what = bad_reward(r)
             raise RunFailure(f"eval env {_name(j, n, kk)} returned {what} at step {length[j] + 1} of an evaluation "
                              f"episode; {REWARD_RULE}", j // n)
         if length.max() >= rewards.shape[1]:
