@@ -12,10 +12,11 @@ import torch
 
 from .algorithms import lookup
 from .algorithms.snapshot import optimizers_of
+from .conditioning import LamCondition
 from .config import Config
 from .envs.factory import EnvSpec, make_vector_env, spaces_of
 from .envs.spaces import SpaceSpec, decode_actions, describe, encode_obs
-from .objective import episode_metrics
+from .objective import check_lam, episode_metrics
 from .persist import read_model, write_model
 from .sampling.evaluate import run_episodes
 from .sampling.normalize import RunningNormalizer
@@ -47,6 +48,8 @@ class Agent:
         self.gen = torch.Generator().manual_seed(self.stream_seed("policy"))
         self.eval_gen = torch.Generator().manual_seed(self.stream_seed("eval-actions"))
         self.policy, self.critic, self.actor, self.algorithm = self.spec.build(obs_spec, act_spec, cfg, self.gen)
+        self.condition = LamCondition.of(cfg)  # lam as an input (tops.conditioning), or None
+        self.lam_rng = None if self.condition is None else np.random.default_rng(self.stream_seed("lam-draws"))
         self.normalizer = RunningNormalizer(obs_spec.dim, cfg.obs_clip, bool(cfg.normalize_obs))
         self.num_timesteps = 0
         self.iterations = 0
@@ -84,7 +87,8 @@ class Agent:
             self._sampler = Sampler(
                 self._vector_env(self.cfg.n_envs), self.obs_spec, self.act_spec, self.normalizer,
                 self.cfg.segment_length, seed=self.stream_seed("train-envs", self.iterations), gamma=self.cfg.gamma,
-                segment_cut=self.cfg.segment_cut, state=self._sampler_state,
+                segment_cut=self.cfg.segment_cut, state=self._sampler_state, condition=self.condition,
+                lam_rng=self.lam_rng,
             )
             self._sampler_state = None
         return self._sampler
@@ -167,23 +171,42 @@ class Agent:
         return EpisodeStats(float(np.mean([d[0] for d in done])), float(len(done))).as_dict()
 
     # --- acting -----------------------------------------------------------------------
-    def policy_input(self, obs) -> torch.Tensor:
+    def policy_input(self, obs, lam: float | None = None) -> torch.Tensor:
         """What the policy reads for a batch of raw observations (or a single one, as a batch of
-        one): encoded and normalised with the agent's current statistics, ``(batch, d)``."""
-        return self._encode(obs)[0]
+        one): encoded and normalised with the agent's current statistics, ``(batch, d)``, followed
+        for a conditioned agent by the encoded ``lam`` (``lam_features``)."""
+        return self._encode(obs, lam)[0]
 
-    def _encode(self, obs) -> tuple[torch.Tensor, bool]:
+    def lam_features(self, lam: float | None) -> np.ndarray | None:
+        """The inputs that follow the observation at ``lam`` (None: the config's ``lam``): its
+        encoding for an agent conditioned on ``lam`` (``lam`` must lie in its ``lam_range``), None
+        for an agent of one ``lam``, which refuses any other."""
+        if self.condition is None:
+            if lam is not None and check_lam(lam) != self.cfg.lam:
+                raise ValueError(f"this agent was trained for lam={self.cfg.lam:g} alone (it has no lam_range), so "
+                                 f"it cannot act at lam={lam:g}; train one agent for a range of lam with "
+                                 f"lam_range=(low, high) (tops train --lam-range low:high)")
+            return None
+        return self.condition.encode(self.condition.check(self.cfg.lam if lam is None else lam))
+
+    def _encode(self, obs, lam: float | None = None) -> tuple[torch.Tensor, bool]:
+        features = self.lam_features(lam)
         obs = np.asarray(obs)
         single = obs.shape == tuple(self.obs_spec.shape) if not self.obs_spec.discrete else obs.ndim == 0
         x = encode_obs(obs[None] if single else obs, self.obs_spec)
         if not np.isfinite(x).all():
             raise ValueError(f"observations must be finite numbers; got {obs.tolist()!r}")
-        return torch.from_numpy(self.normalizer(x)), single
+        x = self.normalizer(x)
+        if features is not None:
+            x = np.concatenate([x, np.broadcast_to(features, (len(x), len(features)))], -1)
+        return torch.from_numpy(x), single
 
-    def act(self, obs, deterministic: bool = False, generator: torch.Generator | None = None) -> np.ndarray:
+    def act(self, obs, deterministic: bool = False, generator: torch.Generator | None = None,
+            lam: float | None = None) -> np.ndarray:
         """Actions for a batch of raw observations (a single observation gives a single action),
-        drawn from ``generator`` if given, else from the agent's evaluation stream."""
-        x, single = self._encode(obs)
+        drawn from ``generator`` if given, else from the agent's evaluation stream; a conditioned
+        agent acts at ``lam`` (default: its config's ``lam``)."""
+        x, single = self._encode(obs, lam)
         with torch.no_grad():
             a = self.policy.mode(x) if deterministic else self.policy.sample(
                 x, self.eval_gen if generator is None else generator)
@@ -198,31 +221,35 @@ class Agent:
             raise ValueError("tops policies are not recurrent: predict takes no state (give state=None)")
         return self.act(observation, deterministic=deterministic), None
 
-    def action_probabilities(self, obs) -> np.ndarray:
-        """``pi(a|s)`` as ``(batch, n_actions)`` for Discrete action spaces."""
+    def action_probabilities(self, obs, lam: float | None = None) -> np.ndarray:
+        """``pi(a|s)`` as ``(batch, n_actions)`` for Discrete action spaces (at ``lam``, for a
+        conditioned agent)."""
         if not self.act_spec.discrete:
             raise ValueError("action_probabilities is defined for Discrete action spaces only")
-        x, single = self._encode(obs)
+        x, single = self._encode(obs, lam)
         with torch.no_grad():
             p = torch.softmax(self.policy.logits(x).double(), -1).numpy()
         return p[0] if single else p
 
     def evaluate(
-        self, episodes: int | None = None, deterministic: bool | None = None, seed: int | None = None
+        self, episodes: int | None = None, deterministic: bool | None = None, seed: int | None = None,
+        lam: float | None = None,
     ) -> dict[str, float]:
         """Metrics over whole episodes on separate eval envs (frozen normalisation, raw rewards).
 
         ``seed`` reseeds the eval envs; by default the first call seeds them and later calls
-        continue their random streams."""
+        continue their random streams. ``lam``: a conditioned agent acts at it and is scored at it
+        (default: its config's ``lam``)."""
         from .threads import limit_threads
 
+        features = self.lam_features(lam)
         episodes, det, seed = self.eval_setup(episodes, deterministic, seed)
         with limit_threads():  # evaluation only reads the normaliser: frozen by construction
             rewards, terminated = run_episodes(
                 self._eval_envs, self.policy, self.normalizer, self.obs_spec, self.act_spec, episodes,
-                det, self.eval_gen, seed=seed,
+                det, self.eval_gen, seed=seed, features=features,
             )
-        return self.eval_metrics(rewards, terminated)
+        return self.eval_metrics(rewards, terminated, None if self.condition is None else lam)
 
     @property
     def eval_envs(self):
@@ -244,9 +271,12 @@ class Agent:
                 seed = self.stream_seed("eval-envs", n)
         return episodes, det, seed
 
-    def eval_metrics(self, rewards: list[np.ndarray], terminated: list[bool]) -> dict[str, float]:
-        """The metrics of evaluation episodes (raw rewards) at the configured ``lam``."""
-        lam = self.cfg.lam if self.cfg.eval_lam is None else self.cfg.eval_lam
+    def eval_metrics(self, rewards: list[np.ndarray], terminated: list[bool], lam: float | None = None
+                     ) -> dict[str, float]:
+        """The metrics of evaluation episodes (raw rewards) at ``lam`` where a conditioned agent
+        played them at it, else at the configured ``lam`` (``eval_lam`` where set)."""
+        if lam is None:
+            lam = self.cfg.lam if self.cfg.eval_lam is None else self.cfg.eval_lam
         return episode_metrics(rewards, terminated, lam, self.cfg.gamma)
 
     # --- persistence ------------------------------------------------------------------
@@ -273,7 +303,8 @@ class Agent:
             "algorithm": self.algorithm.state_dict(),
             "num_timesteps": self.num_timesteps,
             "iterations": self.iterations,
-            "rng": {"train": self.gen.get_state(), "eval": self.eval_gen.get_state(), "torch": torch.get_rng_state()},
+            "rng": {"train": self.gen.get_state(), "eval": self.eval_gen.get_state(), "torch": torch.get_rng_state(),
+                    **({} if self.lam_rng is None else {"lam": self.lam_rng.bit_generator.state})},
         }
 
     def load_state(self, st: dict) -> None:
@@ -298,6 +329,8 @@ class Agent:
             self.eval_gen.set_state(st["rng"]["eval"])
             if "torch" in st["rng"]:
                 torch.set_rng_state(st["rng"]["torch"])
+            if self.lam_rng is not None and "lam" in st["rng"]:
+                self.lam_rng.bit_generator.state = st["rng"]["lam"]
         self.last_stats = {k: float(v) for k, v in st.get("last_stats", {}).items()}
         self.resume_gaps = list(st.get("resume_gaps", []))
         if self._sampler is not None:  # a live agent: its envs continue from the saved episodes

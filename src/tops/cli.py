@@ -124,6 +124,9 @@ def train(
     algo: str = typer.Option("tops-npg", help="Registered algorithm (see `tops algorithms`)."),
     env: str = typer.Option("CartPole-v1", help="Gymnasium env id."),
     lam: Optional[float] = typer.Option(None, help="Risk aversion lambda >= 0, in units of 1 / reward (J = mean - lam x variance).  [default: 1; npg and ppo fix 0]"),
+    lam_range: Optional[str] = typer.Option(
+        None, help="Train one agent for every lambda in LOW:HIGH (e.g. 0:10): lambda becomes an input of "
+        "its policy and critic (tops-npg, tops-ppo); --lam is then where its periodic evaluations act."),
     steps: int = typer.Option(50_000, help="Environment steps."),
     seed: int = typer.Option(0, help="Random seed."),
     seeds: Optional[str] = typer.Option(
@@ -169,6 +172,10 @@ def train(
     try:
         settings = parse_settings(set_)
         named = _named_in_settings(ctx, settings)
+        if lam_range is not None:
+            if "lam_range" in settings:
+                raise ValueError("--set lam_range=... repeats --lam-range; give it once, as --lam-range")
+            settings["lam_range"] = lam_range
         lam, seed = named.get("lam", lam), named.get("seed", seed)
         run_lam = lookup(algo).resolved_lam(lam)  # what the run's directory is named after
         eval_episodes = named.get("eval_episodes", eval_episodes)
@@ -219,18 +226,44 @@ def evaluate(
     run_dir: Path = typer.Argument(..., help="A run directory written by `tops train`."),
     episodes: int = typer.Option(100, help="Episodes."),
     deterministic: bool = typer.Option(False, help="Use the policy's mode."),
+    lam: Optional[str] = typer.Option(
+        None, help="Comma-separated lambdas to act and score at, one column each (e.g. 0,1,3,10): a run "
+        "trained with --lam-range answers for any lambda in its range. Default: the run's lam."),
 ) -> None:
-    """Rebuild the agent from a run directory alone and print its evaluation metrics."""
+    """Rebuild the agent from a run directory alone and print its evaluation metrics (one column
+    per --lam); every lambda is played on the same episodes' randomness."""
+    from .agent import MAX_EVAL_ENVS
     from .runs.train import load_run
 
     try:
+        lams = parse_lams(lam) if lam is not None else [None]
         agent = load_run(run_dir, report=lambda t: typer.echo(t, err=True))
-        metrics = agent.evaluate(episodes, deterministic=deterministic)
+        # the seed a first evaluate() takes, for every lam: each column meets the same episodes' randomness
+        seed = agent.stream_seed("eval-envs", max(0, min(episodes, MAX_EVAL_ENVS)))
+        columns = [agent.evaluate(episodes, deterministic=deterministic, seed=seed, lam=x) for x in lams]
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         _fail(exc)
-    width = max(map(len, metrics))
-    for k, v in metrics.items():
-        typer.echo(f"{k:>{width}s}  {v:.6g}")
+    width = max(map(len, columns[0]))
+    if lam is None:
+        for k, v in columns[0].items():
+            typer.echo(f"{k:>{width}s}  {v:.6g}")
+        return
+    typer.echo(f"{'lam':>{width}s}  " + "  ".join(f"{x:>11g}" for x in lams))
+    for k in columns[0]:
+        typer.echo(f"{k:>{width}s}  " + "  ".join(f"{c[k]:>11.6g}" for c in columns))
+
+
+def parse_lams(text: str) -> list[float]:
+    """``"0,1,3"`` -> ``[0.0, 1.0, 3.0]``: distinct lambdas >= 0, in the order given."""
+    from .objective import check_lam
+
+    try:
+        values = [check_lam(float(part)) for part in text.split(",") if part.strip()]
+    except ValueError:
+        values = []
+    if not values or len(set(values)) != len(values):
+        raise ValueError(f"--lam must list distinct numbers >= 0, comma-separated (such as 0,1,3,10), got {text!r}")
+    return values
 
 
 @app.command()

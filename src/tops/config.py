@@ -30,6 +30,7 @@ GROUPS = {
     "pg": "MVP's episodic policy gradient",
     "mvpi": "MVPI's inner loop",
     "global": "the search over y of tops-global-npg and tops-global-ppo",
+    "conditioned": "TOPS with lam as an input (tops-npg, tops-ppo): one agent for a range of lam",
 }
 """Who a setting applies to (``setting(..., applies=...)``); ``settings_for`` collects them."""
 
@@ -86,7 +87,9 @@ class Config:
     algo: str = "tops-npg"
     """Registered algorithm name (``tops.ALGORITHMS``)."""
     lam: float = setting(1.0, at_least=0)
-    """Risk aversion lambda >= 0 of ``J_lambda = E[R] - lambda Var(R)``; 0 is risk-neutral."""
+    """Risk aversion lambda >= 0 of ``J_lambda = E[R] - lambda Var(R)``; 0 is risk-neutral. For a
+    run with ``lam_range``: the lambda its periodic evaluations act and score at (default 1, or the
+    end of the range nearer to 1)."""
     gamma: float = setting(0.99, above=0, below=1)
     """Discount factor in (0, 1)."""
     seed: int = setting(0, at_least=0, at_most=MAX_SEED)
@@ -270,6 +273,19 @@ class Config:
     of the return's moments E[G|s,a] and E[G^2|s,a], y = E[G] from the episode starts (the
     mean-variance of the return; needs whole trajectories)."""
 
+    # --- lam as an input (tops.conditioning) ---------------------------------------------
+    lam_range: tuple[float, float] | None = setting(None, applies="conditioned")
+    """Train one agent for every lambda in ``[low, high]`` (``--lam-range 0:10``): the policy and
+    critic read lambda as an input, each batch holds ``lam_groups`` lambdas drawn over the range,
+    each with its own y (Eq. 10) and augmented reward (Eq. 9). None: one lambda, ``lam``."""
+    lam_groups: int | None = setting(None, above=0, at_most=MAX_ENVS, applies="conditioned")
+    """Lambdas per batch of a ``lam_range`` run, each held by ``n_envs / lam_groups`` of the envs
+    for the whole batch, stratified over the encoded range. Default: one per env (``n_envs``)."""
+    lam_encoding: str = setting("log", choices=("log", "linear"), applies="conditioned")
+    """How lambda enters the networks: its position in ``lam_range`` on the scale of
+    ``log(1 + lambda)`` ("log") or of lambda ("linear"), as one input in [-1, 1]; also the scale
+    ``lam_groups`` stratifies."""
+
     # --- evaluation -----------------------------------------------------------------------
     eval_episodes: int = setting(20, above=0, applies="common")
     """Episodes of ``Agent.evaluate()`` by default."""
@@ -285,6 +301,8 @@ class Config:
         ``from_dict`` reads it back."""
         d = dataclasses.asdict(self)
         d["hidden"] = list(self.hidden)
+        if self.lam_range is not None:
+            d["lam_range"] = list(self.lam_range)
         return d
 
     @classmethod
@@ -294,6 +312,8 @@ class Config:
         d = with_predated(d)
         if "hidden" in d:
             d["hidden"] = tuple(d["hidden"])
+        if d.get("lam_range") is not None:
+            d["lam_range"] = tuple(d["lam_range"])
         return cls(**d)
 
 
@@ -324,6 +344,8 @@ def unused_settings(cfg: Config, discrete_actions: bool, actor: str) -> set[str]
         out.add("y_estimate")
     if cfg.mvpi_inner == "fresh":
         out.add("mvpi_tol")
+    if cfg.lam_range is None:
+        out |= {"lam_groups", "lam_encoding"}
     return out
 
 
@@ -373,6 +395,10 @@ def config_from_settings(**settings: Any) -> Config:
             raise ValueError(f"hidden must be a list of layer widths such as [64, 64] (--set 'hidden=[64,64]'), "
                              f"got {settings['hidden']!r}")
         settings["hidden"] = tuple(settings["hidden"])
+    if settings.get("lam_range") is not None:
+        from .conditioning import parse_range
+
+        settings["lam_range"] = parse_range(settings["lam_range"])
     return Config(**settings)
 
 
@@ -388,20 +414,27 @@ def resolve(cfg: Config, discrete_actions: bool) -> Config:
     if discrete_actions and cfg.algo.startswith("mvpi"):
         defaults["mvpi_max_kl"] = MVPI_DISCRETE_MAX_KL
     filled = {k: v for k, v in defaults.items() if getattr(cfg, k) is None}
-    return dataclasses.replace(cfg, **filled)
+    cfg = dataclasses.replace(cfg, **filled)
+    if cfg.lam_range is not None and cfg.lam_groups is None:  # one lam per env
+        cfg = dataclasses.replace(cfg, lam_groups=cfg.n_envs)
+    return cfg
 
 
 _DESCRIBE = {"bool": "true or false", "int": "an integer", "float": "a finite number", "str": "a string",
-             "dict": "a mapping", "tuple": "a list of integers"}
+             "dict": "a mapping", "tuple[int, ...]": "a list of integers",
+             "tuple[float, float]": "a pair of finite numbers"}
 
 
 def _kind(annotation: str) -> tuple[str, bool]:
     """``"float | None"`` -> ``("float", True)``: the checks follow the field's declared type."""
     parts = [p.strip() for p in annotation.split("|")]
-    return next(p for p in parts if p != "None").split("[")[0], "None" in parts
+    return next(p for p in parts if p != "None"), "None" in parts
 
 
 def _type_ok(kind: str, v: Any) -> bool:
+    if kind == "tuple[float, float]":
+        return isinstance(v, (tuple, list)) and len(v) == 2 and all(_type_ok("float", x) for x in v)
+    kind = kind.split("[")[0]
     if kind == "bool":  # a string such as "no" is truthy: only a real bool says what was meant
         return isinstance(v, bool)
     if kind == "int":
@@ -418,7 +451,8 @@ def check_types(cfg: Config) -> None:
         kind, optional = _kind(f.type)
         v = getattr(cfg, f.name)
         if not (v is None and optional) and not _type_ok(kind, v):
-            raise ValueError(f"{f.name} must be {_DESCRIBE[kind]}{' or null' if optional else ''}, got {v!r}")
+            what = _DESCRIBE.get(kind) or _DESCRIBE[kind.split("[")[0]]
+            raise ValueError(f"{f.name} must be {what}{' or null' if optional else ''}, got {v!r}")
     check_env_kwargs(cfg.env_kwargs)
     check_ranges(cfg)
 
@@ -455,7 +489,7 @@ def check_ranges(cfg: Config) -> None:
         above, at_least, below, at_most = bounds
         if ((above is not None and not v > above) or (at_least is not None and not v >= at_least)
                 or (below is not None and not v < below) or (at_most is not None and not v <= at_most)):
-            raise ValueError(f"{f.name} must be {_describe_range(_kind(f.type)[0], *bounds)}, got {v!r}")
+            raise ValueError(f"{f.name} must be {_describe_range(_kind(f.type)[0].split('[')[0], *bounds)}, got {v!r}")
 
 
 def validate(cfg: Config, discrete_actions: bool) -> None:
@@ -483,6 +517,17 @@ def validate(cfg: Config, discrete_actions: bool) -> None:
     if widest > MAX_LAYER_WEIGHTS:
         raise ValueError(f"hidden={list(cfg.hidden)} puts {widest:,} weights between two layers (more than "
                          f"{MAX_LAYER_WEIGHTS:,}, about {4 * MAX_LAYER_WEIGHTS // 2**20} MiB each); use narrower layers")
+    if cfg.lam_range is not None:
+        lo, hi = cfg.lam_range
+        if not lo <= cfg.lam <= hi:
+            raise ValueError(f"lam={cfg.lam:g} (the lam a lam_range run is evaluated at) must lie in its "
+                             f"lam_range [{lo:g}, {hi:g}]")
+        if cfg.eval_lam is not None:
+            raise ValueError("eval_lam does not apply to a lam_range run: it acts and is scored at one lam (lam, or "
+                             "the lam given to evaluate)")
+        if cfg.lam_groups is not None and cfg.n_envs is not None and cfg.lam_groups > cfg.n_envs:
+            raise ValueError(f"lam_groups={cfg.lam_groups} needs at least as many envs (each env holds one lam "
+                             f"per batch); n_envs is {cfg.n_envs}")
     if cfg.n_envs is not None and cfg.n_steps is not None and cfg.n_envs * cfg.n_steps > MAX_BATCH:
         raise ValueError(f"a batch of n_envs * n_steps = {cfg.n_envs * cfg.n_steps} transitions is more than "
                          f"{MAX_BATCH} (its buffers alone would not fit in memory); lower n_envs or n_steps")

@@ -107,9 +107,15 @@ def augmented_reward(r: Any, y: Any, lam: float) -> Any:
     """Augmented reward ``r - lam r^2 + 2 lam r y`` of the augmented MDP (Eq. 9).
 
     Pure arithmetic, so it works elementwise on floats, numpy arrays and torch tensors
-    (and keeps a tensor's dtype, device and graph).
+    (and keeps a tensor's dtype, device and graph); ``lam`` and ``y`` may be one per element (a
+    batch of several ``lam``, ``tops.conditioning``).
     """
-    lam = check_lam(lam)
+    if getattr(lam, "ndim", 0):
+        values = _as_float_array(lam, "lam")  # refuses NaN and inf
+        if (values < 0).any():
+            raise ValueError(f"lam must be >= 0 everywhere, got a minimum of {values.min():g}")
+    else:
+        lam = check_lam(lam)
     return r - lam * r**2 + 2 * lam * r * y
 
 

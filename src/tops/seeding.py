@@ -20,18 +20,20 @@ from __future__ import annotations
 import numpy as np
 
 SCHEMES = ("independent", "offset")
-STREAMS = ("torch", "policy", "train-envs", "eval-envs", "eval-rounds", "eval-actions")
+STREAMS = ("torch", "policy", "train-envs", "eval-envs", "eval-rounds", "eval-actions", "lam-draws")
 """``torch``: torch's global RNG. ``policy``: the generator of the initial weights and training
 actions. ``train-envs``: the training envs, ``index`` the iteration at which they are (re)built.
 ``eval-envs``: ``Agent.evaluate``'s envs, ``index`` their number. ``eval-rounds``: the envs of a
 training run's evaluation, ``index`` the evaluation's number (a resumed run evaluates as an
-uninterrupted one). ``eval-actions``: the generator of sampled evaluation actions."""
+uninterrupted one). ``eval-actions``: the generator of sampled evaluation actions. ``lam-draws``:
+the ``lam`` of each env and batch of a conditioned run (``tops.conditioning``)."""
 
 
 def _offset(seed: int, stream: str, index: int) -> int:
     # the scheme of tops' earlier releases, exactly
     return {"torch": seed, "policy": seed, "eval-actions": seed + 1, "train-envs": seed + 1000 * index,
-            "eval-envs": seed + 10_000 + index, "eval-rounds": seed + 10_000 + 7919 * index}[stream]
+            "eval-envs": seed + 10_000 + index, "eval-rounds": seed + 10_000 + 7919 * index,
+            "lam-draws": seed + 20_000}[stream]
 
 
 def stream_seed(seed: int, stream: str, scheme: str = "independent", index: int = 0) -> int:

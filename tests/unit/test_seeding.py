@@ -15,7 +15,8 @@ from tops.seeding import STREAMS, stream_seed
 
 def test_the_offset_scheme_is_the_earlier_releases_arithmetic():
     s = 7
-    assert [stream_seed(s, k, "offset") for k in STREAMS] == [7, 7, 7, 10_007, 10_007, 8]
+    earlier = [k for k in STREAMS if k != "lam-draws"]  # conditioned runs came after the scheme was replaced
+    assert [stream_seed(s, k, "offset") for k in earlier] == [7, 7, 7, 10_007, 10_007, 8]
     assert stream_seed(s, "train-envs", "offset", 3) == 3007
     assert stream_seed(s, "eval-envs", "offset", 20) == 10_027
     assert stream_seed(s, "eval-rounds", "offset", 2) == 10_007 + 2 * 7919

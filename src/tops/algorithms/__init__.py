@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 from ..actors import EnergyNPG, EnergyPPO, GaussianNPG, SurrogatePPO
 from ..actors.pg import EpisodicPG
+from ..conditioning import LamCondition
 from ..config import (Config, check_names, check_types, config_from_settings, resolve, settings_for, unused_settings,
                       validate)
 from ..models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
@@ -92,8 +93,13 @@ class AlgoSpec:
         """The ``Config`` of explicitly given settings: names checked (close matches suggested),
         settings that do not apply refused, this algorithm's defaults and fixed values applied,
         types checked (before any env is built from ``env_kwargs``)."""
-        lam = self.resolved_lam(lam)
         check_names(settings)
+        if lam is None and settings.get("lam_range") is not None and "lam_range" in self.accepts:
+            from ..conditioning import parse_range
+
+            lo, hi = parse_range(settings["lam_range"])
+            lam = min(max(1.0, lo), hi)  # evaluated at lam = 1, or at the end of the range nearer to it
+        lam = self.resolved_lam(lam)
         not_applicable = sorted(k for k in settings if k not in self.accepts)
         if not_applicable:
             raise ValueError(
@@ -132,9 +138,11 @@ class AlgoSpec:
 
     def build(self, obs_spec, act_spec, cfg: Config, generator) -> tuple[Policy, Critic | None, Actor, Any]:
         """The policy, critic, actor and algorithm of a completed ``cfg``, drawing their initial
-        weights from ``generator`` in that order."""
-        policy = build_policy(obs_spec.dim, act_spec, cfg, generator)
-        critic = self.critic(obs_spec.dim, act_spec, cfg, generator) if self.critic is not None else None
+        weights from ``generator`` in that order; with ``lam_range`` both networks read the encoded
+        ``lam`` after the observation (``tops.conditioning``)."""
+        in_dim = obs_spec.dim + (LamCondition.WIDTH if cfg.lam_range is not None else 0)
+        policy = build_policy(in_dim, act_spec, cfg, generator)
+        critic = self.critic(in_dim, act_spec, cfg, generator) if self.critic is not None else None
         actor = ACTORS[self.actor](policy, cfg, generator)
         return policy, critic, actor, self.cls(policy, critic, actor, cfg, generator)
 
@@ -162,7 +170,7 @@ _VARAC = "Zhong et al., variance-constrained actor-critic (the paper's Alg. 4)"
 _MVP = "Xie et al., A Block Coordinate Ascent Algorithm for Mean-Variance Optimization, NeurIPS 2018"
 
 for actor, eq in (("npg", "Eq. 11"), ("ppo", "Eq. 12")):
-    register(AlgoSpec(f"tops-{actor}", TOPS, actor, settings_for("common", "critic", "risk", actor),
+    register(AlgoSpec(f"tops-{actor}", TOPS, actor, settings_for("common", "critic", "risk", actor, "conditioned"),
                       summary=f"TOPS, J_lambda of per-step reward, neural {actor.upper()} ({eq})", paper=_TOPS))
     register(AlgoSpec(f"tops-global-{actor}", GlobalTOPS, actor, settings_for("common", "critic", "risk", actor, "global"),
                       summary=f"TOPS after a search over y for the global optimum, neural {actor.upper()}",

@@ -59,14 +59,15 @@ def _exact_env(env_id: str, env_kwargs: dict):
     return env if isinstance(env, TabularMDPEnv) or hasattr(env, "exact_frontier") else None
 
 
-def _point(res: rundir.Result, mdp, lam: float) -> dict:
-    """The run's final position: exact when its task is tabular and final.json holds the policy,
-    else from its final evaluation (per-step moments under sigma_pi, or pooled on a restarting
-    tabular task, where steps pooled over episodes already are draws from sigma_pi)."""
+def _point(final: dict, row: dict | None, mdp, lam: float) -> dict:
+    """A final policy's position at ``lam``: exact when its task is tabular and ``final`` (final.json,
+    or one ``lam`` of a conditioned run's ``"frontier"`` in it) holds the policy, or when it holds
+    the env's exact score; else from the evaluation metrics ``row`` (per-step moments under
+    sigma_pi, or pooled on a restarting tabular task, where steps pooled over episodes already are
+    draws from sigma_pi)."""
     from .. import tabular as exact
     from ..tabular.mdps import TabularMDPEnv
 
-    final = rundir.read_final(res.run_dir) or {}
     policy, scored = final.get("policy"), final.get("exact")
     if scored is not None:  # scored at the end of training by the env itself (run.exact_point)
         det = scored.get("deterministic") or {}  # runs before 2026-12-25 kept the stochastic score only
@@ -86,7 +87,9 @@ def _point(res: rundir.Result, mdp, lam: float) -> dict:
                 "step_var": step_var, "gap": gap,
                 "gap_deterministic": exact.normalized_gap(mdp.P, mdp.R, mdp.mu0, mdp.gamma, lam, greedy),
                 "source": "exact"}
-    row = res.final.eval
+    if row is None:
+        raise ValueError("a conditioned run's frontier point has neither an exact score nor evaluation metrics "
+                         "(final_eval_episodes=0 on a task without an exact score)")
     pooled = mdp is not None and mdp.restart
     m, v = ("reward_mean", "reward_var") if pooled else ("reward_mean_sigma", "reward_var_sigma")
     gap = math.nan
@@ -103,8 +106,9 @@ def _nan(x) -> float:
 
 
 def frontier_points(sweep_dirs: Dirs) -> list[dict]:
-    """One record per complete run (finished, of the stated budget): env, contender, lam, seed
-    and its ``AXES``."""
+    """One record per complete run (finished, of the stated budget) and, for a run conditioned on
+    ``lam`` (``lam_range``), one per ``lam`` its final.json scored: env, contender, lam, seed and
+    its ``AXES``. The paths may be sweeps or run directories."""
     mdps: dict[tuple, object] = {}
     out = []
     for r in sweepdir.sweep_runs(as_dirs(sweep_dirs)):
@@ -117,12 +121,17 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
         key = (r.env, json.dumps(kwargs, sort_keys=True))
         if key not in mdps:
             mdps[key] = _exact_env(r.env, kwargs) if meta.get("env_is_id", True) else None
-        label = r.label
-        others = {k: v for k, v in r.grid_point.items() if k != "lam"}
-        if others:
-            label += " (" + ", ".join(f"{k}={v}" for k, v in others.items()) + ")"
-        out.append({"env": r.env, "algo": label, "lam": float(cfg["lam"]), "seed": r.seed,
-                    "env_kwargs": kwargs, **_point(res, mdps[key], float(cfg["lam"]))})
+        others = [f"{k}={v}" for k, v in r.grid_point.items() if k != "lam"]
+        if cfg.get("lam_range") is not None:
+            others.insert(0, "one model, lam in [{:g}, {:g}]".format(*cfg["lam_range"]))
+        label = r.label + (f" ({', '.join(others)})" if others else "")
+        final = rundir.read_final(res.run_dir) or {}
+        base = {"env": r.env, "algo": label, "seed": r.seed, "env_kwargs": kwargs}
+        if cfg.get("lam_range") is not None:  # one model: a point at each lam it was scored at
+            out += [{**base, "lam": float(p["lam"]), **_point(p, p.get("metrics"), mdps[key], float(p["lam"]))}
+                    for p in final.get("frontier") or []]
+            continue
+        out.append({**base, "lam": float(cfg["lam"]), **_point(final, res.final.eval, mdps[key], float(cfg["lam"]))})
     if not out:
         raise ValueError(f"no complete runs in {', '.join(map(str, as_dirs(sweep_dirs)))}")
     return out

@@ -21,8 +21,11 @@ def run_summary(run_dir: str | os.PathLike) -> str:
     m, cfg = final["metrics"], meta["config"]
     lam = cfg.get("eval_lam") if cfg.get("eval_lam") is not None else cfg["lam"]
     seconds = rundir.read_seconds(run_dir)
+    at = f"lam {lam:g}"
+    if cfg.get("lam_range") is not None:
+        at = f"lam in [{cfg['lam_range'][0]:g}, {cfg['lam_range'][1]:g}] (shown at {lam:g})"
     lines = [
-        f"{cfg['algo']} on {meta['env']}, seed {cfg['seed']}, lam {lam:g}: {final['steps']:,} steps"
+        f"{cfg['algo']} on {meta['env']}, seed {cfg['seed']}, {at}: {final['steps']:,} steps"
         + (f" in {seconds:.0f} s" if seconds is not None else ""),
         f"  return      {m['return_mean']:.4g} +- {m['return_std']:.3g} (std over {m['episodes']:g} episodes, "
         f"failure rate {m['failure_rate']:.2f})",
@@ -31,6 +34,10 @@ def run_summary(run_dir: str | os.PathLike) -> str:
         f"  files       {run_dir}/ ({rundir.ROWS}: every evaluation; {rundir.FINAL}: the final one; "
         f"`tops plot {run_dir}` draws it)",
     ]
+    scored = [p for p in final.get("frontier") or [] if "metrics" in p]
+    if scored:
+        lines.insert(-1, "  frontier    J_lambda " + ", ".join(f"{p['metrics']['j_lambda_sigma']:.4g} at {p['lam']:g}"
+                                                       for p in scored) + f" (`tops frontier {run_dir}` draws it)")
     return "\n".join(lines)
 
 

@@ -13,20 +13,21 @@ from ..envs.noise import add_noise
 MAX_TABLE_STATES = 4096  # final.json keeps pi(a|s) of tasks with at most this many states
 
 
-def policy_table(agent: Agent) -> list[list[float]] | None:
-    """``pi(a|s)`` for every state, as nested lists, when observations and actions are both
-    Discrete (and there are at most ``MAX_TABLE_STATES`` states); None otherwise."""
+def policy_table(agent: Agent, lam: float | None = None) -> list[list[float]] | None:
+    """``pi(a|s)`` for every state (at ``lam``, for a conditioned agent), as nested lists, when
+    observations and actions are both Discrete (and there are at most ``MAX_TABLE_STATES``
+    states); None otherwise."""
     obs = agent.obs_spec
     if not (obs.discrete and agent.act_spec.discrete) or obs.dim > MAX_TABLE_STATES:
         return None
     states = obs.start + np.arange(obs.dim)
-    return agent.action_probabilities(states).tolist()
+    return agent.action_probabilities(states, lam).tolist()
 
 
 EXACT_DRAWS = 100_000  # policy actions per observation in an exact score
 
 
-def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
+def exact_point(agent: Agent, draws: int = EXACT_DRAWS, lam: float | None = None) -> dict | None:
     """Where the agent's policy sits, exactly over the env's randomness, for envs that can say
     (a ``policy_point(act, draws)`` method on the unwrapped env, such as the portfolio tasks):
     per-step ``step_mean`` / ``step_var`` under ``sigma_pi`` and the episode return's mean and
@@ -34,7 +35,8 @@ def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
     generator of its own, so the agent's evaluation stream is untouched; with ``j_lambda`` and,
     where the env knows its optimum, the normalised ``gap``. Under ``deterministic`` the same for
     the policy's mean action (the task's action noise still added): the policy a user deploys,
-    whose gap the policy's own spread does not inflate. None for other envs."""
+    whose gap the policy's own spread does not inflate. A conditioned agent acts and is scored at
+    ``lam`` (default: its config's). None for other envs."""
     import torch
 
     from ..envs.factory import env_factory
@@ -51,13 +53,14 @@ def exact_point(agent: Agent, draws: int = EXACT_DRAWS) -> dict | None:
 
         def policy(deterministic: bool):
             def act(obs: np.ndarray) -> np.ndarray:
-                a = agent.act(obs, deterministic=deterministic, generator=gen)
+                a = agent.act(obs, deterministic=deterministic, generator=gen, lam=lam)
                 return add_noise(a, noise, std) if std else a  # the env clips, as ActionNoise does
             return act
 
-        out = _scored(point(policy(False), draws), env.unwrapped, agent.cfg.lam)
+        at = agent.cfg.lam if lam is None else lam
+        out = _scored(point(policy(False), draws), env.unwrapped, at)
         # the mean action is one action per observation, unless the task's action noise spreads it
-        out["deterministic"] = _scored(point(policy(True), draws if std else 1), env.unwrapped, agent.cfg.lam)
+        out["deterministic"] = _scored(point(policy(True), draws if std else 1), env.unwrapped, at)
     finally:
         env.close()
     return out
@@ -71,3 +74,25 @@ def _scored(point: dict, env, lam: float) -> dict:
     if gap is not None and getattr(env, "exact_optimum", True):  # too many assets: no optimum, no gap
         point["gap"] = gap(lam, point["j_lambda"])
     return point
+
+
+def frontier_record(agent: Agent, episodes: int, seed: int | None) -> list[dict] | None:
+    """A conditioned agent's final model at each ``lam`` of ``condition.frontier_lams()``: the
+    evaluation's metrics over ``episodes`` episodes (none when 0) on eval envs reseeded with
+    ``seed`` for every ``lam``, so each ``lam`` meets the same episodes' randomness, and where the
+    task allows, the policy table and the exact score at that ``lam`` (final.json's
+    ``"frontier"``). None for an agent of one ``lam``."""
+    if agent.condition is None:
+        return None
+    out = []
+    for lam in agent.condition.frontier_lams():
+        point: dict = {"lam": lam}
+        if episodes:
+            point["metrics"] = agent.evaluate(episodes, seed=seed, lam=lam)
+        table, exact = policy_table(agent, lam), exact_point(agent, lam=lam)
+        if table is not None:
+            point["policy"] = table
+        if exact is not None:
+            point["exact"] = exact
+        out.append(point)
+    return out

@@ -118,9 +118,11 @@ class _blame:
 
 
 def evaluate(agents: list[Agent], episodes: int | None = None, deterministic: bool | None = None,
-             seeds: list[int | None] | None = None) -> list[dict[str, float]]:
-    """``Agent.evaluate`` of every agent, in lockstep (``seeds[k]`` reseeds run ``k``'s eval envs)."""
+             seeds: list[int | None] | None = None, lam: float | None = None) -> list[dict[str, float]]:
+    """``Agent.evaluate`` of every agent, in lockstep (``seeds[k]`` reseeds run ``k``'s eval envs;
+    conditioned agents act and are scored at ``lam``)."""
     check_lockstep(agents)
+    features = [a.lam_features(lam) for a in agents]
     seeds = [None] * len(agents) if seeds is None else list(seeds)
     if len(seeds) != len(agents):
         raise ValueError(f"one eval seed per agent: {len(agents)} agents, {len(seeds)} seeds")
@@ -130,6 +132,7 @@ def evaluate(agents: list[Agent], episodes: int | None = None, deterministic: bo
         played = run_episodes_many(
             [a.eval_envs for a in agents], [a.policy for a in agents], [a.normalizer for a in agents],
             first.obs_spec, first.act_spec, setups[0][0], setups[0][1], [a.eval_gen for a in agents],
-            [s[2] for s in setups],
+            [s[2] for s in setups], features=None if features[0] is None else features,
         )
-    return [a.eval_metrics(rewards, terminated) for a, (rewards, terminated) in zip(agents, played)]
+    scored_at = None if first.condition is None else lam
+    return [a.eval_metrics(rewards, terminated, scored_at) for a, (rewards, terminated) in zip(agents, played)]

@@ -286,10 +286,11 @@ def read_json(path: Path) -> Any:
 
 # --- final.json ------------------------------------------------------------------------
 def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None, exact: dict | None = None,
-                fingerprint: str | None = None) -> None:
+                fingerprint: str | None = None, frontier: list[dict] | None = None) -> None:
     """``RUN_DIR/final.json``: the final evaluation's metrics apart from the training statistics
     (and the policy table of a tabular task, or the exact score of the final policy on a task
-    that gives one, ``run.exact_point``) and the run's fingerprint; written last but one, it
+    that gives one, ``run.exact_point``; for a conditioned run the same at each ``lam`` of its
+    ``frontier``, ``run.frontier_record``) and the run's fingerprint; written last but one, it
     marks a finished run."""
     final: dict[str, Any] = {"steps": row.step, "kind": row.kind, "metrics": dict(row.eval),
                              "train": dict(row.train)}
@@ -297,6 +298,8 @@ def write_final(run_dir: str | os.PathLike, row: Row, policy: list | None = None
         final["policy"] = policy
     if exact is not None:
         final["exact"] = exact
+    if frontier is not None:
+        final["frontier"] = frontier
     if fingerprint is not None:
         final["fingerprint"] = fingerprint
     atomic_write(Path(run_dir) / FINAL, json.dumps(final, indent=2, default=float))

@@ -30,7 +30,7 @@ from ..version import __version__
 from . import rundir
 from .checkpoints import (latest_checkpoint, read_final_model, rebuild_rows, saved_rows,
                           write_checkpoint, write_model)
-from .exact_score import exact_point, policy_table
+from .exact_score import exact_point, frontier_record, policy_table
 from .provenance import env_name, fingerprint as run_fingerprint, git_commit, software
 from .rundir import Row, read_config, write_config, write_rows
 
@@ -396,7 +396,10 @@ class LiveRun:
         """Write the final files (rows, final.json, model.pt), which mark the run complete; close it."""
         self.record()  # before final.json and model.pt, which mark a run complete
         fp = self.meta.get("fingerprint")
-        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent), exact_point(self.agent), fp)
+        # the final evaluation's envs again at every lam of a conditioned run's frontier
+        frontier = frontier_record(self.agent, self.meta["final_eval_episodes"],
+                                   self.agent.stream_seed("eval-rounds", len(self.rows) - 1))
+        rundir.write_final(self.run_dir, self.rows[-1], policy_table(self.agent), exact_point(self.agent), fp, frontier)
         write_model(self.agent, self.run_dir, self.rows, self.timing, fp)
         self.close()
 

@@ -31,6 +31,9 @@ class Batch:
     """Time step ``t`` of each transition since its episode's start (carried across batches)."""
     past_return: torch.Tensor | None = None
     """``sum_{k<t} gamma^k r_k``: the discounted reward of the episode before each transition."""
+    lam: torch.Tensor | None = None
+    """The ``lam`` each transition was collected under, for an agent conditioned on it
+    (``tops.conditioning``; its encoding is the last input of ``obs`` and ``next_obs``); None else."""
 
     def __len__(self) -> int:
         return self.rewards.shape[0]

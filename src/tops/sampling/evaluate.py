@@ -26,11 +26,12 @@ def run_episodes(
     generator: torch.Generator,
     seed: int | None = None,
     max_steps: int | None = None,
+    features: np.ndarray | None = None,
 ) -> tuple[list[np.ndarray], list[bool]]:
     """Play ``episodes`` complete episodes on a ``tops.envs.vector.VectorEnv``, one policy call per
     step for all envs (``run_episodes_many`` of one run)."""
     return run_episodes_many([envs], [policy], [normalizer], obs_spec, act_spec, episodes, deterministic,
-                             [generator], [seed], max_steps)[0]
+                             [generator], [seed], max_steps, None if features is None else [features])[0]
 
 
 def run_episodes_many(
@@ -44,6 +45,7 @@ def run_episodes_many(
     generators: list[torch.Generator],
     seeds: list[int | None],
     max_steps: int | None = None,
+    features: list[np.ndarray] | None = None,
 ) -> list[tuple[list[np.ndarray], list[bool]]]:
     """``episodes`` complete episodes of each run, the runs stepped in lockstep (one policy call
     and one env call per step for all); run ``k`` plays ``policies[k]`` on ``envs[k]`` (reset with
@@ -53,7 +55,9 @@ def run_episodes_many(
     over-represented (the bias of "stop after the first N episodes to finish"); an env that has
     met its quota stops stepping. Returns, per run, the raw per-step rewards of each episode and
     whether it ended by termination. An episode longer than ``max_steps`` is refused (an env with
-    no time limit would keep evaluation going for ever).
+    no time limit would keep evaluation going for ever). ``features``: per run, the inputs that
+    follow the observation in every state its policy reads (a conditioned agent's encoded ``lam``,
+    ``tops.conditioning``).
     """
     max_steps = MAX_EPISODE_STEPS if max_steps is None else max_steps
     kk, n = len(envs), envs[0].num_envs
@@ -66,6 +70,7 @@ def run_episodes_many(
     joined = join(envs)
     norm = Stacked(normalizers)
     act = type(policies[0]).stacked_actor(policies, deterministic)
+    extra = None if features is None else np.broadcast_to(np.stack(features)[:, None, :], (kk, n, len(features[0])))
     noise, step = None, 0
     active = quota > 0
     rewards = np.zeros((kk * n, 1024))
@@ -93,7 +98,10 @@ def run_episodes_many(
             raise RunFailure(f"eval env {_name(int(length.argmax()), n, kk)} has not ended an evaluation episode in "
                              f"{max_steps} steps; evaluation needs episodes that end: give the env a time limit "
                              f"(env_kwargs max_episode_steps, or gymnasium.wrappers.TimeLimit)", int(length.argmax()) // n)
-        a = act(norm(x.reshape(kk, n, -1)), None if noise is None else noise[step % NOISE_BLOCK])
+        inputs = norm(x.reshape(kk, n, -1))
+        if extra is not None:
+            inputs = np.concatenate([inputs, extra], -1)
+        a = act(inputs, None if noise is None else noise[step % NOISE_BLOCK])
         step += 1
         raw, r, term, trunc, _ = joined.step(decode_actions(a.reshape(kk * n, *a.shape[2:]), act_spec), active)
         if not rewards_ok(r):  # the check training makes; an idle env's reward was checked when it stepped

@@ -51,17 +51,22 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
     first_s = samplers[0]
     kk, e, od = len(samplers), first_s.n_envs, first_s.obs_spec.dim
     obs_spec, act_spec, seg_len = first_s.obs_spec, first_s.act_spec, first_s.segment_length
-    if any((s.n_envs, s.obs_spec, s.act_spec, s.segment_length, s.cut_rng is None) !=
-           (e, obs_spec, act_spec, seg_len, first_s.cut_rng is None) for s in samplers):
+    if any((s.n_envs, s.obs_spec, s.act_spec, s.segment_length, s.cut_rng is None, s.condition) !=
+           (e, obs_spec, act_spec, seg_len, first_s.cut_rng is None, first_s.condition) for s in samplers):
         raise ValueError("runs collected in lockstep need the same envs, spaces and segment settings")
     disc = act_spec.discrete
+    lams = [s.draw_lams() for s in samplers]  # the lam each env holds for this batch, or None
+    width = od if lams[0] is None else od + samplers[0].condition.WIDTH
     envs = join([s.envs for s in samplers])
     norm = Stacked([s.norm for s in samplers])
     act = type(policies[0]).stacked_actor(policies, False)
     noise = np.stack([p.draw_noise(n_steps, e, g) for p, g in zip(policies, generators)], 1)  # (T, K, e, ...)
     shape = (n_steps, kk, e)
-    obs_buf = np.empty((*shape, od), np.float32)
-    next_buf = np.empty((*shape, od), np.float32)
+    obs_buf = np.empty((*shape, width), np.float32)
+    next_buf = np.empty((*shape, width), np.float32)
+    if width > od:  # the encoded lam: the same at every step of the batch
+        feat = np.stack([s.condition.encode(lam) for s, lam in zip(samplers, lams)])[None]
+        obs_buf[..., od:] = next_buf[..., od:] = feat
     act_buf = np.empty(shape if disc else (*shape, act_spec.dim), np.int64 if disc else np.float32)
     rew_buf = np.empty(shape, np.float64)
     term_buf = np.empty(shape, bool)
@@ -70,8 +75,8 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
     current = np.stack([s.current for s in samplers])
     seg_steps = np.stack([s.seg_steps for s in samplers])
     for t in range(n_steps):
-        obs = current
-        a = act(obs, noise[t])
+        obs_buf[t, ..., :od] = current
+        a = act(obs_buf[t], noise[t])
         raw_next, r, term, trunc, final = envs.step(decode_actions(a.reshape(kk * e, *a.shape[2:]), act_spec))
         if not rewards_ok(r):  # NaN, inf or beyond float32; before the statistics see it
             _bad_reward(samplers, r, t)
@@ -82,7 +87,7 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
         next_enc = next_enc.reshape(kk, e, od)
         norm.update(next_enc)
         cur = norm(next_enc)
-        next_buf[t] = cur
+        next_buf[t, ..., :od] = cur
         ends = (term | trunc).reshape(kk, e)
         if envs.any_done:
             done = np.flatnonzero(ends)
@@ -92,7 +97,7 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
                 shown[done] = last
                 _bad_obs(samplers, shown, t)
             for j, row in zip(done, last):
-                next_buf[t, j // e, j % e] = norm(row[None], j // e)[0]
+                next_buf[t, j // e, j % e, :od] = norm(row[None], j // e)[0]
         if seg_len:
             seg_steps += 1
             if first_s.cut_rng is None:
@@ -103,14 +108,14 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
                 cur[k, i] = norm(encode_obs(envs.reset_one(k * e + i)[None], obs_spec), k)[0]
             ends = ends | cut
             seg_steps[ends] = 0
-        obs_buf[t], act_buf[t], end_buf[t] = obs, a, ends
+        act_buf[t], end_buf[t] = a, ends
         current = cur
     norm.write_back()
     out = []
     for k, s in enumerate(samplers):
         s.current, s.seg_steps = current[k].copy(), seg_steps[k].copy()
         out.append(s._finish(n_steps, obs_buf[:, k], act_buf[:, k], rew_buf[:, k], next_buf[:, k],
-                             term_buf[:, k], end_buf[:, k], first[k]))
+                             term_buf[:, k], end_buf[:, k], first[k], lams[k]))
     return out
 
 
@@ -120,7 +125,9 @@ class Sampler:
     ``segment_length`` cuts each env's stream: after that many steps without an episode end
     (``segment_cut="fixed"``), or after each step with probability ``1 / segment_length``
     (``"geometric"``, drawn from a generator seeded by ``seed``), the env is restarted and the cut
-    transition is marked in ``ends`` (bootstrapped like a truncation).
+    transition is marked in ``ends`` (bootstrapped like a truncation). With a ``condition``
+    (``tops.conditioning.LamCondition``) each env holds a ``lam`` drawn from ``lam_rng`` for each
+    batch, whose encoding follows the observation in every input the policy reads and the batch stores.
     Observations are normalised with the running statistics as they arrive, updated every step
     (what the policy saw is what is stored). Rewards are stored raw and checked to be finite.
     """
@@ -136,6 +143,8 @@ class Sampler:
         gamma: float = 0.99,
         segment_cut: str = "fixed",
         state: dict | None = None,
+        condition=None,
+        lam_rng: np.random.Generator | None = None,
     ):
         self.envs, n_envs = envs, envs.num_envs
         self.n_envs, self.obs_spec, self.act_spec = n_envs, obs_spec, act_spec
@@ -144,6 +153,8 @@ class Sampler:
             raise ValueError(f"segment_cut must be 'fixed' or 'geometric', got {segment_cut!r}")
         self.cut_rng = np.random.default_rng([seed, 0x5E6]) if segment_cut == "geometric" else None
         self.label: str | None = None  # names this run in errors when several share a loop
+        # a conditioned agent's range (tops.conditioning.LamCondition) and the generator of its draws
+        self.condition, self.lam_rng = condition, lam_rng
         if state is not None and state.get("envs") is not None:
             try:
                 self.load_state_dict(state)  # continue the saved episodes: no reset, no statistics update
@@ -168,7 +179,11 @@ class Sampler:
         """``n_steps`` transitions from each env, as one ``Batch`` (``collect`` of one run)."""
         return collect([self], [policy], n_steps, [generator])[0]
 
-    def _finish(self, n_steps: int, obs, act, rew, nxt, term, ends, first) -> Batch:
+    def draw_lams(self) -> np.ndarray | None:
+        """The ``lam`` of each env for the next batch (``condition.draw``), or None unconditioned."""
+        return None if self.condition is None else self.condition.draw(self.lam_rng, self.n_envs)
+
+    def _finish(self, n_steps: int, obs, act, rew, nxt, term, ends, first, lam=None) -> Batch:
         """This run's share of a collected block (arrays ``(n_steps, n_envs, ...)``) as a ``Batch``;
         the running episodes' sums and clocks move on."""
         self.total_steps += n_steps * self.n_envs
@@ -180,6 +195,7 @@ class Sampler:
             obs=flat(obs), actions=flat(act), rewards=flat(rew).float(), next_obs=flat(nxt),
             terminated=flat(term).float(), ends=flat(ends).float(), n_envs=self.n_envs,
             starts=flat(start), clock=flat(clock), past_return=flat(past),
+            lam=None if lam is None else flat(np.broadcast_to(lam, (n_steps, self.n_envs))),
         )
 
     def _env_name(self, i: int) -> str:
