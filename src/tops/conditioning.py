@@ -52,13 +52,16 @@ class LamCondition:
     high: float
     encoding: str = "log"
     groups: int = 1
-
-    WIDTH = 1  # features appended to the observation
+    features: int = 1
+    """Inputs that encode ``lam``: 1, its position in the range; ``k > 1``, ``k`` hat functions
+    on evenly spaced knots of the range (each lam a blend of its two nearest knots)."""
 
     def __post_init__(self):
         parse_range((self.low, self.high))
         if self.encoding not in ENCODINGS:
             raise ValueError(f"lam_encoding must be one of {', '.join(ENCODINGS)}, got {self.encoding!r}")
+        if not isinstance(self.features, int) or self.features < 1:
+            raise ValueError(f"lam_features must be a positive integer, got {self.features!r}")
 
     @classmethod
     def of(cls, cfg, n_envs: int | None = None) -> "LamCondition | None":
@@ -67,7 +70,7 @@ class LamCondition:
             return None
         n_envs = cfg.n_envs if n_envs is None else n_envs
         groups = n_envs if cfg.lam_groups is None else cfg.lam_groups
-        return cls(float(cfg.lam_range[0]), float(cfg.lam_range[1]), cfg.lam_encoding, groups)
+        return cls(float(cfg.lam_range[0]), float(cfg.lam_range[1]), cfg.lam_encoding, groups, cfg.lam_features)
 
     def _scale(self, lam):
         return np.log1p(lam) if self.encoding == "log" else np.asarray(lam, dtype=float)
@@ -84,11 +87,20 @@ class LamCondition:
                              f"[{self.low:g}, {self.high:g}] (its lam_range); give a lam inside it")
         return value
 
+    @property
+    def width(self) -> int:
+        """The number of inputs appended to the observation."""
+        return self.features
+
     def encode(self, lam: Any) -> np.ndarray:
-        """The network input of each ``lam`` (an array of them): ``(..., 1)`` float32 in ``[-1, 1]``."""
+        """The network input of each ``lam`` (an array of them), ``(..., features)`` float32: its
+        position ``2u - 1`` in ``[-1, 1]`` (one feature), or ``k`` hats ``max(0, 1 - |u (k-1) - j|)``."""
         lo, hi = self._scale(self.low), self._scale(self.high)
         u = (self._scale(np.asarray(lam, dtype=float)) - lo) / (hi - lo)
-        return (2.0 * u - 1.0).astype(np.float32)[..., None]
+        if self.features == 1:
+            return (2.0 * u - 1.0).astype(np.float32)[..., None]
+        knots = np.arange(self.features)
+        return np.maximum(0.0, 1.0 - np.abs(u[..., None] * (self.features - 1) - knots)).astype(np.float32)
 
     def draw(self, rng: np.random.Generator, n_envs: int) -> np.ndarray:
         """One ``lam`` per env for the next batch: ``groups`` values, one in each of ``groups``

@@ -281,6 +281,10 @@ class Config:
     lam_groups: int | None = setting(None, above=0, at_most=MAX_ENVS, applies="conditioned")
     """Lambdas per batch of a ``lam_range`` run, each held by ``n_envs / lam_groups`` of the envs
     for the whole batch, stratified over the encoded range. Default: one per env (``n_envs``)."""
+    lam_features: int = setting(1, above=0, at_most=64, applies="conditioned")
+    """How many inputs encode lambda: 1, its position in the range as one input in [-1, 1]; k > 1,
+    k hat functions on evenly spaced knots of the range (a lambda between two knots blends them),
+    which let the networks' answers change faster along lambda."""
     lam_encoding: str = setting("log", choices=("log", "linear"), applies="conditioned")
     """How lambda enters the networks: its position in ``lam_range`` on the scale of
     ``log(1 + lambda)`` ("log") or of lambda ("linear"), as one input in [-1, 1]; also the scale
@@ -345,7 +349,7 @@ def unused_settings(cfg: Config, discrete_actions: bool, actor: str) -> set[str]
     if cfg.mvpi_inner == "fresh":
         out.add("mvpi_tol")
     if cfg.lam_range is None:
-        out |= {"lam_groups", "lam_encoding"}
+        out |= {"lam_groups", "lam_encoding", "lam_features"}
     return out
 
 

@@ -140,7 +140,8 @@ class AlgoSpec:
         """The policy, critic, actor and algorithm of a completed ``cfg``, drawing their initial
         weights from ``generator`` in that order; with ``lam_range`` both networks read the encoded
         ``lam`` after the observation (``tops.conditioning``)."""
-        in_dim = obs_spec.dim + (LamCondition.WIDTH if cfg.lam_range is not None else 0)
+        cond = LamCondition.of(cfg)
+        in_dim = obs_spec.dim + (cond.width if cond is not None else 0)
         policy = build_policy(in_dim, act_spec, cfg, generator)
         critic = self.critic(in_dim, act_spec, cfg, generator) if self.critic is not None else None
         actor = ACTORS[self.actor](policy, cfg, generator)

@@ -56,7 +56,7 @@ def collect(samplers: list["Sampler"], policies: list, n_steps: int, generators:
         raise ValueError("runs collected in lockstep need the same envs, spaces and segment settings")
     disc = act_spec.discrete
     lams = [s.draw_lams() for s in samplers]  # the lam each env holds for this batch, or None
-    width = od if lams[0] is None else od + samplers[0].condition.WIDTH
+    width = od if lams[0] is None else od + samplers[0].condition.width
     envs = join([s.envs for s in samplers])
     norm = Stacked([s.norm for s in samplers])
     act = type(policies[0]).stacked_actor(policies, False)

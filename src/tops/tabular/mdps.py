@@ -17,6 +17,7 @@ from ..objective import check_gamma
 from .exact import validate_mdp
 
 RISK_CHAIN_ID = "tops/RiskChain-v0"
+RANDOM_MDP_ID = "tops/RandomMDP-v0"
 
 # --------------------------------------------------------------------------- example MDPs
 
@@ -167,3 +168,15 @@ def risk_chain_env(gamma: float = 0.9, horizon: int | None = None, restart: bool
     episodes, for the return-based methods. (``horizon`` is ``TabularMDPEnv``'s
     ``max_episode_steps``, named apart because ``gym.make`` keeps that keyword for itself.)"""
     return TabularMDPEnv(*risk_chain(gamma), gamma, max_episode_steps=horizon, restart=restart)
+
+
+def random_mdp_env(instance: int = 0, n_states: int = 6, n_actions: int = 3, reward: str = "uniform",
+                   gamma: float = 0.9, horizon: int | None = None, restart: bool = True) -> TabularMDPEnv:
+    """Random MDP number ``instance`` (``random_mdp(n_states, n_actions, rng=instance, reward=reward)``,
+    the MDPs of ``tops verify``) as an env with restarts at rate ``1 - gamma``, registered as
+    ``tops/RandomMDP-v0`` so that runs on it are run directories that ``tops frontier`` scores
+    exactly; ``horizon`` and ``restart`` as for ``risk_chain_env``."""
+    if not isinstance(instance, int) or isinstance(instance, bool) or instance < 0:
+        raise ValueError(f"instance must be an integer >= 0 (the random MDP's seed), got {instance!r}")
+    return TabularMDPEnv(*random_mdp(n_states, n_actions, rng=instance, reward=reward), gamma,
+                         max_episode_steps=horizon, restart=restart)

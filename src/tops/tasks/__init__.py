@@ -7,6 +7,8 @@ until an env is made.
 
 ==================================  ==========================================================
 ``tops/RiskChain-v0``               4-state chain: a fair coin or a sure loss (``tops.tabular.risk_chain``)
+``tops/RandomMDP-v0``               random finite MDP number ``instance`` (``tops.tabular.random_mdp``),
+                                    restarts at rate 1 - gamma: exact optimum for every lam
 ``tops/GuardedMaze-v0``             grid maze: short path through a rare-disaster zone, long safe path
                                     (``tops.tasks.maze``)
 ``tops/NoisyInvertedPendulum-v0``   InvertedPendulum-v5; cart right of x = 0.01 pays +1 with N(0, 2^2)
@@ -26,7 +28,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from ..tabular.mdps import RISK_CHAIN_ID
+from ..tabular.mdps import RANDOM_MDP_ID, RISK_CHAIN_ID
 
 GUARDED_MAZE_ID = "tops/GuardedMaze-v0"
 NOISY_PENDULUM_ID = "tops/NoisyInvertedPendulum-v0"
@@ -39,6 +41,7 @@ NOISY_GAIN_ID = "tops/NoisyGain-v0"
 # id -> (entry point, registration keywords)
 TASKS: dict[str, tuple[str, dict]] = {
     RISK_CHAIN_ID: ("tops.tabular.mdps:risk_chain_env", {"kwargs": {"gamma": 0.9}}),
+    RANDOM_MDP_ID: ("tops.tabular.mdps:random_mdp_env", {}),
     GUARDED_MAZE_ID: ("tops.tasks.maze:guarded_maze_env", {}),
     NOISY_PENDULUM_ID: ("tops.tasks.noisy_mujoco:NoisyInvertedPendulumEnv", {"max_episode_steps": 1000}),
     NOISY_CHEETAH_ID: ("tops.tasks.noisy_mujoco:NoisyHalfCheetahEnv", {"max_episode_steps": 1000}),
@@ -57,5 +60,5 @@ def register_tasks() -> None:
             gym.register(id=env_id, entry_point=entry_point, **kw)
 
 
-__all__ = ["COSTLY_PORTFOLIO_ID", "GUARDED_MAZE_ID", "NOISY_CHEETAH_ID", "NOISY_GAIN_ID", "NOISY_PENDULUM_ID", "PORTFOLIO_ID",
+__all__ = ["COSTLY_PORTFOLIO_ID", "RANDOM_MDP_ID", "GUARDED_MAZE_ID", "NOISY_CHEETAH_ID", "NOISY_GAIN_ID", "NOISY_PENDULUM_ID", "PORTFOLIO_ID",
            "REGIME_PORTFOLIO_ID", "RISK_CHAIN_ID", "TASKS", "register_tasks"]

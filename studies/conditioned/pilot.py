@@ -1,0 +1,94 @@
+"""The pilot that chose how a conditioned agent draws and encodes lam: a few settings on the
+portfolio task and on random MDPs, each trained with seeds in parallel processes, scored exactly
+at every lam of the study (normalised gap of the mean action and of the stochastic policy).
+
+    python -m studies.conditioned.pilot --out results/conditioned-pilot/pilot.jsonl
+
+Each finished (setting, task, seed) is one JSON line of the output; a re-run skips the lines there.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+LAMS = (0.0, 0.3, 1.0, 3.0, 10.0)
+PORTFOLIO = {"env": "tops/Portfolio-v0", "steps": 400_000,
+             "settings": {"gamma": 0.9, "n_envs": 8, "n_steps": 256, "npg_max_kl": 0.05}}
+TABULAR = {"env": "tops/RandomMDP-v0", "steps": 400_000, "settings": {"gamma": 0.9}}
+VARIANTS = {  # what the pilot compares, on top of lam_range = (0, 10)
+    "position, a lam per env": {},
+    "position, one lam per batch": {"lam_groups": 1},
+    "position, linear scale": {"lam_encoding": "linear"},
+    "8 hats, a lam per env": {"lam_features": 8},
+}
+
+
+def score(agent, env_id: str, env_kwargs: dict) -> dict:
+    """Normalised gaps at every lam of ``LAMS``: the mean action's (each state's likeliest, on a
+    tabular task) and the stochastic policy's."""
+    from tops.runs.exact_score import exact_point
+
+    out = {}
+    if env_id == TABULAR["env"]:
+        import gymnasium as gym
+        import numpy as np
+
+        from tops.tabular import normalized_gap
+        mdp = gym.make(env_id, **env_kwargs).unwrapped
+        for lam in LAMS:
+            pi = agent.action_probabilities(np.arange(mdp.P.shape[0]), lam=lam)
+            greedy = np.eye(pi.shape[1])[pi.argmax(1)]
+            args = (mdp.P, mdp.R, mdp.mu0, mdp.gamma, lam)
+            out[str(lam)] = {"mean_action": normalized_gap(*args, greedy), "stochastic": normalized_gap(*args, pi)}
+        return out
+    for lam in LAMS:
+        p = exact_point(agent, draws=20_000, lam=lam)
+        out[str(lam)] = {"mean_action": p["deterministic"]["gap"], "stochastic": p["gap"]}
+    return out
+
+
+def one(job: dict) -> dict:
+    import tops
+    from tops.threads import one_thread
+
+    one_thread()
+    task = PORTFOLIO if job["task"] == "portfolio" else TABULAR
+    kwargs = {"instance": job["instance"]} if job["task"] == "tabular" else {}
+    settings = {**task["settings"], **VARIANTS[job["variant"]], "lam_range": (0.0, 10.0), "env_kwargs": kwargs}
+    agent = tops.make(job["algo"], task["env"], seed=job["seed"], **settings)
+    agent.learn(task["steps"])
+    return {**job, "gaps": score(agent, task["env"], kwargs)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--instances", type=int, default=3)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--algo", default="tops-npg")
+    args = ap.parse_args()
+    done = set()
+    if args.out.exists():
+        done = {json.dumps({k: r[k] for k in ("algo", "task", "variant", "instance", "seed")}, sort_keys=True)
+                for r in map(json.loads, args.out.read_text().splitlines())}
+    jobs = [{"algo": args.algo, "task": task, "variant": v, "instance": i, "seed": s}
+            for v in VARIANTS for task, instances in (("portfolio", [0]), ("tabular", range(args.instances)))
+            for i in instances for s in range(args.seeds)]
+    jobs = [j for j in jobs if json.dumps(j, sort_keys=True) not in done]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    with ProcessPoolExecutor(args.workers) as pool, open(args.out, "a") as f:
+        for r in pool.map(one, jobs):
+            f.write(json.dumps(r) + "\n")
+            f.flush()
+            print(r["variant"], r["task"], r["instance"], r["seed"],
+                  {lam: round(g["mean_action"], 3) for lam, g in r["gaps"].items()}, flush=True)
+
+
+if __name__ == "__main__":
+    main()
