@@ -190,7 +190,7 @@ def _reference_surrogate(policy, opt, cfg, generator, batch, adv, old, old_logp)
                 clipped = torch.clamp(ratio, 1 - cfg.clip_range, 1 + cfg.clip_range)
                 loss = -torch.min(ratio * a, clipped * a).mean()
             else:
-                sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1])
+                sub = old[idx] if isinstance(old, torch.Tensor) else (old[0][idx], old[1] if old[1].dim() == 1 else old[1][idx])
                 loss = -(ratio * a).mean() + cfg.ppo_beta * policy.kl(sub, obs[idx])
             if cfg.ent_coef:
                 loss = loss - cfg.ent_coef * policy.entropy(obs[idx]).mean()
@@ -202,18 +202,25 @@ def _reference_surrogate(policy, opt, cfg, generator, batch, adv, old, old_logp)
     return cfg.actor_epochs, False
 
 
-@pytest.mark.parametrize("discrete", [False, True], ids=["gaussian", "energy"])
+@pytest.mark.parametrize("discrete", [False, True, "lam"], ids=["gaussian", "energy", "gaussian-lam-log-std"])
 @pytest.mark.parametrize("net", ["mlp", "overparam"])
 @pytest.mark.parametrize("loss,ent,target_kl", [("clip", 0.0, None), ("clip", 0.01, 0.02), ("kl", 0.0, None),
                                                 ("kl", 0.05, None)])
 def test_surrogate_kernel_matches_autograd(discrete, net, loss, ent, target_kl):
+    # "lam": a policy conditioned on lam, whose log-std reads the last two inputs
     from tops.models.policies import EnergyPolicy
 
     cfg = Config(algo="tops-ppo", net=net, width=64, radius=100.0, ppo_loss=loss, ent_coef=ent,
                  target_kl=target_kl, actor_lr=3e-3, actor_epochs=4, actor_minibatch=32, max_grad_norm=0.5)
     batch, adv = _batch(), torch.randn(256, generator=torch.Generator().manual_seed(5))
     nk = dict(kind=net, width=64, hidden=(16, 16), radius=100.0, output_gain=0.01)
-    if discrete:
+    if discrete == "lam":
+        pa, pb = (GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0), lam_inputs=2) for _ in range(2))
+        with torch.no_grad():
+            for p in (pa, pb):  # log-std rows away from zero, so that the chain rule through them counts
+                p.log_std[1:] = torch.tensor([[0.3, -0.2], [0.1, 0.4]])
+        discrete = False
+    elif discrete:
         batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(6)).float()
         pa, pb = (EnergyPolicy(4, 3, dict(nk, output_gain=1.0), torch.Generator().manual_seed(0)) for _ in range(2))
         for p in (pa, pb):
@@ -286,7 +293,13 @@ def test_td_kernel_matches_a_torch_reference(discrete, td_target, hold):
     nk = dict(kind="overparam", width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
     spec = SpaceSpec("discrete", 3) if discrete else SpaceSpec("box", 2, (2,), low=(-1.0, -2.0), high=(1.0, 2.0))
     batch = _batch()
-    if discrete:
+    if discrete == "lam":
+        pa, pb = (GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0), lam_inputs=2) for _ in range(2))
+        with torch.no_grad():
+            for p in (pa, pb):  # log-std rows away from zero, so that the chain rule through them counts
+                p.log_std[1:] = torch.tensor([[0.3, -0.2], [0.1, 0.4]])
+        discrete = False
+    elif discrete:
         batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(7))
         policy = EnergyPolicy(4, 3, nk, torch.Generator().manual_seed(3))
     else:

@@ -154,3 +154,29 @@ def test_gaussian_npg_takes_a_step_of_kl_size_max_kl_and_backtracks_inside_an_an
     policy2 = GaussianPolicy(3, 2, MLP, torch.Generator().manual_seed(0))
     stats = GaussianNPG(policy2, cfg).update(policy2, batch, adv, anchor)
     assert anchor.kl(policy2, obs) <= 0.3e-5 and 0 < stats.step_fraction < 1.0  # halved until inside
+
+
+def test_a_conditioned_gaussian_fisher_is_the_kl_hessian_over_mean_and_lam_dependent_log_std():
+    # the log-std reads the last two inputs (an encoded lam): log_std = L[0] + phi @ L[1:]; the
+    # written-out Fisher against torch's Hessian of the mean KL(pi_old || pi) at pi = pi_old
+    from tops.actors.npg import gaussian_fisher
+    from tops.models.policies import log_std_rows
+
+    policy = _moved(GaussianPolicy(5, 2, MLP, torch.Generator().manual_seed(0), log_std_init=-0.3, lam_inputs=2))
+    obs = torch.randn(6, 5, generator=torch.Generator().manual_seed(2))
+    actor = GaussianNPG(policy, Config(algo="tops-npg"))
+    st = Stack([actor.trainer])
+    cache: list = []
+    st.forward(obs.numpy()[None], cache)
+    fisher = gaussian_fisher(st, cache, obs.numpy()[None], log_std_rows(st.views[-1], obs.numpy()[None], 2), 2)
+    v = np.random.default_rng(3).standard_normal((1, st.flat.shape[1])).astype(np.float32)
+    params = [*policy.mean.parameters(), policy.log_std]  # the stack's order: the net, then the log-std
+    old = policy.snapshot(obs)
+    kl = policy.kl(old, obs)
+    grads = torch.autograd.grad(kl, params, create_graph=True)
+    flat = torch.cat([g.reshape(-1) for g in grads])
+    hv = torch.autograd.grad(flat @ torch.from_numpy(v[0]), params)
+    want = torch.cat([h.reshape(-1) for h in hv]).numpy()
+    np.testing.assert_allclose(fisher(v)[0], want, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(policy.log_std_at(obs).detach().numpy(), log_std_rows(st.views[-1], obs.numpy()[None], 2)[0],
+                               rtol=1e-6)

@@ -18,6 +18,7 @@ import torch
 from ..models import batching, fast, stacked
 from ..models import distributions as D
 from ..models.nets import joint_inputs
+from ..models.policies import log_std_grad, log_std_rows
 from ..train_stats import ActorStats
 from .common import Anchor, anchor_of, conjugate_gradient, fisher_vector_product, policy_stats
 
@@ -119,7 +120,7 @@ class GaussianNPG:
     BACKTRACK = 10
 
     def __init__(self, policy, cfg):
-        self.cfg = cfg
+        self.cfg, self.lam_inputs = cfg, policy.lam_inputs
         self.trainer = fast.trainer(policy.mean, 0.0, extra=(policy.log_std,))  # views only: no Adam here
 
     def anchor(self, policy, batch) -> Anchor:
@@ -145,7 +146,7 @@ class NaturalStep:
                                                    anchor.logp.numpy(), anchor.limit)
         cfg = actor.cfg
         self.key = (tuple(p.shape for p in actor.trainer.params.params), obs.shape, anchor is None,
-                    cfg.cg_iters, cfg.cg_damping, cfg.npg_max_kl)
+                    cfg.cg_iters, cfg.cg_damping, cfg.npg_max_kl, actor.lam_inputs)
 
 
 def natural_step_many(requests: list[NaturalStep]) -> list[float]:
@@ -157,7 +158,7 @@ def natural_step_many(requests: list[NaturalStep]) -> list[float]:
 
 
 def _natural_step(requests: list[NaturalStep]) -> list[float]:
-    cfg = requests[0].actor.cfg
+    cfg, k = requests[0].actor.cfg, requests[0].actor.lam_inputs
     st = stacked.Stack([r.actor.trainer for r in requests])
     obs, actions = np.stack([r.obs for r in requests]), np.stack([r.actions for r in requests])
     adv = np.stack([r.adv for r in requests])
@@ -165,7 +166,7 @@ def _natural_step(requests: list[NaturalStep]) -> list[float]:
     n = adv.shape[1]
     cache: list = []
     mu = st.forward(obs, cache)
-    log_std = st.views[-1][:, None, :].copy()
+    log_std = log_std_rows(st.views[-1], obs, k).copy()
     z = D.gaussian_z(actions, mu, log_std)
     if anchored:
         mu_a, ls_a, logp_a, limit = (np.stack([r.anchor[i] for r in requests]) for i in range(4))
@@ -175,11 +176,11 @@ def _natural_step(requests: list[NaturalStep]) -> list[float]:
     else:
         w = adv  # d/d logp of mean(A logp)
     d_mu, d_log_std = D.gaussian_log_prob_grad(z, log_std)
-    g = _gradient(st, cache, (w / n)[..., None] * d_mu, ((w / n)[..., None] * d_log_std).sum(1))
-    inv_var = np.exp(-2.0 * log_std) / n
+    g = _gradient(st, cache, (w / n)[..., None] * d_mu, log_std_grad((w / n)[..., None] * d_log_std, obs, k))
+    fisher = gaussian_fisher(st, cache, obs, log_std, k)
 
     def damped_fisher(v: np.ndarray) -> np.ndarray:  # the KL Hessian at pi_old
-        return fisher_vector_product(st, cache, v, lambda u: u * inv_var, 2.0 * st.split(v)[-1]) + cfg.cg_damping * v
+        return fisher(v) + cfg.cg_damping * v
 
     s = conjugate_gradient(damped_fisher, g, cfg.cg_iters)
     shs = (s.astype(np.float64) * damped_fisher(s)).sum(1)
@@ -191,9 +192,26 @@ def _natural_step(requests: list[NaturalStep]) -> list[float]:
         st.project(ok)
     else:
         fraction = _backtrack(st, obs, actions, adv, (mu_a, ls_a, logp_a, limit), step, surrogate0, ok,
-                              GaussianNPG.BACKTRACK)
+                              GaussianNPG.BACKTRACK, k)
     st.scatter()
     return [float(f) for f in fraction]
+
+
+def gaussian_fisher(st, cache: list, obs: np.ndarray, log_std: np.ndarray, lam_inputs: int):
+    """``v -> F v``: the Hessian of the mean ``KL(pi_old || pi)`` at ``pi = pi_old`` over the
+    Gaussian policies' weights, the network ``st`` having run at ``obs`` ``(K, N, d)`` (``cache``),
+    with log-std ``log_std`` at those states (``log_std_rows``). Over the mean's weights it is
+    ``J^T diag(1/std^2) J / N``; over the log-std ``2 v``, or for a log-std that reads ``lam_inputs``
+    inputs ``phi``, the mean over states of ``2 [1, phi] [1, phi]^T v``."""
+    n = obs.shape[1]
+    inv_var = np.exp(-2.0 * log_std) / n
+
+    def log_std_block(v: np.ndarray) -> np.ndarray:
+        if not lam_inputs:
+            return 2.0 * v
+        return log_std_grad(2.0 * log_std_rows(v, obs, lam_inputs) / n, obs, lam_inputs)
+
+    return lambda v: fisher_vector_product(st, cache, v, lambda u: u * inv_var, log_std_block(st.split(v)[-1]))
 
 
 def _gradient(st, cache: list, g_mu: np.ndarray, g_log_std: np.ndarray) -> np.ndarray:
@@ -203,7 +221,7 @@ def _gradient(st, cache: list, g_mu: np.ndarray, g_log_std: np.ndarray) -> np.nd
     return st.grad.copy()
 
 
-def _backtrack(st, obs, actions, adv, anchor, step, surrogate0, ok, tries: int) -> np.ndarray:
+def _backtrack(st, obs, actions, adv, anchor, step, surrogate0, ok, tries: int, k: int) -> np.ndarray:
     """Halve each member's step from ``start + step`` until ``KL(anchor || pi) <= limit`` and the
     importance-weighted surrogate gains; members that never get there stay at ``start``."""
     mu_a, ls_a, logp_a, limit = anchor
@@ -216,10 +234,10 @@ def _backtrack(st, obs, actions, adv, anchor, step, surrogate0, ok, tries: int) 
         st.flat[searching] = start[searching] + (fraction[searching, None] * step[searching]).astype(step.dtype)
         st.project(searching)
         mu = st.forward(obs)
-        log_std = st.views[-1][:, None, :]
+        log_std = log_std_rows(st.views[-1], obs, k)
         logp = D.gaussian_log_prob_z(D.gaussian_z(actions, mu, log_std), log_std)
         gain = (adv * np.exp(logp - logp_a)).mean(1) - surrogate0
-        kl = D.gaussian_kl(mu_a, ls_a[:, None, :], mu, log_std).mean(1)
+        kl = D.gaussian_kl(mu_a, ls_a if k else ls_a[:, None, :], mu, log_std).mean(1)
         accepted = searching & (kl <= limit) & (gain > 0)
         searching &= ~accepted
         st.flat[searching] = start[searching]

@@ -17,7 +17,7 @@ import torch
 from ..models import batching, fast, losses, stacked
 from ..models import distributions as D
 from ..models.nets import joint_inputs
-from ..models.policies import GaussianPolicy
+from ..models.policies import GaussianPolicy, log_std_grad, log_std_rows
 from ..train_stats import ActorStats
 from .common import Anchor, anchor_of, policy_stats
 
@@ -202,29 +202,41 @@ class GaussianHeads(_Heads):
 
     def __init__(self, requests: list[Surrogate]):
         super().__init__(requests)
+        self.k = requests[0].actor.policy.lam_inputs  # a conditioned policy's log-std reads lam (policies.py)
         self.mu0 = np.stack([r.old[0] for r in requests])
-        self.log_std0 = np.stack([r.old[1] for r in requests])[:, None, :]
+        self.log_std0 = np.stack([r.old[1] for r in requests])
+        if self.k:  # one per state, shuffled with the states
+            self.per_sample = (*self.per_sample, "log_std0")
+        else:
+            self.log_std0 = self.log_std0[:, None, :]
 
     def log_prob(self, rows: slice):
         """``log pi(a|s)`` on the minibatch ``rows`` of the epoch's order (``shuffle``)."""
         cache: list = []
-        mu = self.stack.forward(self.shuffled["obs"][:, rows], cache)
-        log_std = self.stack.views[-1][:, None, :]
+        obs = self.shuffled["obs"][:, rows]
+        mu = self.stack.forward(obs, cache)
+        log_std = log_std_rows(self.stack.views[-1], obs, self.k)
         z = D.gaussian_z(self.shuffled["actions"][:, rows], mu, log_std)
         return D.gaussian_log_prob_z(z, log_std), (rows, mu, z, cache)
 
     def backward(self, state, g_logp: np.ndarray, kl_coef: float, ent_coef: float) -> None:
         """Gradients of ``sum(g_logp * logp) + kl_coef * sum KL(old || new) - ent_coef * mean H``."""
         rows, mu, z, cache = state
-        log_std = self.stack.views[-1]
+        obs = self.shuffled["obs"][:, rows]
+        log_std = log_std_rows(self.stack.views[-1], obs, self.k)
         g = g_logp[..., None]
-        d_mu, d_log_std = D.gaussian_log_prob_grad(z, log_std[:, None, :])
+        d_mu, d_log_std = D.gaussian_log_prob_grad(z, log_std)
         g_mu = g * d_mu
-        g_log_std = (g * d_log_std).sum(1) - ent_coef * D.gaussian_entropy_grad(log_std)  # H: same in every state
+        if not self.k:  # H is the same in every state
+            g_log_std = (g * d_log_std).sum(1) - ent_coef * D.gaussian_entropy_grad(log_std[:, 0])
+        else:  # the mean entropy over the minibatch's states
+            g_log_std = log_std_grad(g * d_log_std - ent_coef / z.shape[1] * D.gaussian_entropy_grad(log_std), obs,
+                                     self.k)
         if kl_coef:
-            k_mu, k_log_std = D.gaussian_kl_grad(self.shuffled["mu0"][:, rows], self.log_std0, mu, log_std[:, None, :])
+            log_std0 = self.shuffled["log_std0"][:, rows] if self.k else self.log_std0
+            k_mu, k_log_std = D.gaussian_kl_grad(self.shuffled["mu0"][:, rows], log_std0, mu, log_std)
             g_mu = g_mu + kl_coef * k_mu
-            g_log_std = g_log_std + kl_coef * k_log_std.sum(1)
+            g_log_std = g_log_std + kl_coef * log_std_grad(k_log_std, obs, self.k)
         self.stack.backward(cache, g_mu.astype(np.float32))
         self.stack.grad_views[-1][...] = g_log_std
 

@@ -142,7 +142,7 @@ class AlgoSpec:
         ``lam`` after the observation (``tops.conditioning``)."""
         cond = LamCondition.of(cfg)
         in_dim = obs_spec.dim + (cond.width if cond is not None else 0)
-        policy = build_policy(in_dim, act_spec, cfg, generator)
+        policy = build_policy(in_dim, act_spec, cfg, generator, cond.width if cond is not None else 0)
         critic = self.critic(in_dim, act_spec, cfg, generator) if self.critic is not None else None
         actor = ACTORS[self.actor](policy, cfg, generator)
         return policy, critic, actor, self.cls(policy, critic, actor, cfg, generator)

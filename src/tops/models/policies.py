@@ -106,8 +106,32 @@ class EnergyPolicy(nn.Module):
         return D.categorical_entropy(self.log_probs(obs))
 
 
+def log_std_rows(param: np.ndarray, obs: np.ndarray, lam_inputs: int) -> np.ndarray:
+    """The log-std of stacked Gaussian policies at the states ``obs`` ``(K, B, d)``: the parameter
+    ``(K, A)`` itself, ``(K, 1, A)``, or, for a policy conditioned on ``lam`` whose log-std reads the
+    ``lam_inputs`` last inputs ``phi``, ``param[:, 0] + phi @ param[:, 1:]``, ``(K, B, A)``."""
+    if not lam_inputs:
+        return param[:, None, :]
+    return param[:, None, 0, :] + np.matmul(obs[..., -lam_inputs:], param[:, 1:, :])
+
+
+def log_std_grad(g: np.ndarray, obs: np.ndarray, lam_inputs: int) -> np.ndarray:
+    """The log-std parameter's gradient from ``g = d/d log_std`` at each state ``(K, B, A)``
+    (``log_std_rows``' chain rule): summed over states, and for a conditioned policy also
+    weighed by each state's ``lam`` inputs, ``(K, 1 + lam_inputs, A)``."""
+    if not lam_inputs:
+        return g.sum(1)
+    phi = obs[..., -lam_inputs:]
+    return np.concatenate([g.sum(1)[:, None, :], np.matmul(phi.transpose(0, 2, 1), g)], 1)
+
+
 class GaussianPolicy(nn.Module):
-    """Diagonal Gaussian: mean from the network over the state, state-independent log-std."""
+    """Diagonal Gaussian: mean from the network over the state, state-independent log-std.
+
+    For an agent conditioned on ``lam`` (``lam_inputs`` > 0, the number of inputs that encode it,
+    last in every state) the log-std is affine in those inputs, ``log_std[0] + phi @ log_std[1:]``
+    (the rows after the first start at 0): how much a policy should explore depends on how much
+    variance it may take, so one log-std shared by every ``lam`` would be the wrong one for most."""
 
     def __init__(
         self,
@@ -116,17 +140,28 @@ class GaussianPolicy(nn.Module):
         net_kwargs: dict,
         generator: torch.Generator,
         log_std_init: float = 0.0,
+        lam_inputs: int = 0,
     ):
         super().__init__()
-        self.obs_dim, self.action_dim = obs_dim, action_dim
+        self.obs_dim, self.action_dim, self.lam_inputs = obs_dim, action_dim, lam_inputs
         self.mean = build_net(in_dim=obs_dim, out_dim=action_dim, generator=generator, **net_kwargs)
-        self.log_std = nn.Parameter(torch.full((action_dim,), float(log_std_init)))
+        shape = (action_dim,) if not lam_inputs else (1 + lam_inputs, action_dim)
+        self.log_std = nn.Parameter(torch.zeros(shape))
+        with torch.no_grad():
+            (self.log_std if not lam_inputs else self.log_std[0]).fill_(float(log_std_init))
+
+    def log_std_at(self, obs: torch.Tensor) -> torch.Tensor:
+        """The log-std at the states ``obs``: ``(A,)``, the same everywhere, or ``(B, A)`` for a
+        policy conditioned on ``lam``."""
+        if not self.lam_inputs:
+            return self.log_std
+        return self.log_std[0] + obs[:, -self.lam_inputs:] @ self.log_std[1:]
 
     def sample(self, obs: torch.Tensor, generator: torch.Generator | None = None, draws: int | None = None) -> torch.Tensor:
         """One action per state, or ``draws`` of them ``(draws, B, A)`` from one forward pass (the
         generator advances as for ``draws`` calls)."""
-        mu = self.mean(obs)
-        one = lambda: D.gaussian_sample(mu, self.log_std, torch.randn(mu.shape, generator=generator, dtype=mu.dtype))  # noqa: E731
+        mu, log_std = self.mean(obs), self.log_std_at(obs)
+        one = lambda: D.gaussian_sample(mu, log_std, torch.randn(mu.shape, generator=generator, dtype=mu.dtype))  # noqa: E731
         return one() if draws is None else torch.stack([one() for _ in range(draws)])
 
     def mode(self, obs: torch.Tensor) -> torch.Tensor:
@@ -143,39 +178,42 @@ class GaussianPolicy(nn.Module):
         policies of one architecture at their weights now: the mean, or ``mean + noise * std``
         at the normals of ``draw_noise``."""
         f = stacked_function([p.mean for p in policies])
-        log_std = np.stack([p.log_std.detach().numpy() for p in policies])[:, None, :]
+        param, k = np.stack([p.log_std.detach().numpy() for p in policies]), policies[0].lam_inputs
 
         def act(obs: np.ndarray, noise: np.ndarray | None = None) -> np.ndarray:
             mu = f(obs)
             if deterministic:
                 return mu
-            return D.gaussian_sample(mu, log_std, noise)
+            return D.gaussian_sample(mu, log_std_rows(param, obs, k), noise)
 
         return act
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """``log pi(a|s)`` of the given ``actions``, ``(B,)``."""
-        return D.gaussian_log_prob(actions, self.mean(obs), self.log_std)
+        return D.gaussian_log_prob(actions, self.mean(obs), self.log_std_at(obs))
 
     def snapshot(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(mean, log_std)`` at ``obs``, detached: the ``old`` of ``kl``."""
         with torch.no_grad():
-            return self.mean(obs), self.log_std.clone()
+            return self.mean(obs), self.log_std_at(obs).clone()
 
     def kl(self, old: tuple[torch.Tensor, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
         """Mean ``KL(pi_old || pi)`` over states, ``old`` a ``snapshot``."""
         mu0, ls0 = old
-        return D.gaussian_kl(mu0, ls0, self.mean(obs), self.log_std).mean()
+        return D.gaussian_kl(mu0, ls0, self.mean(obs), self.log_std_at(obs)).mean()
 
     def entropy(self, obs: torch.Tensor) -> torch.Tensor:
         """The entropy at each state, ``(B,)``: one value, as the log-std is state-independent."""
-        return D.gaussian_entropy(self.log_std).expand(obs.shape[0])
+        return D.gaussian_entropy(self.log_std_at(obs)).expand(obs.shape[0])
 
 
-def build_policy(obs_dim: int, act_spec, cfg, generator: torch.Generator) -> EnergyPolicy | GaussianPolicy:
+def build_policy(obs_dim: int, act_spec, cfg, generator: torch.Generator, lam_inputs: int = 0
+                 ) -> EnergyPolicy | GaussianPolicy:
     """The policy of an action space (``act_spec``, a ``SpaceSpec``): the energy-based softmax for
-    Discrete actions, the diagonal Gaussian for Box actions; networks from ``cfg``, output gain 0.01."""
+    Discrete actions, the diagonal Gaussian for Box actions; networks from ``cfg``, output gain 0.01.
+    ``lam_inputs``: the last inputs of ``obs_dim`` that encode ``lam`` (a conditioned agent), which
+    the Gaussian's log-std reads too."""
     net = net_kwargs(cfg, 0.01)
     if act_spec.discrete:
         return EnergyPolicy(obs_dim, act_spec.dim, net, generator)
-    return GaussianPolicy(obs_dim, act_spec.dim, net, generator, cfg.log_std_init)
+    return GaussianPolicy(obs_dim, act_spec.dim, net, generator, cfg.log_std_init, lam_inputs)
