@@ -71,14 +71,16 @@ def main() -> None:
     ap.add_argument("--instances", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--algo", default="tops-npg")
+    ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
+    ap.add_argument("--tasks", nargs="*", default=["portfolio", "tabular"], choices=["portfolio", "tabular"])
     args = ap.parse_args()
     done = set()
     if args.out.exists():
         done = {json.dumps({k: r[k] for k in ("algo", "task", "variant", "instance", "seed")}, sort_keys=True)
                 for r in map(json.loads, args.out.read_text().splitlines())}
+    tasks = [t for t in (("portfolio", [0]), ("tabular", range(args.instances))) if t[0] in args.tasks]
     jobs = [{"algo": args.algo, "task": task, "variant": v, "instance": i, "seed": s}
-            for v in VARIANTS for task, instances in (("portfolio", [0]), ("tabular", range(args.instances)))
-            for i in instances for s in range(args.seeds)]
+            for v in args.variants for task, instances in tasks for i in instances for s in range(args.seeds)]
     jobs = [j for j in jobs if json.dumps(j, sort_keys=True) not in done]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
