@@ -3,6 +3,7 @@ portfolio task and on random MDPs, each trained with seeds in parallel processes
 at every lam of the study (normalised gap of the mean action and of the stochastic policy).
 
     python -m studies.conditioned.pilot --out results/conditioned-pilot/pilot.jsonl
+    python -m studies.conditioned.pilot --summary results/conditioned-pilot/*.jsonl
 
 Each finished (setting, task, seed) is one JSON line of the output; a re-run skips the lines there.
 """
@@ -66,7 +67,8 @@ def one(job: dict) -> dict:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, required=True)
+    ap.add_argument("--out", type=Path)
+    ap.add_argument("--summary", type=Path, nargs="*", help="print the table of these pilot files instead")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--instances", type=int, default=3)
     ap.add_argument("--workers", type=int, default=2)
@@ -74,6 +76,11 @@ def main() -> None:
     ap.add_argument("--variants", nargs="*", default=list(VARIANTS), choices=list(VARIANTS))
     ap.add_argument("--tasks", nargs="*", default=["portfolio", "tabular"], choices=["portfolio", "tabular"])
     args = ap.parse_args()
+    if args.summary:
+        print(summary(args.summary), end="")
+        return
+    if args.out is None:
+        ap.error("--out is needed to run the pilot")
     done = set()
     if args.out.exists():
         done = {json.dumps({k: r[k] for k in ("algo", "task", "variant", "instance", "seed")}, sort_keys=True)
@@ -90,6 +97,26 @@ def main() -> None:
             f.flush()
             print(r["variant"], r["task"], r["instance"], r["seed"],
                   {lam: round(g["mean_action"], 3) for lam, g in r["gaps"].items()}, flush=True)
+
+
+def summary(paths: list[Path]) -> str:
+    """The pilot's table: per file, variant and task, the median over runs of the mean action's gap
+    at each lam, the median of each run's worst lam, and the share of runs within 0.05 at every lam."""
+    import numpy as np
+
+    lines = ["| pilot | variant | task | runs | " + " | ".join(f"lam {lam:g}" for lam in LAMS) +
+             " | worst lam (median) | runs within 0.05 at every lam |", "|---|---|---|---|" + "---|" * (len(LAMS) + 2)]
+    for path in paths:
+        rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+        cells: dict[tuple, list] = {}
+        for r in rows:
+            cells.setdefault((r["variant"], r["task"]), []).append([r["gaps"][str(lam)]["mean_action"] for lam in LAMS])
+        for (variant, task), gaps in cells.items():
+            g = np.array(gaps)
+            lines.append(f"| {Path(path).stem} | {variant} | {task} | {len(g)} | "
+                         + " | ".join(f"{x:.3f}" for x in np.median(g, 0))
+                         + f" | {np.median(g.max(1)):.3f} | {(g.max(1) <= 0.05).mean():.0%} |")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

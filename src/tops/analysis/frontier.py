@@ -126,7 +126,9 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
             others.insert(0, "one model, lam in [{:g}, {:g}]".format(*cfg["lam_range"]))
         label = r.label + (f" ({', '.join(others)})" if others else "")
         final = rundir.read_final(res.run_dir) or {}
-        base = {"env": r.env, "algo": label, "seed": r.seed, "env_kwargs": kwargs}
+        # one env id of several MDPs (tops/RandomMDP-v0's instances): each its own panel and optimum
+        where = r.env + (" (" + ", ".join(f"{k}={v}" for k, v in sorted(kwargs.items())) + ")" if kwargs else "")
+        base = {"env": where, "env_id": r.env, "algo": label, "seed": r.seed, "env_kwargs": kwargs}
         if cfg.get("lam_range") is not None:  # one model: a point at each lam it was scored at
             out += [{**base, "lam": float(p["lam"]), **_point(p, p.get("metrics"), mdps[key], float(p["lam"]))}
                     for p in final.get("frontier") or []]
@@ -216,7 +218,7 @@ def _exact_curves(points: list[dict], lams: np.ndarray) -> dict[str, list[dict]]
     for p in points:
         if p["env"] in out:
             continue
-        env = _exact_env(p["env"], p["env_kwargs"])
+        env = _exact_env(p["env_id"], p["env_kwargs"])
         if isinstance(env, TabularMDPEnv) and p["source"] == "exact":
             out[p["env"]] = exact_frontier(env.P, env.R, env.mu0, env.gamma, lams)
         elif env is not None and hasattr(env, "exact_frontier") and getattr(env, "exact_optimum", True):
