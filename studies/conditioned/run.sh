@@ -6,7 +6,7 @@
 #   studies/conditioned/run.sh COMMIT [WORKDIR, default: the checkout's parent]
 set -euo pipefail
 repo=$(git rev-parse --show-toplevel)
-commit=${1:?the study's commit (git log --diff-filter=A -- docs/studies/conditioned.md)}
+commit=${1:?give the study commit: git log --diff-filter=A -- docs/studies/conditioned.md}
 work=${2:-$(dirname "$repo")}
 venv=$work/venv-conditioned
 tree=$work/tops-conditioned

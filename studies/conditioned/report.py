@@ -1,0 +1,104 @@
+"""The conditioned-agent study's results page and figures, from its committed runs.
+
+    python -m studies.conditioned.report results/conditioned --out docs/studies/conditioned
+
+writes ``results.md`` (the plan's four readings, ``studies.conditioned.analysis``) and, per task
+family, ``tops frontier``'s figure and table of the conditioned runs beside the per-``lam`` runs of
+one single-``lam`` budget (``<family>/frontier.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from studies.conditioned import analysis as A
+from tops.persist import atomic_write
+
+NAMES = {"portfolio": "Portfolio-v0", "tabular": "six random MDPs", "npg": "tops-npg", "ppo": "tops-ppo"}
+
+
+def _f(x: float) -> str:
+    return f"{0.0 if abs(x) < 5e-4 else x:.3f}"
+
+
+def criterion_table(rows: list[A.Score]) -> str:
+    lines = ["| task | actor | runs | " + " | ".join(f"lam {lam:g}" for lam in A.LAMS)
+             + " | criterion (median <= 0.05 at every lam) | runs within 0.05 at every lam |",
+             "|---|---|---|" + "---|" * (len(A.LAMS) + 2)]
+    for family, actor in A.cells(rows):
+        c = A.criterion(rows, family, actor)
+        lines.append(f"| {NAMES[family]} | {NAMES[actor]} | {c['runs']} | "
+                     + " | ".join(f"{_f(c['medians'][lam])} ({_f(c['stochastic'][lam])})" for lam in A.LAMS)
+                     + f" | {'met' if c['met'] else 'not met'} | {c['share_all']:.0%} |")
+    return "\n".join(lines) + "\n"
+
+
+def arms_table(rows: list[A.Score]) -> str:
+    lines = ["| task | actor | per-lam arm | lam | conditioned gap | arm gap | difference [95% CI] | Hedges' g | "
+             "p (Welch, Holm) | reading | p (permutation, Holm) | reading |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    verdicts = ["", "| task | actor | per-lam arm | verdict over its lam (Welch) | (permutation) |", "|---|---|---|---|---|"]
+    for family, actor in A.cells(rows):
+        for arm in A.ARMS:
+            comps = A.comparisons(rows, family, actor, arm)
+            if not comps:
+                continue
+            for c in comps:
+                w = c.welch
+                lines.append(f"| {NAMES[family]} | {NAMES[actor]} | {arm} | {c.lam:g} | {_f(w.mean_a)} | {_f(w.mean_b)} | "
+                             f"{w.diff:+.3f} [{w.diff_ci[0]:+.3f}, {w.diff_ci[1]:+.3f}] | {w.g:+.2f} | {c.p_holm:.3g} | "
+                             f"{c.verdict} | {c.p_holm_permutation:.3g} | {c.verdict_permutation} |")
+            verdicts.append(f"| {NAMES[family]} | {NAMES[actor]} | {arm} | {A.arm_verdict([c.verdict for c in comps])} | "
+                            f"{A.arm_verdict([c.verdict_permutation for c in comps])} |")
+    return "\n".join(lines + verdicts) + "\n"
+
+
+def rises_table(rows: list[A.Score]) -> str:
+    found = A.rises(rows)
+    runs = len({(r.family, r.actor, r.instance, r.seed) for r in rows if r.arm == "conditioned"})
+    if not found:
+        return f"None: in every one of the {runs} conditioned runs the mean action's variance never rose with lam.\n"
+    lines = [f"{len(found)} rise(s) in {runs} conditioned runs:", "",
+             "| task | actor | MDP | seed | from lam | to lam | variance there | variance at the larger lam |",
+             "|---|---|---|---|---|---|---|---|"]
+    for f in found:
+        lines.append(f"| {NAMES[f['family']]} | {NAMES[f['actor']]} | {'' if f['instance'] is None else f['instance']} | "
+                     f"{f['seed']} | {f['from']:g} | {f['to']:g} | {f['var_from']:.4g} | {f['var_to']:.4g} |")
+    return "\n".join(lines) + "\n"
+
+
+def page(rows: list[A.Score]) -> str:
+    return "\n".join([
+        "## The criterion", "",
+        "The conditioned agent's normalised gap at each lam: the median over its runs for the mean action "
+        "(for the stochastic policy in brackets).", "", criterion_table(rows),
+        "## Against per-lam agents", "",
+        "Mean-action gaps, conditioned (4e5 steps) against each per-lam arm at each lam (means over runs; a "
+        "negative difference: the conditioned agent closer to the optimum). Reading: supported, the "
+        "conditioned agent significantly closer; contradicted, significantly farther; Holm over the five lam "
+        "of an arm.", "", arms_table(rows),
+        "## A monotone frontier", "", rises_table(rows)])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("results", type=Path)
+    ap.add_argument("--out", type=Path, required=True)
+    args = ap.parse_args()
+    rows = A.scores(args.results)
+    args.out.mkdir(parents=True, exist_ok=True)
+    atomic_write(args.out / "results.md", page(rows))
+    from tops.analysis.frontier import plot_frontier
+
+    for family in A.FAMILIES:
+        cond, single = args.results / f"{family}-conditioned", args.results / f"{family}-single-200k"
+        if cond.exists() and single.exists():
+            plot_frontier([cond, single], args.out / family)
+    print(f"wrote {args.out / 'results.md'} ({len(rows)} scores; median conditioned gap "
+          f"{np.median([r.gap_mean for r in rows if r.arm == 'conditioned']):.3f})")
+
+
+if __name__ == "__main__":
+    main()

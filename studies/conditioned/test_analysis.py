@@ -1,0 +1,74 @@
+"""The conditioned-agent study's analysis: scores read from run directories, the criterion, the
+arms' verdicts and the monotone check, on small cases whose answers are known."""
+
+import math
+
+import numpy as np
+import pytest
+
+from studies.conditioned import analysis as A
+from studies.conditioned import report
+from tops.runs.train import train
+
+
+def _s(arm, lam, gap, seed=0, var=0.0, family="tabular", actor="npg", instance=0):
+    return A.Score(family, actor, arm, instance, seed, lam, gap, gap + 0.01, var)
+
+
+def test_the_criterion_needs_the_median_within_005_at_every_lam():
+    rows = [_s("conditioned", lam, 0.01 * (seed + 1), seed) for lam in A.LAMS for seed in range(3)]
+    c = A.criterion(rows, "tabular", "npg")
+    assert c["met"] and c["runs"] == 3 and c["share_all"] == 1.0
+    assert c["medians"][1.0] == pytest.approx(0.02) and c["stochastic"][1.0] == pytest.approx(0.03)
+    rows = [r if r.lam != 10.0 or r.seed == 0 else _s("conditioned", 10.0, 0.2, r.seed) for r in rows]
+    c = A.criterion(rows, "tabular", "npg")
+    assert not c["met"] and c["share_all"] == pytest.approx(1 / 3)
+
+
+def test_an_arm_is_read_per_lam_with_holm_and_smaller_gaps_are_better():
+    rng = np.random.default_rng(0)
+    rows = []
+    for seed in range(8):
+        for lam in A.LAMS:
+            far = 0.3 if lam == 10.0 else 0.0  # the conditioned agent far off at lam = 10 only
+            rows.append(_s("conditioned", lam, far + 0.01 * rng.random(), seed))
+            near = 0.2 if lam == 0.0 else 0.0  # the arm far off at lam = 0 only
+            rows.append(_s("single-200k", lam, near + 0.01 * rng.random(), seed))
+    comps = A.comparisons(rows, "tabular", "npg", "single-200k")
+    got = {c.lam: c.verdict for c in comps}
+    assert got[10.0] == "contradicted" and got[0.0] == "supported" and got[1.0] == "not detected"
+    assert all(c.p_holm >= c.welch.p for c in comps)
+    assert A.arm_verdict(list(got.values())) == "mixed"
+    assert A.arm_verdict(["supported", "not detected"]) == "supported"
+    assert A.arm_verdict(["not detected"] * 5) == "not detected"
+    assert A.arm_verdict(["contradicted", "not detected"]) == "contradicted"
+    assert A.comparisons(rows, "tabular", "ppo", "single-200k") == []  # no runs: nothing to compare
+
+
+def test_a_rise_of_the_mean_actions_variance_with_lam_is_listed():
+    best = A.optimum_variance("tabular", 0, [0.0, 1.0, 10.0])
+    assert best[0.0] >= best[1.0] >= best[10.0]  # the exact optimum never takes more risk at a larger lam
+    rows = [_s("conditioned", 0.0, 0.0, var=0.05), _s("conditioned", 1.0, 0.0, var=0.04),
+            _s("conditioned", 10.0, 0.0, var=0.06)]
+    (rise,) = A.rises(rows)
+    assert (rise["from"], rise["to"], rise["var_to"]) == (1.0, 10.0, 0.06)
+    steady = [_s("conditioned", lam, 0.0, var=v) for lam, v in ((0.0, 0.05), (1.0, 0.04), (10.0, 0.04))]
+    assert A.rises(steady) == []
+    assert "never rose" in report.rises_table(steady)
+
+
+def test_scores_read_conditioned_and_per_lam_runs_exactly(tmp_path):
+    kw = dict(gamma=0.9, n_steps=32, eval_interval=512, eval_episodes=2, final_eval_episodes=2, progress=False,
+              env_kwargs={"instance": 1})
+    train("tops-npg", "tops/RandomMDP-v0", 512, tmp_path / "tabular-conditioned", lam_range=(0.0, 10.0), **kw)
+    train("tops-npg", "tops/RandomMDP-v0", 512, tmp_path / "tabular-single-80k", lam=3.0, **kw)
+    rows = A.scores(tmp_path)
+    cond = [r for r in rows if r.arm == "conditioned"]
+    assert sorted(r.lam for r in cond) == [0.0, 0.1, 0.3, 1.0, 3.0, 10.0]
+    (single,) = [r for r in rows if r.arm == "single-80k"]
+    assert (single.lam, single.instance, single.actor) == (3.0, 1, "npg")
+    for r in rows:
+        assert 0.0 <= r.gap_mean <= 1.5 and math.isfinite(r.gap_stochastic) and r.var_mean >= 0.0
+    assert A.cells(rows) == [("tabular", "npg")]
+    page = report.page(rows)
+    assert "| six random MDPs | tops-npg | 1 |" in page and "## A monotone frontier" in page
