@@ -28,6 +28,9 @@ done
 for s in tabular-conditioned tabular-single-80k tabular-single-200k tabular-single-400k; do
   "$venv/bin/python" -m tops.cli sweep studies/conditioned/\$s.yaml --out "$repo/results/conditioned/\$s" --workers 2 --seeds-per-process 3
 done
+for s in pendulum-conditioned pendulum-single-40k pendulum-single-100k pendulum-single-200k; do
+  "$venv/bin/python" -m tops.cli sweep studies/conditioned/\$s.yaml --out "$repo/results/conditioned/\$s" --workers 2 --seeds-per-process 5
+done
 SH
 chmod +x "$work/conditioned-chain.sh"
 nohup "$work/conditioned-chain.sh" > "$work/conditioned.log" 2>&1 &
