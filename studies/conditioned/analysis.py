@@ -189,3 +189,79 @@ def rises(rows: list[Score]) -> list[dict]:
                 out.append({"family": family, "actor": actor, "instance": instance, "seed": seed, "from": a.lam,
                             "to": b.lam, "var_from": a.var_mean, "var_to": b.var_mean})
     return out
+
+
+# --- part 2: the noisy-region InvertedPendulum, scored by evaluation ---------------------------
+PENDULUM_LAMS = (0.0, 0.1, 0.3, 1.0)
+PENDULUM_ARMS = ("single-40k", "single-100k", "single-200k")
+PENDULUM_METRICS = ("j_lambda_sigma", "return_mean")  # the compared ones; larger is better
+SHOWN = ("return_mean", "return_var", "reward_mean_sigma", "reward_var_sigma", "j_lambda_sigma")
+
+
+@dataclass(frozen=True)
+class Evaluated:
+    actor: str
+    arm: str
+    seed: int
+    lam: float
+    metrics: dict
+
+
+def pendulum_scores(results: str | Path) -> list[Evaluated]:
+    """Every complete run under ``results/pendulum-<arm>``: its final evaluation's metrics at each
+    ``lam`` it was evaluated at (a conditioned run's final.json frontier, a per-``lam`` run's final row)."""
+    out = []
+    for arm in ("conditioned", *PENDULUM_ARMS):
+        sweep = Path(results) / f"pendulum-{arm}"
+        if not sweep.exists():
+            continue
+        for run in sweepdir.sweep_runs(sweep):
+            res = run.result()
+            if res.excluded is not None:
+                continue
+            cfg = rundir.read_config(res.run_dir)["config"]
+            final = rundir.read_final(res.run_dir)
+            points = final["frontier"] if arm == "conditioned" else [{"lam": cfg["lam"], "metrics": final["metrics"]}]
+            out += [Evaluated(cfg["algo"].split("-")[-1], arm, int(cfg["seed"]), float(p["lam"]), dict(p["metrics"]))
+                    for p in points]
+    return out
+
+
+def pendulum_means(rows: list[Evaluated], actor: str, arm: str) -> dict[float, dict[str, tuple[float, float]]]:
+    """Per ``lam``: each ``SHOWN`` metric's mean over seeds with its standard error."""
+    out = {}
+    for lam in PENDULUM_LAMS:
+        rs = [r for r in rows if r.actor == actor and r.arm == arm and math.isclose(r.lam, lam)]
+        if rs:
+            out[lam] = {m: (float(np.mean([r.metrics[m] for r in rs])),
+                            float(np.std([r.metrics[m] for r in rs], ddof=1) / math.sqrt(len(rs))) if len(rs) > 1 else 0.0)
+                        for m in SHOWN}
+    return out
+
+
+def pendulum_comparisons(rows: list[Evaluated], actor: str, arm: str, metric: str) -> list[ArmComparison]:
+    """The conditioned agent's ``metric`` against one per-``lam`` arm's at each ``lam``, Welch's t and
+    the permutation test, each Holm-corrected over the four ``lam``; larger is better."""
+    out = []
+    for lam in PENDULUM_LAMS:
+        pick = lambda a: [r.metrics[metric] for r in rows if r.actor == actor and r.arm == a and math.isclose(r.lam, lam)]  # noqa: E731
+        a, b = pick("conditioned"), pick(arm)
+        if len(a) < 2 or len(b) < 2:
+            return []
+        out.append((lam, stats.compare(a, b, "welch"), stats.compare(a, b, "permutation")))
+    hw, hp = stats.holm([w.p for _, w, _ in out]), stats.holm([p.p for _, _, p in out])
+    return [ArmComparison(lam, w, p, float(x), float(y), stats.verdict(w, float(x), ALPHA, +1),
+                          stats.verdict(p, float(y), ALPHA, +1)) for (lam, w, p), x, y in zip(out, hw, hp)]
+
+
+def pendulum_rises(rows: list[Evaluated], actor: str) -> list[tuple[float, float]]:
+    """The steps from one ``lam`` to the next where the conditioned agents' mean per-step variance
+    rises by more than twice the combined standard errors and 1% of the larger value."""
+    means = pendulum_means(rows, actor, "conditioned")
+    lams = sorted(means)
+    out = []
+    for a, b in zip(lams, lams[1:]):
+        (va, sa), (vb, sb) = means[a]["reward_var_sigma"], means[b]["reward_var_sigma"]
+        if vb > va + max(2 * math.hypot(sa, sb), 0.01 * max(abs(va), abs(vb))):
+            out.append((a, b))
+    return out

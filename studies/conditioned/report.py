@@ -88,12 +88,13 @@ def main() -> None:
     ap.add_argument("--out", type=Path, required=True)
     args = ap.parse_args()
     rows = A.scores(args.results)
+    pendulum = A.pendulum_scores(args.results)
     args.out.mkdir(parents=True, exist_ok=True)
-    atomic_write(args.out / "results.md", page(rows))
+    atomic_write(args.out / "results.md", page(rows) + ("\n" + pendulum_page(pendulum) if pendulum else ""))
     from tops.analysis.frontier import plot_frontier
 
-    for family in A.FAMILIES:
-        cond, single = args.results / f"{family}-conditioned", args.results / f"{family}-single-200k"
+    for family, budget in (("portfolio", "200k"), ("tabular", "200k"), ("pendulum", "100k")):
+        cond, single = args.results / f"{family}-conditioned", args.results / f"{family}-single-{budget}"
         if cond.exists() and single.exists():
             plot_frontier([cond, single], args.out / family)
     print(f"wrote {args.out / 'results.md'} ({len(rows)} scores; median conditioned gap "
@@ -102,3 +103,31 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def pendulum_page(rows: list[A.Evaluated]) -> str:
+    lines = ["## Part 2: the noisy-region InvertedPendulum", "",
+             "Final evaluations (30 episodes) at each lam, mean ± standard error over seeds.", "",
+             "| actor | arm | lam | seeds | return mean | return variance | per-step mean | per-step variance | J_lambda |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    actors = [a for a in ("npg", "ppo") if any(r.actor == a and r.arm == "conditioned" for r in rows)]
+    for actor in actors:
+        for arm in ("conditioned", *A.PENDULUM_ARMS):
+            for lam, m in A.pendulum_means(rows, actor, arm).items():
+                n = sum(1 for r in rows if r.actor == actor and r.arm == arm and r.lam == lam)
+                lines.append(f"| {NAMES[actor]} | {arm} | {lam:g} | {n} | "
+                             + " | ".join(f"{m[k][0]:.4g} ± {m[k][1]:.2g}" for k in A.SHOWN) + " |")
+    lines += ["", "| actor | per-lam arm | metric | lam | conditioned | arm | difference [95% CI] | Hedges' g | "
+              "p (Welch, Holm) | reading | p (permutation, Holm) | reading |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for actor in actors:
+        for arm in A.PENDULUM_ARMS:
+            for metric in A.PENDULUM_METRICS:
+                for c in A.pendulum_comparisons(rows, actor, arm, metric):
+                    w = c.welch
+                    lines.append(f"| {NAMES[actor]} | {arm} | {metric} | {c.lam:g} | {w.mean_a:.4g} | {w.mean_b:.4g} | "
+                                 f"{w.diff:+.4g} [{w.diff_ci[0]:+.4g}, {w.diff_ci[1]:+.4g}] | {w.g:+.2f} | "
+                                 f"{c.p_holm:.3g} | {c.verdict} | {c.p_holm_permutation:.3g} | {c.verdict_permutation} |")
+    lines += ["", "Monotone check (the conditioned agents' mean per-step variance as lam grows): "
+              + "; ".join(f"{NAMES[a]}: " + (", ".join(f"rises from {x:g} to {y:g}" for x, y in A.pendulum_rises(rows, a))
+                                              or "never rises") for a in actors) + "."]
+    return "\n".join(lines) + "\n"

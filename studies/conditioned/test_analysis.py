@@ -72,3 +72,36 @@ def test_scores_read_conditioned_and_per_lam_runs_exactly(tmp_path):
     assert A.cells(rows) == [("tabular", "npg")]
     page = report.page(rows)
     assert "| six random MDPs | tops-npg | 1 |" in page and "## A monotone frontier" in page
+
+
+def _e(arm, lam, j, seed, var=1.0, actor="ppo"):
+    return A.Evaluated(actor, arm, seed, lam, {"return_mean": 100 * j, "return_var": 1.0, "reward_mean_sigma": j,
+                                               "reward_var_sigma": var, "j_lambda_sigma": j})
+
+
+def test_pendulum_readings_larger_j_is_better_and_a_variance_rise_is_listed():
+    rng = np.random.default_rng(1)
+    rows = [_e("conditioned", lam, 1.0 + 0.01 * rng.random(), s) for lam in A.PENDULUM_LAMS for s in range(6)]
+    rows += [_e("single-100k", lam, (0.5 if lam == 1.0 else 1.0) + 0.01 * rng.random(), s)
+             for lam in A.PENDULUM_LAMS for s in range(6)]
+    got = {c.lam: c.verdict for c in A.pendulum_comparisons(rows, "ppo", "single-100k", "j_lambda_sigma")}
+    assert got[1.0] == "supported" and got[0.0] == "not detected"
+    assert A.pendulum_rises(rows, "ppo") == []
+    one_riskier = [_e("conditioned", 0.3, 1.0, 9, var=30.0)] + [  # one seed far riskier: within the noise
+        r for r in rows if not (r.arm == "conditioned" and r.lam == 0.3 and r.seed == 0)]
+    assert A.pendulum_rises(one_riskier, "ppo") == []
+    rows = [_e("conditioned", 0.3, 1.0, r.seed, var=3.0 + 0.01 * r.seed) if r.arm == "conditioned" and r.lam == 0.3
+            else r for r in rows]  # every seed riskier at 0.3 than at 0.1
+    assert A.pendulum_rises(rows, "ppo") == [(0.1, 0.3)]
+    assert "rises from 0.1 to 0.3" in report.pendulum_page(rows)
+
+
+def test_pendulum_scores_read_each_lam_of_a_conditioned_run(tmp_path):
+    kw = dict(gamma=0.99, n_envs=2, n_steps=64, eval_interval=256, eval_episodes=1, final_eval_episodes=2,
+              progress=False)
+    train("tops-ppo", "tops/NoisyInvertedPendulum-v0", 256, tmp_path / "pendulum-conditioned", lam_range=(0.0, 1.0), **kw)
+    rows = A.pendulum_scores(tmp_path)
+    assert [r.lam for r in rows] == [0.0, 0.1, 0.3, 1.0] and {r.arm for r in rows} == {"conditioned"}
+    for r in rows:
+        m = r.metrics
+        assert m["j_lambda_sigma"] == pytest.approx(m["reward_mean_sigma"] - r.lam * m["reward_var_sigma"])
