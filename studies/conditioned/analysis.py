@@ -67,32 +67,38 @@ def _tabular_point(policy: list, instance: int, lam: float) -> tuple[float, floa
                                                                                      greedy)[1]
 
 
+def _run_points(results: str | Path, family: str, arms: tuple[str, ...]):
+    """``(arm, config, points)`` of every complete run under ``results/<family>-<arm>`` (the study's
+    sweeps): a conditioned run's points are its final.json ``"frontier"``, a per-``lam`` run's one
+    point its final.json at its ``lam``."""
+    for arm in arms:
+        sweep = Path(results) / f"{family}-{arm}"
+        if not sweep.exists():
+            continue
+        for run in sweepdir.sweep_runs(sweep):
+            res = run.result()
+            if res.excluded is not None:
+                continue
+            cfg = rundir.read_config(res.run_dir)["config"]
+            final = rundir.read_final(res.run_dir)
+            yield arm, cfg, final["frontier"] if arm == "conditioned" else [{**final, "lam": cfg["lam"]}]
+
+
 def scores(results: str | Path) -> list[Score]:
-    """Every complete run under ``results/<family>-<arm>`` (the study's sweeps), scored at each
-    ``lam`` it was scored at."""
+    """Every complete run of the exactly scored tasks, scored at each ``lam`` it was scored at."""
     out = []
     for family in FAMILIES:
-        for arm in ("conditioned", *ARMS):
-            sweep = Path(results) / f"{family}-{arm}"
-            if not sweep.exists():
-                continue
-            for run in sweepdir.sweep_runs(sweep):
-                res = run.result()
-                if res.excluded is not None:
-                    continue
-                cfg = rundir.read_config(res.run_dir)["config"]
-                final = rundir.read_final(res.run_dir)
-                instance = cfg.get("env_kwargs", {}).get("instance")
-                points = final["frontier"] if arm == "conditioned" else [{**final, "lam": cfg["lam"]}]
-                for p in points:
-                    lam = float(p["lam"])
-                    if family == "tabular":
-                        gap_mean, gap_stochastic, var = _tabular_point(p["policy"], instance, lam)
-                    else:
-                        det = p["exact"]["deterministic"]
-                        gap_mean, gap_stochastic, var = det["gap"], p["exact"]["gap"], det["step_var"]
-                    out.append(Score(family, cfg["algo"].split("-")[-1], arm, instance, int(cfg["seed"]), lam,
-                                     float(gap_mean), float(gap_stochastic), float(var)))
+        for arm, cfg, points in _run_points(results, family, ("conditioned", *ARMS)):
+            instance = cfg.get("env_kwargs", {}).get("instance")
+            for p in points:
+                lam = float(p["lam"])
+                if family == "tabular":
+                    gap_mean, gap_stochastic, var = _tabular_point(p["policy"], instance, lam)
+                else:
+                    det = p["exact"]["deterministic"]
+                    gap_mean, gap_stochastic, var = det["gap"], p["exact"]["gap"], det["step_var"]
+                out.append(Score(family, cfg["algo"].split("-")[-1], arm, instance, int(cfg["seed"]), lam,
+                                 float(gap_mean), float(gap_stochastic), float(var)))
     return out
 
 
@@ -210,21 +216,8 @@ class Evaluated:
 def pendulum_scores(results: str | Path) -> list[Evaluated]:
     """Every complete run under ``results/pendulum-<arm>``: its final evaluation's metrics at each
     ``lam`` it was evaluated at (a conditioned run's final.json frontier, a per-``lam`` run's final row)."""
-    out = []
-    for arm in ("conditioned", *PENDULUM_ARMS):
-        sweep = Path(results) / f"pendulum-{arm}"
-        if not sweep.exists():
-            continue
-        for run in sweepdir.sweep_runs(sweep):
-            res = run.result()
-            if res.excluded is not None:
-                continue
-            cfg = rundir.read_config(res.run_dir)["config"]
-            final = rundir.read_final(res.run_dir)
-            points = final["frontier"] if arm == "conditioned" else [{"lam": cfg["lam"], "metrics": final["metrics"]}]
-            out += [Evaluated(cfg["algo"].split("-")[-1], arm, int(cfg["seed"]), float(p["lam"]), dict(p["metrics"]))
-                    for p in points]
-    return out
+    return [Evaluated(cfg["algo"].split("-")[-1], arm, int(cfg["seed"]), float(p["lam"]), dict(p["metrics"]))
+            for arm, cfg, points in _run_points(results, "pendulum", ("conditioned", *PENDULUM_ARMS)) for p in points]
 
 
 def pendulum_means(rows: list[Evaluated], actor: str, arm: str) -> dict[float, dict[str, tuple[float, float]]]:

@@ -293,13 +293,7 @@ def test_td_kernel_matches_a_torch_reference(discrete, td_target, hold):
     nk = dict(kind="overparam", width=64, hidden=(16, 16), radius=100.0, output_gain=1.0)
     spec = SpaceSpec("discrete", 3) if discrete else SpaceSpec("box", 2, (2,), low=(-1.0, -2.0), high=(1.0, 2.0))
     batch = _batch()
-    if discrete == "lam":
-        pa, pb = (GaussianPolicy(4, 2, nk, torch.Generator().manual_seed(0), lam_inputs=2) for _ in range(2))
-        with torch.no_grad():
-            for p in (pa, pb):  # log-std rows away from zero, so that the chain rule through them counts
-                p.log_std[1:] = torch.tensor([[0.3, -0.2], [0.1, 0.4]])
-        discrete = False
-    elif discrete:
+    if discrete:
         batch.actions = torch.randint(0, 3, (256,), generator=torch.Generator().manual_seed(7))
         policy = EnergyPolicy(4, 3, nk, torch.Generator().manual_seed(3))
     else:
