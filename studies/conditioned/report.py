@@ -79,7 +79,11 @@ def page(rows: list[A.Score]) -> str:
         "negative difference: the conditioned agent closer to the optimum). Reading: supported, the "
         "conditioned agent significantly closer; contradicted, significantly farther; Holm over the five lam "
         "of an arm.", "", arms_table(rows),
-        "## A monotone frontier", "", rises_table(rows)])
+        "## A monotone frontier", "", rises_table(rows),
+        "## Exploratory: the risk the mean action takes (added after the final runs)", "",
+        "The per-step variance under sigma_pi of the mean action's portfolio at each lam (Portfolio-v0): "
+        "where the conditioned agent's gap is large, does it take too much risk or too little?", "",
+        variance_table(rows)])
 
 
 def main() -> None:
@@ -99,10 +103,6 @@ def main() -> None:
             plot_frontier([cond, single], args.out / family)
     print(f"wrote {args.out / 'results.md'} ({len(rows)} scores; median conditioned gap "
           f"{np.median([r.gap_mean for r in rows if r.arm == 'conditioned']):.3f})")
-
-
-if __name__ == "__main__":
-    main()
 
 
 def pendulum_page(rows: list[A.Evaluated]) -> str:
@@ -131,3 +131,22 @@ def pendulum_page(rows: list[A.Evaluated]) -> str:
               + "; ".join(f"{NAMES[a]}: " + (", ".join(f"rises from {x:g} to {y:g}" for x, y in A.pendulum_rises(rows, a))
                                               or "never rises") for a in actors) + "."]
     return "\n".join(lines) + "\n"
+
+
+def variance_table(rows: list[A.Score]) -> str:
+    """Exploratory (added after the final runs): how much per-step variance the mean action takes at
+    each lam, the conditioned agents against the per-lam agents of 2e5 steps and the exact optimum
+    (on the portfolio; the random MDPs' optima differ per MDP)."""
+    lines = ["| actor | lam | conditioned (median) | per-lam, 2e5 steps (median) | exact optimum |", "|---|---|---|---|---|"]
+    for family, actor in A.cells(rows):
+        if family != "portfolio":
+            continue
+        best = A.optimum_variance(family, None, A.LAMS)
+        for lam in A.LAMS:
+            med = lambda arm: np.median([r.var_mean for r in A._select(rows, family=family, actor=actor, arm=arm, lam=lam)] or [np.nan])  # noqa: E731
+            lines.append(f"| {NAMES[actor]} | {lam:g} | {med('conditioned'):.3g} | {med('single-200k'):.3g} | {best[lam]:.3g} |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    main()

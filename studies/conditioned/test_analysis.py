@@ -105,3 +105,12 @@ def test_pendulum_scores_read_each_lam_of_a_conditioned_run(tmp_path):
     for r in rows:
         m = r.metrics
         assert m["j_lambda_sigma"] == pytest.approx(m["reward_mean_sigma"] - r.lam * m["reward_var_sigma"])
+
+
+def test_the_variance_table_sets_each_arms_risk_beside_the_exact_optimums():
+    rows = [_s(arm, lam, 0.0, var=v, family="portfolio", instance=None)
+            for lam in A.LAMS for arm, v in (("conditioned", 0.003), ("single-200k", 0.001))]
+    table = report.variance_table(rows)
+    best = A.optimum_variance("portfolio", None, A.LAMS)
+    assert best[0.0] > best[10.0] > 0
+    assert f"| tops-npg | 10 | 0.003 | 0.001 | {best[10.0]:.3g} |" in table
