@@ -10,6 +10,7 @@ one single-``lam`` budget (``<family>/frontier.png``).
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 import numpy as np
@@ -82,7 +83,9 @@ def page(rows: list[A.Score]) -> str:
         "## A monotone frontier", "", rises_table(rows),
         "## Exploratory: the risk the mean action takes (added after the final runs)", "",
         "The per-step variance under sigma_pi of the mean action's portfolio at each lam (Portfolio-v0): "
-        "where the conditioned agent's gap is large, does it take too much risk or too little?", "",
+        "where the conditioned agent's gap is large, does it take too much risk or too little? Its "
+        "effective lam: the lam whose exact optimum takes that variance (where the optimum is a corner "
+        "over a range of lam, the range's end).", "",
         variance_table(rows)])
 
 
@@ -137,15 +140,40 @@ def variance_table(rows: list[A.Score]) -> str:
     """Exploratory (added after the final runs): how much per-step variance the mean action takes at
     each lam, the conditioned agents against the per-lam agents of 2e5 steps and the exact optimum
     (on the portfolio; the random MDPs' optima differ per MDP)."""
-    lines = ["| actor | lam | conditioned (median) | per-lam, 2e5 steps (median) | exact optimum |", "|---|---|---|---|---|"]
+    lines = ["| actor | lam | conditioned (median) | its effective lam | per-lam, 2e5 steps (median) | its effective lam | "
+             "exact optimum |", "|---|---|---|---|---|---|---|"]
+    dense = np.unique(np.concatenate([[0.0], np.geomspace(1e-2, 1e2, 401)]))
     for family, actor in A.cells(rows):
         if family != "portfolio":
             continue
         best = A.optimum_variance(family, None, A.LAMS)
+        curve = A.optimum_variance(family, None, dense)
         for lam in A.LAMS:
-            med = lambda arm: np.median([r.var_mean for r in A._select(rows, family=family, actor=actor, arm=arm, lam=lam)] or [np.nan])  # noqa: E731
-            lines.append(f"| {NAMES[actor]} | {lam:g} | {med('conditioned'):.3g} | {med('single-200k'):.3g} | {best[lam]:.3g} |")
+            med = lambda arm: float(np.median([r.var_mean for r in A._select(rows, family=family, actor=actor, arm=arm, lam=lam)] or [np.nan]))  # noqa: E731
+            a, b = med("conditioned"), med("single-200k")
+            lines.append(f"| {NAMES[actor]} | {lam:g} | {a:.3g} | {effective_lam(a, curve)} | {b:.3g} | "
+                         f"{effective_lam(b, curve)} | {best[lam]:.3g} |")
     return "\n".join(lines) + "\n"
+
+
+def effective_lam(var: float, curve: dict[float, float]) -> str:
+    """The ``lam`` whose exact optimum takes per-step variance ``var`` (the optimum's variance falls
+    as ``lam`` grows; ``curve``: ``lam -> variance``), as text: a range where the optimum holds it
+    over several ``lam`` (a corner portfolio), '<= lam' or '>= lam' beyond the curve's ends."""
+    if not math.isfinite(var):
+        return ""
+    lams = sorted(curve)
+    v = np.array([curve[x] for x in lams])
+    tol = 1e-3 * max(v[0], 1e-12)
+    if var >= v[0] - tol:
+        last = max(x for x, w in zip(lams, v) if w >= v[0] - tol)
+        return f"<= {last:.2g}"
+    if var <= v[-1]:
+        return f">= {lams[-1]:g}"
+    i = int(np.flatnonzero(v < var)[0])  # the first lam whose optimum takes less
+    lo, hi = lams[i - 1], lams[i]
+    t = (v[i - 1] - var) / (v[i - 1] - v[i])
+    return f"{lo + t * (hi - lo):.2g}"
 
 
 if __name__ == "__main__":

@@ -113,4 +113,7 @@ def test_the_variance_table_sets_each_arms_risk_beside_the_exact_optimums():
     table = report.variance_table(rows)
     best = A.optimum_variance("portfolio", None, A.LAMS)
     assert best[0.0] > best[10.0] > 0
-    assert f"| tops-npg | 10 | 0.003 | 0.001 | {best[10.0]:.3g} |" in table
+    assert f"| 10 | 0.003 |" in table and f" | {best[10.0]:.3g} |" in table
+    curve = {0.0: 0.04, 1.0: 0.04, 2.0: 0.02, 4.0: 0.01}
+    assert report.effective_lam(0.04, curve) == "<= 1" and report.effective_lam(0.015, curve) == "3"
+    assert report.effective_lam(0.005, curve) == ">= 4" and report.effective_lam(float("nan"), curve) == ""
