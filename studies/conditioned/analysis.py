@@ -25,7 +25,8 @@ from tops.analysis import stats
 from tops.runs import rundir, sweepdir
 
 LAMS = (0.0, 0.3, 1.0, 3.0, 10.0)
-FAMILIES = ("portfolio", "tabular")
+FAMILIES = ("portfolio", "regime", "tabular")
+PORTFOLIO_IDS = {"portfolio": "tops/Portfolio-v0", "regime": "tops/RegimePortfolio-v0"}  # scored by the env itself
 ARMS = ("single-80k", "single-200k", "single-400k")
 ARM_NAMES = {"single-80k": "per-lam agents of 8e4 steps (together the conditioned run's 4e5)",
              "single-200k": "per-lam agents of 2e5 steps (one single-lam run each)",
@@ -174,7 +175,7 @@ def optimum_variance(family: str, instance: int | None, lams) -> dict[float, flo
         import gymnasium as gym
 
         import tops  # noqa: F401
-        curve = gym.make("tops/Portfolio-v0").unwrapped.exact_frontier(list(lams))
+        curve = gym.make(PORTFOLIO_IDS[family]).unwrapped.exact_frontier(list(lams))
     return {float(c["lam"]): float(c["var"]) for c in curve}
 
 

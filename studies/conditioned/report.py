@@ -18,7 +18,8 @@ import numpy as np
 from studies.conditioned import analysis as A
 from tops.persist import atomic_write
 
-NAMES = {"portfolio": "Portfolio-v0", "tabular": "six random MDPs", "npg": "tops-npg", "ppo": "tops-ppo"}
+NAMES = {"portfolio": "Portfolio-v0", "regime": "RegimePortfolio-v0", "tabular": "six random MDPs", "npg": "tops-npg",
+         "ppo": "tops-ppo"}
 
 
 def _f(x: float) -> str:
@@ -82,7 +83,7 @@ def page(rows: list[A.Score]) -> str:
         "of an arm.", "", arms_table(rows),
         "## A monotone frontier", "", rises_table(rows),
         "## Exploratory: the risk the mean action takes (added after the final runs)", "",
-        "The per-step variance under sigma_pi of the mean action's portfolio at each lam (Portfolio-v0): "
+        "The per-step variance under sigma_pi of the mean action's portfolio at each lam (the portfolio tasks): "
         "where the conditioned agent's gap is large, does it take too much risk or too little? Its "
         "effective lam: the lam whose exact optimum takes that variance (where the optimum is a corner "
         "over a range of lam, the range's end).", "",
@@ -100,7 +101,7 @@ def main() -> None:
     atomic_write(args.out / "results.md", page(rows) + ("\n" + pendulum_page(pendulum) if pendulum else ""))
     from tops.analysis.frontier import plot_frontier
 
-    for family, budget in (("portfolio", "200k"), ("tabular", "200k"), ("pendulum", "100k")):
+    for family, budget in (("portfolio", "200k"), ("regime", "200k"), ("tabular", "200k"), ("pendulum", "100k")):
         cond, single = args.results / f"{family}-conditioned", args.results / f"{family}-single-{budget}"
         if cond.exists() and single.exists():
             plot_frontier([cond, single], args.out / family)
@@ -140,18 +141,18 @@ def variance_table(rows: list[A.Score]) -> str:
     """Exploratory (added after the final runs): how much per-step variance the mean action takes at
     each lam, the conditioned agents against the per-lam agents of 2e5 steps and the exact optimum
     (on the portfolio; the random MDPs' optima differ per MDP)."""
-    lines = ["| actor | lam | conditioned (median) | its effective lam | per-lam, 2e5 steps (median) | its effective lam | "
-             "exact optimum |", "|---|---|---|---|---|---|---|"]
+    lines = ["| task | actor | lam | conditioned (median) | its effective lam | per-lam, 2e5 steps (median) | its effective lam | "
+             "exact optimum |", "|---|---|---|---|---|---|---|---|"]
     dense = np.unique(np.concatenate([[0.0], np.geomspace(1e-2, 1e2, 401)]))
     for family, actor in A.cells(rows):
-        if family != "portfolio":
+        if family not in A.PORTFOLIO_IDS:
             continue
         best = A.optimum_variance(family, None, A.LAMS)
         curve = A.optimum_variance(family, None, dense)
         for lam in A.LAMS:
             med = lambda arm: float(np.median([r.var_mean for r in A._select(rows, family=family, actor=actor, arm=arm, lam=lam)] or [np.nan]))  # noqa: E731
             a, b = med("conditioned"), med("single-200k")
-            lines.append(f"| {NAMES[actor]} | {lam:g} | {a:.3g} | {effective_lam(a, curve)} | {b:.3g} | "
+            lines.append(f"| {NAMES[family]} | {NAMES[actor]} | {lam:g} | {a:.3g} | {effective_lam(a, curve)} | {b:.3g} | "
                          f"{effective_lam(b, curve)} | {best[lam]:.3g} |")
     return "\n".join(lines) + "\n"
 
