@@ -164,7 +164,12 @@ def train(
                                  f"(to continue a copy, copy {resume[0]} to {out} and --resume {out})")
             if seeds is not None:
                 raise ValueError("--resume continues runs as their config.json says; --seeds is refused with it")
-            paths = _resume(ctx, resume, parse_settings(set_), quiet)
+            settings = parse_settings(set_)
+            if lam_range is not None:  # compared with the run's own, as config.json stores it
+                from .conditioning import parse_range
+
+                settings["lam_range"] = list(parse_range(lam_range))
+            paths = _resume(ctx, resume, settings, quiet)
         except (ValueError, OSError) as exc:
             _fail(exc)
         _report_finished(paths)

@@ -110,3 +110,12 @@ def test_a_killed_conditioned_run_resumes_to_the_files_of_an_uninterrupted_one(t
     for name in ("evaluations.csv",):
         assert (tmp_path / "cut" / name).read_text() == (tmp_path / "whole" / name).read_text()
     assert rundir.read_final(tmp_path / "cut")["frontier"] == rundir.read_final(tmp_path / "whole")["frontier"]
+
+
+def test_resume_refuses_another_range_and_accepts_the_runs_own(tmp_path):
+    run = tmp_path / "run"
+    assert runner.invoke(app, [*TRAIN, "--out", str(run)]).exit_code == 0
+    res = runner.invoke(app, ["train", "--resume", str(run), "--lam-range", "0:3"])
+    assert res.exit_code != 0 and "lam_range=[0.0, 3.0] (the run has [0.0, 10.0])" in res.output, res.output
+    res = runner.invoke(app, ["train", "--resume", str(run), "--lam-range", "0:10", "--quiet"])
+    assert res.exit_code == 0, res.output
