@@ -179,3 +179,14 @@ def test_training_continued_from_a_saved_state_draws_the_lams_it_would_have_draw
     for lam in (0.0, 1.0, 10.0):
         np.testing.assert_array_equal(rest.action_probabilities(np.arange(4), lam=lam),
                                       whole.action_probabilities(np.arange(4), lam=lam))
+
+
+def test_lockstep_evaluation_at_a_lam_is_each_agents_own():
+    from tops.runs import lockstep
+
+    make = lambda s: tops.make("tops-npg", "tops/RiskChain-v0", lam_range=(0, 10), seed=s)  # noqa: E731
+    together = lockstep.evaluate([make(0), make(1)], 4, seeds=[5, 6], lam=3.0)
+    alone = [make(s).evaluate(4, seed=seed, lam=3.0) for s, seed in ((0, 5), (1, 6))]
+    assert together == alone
+    assert together[0]["j_lambda_sigma"] == pytest.approx(together[0]["reward_mean_sigma"]
+                                                          - 3.0 * together[0]["reward_var_sigma"])
