@@ -38,6 +38,59 @@ def criterion_table(rows: list[A.Score]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def verdicts_table(rows: list[A.Score], pendulum: list[A.Evaluated]) -> str:
+    """One line per task, actor and per-lam arm: the arm's verdict over its lam, both tests."""
+    lines = ["| task | actor | per-lam arm | measure | verdict over its lam (Welch) | (permutation) |",
+             "|---|---|---|---|---|---|"]
+    for family, actor in A.cells(rows):
+        for arm in A.ARMS:
+            comps = A.comparisons(rows, family, actor, arm)
+            if comps:
+                lines.append(f"| {NAMES[family]} | {NAMES[actor]} | {arm} | mean action's gap | "
+                             f"{A.arm_verdict([c.verdict for c in comps])} | "
+                             f"{A.arm_verdict([c.verdict_permutation for c in comps])} |")
+    for actor in ("npg", "ppo"):
+        for arm in A.PENDULUM_ARMS:
+            for metric in A.PENDULUM_METRICS:
+                comps = A.pendulum_comparisons(pendulum, actor, arm, metric)
+                if comps:
+                    lines.append(f"| NoisyInvertedPendulum-v0 | {NAMES[actor]} | {arm} | {metric} | "
+                                 f"{A.arm_verdict([c.verdict for c in comps])} | "
+                                 f"{A.arm_verdict([c.verdict_permutation for c in comps])} |")
+    return "\n".join(lines) + "\n"
+
+
+def summary(rows: list[A.Score], pendulum: list[A.Evaluated]) -> str:
+    """The study page's generated block: the criterion, every arm's verdict, the monotone check."""
+    found = A.rises(rows)
+    runs = len({(r.family, r.actor, r.instance, r.seed) for r in rows if r.arm == "conditioned"})
+    return "\n".join([
+        "The conditioned agent's normalised gap at each lam, median over its runs, mean action (stochastic "
+        "policy in brackets):", "", criterion_table(rows),
+        "Each per-lam arm against the conditioned agent (supported: the conditioned agent significantly "
+        "better at some lam and worse at none; Holm over the lam of an arm):", "", verdicts_table(rows, pendulum),
+        f"Monotone check on the exact tasks: {len(found)} rise(s) of the mean action's variance with lam in "
+        f"{runs} conditioned runs (listed in [conditioned/results.md](conditioned/results.md)).",
+        "Per lam, every comparison's numbers: [conditioned/results.md](conditioned/results.md)."])
+
+
+MARKERS = ("<!-- begin results: python -m studies.conditioned.report results/conditioned --out docs/studies/conditioned -->",
+           "<!-- end results: python -m studies.conditioned.report results/conditioned --out docs/studies/conditioned -->")
+
+
+def write_block(page_path: Path, body: str) -> bool:
+    """Replace the generated block of the study page (between ``MARKERS``); False when it has none."""
+    if not page_path.exists():
+        return False
+    text = page_path.read_text()
+    begin, end = MARKERS
+    if begin not in text or end not in text:
+        return False
+    start, stop = text.index(begin) + len(begin), text.index(end)
+    atomic_write(page_path, text[:start] + "\n" + body + "\n" + text[stop:])
+    return True
+
+
 def arms_table(rows: list[A.Score]) -> str:
     lines = ["| task | actor | per-lam arm | lam | conditioned gap | arm gap | difference [95% CI] | Hedges' g | "
              "p (Welch, Holm) | reading | p (permutation, Holm) | reading |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -99,6 +152,7 @@ def main() -> None:
     pendulum = A.pendulum_scores(args.results)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write(args.out / "results.md", page(rows) + ("\n" + pendulum_page(pendulum) if pendulum else ""))
+    write_block(args.out.with_suffix(".md"), summary(rows, pendulum))
     from tops.analysis.frontier import plot_frontier
 
     for family, budget in (("portfolio", "200k"), ("regime", "200k"), ("tabular", "200k"), ("pendulum", "100k")):

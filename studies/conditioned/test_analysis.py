@@ -117,3 +117,17 @@ def test_the_variance_table_sets_each_arms_risk_beside_the_exact_optimums():
     curve = {0.0: 0.04, 1.0: 0.04, 2.0: 0.02, 4.0: 0.01}
     assert report.effective_lam(0.04, curve) == "<= 1" and report.effective_lam(0.015, curve) == "3"
     assert report.effective_lam(0.005, curve) == ">= 4" and report.effective_lam(float("nan"), curve) == ""
+
+
+def test_the_page_block_is_replaced_between_its_markers_only(tmp_path):
+    page = tmp_path / "conditioned.md"
+    page.write_text(f"# title\n\n{report.MARKERS[0]}\nold\n{report.MARKERS[1]}\n\nafter\n")
+    assert report.write_block(page, "new block")
+    assert page.read_text() == f"# title\n\n{report.MARKERS[0]}\nnew block\n{report.MARKERS[1]}\n\nafter\n"
+    other = tmp_path / "other.md"
+    other.write_text("no markers")
+    assert not report.write_block(other, "x") and other.read_text() == "no markers"
+    rows = [_s("conditioned", lam, 0.0, seed) for lam in A.LAMS for seed in range(2)]
+    rows += [_s("single-80k", lam, 0.1, seed) for lam in A.LAMS for seed in range(2)]
+    text = report.summary(rows, [])
+    assert "| six random MDPs | tops-npg | single-80k | mean action's gap |" in text and "0 rise(s)" in text
