@@ -131,3 +131,25 @@ def test_summary_counts_rises_of_risk_and_efficient_points():
 def test_frontier_refuses_a_directory_without_runs(tmp_path):
     res = CliRunner().invoke(app, ["frontier", str(tmp_path)])
     assert res.exit_code == 2 and "neither a sweep directory (no sweep.json) nor a run directory" in res.output
+
+
+def test_runs_on_two_mdps_of_one_env_id_are_two_panels_with_their_own_optima(tmp_path):
+    from tops.analysis.frontier import plot_frontier
+    from tops.runs.train import train
+    from tops.tabular import normalized_gap, random_mdp
+
+    kw = dict(gamma=0.9, n_steps=16, eval_interval=256, eval_episodes=2, final_eval_episodes=2, progress=False)
+    for instance in (0, 1):
+        train("tops-npg", "tops/RandomMDP-v0", 256, tmp_path / f"mdp{instance}", lam=1.0,
+              env_kwargs={"instance": instance}, **kw)
+    points = frontier_points([tmp_path / "mdp0", tmp_path / "mdp1"])
+    assert sorted(p["env"] for p in points) == ["tops/RandomMDP-v0 (instance=0)", "tops/RandomMDP-v0 (instance=1)"]
+    _, md = plot_frontier([tmp_path / "mdp0", tmp_path / "mdp1"], tmp_path / "fig")
+    table = md.read_text()
+    for instance in (0, 1):  # each scored against its own MDP's optimum at lam = 1
+        assert f"Exact optima of J_lambda on tops/RandomMDP-v0 (instance={instance})" in table
+        P, R, mu0 = random_mdp(6, 3, rng=instance)
+        pi = np.asarray(json.loads((tmp_path / f"mdp{instance}" / "final.json").read_text())["policy"])
+        p = next(p for p in points if p["env"].endswith(f"={instance})"))
+        assert p["source"] == "exact"
+        assert p["gap"] == pytest.approx(normalized_gap(P, R, mu0, 0.9, 1.0, pi / pi.sum(1, keepdims=True)), abs=1e-9)
