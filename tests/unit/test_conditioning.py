@@ -84,8 +84,12 @@ class _Recorder:
         return torch.zeros(len(batch))
 
 
-def test_a_tops_update_fits_each_transition_to_its_own_lam_and_group_y(monkeypatch):
-    agent = tops.make("tops-npg", "tops/RiskChain-v0", lam_range=(0, 10), n_envs=2, n_steps=3, gamma=0.9)
+@pytest.mark.parametrize("y_estimate", ["batch", "discounted"])
+def test_a_tops_update_fits_each_transition_to_its_own_lam_and_group_y(monkeypatch, y_estimate):
+    from tops.objective import estimate_y_discounted
+
+    agent = tops.make("tops-npg", "tops/RiskChain-v0", lam_range=(0, 10), n_envs=2, n_steps=3, gamma=0.9,
+                      y_estimate=y_estimate)
     batch = agent.sampler.collect(agent.policy, 3, agent.gen)
     assert batch.lam is not None and len(np.unique(batch.lam.numpy())) == 2
     x = batch.obs.numpy()
@@ -99,7 +103,10 @@ def test_a_tops_update_fits_each_transition_to_its_own_lam_and_group_y(monkeypat
     want = np.empty_like(r)
     for value in np.unique(lam):
         m = lam == value
-        y = r[m].mean()  # Eq. 10 on the transitions of this lam
+        if y_estimate == "batch":
+            y = r[m].mean()  # Eq. 10 on the transitions of this lam
+        else:
+            y = estimate_y_discounted(r[m], batch.clock.numpy()[m], batch.terminated.numpy()[m], 0.9)
         want[m] = r[m] - value * r[m] ** 2 + 2 * value * r[m] * y  # Eq. 9
     np.testing.assert_allclose(algo.critic.rewards.numpy(), want, rtol=1e-5, atol=1e-6)
 
