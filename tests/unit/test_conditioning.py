@@ -197,3 +197,19 @@ def test_lockstep_evaluation_at_a_lam_is_each_agents_own():
     assert together == alone
     assert together[0]["j_lambda_sigma"] == pytest.approx(together[0]["reward_mean_sigma"]
                                                           - 3.0 * together[0]["reward_var_sigma"])
+
+
+def test_a_gaussian_policys_log_std_reads_lam_and_survives_save_and_load(tmp_path):
+    agent = tops.make("tops-npg", "tops/Portfolio-v0", gamma=0.9, lam_range=(0, 10), n_envs=4, n_steps=64,
+                      log_std_init=-0.5)
+    assert tuple(agent.policy.log_std.shape) == (2, 4)  # its value, and its slope along the encoded lam
+    np.testing.assert_allclose(agent.policy.log_std.detach().numpy(), [[-0.5] * 4, [0.0] * 4])
+    agent.learn(4 * 64 * 3)
+    x0, x10 = (agent.policy_input(np.zeros(1, np.float32), lam=lam) for lam in (0.0, 10.0))
+    assert not torch.equal(agent.policy.log_std_at(x0), agent.policy.log_std_at(x10))  # each lam its own noise
+    back = tops.load(agent.save(tmp_path / "m.pt"))
+    for lam in (0.0, 3.0, 10.0):
+        np.testing.assert_array_equal(back.act(np.zeros(1, np.float32), deterministic=True, lam=lam),
+                                      agent.act(np.zeros(1, np.float32), deterministic=True, lam=lam))
+    plain = tops.make("tops-npg", "tops/Portfolio-v0", gamma=0.9)
+    assert tuple(plain.policy.log_std.shape) == (4,)
