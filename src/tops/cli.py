@@ -505,14 +505,16 @@ def plot(
 
 @app.command()
 def frontier(
-    sweep_dir: Path = typer.Argument(..., help="A sweep directory whose runs differ in lam (e.g. grid: {lam: [0, 0.1, 0.3, 1, 3, 10]})."),
+    sweep_dir: Path = typer.Argument(..., help="A sweep directory whose runs differ in lam (e.g. grid: {lam: [0, 0.1, "
+                                     "0.3, 1, 3, 10]}), or a run (or sweep of runs) trained with --lam-range."),
     with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable)."),
     out: Optional[Path] = typer.Option(None, help="Directory for frontier.png, frontier.md and frontier.csv (default: SWEEP_DIR)."),
     step_std: bool = typer.Option(False, "--step-std/--no-step-std", help="Per-step plane against the reward's standard "
                                   "deviation (Markowitz's picture) instead of its variance."),
 ) -> None:
     """Draw the lam frontier: mean against spread of each contender's final policy as lam grows, in
-    the return plane and the per-step plane, with the exact frontier on tasks that have one."""
+    the return plane and the per-step plane, with the exact frontier on tasks that have one; a run
+    trained with --lam-range gives a point at each lam its final.json scored its one model at."""
     from .analysis.frontier import plot_frontier
     from .analysis.plot import left_out, left_out_summary
 
