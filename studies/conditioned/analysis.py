@@ -103,7 +103,8 @@ def scores(results: str | Path) -> list[Score]:
     return out
 
 
-def _select(rows: list[Score], **what) -> list[Score]:
+def select(rows: list[Score], **what) -> list[Score]:
+    """The rows whose fields equal ``what`` (floats compared with ``math.isclose``)."""
     return [r for r in rows if all(math.isclose(getattr(r, k), v) if isinstance(v, float) else getattr(r, k) == v
                                    for k, v in what.items())]
 
@@ -118,9 +119,9 @@ def criterion(rows: list[Score], family: str, actor: str) -> dict:
     """The plan's criterion for one family and actor: the conditioned agent's median mean-action
     gap at each ``lam``, whether all are at most 0.05, and the share of its runs within 0.05 at
     every ``lam``; with the stochastic policy's medians beside."""
-    mine = _select(rows, family=family, actor=actor, arm="conditioned")
-    medians = {lam: float(np.median([r.gap_mean for r in _select(mine, lam=lam)])) for lam in LAMS}
-    stochastic = {lam: float(np.median([r.gap_stochastic for r in _select(mine, lam=lam)])) for lam in LAMS}
+    mine = select(rows, family=family, actor=actor, arm="conditioned")
+    medians = {lam: float(np.median([r.gap_mean for r in select(mine, lam=lam)])) for lam in LAMS}
+    stochastic = {lam: float(np.median([r.gap_stochastic for r in select(mine, lam=lam)])) for lam in LAMS}
     runs: dict[tuple, list[float]] = {}
     for r in mine:
         if any(math.isclose(r.lam, lam) for lam in LAMS):
@@ -145,8 +146,8 @@ def comparisons(rows: list[Score], family: str, actor: str, arm: str) -> list[Ar
     and the permutation test, each Holm-corrected over the five ``lam``; smaller is better."""
     out = []
     for lam in LAMS:
-        a = [r.gap_mean for r in _select(rows, family=family, actor=actor, arm="conditioned", lam=lam)]
-        b = [r.gap_mean for r in _select(rows, family=family, actor=actor, arm=arm, lam=lam)]
+        a = [r.gap_mean for r in select(rows, family=family, actor=actor, arm="conditioned", lam=lam)]
+        b = [r.gap_mean for r in select(rows, family=family, actor=actor, arm=arm, lam=lam)]
         if len(a) < 2 or len(b) < 2:
             return []
         out.append((lam, stats.compare(a, b, "welch"), stats.compare(a, b, "permutation")))

@@ -204,7 +204,7 @@ def variance_table(rows: list[A.Score]) -> str:
         best = A.optimum_variance(family, None, A.LAMS)
         curve = A.optimum_variance(family, None, dense)
         for lam in A.LAMS:
-            med = lambda arm: float(np.median([r.var_mean for r in A._select(rows, family=family, actor=actor, arm=arm, lam=lam)] or [np.nan]))  # noqa: E731
+            med = lambda arm: float(np.median([r.var_mean for r in A.select(rows, family=family, actor=actor, arm=arm, lam=lam)] or [np.nan]))  # noqa: E731
             a, b = med("conditioned"), med("single-200k")
             lines.append(f"| {NAMES[family]} | {NAMES[actor]} | {lam:g} | {a:.3g} | {effective_lam(a, curve)} | {b:.3g} | "
                          f"{effective_lam(b, curve)} | {best[lam]:.3g} |")
