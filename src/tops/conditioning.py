@@ -7,9 +7,11 @@ holds one for the whole batch); each group's ``y`` is Eq. 10 on the transitions 
 its ``lam``, and each transition's augmented reward is Eq. 9 at its own ``lam`` and ``y``, so one
 update is a TOPS update for each of the batch's ``lam`` at once.
 
-The encoding is one feature in ``[-1, 1]``: the position of ``lam`` in the range on the scale of
-``log(1 + lam)`` ("log", the default) or of ``lam`` itself ("linear"). docs/guide/conditioned.md
-says why these choices, with the measurements that made them.
+The encoding is by default one feature in ``[-1, 1]``: the position of ``lam`` in the range on the
+scale of ``log(1 + lam)`` ("log") or of ``lam`` itself ("linear"); ``features = k > 1`` gives ``k``
+hat functions over the range instead. A Gaussian policy's log-std reads the same inputs
+(``tops.models.policies.GaussianPolicy``). docs/guide/conditioned.md describes the choices and
+docs/studies/conditioned.md the pilot that made them.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ range's ends): ``final.json``'s ``"frontier"``."""
 def parse_range(value: Any) -> tuple[float, float]:
     """``lam_range`` as ``(low, high)``: two finite numbers with ``0 <= low < high``, given as a pair
     or as the text ``"low:high"`` (``--lam-range 0:10``); ``ValueError`` saying what is accepted."""
+    given = value
     if isinstance(value, str):
         parts = value.split(":")
         try:
@@ -37,7 +40,7 @@ def parse_range(value: Any) -> tuple[float, float]:
         except ValueError:
             value = None
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise ValueError(f"lam_range must be two numbers low:high with 0 <= low < high (such as 0:10), got {value!r}")
+        raise ValueError(f"lam_range must be two numbers low:high with 0 <= low < high (such as 0:10), got {given!r}")
     lo, hi = (check_number("lam_range", v, 0.0) for v in value)
     if not lo < hi:
         raise ValueError(f"lam_range must have low < high (such as 0:10), got {lo:g}:{hi:g}")
