@@ -40,23 +40,15 @@ def criterion_table(rows: list[A.Score]) -> str:
 
 def verdicts_table(rows: list[A.Score], pendulum: list[A.Evaluated]) -> str:
     """One line per task, actor and per-lam arm: the arm's verdict over its lam, both tests."""
+    cells = [(NAMES[family], actor, arm, "mean action's gap", A.comparisons(rows, family, actor, arm))
+             for family, actor in A.cells(rows) for arm in A.ARMS]
+    cells += [("NoisyInvertedPendulum-v0", actor, arm, metric, A.pendulum_comparisons(pendulum, actor, arm, metric))
+              for actor in ("npg", "ppo") for arm in A.PENDULUM_ARMS for metric in A.PENDULUM_METRICS]
     lines = ["| task | actor | per-lam arm | measure | verdict over its lam (Welch) | (permutation) |",
              "|---|---|---|---|---|---|"]
-    for family, actor in A.cells(rows):
-        for arm in A.ARMS:
-            comps = A.comparisons(rows, family, actor, arm)
-            if comps:
-                lines.append(f"| {NAMES[family]} | {NAMES[actor]} | {arm} | mean action's gap | "
-                             f"{A.arm_verdict([c.verdict for c in comps])} | "
-                             f"{A.arm_verdict([c.verdict_permutation for c in comps])} |")
-    for actor in ("npg", "ppo"):
-        for arm in A.PENDULUM_ARMS:
-            for metric in A.PENDULUM_METRICS:
-                comps = A.pendulum_comparisons(pendulum, actor, arm, metric)
-                if comps:
-                    lines.append(f"| NoisyInvertedPendulum-v0 | {NAMES[actor]} | {arm} | {metric} | "
-                                 f"{A.arm_verdict([c.verdict for c in comps])} | "
-                                 f"{A.arm_verdict([c.verdict_permutation for c in comps])} |")
+    lines += [f"| {task} | {NAMES[actor]} | {arm} | {measure} | {A.arm_verdict([c.verdict for c in comps])} | "
+              f"{A.arm_verdict([c.verdict_permutation for c in comps])} |"
+              for task, actor, arm, measure, comps in cells if comps]
     return "\n".join(lines) + "\n"
 
 
