@@ -44,10 +44,11 @@ def verdicts_table(rows: list[A.Score], pendulum: list[A.Evaluated]) -> str:
              for family, actor in A.cells(rows) for arm in A.ARMS]
     cells += [("NoisyInvertedPendulum-v0", actor, arm, metric, A.pendulum_comparisons(pendulum, actor, arm, metric))
               for actor in ("npg", "ppo") for arm in A.PENDULUM_ARMS for metric in A.PENDULUM_METRICS]
-    lines = ["| task | actor | per-lam arm | measure | verdict over its lam (Welch) | (permutation) |",
-             "|---|---|---|---|---|---|"]
-    lines += [f"| {task} | {NAMES[actor]} | {arm} | {measure} | {A.arm_verdict([c.verdict for c in comps])} | "
-              f"{A.arm_verdict([c.verdict_permutation for c in comps])} |"
+    lines = ["| task | actor | per-lam arm | measure | runs per lam (conditioned, arm) | verdict over its lam (Welch) | "
+             "(permutation) |", "|---|---|---|---|---|---|---|"]
+    runs = lambda comps: f"{min(c.welch.n_a for c in comps)}, {min(c.welch.n_b for c in comps)}"  # noqa: E731
+    lines += [f"| {task} | {NAMES[actor]} | {arm} | {measure} | {runs(comps)} | "
+              f"{A.arm_verdict([c.verdict for c in comps])} | {A.arm_verdict([c.verdict_permutation for c in comps])} |"
               for task, actor, arm, measure, comps in cells if comps]
     return "\n".join(lines) + "\n"
 

@@ -130,4 +130,4 @@ def test_the_page_block_is_replaced_between_its_markers_only(tmp_path):
     rows = [_s("conditioned", lam, 0.0, seed) for lam in A.LAMS for seed in range(2)]
     rows += [_s("single-80k", lam, 0.1, seed) for lam in A.LAMS for seed in range(2)]
     text = report.summary(rows, [])
-    assert "| six random MDPs | tops-npg | single-80k | mean action's gap |" in text and "0 rise(s)" in text
+    assert "| six random MDPs | tops-npg | single-80k | mean action's gap | 2, 2 |" in text and "0 rise(s)" in text
