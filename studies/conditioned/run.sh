@@ -10,14 +10,8 @@ commit=${1:?give the study commit: git log --diff-filter=A -- docs/studies/condi
 work=${2:-$(dirname "$repo")}
 venv=$work/venv-conditioned
 tree=$work/tops-conditioned
-if [ ! -x "$venv/bin/python" ]; then
-  python3 -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --no-deps -r "$repo/results/conditioned/lock.txt"
-fi
-if [ ! -d "$tree" ]; then
-  git -C "$repo" worktree add --detach "$tree" "$commit"
-  (cd "$tree" && "$venv/bin/python" -m pip install -q --no-deps -e .)
-fi
+. "$repo/studies/tools/study_env.sh"
+study_env "$venv" "$tree" "$commit" "$repo/results/conditioned/lock.txt"
 cat > "$work/conditioned-chain.sh" <<SH
 #!/usr/bin/env bash
 export TOPS_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1

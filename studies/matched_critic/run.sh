@@ -12,14 +12,8 @@ work=${1:-$(dirname "$repo")}
 commit=664ff324
 venv=$work/venv-matched-critic
 tree=$work/tops-matched-critic
-if [ ! -x "$venv/bin/python" ]; then
-  python3 -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --no-deps -r "$repo/results/matched-critic/lock.txt"
-fi
-if [ ! -d "$tree" ]; then
-  git -C "$repo" worktree add --detach "$tree" "$commit"
-  (cd "$tree" && "$venv/bin/python" -m pip install -q --no-deps -e .)
-fi
+. "$repo/studies/tools/study_env.sh"
+study_env "$venv" "$tree" "$commit" "$repo/results/matched-critic/lock.txt"
 tune=$work/matched-critic-tuning.yaml  # the sweep without its select block: the same 420 runs
 "$venv/bin/python" - "$tree/studies/matched_critic/sweep.yaml" "$tune" <<'PY'
 import sys, yaml
