@@ -270,7 +270,7 @@ class Config:
     varac_critics: str = setting("reward", choices=("reward", "return"), applies="moments")
     """"reward": critics of the reward r and of r^2 and y the batch's mean reward (Algorithm 4 as
     the TOPS paper writes it; algebraically TOPS with its critic split in two). "return": critics
-    of the return's moments E[G|s,a] and E[G^2|s,a], y = E[G] from the episode starts (the
+    of the return's mean E[G|s,a] and variance Var[G|s,a], y = E[G] from the episode starts (the
     mean-variance of the return; needs whole trajectories)."""
 
     # --- lam as an input (tops.conditioning) ---------------------------------------------

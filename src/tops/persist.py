@@ -52,8 +52,8 @@ def try_lock(fd: int) -> bool:
         return False
     return True
 FORMAT = "tops-agent"
-FORMAT_VERSION = 3  # 3: the sampler's and envs' running state, rows by namespace; 2: NumPy-kernel optimiser states; 1 is read without them
-READABLE_VERSIONS = (1, 2, 3)
+FORMAT_VERSION = 4  # 4: VARAC's return form learns Var[G | s, a]; 3: the sampler's and envs' running state, rows by namespace; 2: NumPy-kernel optimiser states; 1 is read without them
+READABLE_VERSIONS = (1, 2, 3, 4)
 
 
 def real_path(path: str | os.PathLike) -> Path:
@@ -283,6 +283,13 @@ def read_model(path: str | os.PathLike) -> dict:
         raise ValueError(f"{path} is not a tops model: {exc}") from None
     if not same:
         raise ValueError(f"{path} is damaged: its contents do not match the hash saved with them")
+    config = payload["config"]
+    if payload["format_version"] < 4 and str(config.get("algo", "")).startswith("varac") and \
+            config.get("varac_critics") == "return":
+        raise ValueError(
+            f"{path} is a VARAC return-form model of format {payload['format_version']}: its second critic "
+            "learnt E[G^2 | s, a], which this tops (format 4, 2026-12-25) would read as Var[G | s, a]; "
+            "retrain it, or load it with a tops of format 3")
     if payload["format_version"] == 1:
         warnings.warn(
             f"{path} was written by an older tops (format 1): weights, statistics, counters and "

@@ -5,7 +5,9 @@ studies' batch, epochs and minibatch and two step sizes of the paper's grid
     python -m studies.critics.known_answers --out results/critic-known-answers/fits.csv
 
 writes one row per mode, step size and MDP, then prints the table from that file
-(``--table FILE`` prints it from a committed file without fitting anything).
+(``--table FILE`` prints it from a committed file without fitting anything). ``--modes NAME ...``
+fits only those modes and puts their rows in place of theirs in an existing ``--out`` file, the
+other modes' rows kept.
 """
 
 from __future__ import annotations
@@ -23,13 +25,15 @@ from tops.verify.critics import MODES
 FIELDS = ("mode", "critic_lr", "mdp", "v_err", "a_corr", "a_err")
 
 
-def fit_all(lrs=(1e-2, 1e-3), mdps=range(4)) -> list[dict]:
+def fit_all(lrs=(1e-2, 1e-3), mdps=range(4), modes=None) -> list[dict]:
+    """One row per mode (``modes``, default every one), step size and MDP."""
     from tops.verify.critics import critic_fit
     from tops.threads import one_thread
 
     one_thread()
     rows = []
-    for name, (algo, settings) in MODES.items():
+    for name in MODES if modes is None else modes:
+        algo, settings = MODES[name]
         for lr in lrs:
             for m in mdps:
                 f = critic_fit(algo, {**settings, "critic_lr": lr}, m)
@@ -53,14 +57,29 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def merge(old: list[dict], new: list[dict]) -> list[dict]:
+    """``old`` with the rows of every mode in ``new`` replaced by ``new``'s, modes in ``MODES``'
+    order (a mode no longer defined is dropped)."""
+    fitted = {r["mode"] for r in new}
+    by_mode = {m: [r for r in old if r["mode"] == m and m not in fitted] + [r for r in new if r["mode"] == m]
+               for m in MODES}
+    return [r for m in MODES for r in by_mode[m]]
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--out", type=Path, help="fit every mode and write the rows here")
     g.add_argument("--table", type=Path, help="print the table of a file written by --out")
+    p.add_argument("--modes", nargs="+", choices=list(MODES), help="fit only these modes (with --out)")
     a = p.parse_args()
+    if a.modes and a.out is None:
+        p.error("--modes goes with --out")
     if a.out is not None:
-        rows = fit_all()
+        rows = fit_all(modes=a.modes)
+        if a.modes and a.out.exists():
+            with open(a.out) as f:
+                rows = merge(list(csv.DictReader(f)), rows)
         buf = io.StringIO()
         w = csv.DictWriter(buf, FIELDS)
         w.writeheader()

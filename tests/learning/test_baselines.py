@@ -79,17 +79,17 @@ def _fit_critic_only(agent, batches=25):
         agent.critic.update(b, b.rewards, agent.policy, agent.gen)
 
 
-def test_varac_return_form_moment_critics_match_exact_Q_and_M():
-    # M's targets, squared returns, are noisy: a smaller step averages them (seeds 0-5 end within
-    # 1.9-3.9% of the exact M here, where the default step's fit wanders between 1.5 and 7.7%)
+def test_varac_return_form_critics_match_the_exact_mean_and_variance_of_the_return():
+    # Var[G | s, a] by the variance Bellman equation from the first critic's TD errors; seeds 0-5
+    # end within 0.3-1.8% of the exact mean and 2.2-6.3% of the exact variance here
     agent = tops.make("varac-npg", EPISODIC, gamma=GAMMA, n_envs=8, n_steps=256, critic_epochs=5,
                       varac_critics="return", critic_lr=3e-4)
     _fit_critic_only(agent, batches=50)
     q1, m = tabular.second_moment_q(P, R, GAMMA, np.full((4, 3), 1 / 3))
     obs = np.eye(4, dtype=np.float32).repeat(3, 0)
-    q_hat, m_hat = agent.critic.q_moments(obs, np.tile(np.arange(3), 4))
-    assert np.abs(m_hat.reshape(4, 3) - m).max() / np.abs(m).max() <= 0.05
+    q_hat, s_hat = agent.critic.q_var(obs, np.tile(np.arange(3), 4))
     assert np.abs(q_hat.reshape(4, 3) - q1).max() / np.abs(q1).max() <= 0.05
+    assert np.abs(s_hat.reshape(4, 3) - (m - q1**2)).max() / np.abs(m - q1**2).max() <= 0.1
 
 
 def test_varac_reward_critics_are_the_values_of_r_and_r_squared():

@@ -195,6 +195,24 @@ def test_format_1_models_load_without_optimiser_state_and_unknown_versions_are_r
         tops.load(tmp_path / "new.pt")
 
 
+@pytest.mark.parametrize("algo, kw, refused", [
+    ("varac-npg", {"varac_critics": "return"}, True),  # its second critic meant E[G^2 | s, a] then
+    ("varac-npg", {}, False), ("tops-ppo", {}, False)])
+def test_format_3_models_load_except_varac_return_forms(tmp_path, algo, kw, refused):
+    agent = tops.make(algo, "Pendulum-v1", n_steps=64, seed=0, **kw).learn(64)
+    payload = torch.load(agent.save(tmp_path / "m.pt"), weights_only=True)
+    payload["format_version"] = 3
+    del payload["sha256"]
+    torch.save(payload, tmp_path / "v3.pt")
+    if refused:
+        with pytest.raises(ValueError, match="VARAC return-form model of format 3.*E\\[G\\^2"):
+            tops.load(tmp_path / "v3.pt")
+    else:
+        obs = np.zeros((3, 3), np.float32)
+        np.testing.assert_array_equal(tops.load(tmp_path / "v3.pt").act(obs, deterministic=True),
+                                      agent.act(obs, deterministic=True))
+
+
 def test_act_with_a_generator_of_its_own_leaves_the_evaluation_stream_alone():
     a, b, c = (tops.make("tops-npg", "tops/Portfolio-v0", seed=3, n_envs=2, n_steps=32) for _ in range(3))
     obs = np.zeros((5, 1), np.float32)

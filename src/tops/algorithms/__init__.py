@@ -40,7 +40,7 @@ def configured_critic(obs_dim: int, act_spec, cfg: Config, generator) -> Critic:
 
 
 def moment_critics(obs_dim: int, act_spec, cfg: Config, generator) -> Critic:
-    """VARAC's two critics, of ``r`` and ``r^2`` or of ``G`` and ``G^2`` (``cfg.varac_critics``)."""
+    """VARAC's two critics, of ``r`` and ``r^2`` or of the mean and variance of ``G`` (``cfg.varac_critics``)."""
     pair = RewardMomentCritic if cfg.varac_critics == "reward" else ReturnMomentCritic
     return pair(obs_dim, act_spec, net_kwargs(cfg, 1.0), cfg, generator)
 
@@ -183,7 +183,7 @@ for actor, eq in (("npg", "Eq. 11"), ("ppo", "Eq. 12")):
                       paper=_MVPI))
     register(AlgoSpec(f"varac-{actor}", VARAC, actor, settings_for("common", "moments", actor), critic=moment_critics,
                       defaults={"critic": "q"},
-                      summary=f"VARAC, critics of r and r^2 (or of G and G^2), {actor.upper()} actor",
+                      summary=f"VARAC, critics of r and r^2 (or of the mean and variance of G), {actor.upper()} actor",
                       paper=_VARAC))
 register(AlgoSpec("mvp", MVP, "pg", settings_for("common", "pg"), critic=None,
                   defaults={"n_envs": 16, "n_steps": 32, "actor_lr": 7e-4, "ent_coef": 0.01},

@@ -18,16 +18,16 @@ class VARAC(TOPS):
       with the critic of ``r~`` split into the critics of ``r`` and ``r^2``. Learns from
       transitions.
     * "return": the mean-variance of the return ``E[G] - lambda Var(G)``: critics
-      ``Q = E[G | s, a]`` and ``M = E[G^2 | s, a]`` by TD, ``y = E[G]`` as ``E_pi Q(s0, .)`` over the
-      batch's episode starts, signal ``(1 + 2 lambda y) Q - lambda M`` (exact only at ``t = 0``: see
-      ``ReturnMomentCritic.signal``). It needs whole trajectories: ``G`` is a property of an episode
+      ``Q = E[G | s, a]`` and ``S = Var[G | s, a]`` by TD, ``y = E[G]`` as ``E_pi Q(s0, .)`` over the
+      batch's episode starts, signal ``(1 + 2 lambda y) Q - lambda M`` with ``M = S + Q^2 = E[G^2 | s, a]``
+      (exact only at ``t = 0``: see ``ReturnMomentCritic.signal``). It needs whole trajectories: ``G`` is a property of an episode
       from its start, so ``segment_length`` must not cut episodes.
     """
 
     @classmethod
     def configure(cls, cfg):
         if cfg.varac_critics == "return" and cfg.critic != "q":
-            raise ValueError("varac_critics='return' learns E[G^2 | s, a] by its own TD recursion, which needs "
+            raise ValueError("varac_critics='return' learns Var[G | s, a] by its own TD recursion, which needs "
                              f"Q critics: critic={cfg.critic!r} is accepted with varac_critics='reward' only")
         if cfg.varac_critics == "return" and cfg.y_estimate != "batch":
             raise ValueError("y_estimate applies to varac_critics='reward'; the return form's y is E[G] "

@@ -10,7 +10,7 @@ reward whatever ``gamma`` is. The variants:
   segments; the signal is the GAE advantage of the taken action.
 * ``RewardMomentCritic`` (VARAC, Algorithm 4 as the TOPS paper writes it): two ``QCritic`` nets,
   one for the reward ``r`` and one for the squared reward ``r^2``.
-* ``ReturnMomentCritic`` (VARAC's return form): ``E[G | s, a]`` and ``E[G^2 | s, a]``.
+* ``ReturnMomentCritic`` (VARAC's return form): ``E[G | s, a]`` and ``Var[G | s, a]``.
 
 All bootstrap through truncations (``next_obs`` is the true successor) and never through a
 termination. Every evaluation and fit runs on the NumPy kernels of ``tops.models.fast``; the actors get
@@ -46,6 +46,14 @@ def _backward(now: np.ndarray, decay: np.ndarray, n_steps: int, n_envs: int) -> 
         running = now[t] + decay[t] * running
         out[t] = running
     return out.reshape(-1)
+
+
+def return_form_score(q, s, y: float, lam: float, past=0.0, decay=1.0):
+    """The score whose advantage is VARAC's return-form signal at one step
+    (``ReturnMomentCritic.signal``), from the return's mean ``q`` and variance ``s`` given
+    ``(s, a)``: ``decay q - lam (past + decay q - y)^2 - lam decay^2 s``, with ``y = E[G]``,
+    ``past`` the discounted reward before the step and ``decay = gamma^t`` (at ``t = 0``: 0 and 1)."""
+    return decay * q - lam * (past + decay * q - y) ** 2 - lam * decay**2 * s
 
 
 class QCritic(nn.Module):
@@ -291,39 +299,52 @@ class RewardMomentCritic(MomentCritic):
 
 
 class ReturnMomentCritic(MomentCritic):
-    """First and second moments of the return for VARAC's return form, each a ``QCritic`` net.
+    """The return's mean and variance given ``(s, a)`` for VARAC's return form, each a ``QCritic`` net.
 
-    ``Q(s,a) = E[G | s,a]`` and ``M(s,a) = E[G^2 | s,a]`` obey
-    ``Q = r + gamma Q(s',a')`` and ``M = r^2 + 2 gamma r Q(s',a') + gamma^2 M(s',a')``; both are
-    learnt by TD on transitions, ``(1-gamma)``- and ``(1-gamma)^2``-normalised so they stay on
-    the scale of one reward (``q_moments`` undoes it).
+    ``Q(s, a) = E[G | s, a]`` obeys ``Q = r + gamma Q(s', a')`` and the return's variance
+    ``S(s, a) = Var[G | s, a]`` the variance Bellman equation (Sobel 1982) ``S = E[delta^2 + gamma^2 S(s', a')]``
+    with ``delta = r + gamma Q(s', a') - Q(s, a)`` (``G = r + gamma G'`` and ``G' - Q(s', a')`` has
+    mean 0 given ``(s', a')``); both are learnt by TD on transitions, ``Q`` ``(1-gamma)``- and ``S``
+    ``(1-gamma^2)``-normalised (the variance of a discounted sum of independent unit-variance
+    rewards is ``1/(1-gamma^2)``), so both stay on the scale of one reward (``q_var`` undoes it).
+    ``(1-gamma)^2`` would put ``S`` at about ``(1-gamma)/2`` of a reward's variance, below the
+    precision of the fit at ``gamma = 0.99``.
+
+    The second critic learns ``S``, not ``E[G^2] = S + Q^2``: the actor reads ``E[G^2]`` only
+    through its differences across actions, of the size of an advantage times ``E[G]``, while
+    ``E[G^2]`` itself is of the size ``E[G]^2``, ``1/(1-gamma)^2`` times a squared reward. A fit of
+    ``E[G^2]`` accurate to a few per cent of its size left nothing of those differences at
+    ``gamma = 0.99`` (docs/guide/algorithms.md, "Known answers for the critics").
     """
 
     kind = "return-moments"
 
     def update(self, batch: Batch, rewards: torch.Tensor, policy, generator) -> float:
-        """Fit ``Q`` to the return's first moment, then ``M`` to its second with ``Q`` fixed, by TD on
-        the raw ``rewards``; returns the sum of their losses."""
+        """Fit ``Q`` to the return's mean, then ``S`` to its variance with ``Q`` fixed, by TD on the
+        raw ``rewards``; returns the sum of their losses."""
         g = self.cfg.gamma
         nxt = self.first.next_actions(batch, policy, generator)
         r = rewards.numpy().astype(np.float64)
-        alive, next_obs = 1.0 - batch.terminated.numpy().astype(np.float64), batch.next_obs.numpy()
+        alive, obs, next_obs = (1.0 - batch.terminated.numpy().astype(np.float64), batch.obs.numpy(),
+                                batch.next_obs.numpy())
         loss_q = self.first.td_fit(batch, self.first.td_target(batch, r, nxt), generator)
-        q_next = self.first.value(nxt, next_obs)  # the first critic is fixed while the second is fit
-        inputs, weights = self.second.snapshot_inputs(nxt, next_obs)
-        second = Bootstrap((1 - g) ** 2 * r**2 + alive * 2 * g * (1 - g) * r * q_next, alive * g**2, inputs, weights,
-                           self.cfg.td_hold)
-        loss_m = self.second.td_fit(batch, second, generator)
-        return loss_q + loss_m
+        inputs, weights = self.second.snapshot_inputs(nxt, next_obs)  # Q is fixed from here on
+        q_next = self.first.fast.forward(inputs.reshape(-1, inputs.shape[-1]))[:, 0].reshape(weights.shape)
+        delta = ((1 - g) * r - self.first.q(obs, batch.actions.numpy()))[:, None] + alive[:, None] * g * q_next
+        second = Bootstrap((1 + g) / (1 - g) * (weights * delta**2).sum(-1), alive * g**2, inputs, weights,
+                           self.cfg.td_hold)  # (1 - g^2) delta^2, delta unnormalised: (1 - g) delta here
+        loss_s = self.second.td_fit(batch, second, generator)
+        return loss_q + loss_s
 
-    def q_moments(self, obs: np.ndarray, actions: np.ndarray | None = None):
-        """Un-normalised ``(Q, M)`` at ``(obs, actions)``, or for every discrete action."""
+    def q_var(self, obs: np.ndarray, actions: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Un-normalised ``(E[G | s, a], Var[G | s, a])`` at ``(obs, actions)``, or for every
+        discrete action."""
         g = self.cfg.gamma
         if actions is None:
-            q, m = self.first.q_all(obs), self.second.q_all(obs)
+            q, s = self.first.q_all(obs), self.second.q_all(obs)
         else:
-            q, m = self.first.q(obs, actions), self.second.q(obs, actions)
-        return q / (1 - g), m / (1 - g) ** 2
+            q, s = self.first.q(obs, actions), self.second.q(obs, actions)
+        return q.astype(np.float64) / (1 - g), s.astype(np.float64) / (1 - g * g)
 
     def start_value(self, batch: Batch, policy, generator) -> float | None:
         """``E[G]`` estimated as ``E_pi Q(s0, .)`` over the episode starts in the batch."""
@@ -337,31 +358,35 @@ class ReturnMomentCritic(MomentCritic):
         as an advantage, scaled by ``(1-gamma)`` back to one reward's scale.
 
         ``grad E[G^2] = E[sum_t grad log pi_t (2 gamma^t C_t Q_t + gamma^{2t} M_t)]`` with ``C_t``
-        the discounted reward collected before ``t`` (``G = C_t + gamma^t G_t``), so step ``t``'s
-        signal is ``gamma^t [(1 + 2 lam (y - C_t)) Q_t - lam gamma^t M_t]``. Both ``gamma^t`` matter
-        here, unlike in a risk-neutral actor-critic that drops the state weight: a step late in the
-        episode adds ``gamma^t`` to the mean but only ``gamma^(2t)`` to the variance, so without the
-        weight late steps pull towards the risk-neutral policy. Without ``C_t`` and ``gamma^t`` the
-        signal ``(1 + 2 lam y) Q - lam M`` is exact only at ``t = 0``; applied at every step it
-        maximises a different objective (on a one-state task, the per-step ``J_lambda``)."""
+        the discounted reward collected before ``t`` (``G = C_t + gamma^t G_t``) and ``M_t = S_t +
+        Q_t^2``, so step ``t``'s signal is ``gamma^t [(1 + 2 lam (y - C_t)) Q_t - lam gamma^t M_t]``,
+        which is ``gamma^t Q_t - lam (C_t + gamma^t Q_t - y)^2 - lam gamma^{2t} S_t`` up to the
+        action-free ``lam (C_t - y)^2``: the mean still to come, the squared deviation of the
+        episode's expected return from the mean and the variance still to come, each of the size of
+        the differences the actor reads. Both ``gamma^t`` matter here, unlike in a
+        risk-neutral actor-critic that drops the state weight: a step late in the episode adds
+        ``gamma^t`` to the mean but only ``gamma^(2t)`` to the variance, so without the weight late
+        steps pull towards the risk-neutral policy. Without ``C_t`` and ``gamma^t`` the signal
+        ``(1 + 2 lam y) Q - lam M`` is exact only at ``t = 0``; applied at every step it maximises a
+        different objective (on a one-state task, the per-step ``J_lambda``)."""
         g, obs = self.cfg.gamma, batch.obs.numpy()
-        c = batch.past_return.numpy()
+        c = batch.past_return.numpy().astype(np.float64)
         decay = g ** batch.clock.numpy().astype(np.float64)
         if self.discrete:
             c, decay = c[:, None], decay[:, None]
 
-        def score(q, m):
-            return decay * ((1 + 2 * lam * (y - c)) * q - lam * decay * m) * (1 - g)
+        def score(q, s):
+            return (1 - g) * return_form_score(q, s, y, lam, c, decay)
 
         if self.discrete:
-            s = score(*self.q_moments(obs))
+            sc = score(*self.q_var(obs))
             with torch.no_grad():
                 pi = policy.probs(batch.obs).numpy()
-            adv = s - (pi * s).sum(-1, keepdims=True)
+            adv = sc - (pi * sc).sum(-1, keepdims=True)
         else:
-            s = score(*self.q_moments(obs, batch.actions.numpy()))
-            base = [score(*self.q_moments(obs, a)) for a in _draw(policy, obs, generator, self.cfg.critic_action_samples)]
-            adv = s - np.mean(base, 0)
+            sc = score(*self.q_var(obs, batch.actions.numpy()))
+            base = [score(*self.q_var(obs, a)) for a in _draw(policy, obs, generator, self.cfg.critic_action_samples)]
+            adv = sc - np.mean(base, 0)
         return torch.from_numpy(adv.astype(np.float32))
 
 

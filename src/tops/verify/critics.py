@@ -14,7 +14,11 @@ critic alone is updated batch after batch as training would update it, with ``y`
 exact mean reward. For the V~ critic the advantage is the GAE advantage of the taken action,
 averaged per state-action pair over the last ``average`` batches (the actor's signal on average).
 VARAC's two moment critics, of ``r`` and ``r^2``, are combined as its actor combines them,
-``(1 + 2 lam y) Q - lam W`` (Algorithm 4).
+``(1 + 2 lam y) Q - lam W`` (Algorithm 4). Its return form's critics, of the return's mean and
+variance given ``(s, a)``, are compared with the exact ones (``tops.tabular.second_moment_q``)
+through the score its actor's signal is the advantage of at an episode's start
+(``return_form_score``; ``y = E[G]``, exact for the exact score and from the critic for the fitted
+one, as the algorithm estimates it): there ``V~`` stands for that score's policy average.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from ..agent import make
+from ..models.critics import return_form_score
 from ..objective import augmented_reward
 from ..tabular import exact
 from ..tabular.mdps import make_env_fn, random_mdp
@@ -44,6 +49,8 @@ MODES = {
     "VARAC's Q, W, per minibatch": ("varac-ppo", dict(critic="q", td_hold="minibatch")),
     "VARAC's Q, W, per epoch": ("varac-ppo", dict(critic="q", td_hold="epoch")),
     "VARAC's V critics": ("varac-ppo", dict(critic="v")),
+    "VARAC's return form (E[G], Var[G]), per minibatch": ("varac-ppo", dict(varac_critics="return", td_hold="minibatch")),
+    "VARAC's return form (E[G], Var[G]), per epoch": ("varac-ppo", dict(varac_critics="return", td_hold="epoch")),
 }
 """Every critic mode by name: the algorithm and settings that give it."""
 
@@ -86,11 +93,17 @@ def _critic_fit(algo, settings, mdp, batches, average, seed, n_states, n_actions
         raise ValueError(f"{algo} has no critic to check")
     try:
         pi = agent.action_probabilities(range(n_states)).astype(np.float64)
+        critic, moments, v_kind = agent.critic, algo.startswith("varac"), agent.cfg.critic == "v"
+        returns = getattr(critic, "kind", None) == "return-moments"
         y = exact.reward_moments(P, R, mu0, gamma, pi)[0]
-        q_star = exact.augmented_q(P, R, mu0, gamma, pi, lam, y)
+        if returns:  # the return form's answer: its t = 0 score of the exact mean and variance of G
+            q1, m = exact.second_moment_q(P, R, gamma, pi)
+            y_g = exact.return_moments(P, R, mu0, gamma, pi)[0]
+            q_star = return_form_score(q1, m - q1**2, y_g, lam)
+        else:
+            q_star = exact.augmented_q(P, R, mu0, gamma, pi, lam, y)
         v_star = (pi * q_star).sum(1)
         a_star = q_star - v_star[:, None]
-        critic, moments, v_kind = agent.critic, algo.startswith("varac"), agent.cfg.critic == "v"
         gae_sum, gae_n = np.zeros_like(q_star), np.zeros_like(q_star)
         for b in range(batches):
             batch = agent.sampler.collect(agent.policy, agent.cfg.n_steps, agent.gen)
@@ -103,7 +116,12 @@ def _critic_fit(algo, settings, mdp, batches, average, seed, n_states, n_actions
                 np.add.at(gae_n, cells, 1)
         states = np.eye(n_states, dtype=np.float32)
         combine = (lambda f, s: (1 + 2 * lam * y) * f - lam * s) if moments else None  # noqa: E731
-        if v_kind:
+        if returns:  # y as the algorithm takes it: E_pi Q(s0, .) of its own critic, s0 ~ mu0
+            q_fit, s_fit = critic.q_var(states)
+            q = return_form_score(q_fit, s_fit, float(mu0 @ (pi * q_fit).sum(1)), lam)
+            v = (pi * q).sum(1)
+            adv = q - v[:, None]
+        elif v_kind:
             v = combine(critic.first.v(states), critic.second.v(states)) if moments else critic.v(states)
             adv = gae_sum / np.maximum(gae_n, 1)
         else:
