@@ -508,21 +508,29 @@ def frontier(
     sweep_dir: Path = typer.Argument(..., help="A sweep directory whose runs differ in lam (e.g. grid: {lam: [0, 0.1, "
                                      "0.3, 1, 3, 10]}), or a run (or sweep of runs) trained with --lam-range."),
     with_: list[Path] = typer.Option([], "--with", help="More sweep directories to draw beside it (repeatable)."),
+    beside: bool = typer.Option(True, "--beside/--alone", help="For a --lam-range run or sweep: also draw the per-lam "
+                                "sweeps and runs found next to it on the same MDPs (--alone: only what is named)."),
     out: Optional[Path] = typer.Option(None, help="Directory for frontier.png, frontier.md and frontier.csv (default: SWEEP_DIR)."),
     step_std: bool = typer.Option(False, "--step-std/--no-step-std", help="Per-step plane against the reward's standard "
                                   "deviation (Markowitz's picture) instead of its variance."),
 ) -> None:
     """Draw the lam frontier: mean against spread of each contender's final policy as lam grows, in
     the return plane and the per-step plane, with the exact frontier on tasks that have one; a run
-    trained with --lam-range gives a point at each lam its final.json scored its one model at."""
+    trained with --lam-range gives a point at each lam its final.json scored its one model at, and
+    the per-lam agents beside it (sweeps and runs next to it, on the same MDPs) are drawn with it."""
     from .analysis.frontier import plot_frontier
+    from .analysis.frontier import beside as found_beside
     from .analysis.plot import left_out, left_out_summary
 
     try:
-        png, md = plot_frontier([sweep_dir, *with_], out, step_std=step_std)
-        skipped = left_out([sweep_dir, *with_])
+        named = {Path(d).resolve() for d in [sweep_dir, *with_]}
+        extra = [d for d in found_beside(sweep_dir) if d.resolve() not in named] if beside else []
+        png, md = plot_frontier([sweep_dir, *with_], out, step_std=step_std, beside=extra)
+        skipped = left_out([sweep_dir, *with_, *extra])
     except (ValueError, OSError) as exc:
         _fail(exc)
+    if extra:
+        typer.echo("with the per-lam runs beside it (--alone leaves them out): " + ", ".join(map(str, extra)))
     typer.echo(f"figure: {png}\ntable: {md}")
     if skipped:
         typer.secho(f"warning: left out of the frontier: {left_out_summary(skipped)}", fg=typer.colors.YELLOW, err=True)

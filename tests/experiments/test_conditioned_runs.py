@@ -119,3 +119,40 @@ def test_resume_refuses_another_range_and_accepts_the_runs_own(tmp_path):
     assert res.exit_code != 0 and "lam_range=[0.0, 3.0] (the run has [0.0, 10.0])" in res.output, res.output
     res = runner.invoke(app, ["train", "--resume", str(run), "--lam-range", "0:10", "--quiet"])
     assert res.exit_code == 0, res.output
+
+
+def test_frontier_of_a_conditioned_run_draws_the_per_lam_runs_beside_it(tmp_path):
+    from tops.analysis.frontier import beside
+    from tops.sweeps.execute import run_sweep
+
+    kw = dict(gamma=0.9, n_steps=16, eval_interval=256, eval_episodes=2, final_eval_episodes=2, progress=False)
+    mdp0 = {"instance": 0}
+    cond = tmp_path / "study" / "cond"
+    train("tops-npg", "tops/RandomMDP-v0", 256, cond, lam_range=(0.0, 10.0), env_kwargs=mdp0, **kw)
+    train("tops-npg", "tops/RandomMDP-v0", 256, tmp_path / "study" / "one-run", lam=3.0, env_kwargs=mdp0, **kw)
+    train("tops-npg", "tops/RandomMDP-v0", 256, tmp_path / "study" / "other-mdp", lam=3.0,
+          env_kwargs={"instance": 1}, **kw)
+    train("tops-npg", "tops/RandomMDP-v0", 256, tmp_path / "study" / "cond-2", lam_range=(0.0, 3.0),
+          env_kwargs=mdp0, **kw)  # another conditioned run: not a per-lam agent
+    (tmp_path / "study" / "notes").mkdir()
+    for budget in (256, 512):  # the same contender at two budgets, each a sweep over lam and two MDPs
+        spec = {"name": f"b{budget}", "algos": ["tops-npg"], "envs": ["tops/RandomMDP-v0"], "seeds": 1,
+                "steps": budget, "eval_interval": 256, "eval_episodes": 2, "final_eval_episodes": 2,
+                "settings": {"gamma": 0.9, "n_steps": 16}, "grid": {"env_kwargs": [mdp0, {"instance": 2}], "lam": [0.0, 3.0]}}
+        run_sweep(spec, tmp_path / "study" / f"single-{budget}", workers=1, report=lambda _: None)
+    study = (tmp_path / "study").resolve()
+    found = [study / n for n in ("one-run", "single-256", "single-512")]
+    assert beside(cond) == found
+    assert beside(study / "single-256") == []  # not conditioned: nothing to add
+    assert beside(next((study / "single-256" / "runs").iterdir())) == []
+
+    res = runner.invoke(app, ["frontier", str(cond), "--out", str(tmp_path / "fig")])
+    assert res.exit_code == 0, res.output
+    assert "with the per-lam runs beside it" in res.output and all(str(d) in res.output for d in found)
+    table = (tmp_path / "fig" / "frontier.md").read_text()
+    assert "instance=1" not in table and "instance=2" not in table  # only the conditioned run's MDP
+    for label in ("[single-256]", "[single-512]"):  # two budgets stay two contenders
+        assert len([line for line in table.splitlines() if label in line and line.endswith("| exact |")]) == 2
+    res = runner.invoke(app, ["frontier", str(cond), "--alone", "--out", str(tmp_path / "alone")])
+    assert res.exit_code == 0 and "beside it" not in res.output
+    assert "[single-256]" not in (tmp_path / "alone" / "frontier.md").read_text()

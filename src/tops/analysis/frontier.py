@@ -105,20 +105,41 @@ def _nan(x) -> float:
     return math.nan if x is None else x
 
 
-def frontier_points(sweep_dirs: Dirs) -> list[dict]:
+def frontier_points(sweep_dirs: Dirs, beside: Dirs = ()) -> list[dict]:
     """One record per complete run (finished, of the stated budget) and, for a run conditioned on
     ``lam`` (``lam_range``), one per ``lam`` its final.json scored: env, contender, lam, seed and
-    its ``AXES``. The paths may be sweeps or run directories."""
+    its ``AXES``. The paths may be sweeps or run directories; of the runs in ``beside`` only those
+    on an MDP (``_env_key``) of a conditioned run in ``sweep_dirs`` count. A contender found in
+    several sweeps is one contender per sweep, its label followed by the sweep's name."""
     mdps: dict[tuple, object] = {}
+    out = _points(as_dirs(sweep_dirs), mdps)
+    if beside:
+        drawn = {p["mdp"] for p in out if p["conditioned"]}
+        out += [p for p in _points(as_dirs(beside), mdps) if p["mdp"] in drawn]
+    if not out:
+        raise ValueError(f"no complete runs in {', '.join(map(str, as_dirs(sweep_dirs)))}")
+    sweeps = defaultdict(set)  # one contender in several sweeps (budgets, say) stays several contenders
+    for p in out:
+        if p["sweep"] is not None:
+            sweeps[(p["env"], p["algo"])].add(p["sweep"])
+    for p in out:
+        if p["sweep"] is not None and len(sweeps[(p["env"], p["algo"])]) > 1:
+            p["algo"] += f" [{p['sweep'].name}]"
+    return out
+
+
+def _points(dirs: list[Path], mdps: dict) -> list[dict]:
+    """``frontier_points`` of ``dirs``, each point with its ``mdp`` and whether its run is
+    ``conditioned``; ``mdps`` caches the exact envs."""
     out = []
-    for r in sweepdir.sweep_runs(as_dirs(sweep_dirs)):
+    for r in sweepdir.sweep_runs(dirs):
         res = r.result()
         if res.excluded is not None:
             continue
         meta = rundir.read_config(res.run_dir)
         cfg = meta["config"]
-        kwargs = {k: v for k, v in cfg.get("env_kwargs", {}).items() if k not in EPISODE_KWARGS}
-        key = (r.env, json.dumps(kwargs, sort_keys=True))
+        key = _env_key(r.env, cfg)
+        kwargs = json.loads(key[1])
         if key not in mdps:
             mdps[key] = _exact_env(r.env, kwargs) if meta.get("env_is_id", True) else None
         others = [f"{k}={v}" for k, v in r.grid_point.items() if k != "lam"]
@@ -128,15 +149,57 @@ def frontier_points(sweep_dirs: Dirs) -> list[dict]:
         final = rundir.read_final(res.run_dir) or {}
         # one env id of several MDPs (tops/RandomMDP-v0's instances): each its own panel and optimum
         where = r.env + (" (" + ", ".join(f"{k}={v}" for k, v in sorted(kwargs.items())) + ")" if kwargs else "")
-        base = {"env": where, "env_id": r.env, "algo": label, "seed": r.seed, "env_kwargs": kwargs}
+        base = {"env": where, "env_id": r.env, "algo": label, "seed": r.seed, "env_kwargs": kwargs, "mdp": key,
+                "conditioned": cfg.get("lam_range") is not None, "sweep": r.sweep_dir if r.path is None else None}
         if cfg.get("lam_range") is not None:  # one model: a point at each lam it was scored at
             out += [{**base, "lam": float(p["lam"]), **_point(p, p.get("metrics"), mdps[key], float(p["lam"]))}
                     for p in final.get("frontier") or []]
             continue
         out.append({**base, "lam": float(cfg["lam"]), **_point(final, res.final.eval, mdps[key], float(cfg["lam"]))})
-    if not out:
-        raise ValueError(f"no complete runs in {', '.join(map(str, as_dirs(sweep_dirs)))}")
     return out
+
+
+def _env_key(env: str, cfg: dict) -> tuple[str, str]:
+    """A run's MDP: its env id and the env_kwargs that shape the MDP (not how episodes are cut)."""
+    kwargs = {k: v for k, v in cfg.get("env_kwargs", {}).items() if k not in EPISODE_KWARGS}
+    return env, json.dumps(kwargs, sort_keys=True)
+
+
+def _run_envs(d: Path) -> tuple[set, set]:
+    """The MDPs (``_env_key``) of the started runs in ``d`` (a sweep or a run directory): those of
+    its runs conditioned on lam and those of its runs of one lam; two empty sets for a directory
+    that holds no run."""
+    conditioned, single = set(), set()
+    try:
+        runs = sweepdir.sweep_runs([d])
+    except (ValueError, OSError):
+        return conditioned, single
+    for r in runs:
+        try:
+            cfg = rundir.read_config(r.dir)["config"]
+        except (ValueError, OSError, KeyError):  # stated but not started
+            continue
+        (conditioned if cfg.get("lam_range") is not None else single).add(_env_key(r.env, cfg))
+    return conditioned, single
+
+
+def beside(target: str | Path) -> list[Path]:
+    """The per-lam sweeps and runs beside a conditioned run or sweep, for ``tops frontier`` to draw
+    with it: the directories next to ``target`` (next to its sweep, for one of a sweep's runs) whose
+    runs are all of one lam, some of them on an MDP (env id and env_kwargs) that ``target``'s
+    conditioned runs were trained on (``frontier_points(..., beside=)`` keeps only those). Empty
+    when ``target`` holds no conditioned run."""
+    target = Path(target)
+    conditioned, _ = _run_envs(target)
+    if not conditioned:
+        return []
+    anchor = target.parent.parent if target.parent.name == rundir.RUNS and sweepdir.has_sweep(target.parent.parent) else target
+    found = []
+    for d in sorted(p for p in anchor.resolve().parent.iterdir() if p.is_dir() and p != anchor.resolve()):
+        cond_d, single_d = _run_envs(d)
+        if single_d & conditioned and not cond_d:
+            found.append(d)
+    return found
 
 
 def _mean_se(x: np.ndarray) -> tuple[float, float]:
@@ -284,10 +347,12 @@ def _table(records: list[dict], summary: list[dict], exact: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None, step_std: bool = False) -> tuple[Path, Path]:
+def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None, step_std: bool = False,
+                  beside: Dirs = ()) -> tuple[Path, Path]:
     """Draw ``frontier.png`` (one row per env: return plane, per-step plane, the latter against the
     per-step variance or, with ``step_std``, its square root) and write ``frontier.md`` /
-    ``frontier.csv`` (the points) in ``out_dir`` (default: the first sweep)."""
+    ``frontier.csv`` (the points) in ``out_dir`` (default: the first sweep); ``beside`` as for
+    ``frontier_points``."""
     import csv
     import io
 
@@ -296,7 +361,7 @@ def plot_frontier(sweep_dirs: Dirs, out_dir: str | Path | None = None, step_std:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    points = frontier_points(sweep_dirs)
+    points = frontier_points(sweep_dirs, beside)
     records = frontier_records(points)
     sweep_lams = sorted({r["lam"] for r in records})
     dense = np.unique(np.concatenate([[0.0], np.geomspace(1e-3, 1e2, 121), sweep_lams]))
