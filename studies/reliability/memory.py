@@ -7,6 +7,7 @@ paragraph of docs/reliability.md:
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import os
 import subprocess
@@ -45,7 +46,10 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=Path("results/reliability"))
     a = p.parse_args()
-    record = {name: round(peak_mb(args), 1) for name, args in RUNS.items()}
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    record = {"date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"), "commit": commit,
+              "cpu_count": os.cpu_count(), "runs": {name: round(peak_mb(args), 1) for name, args in RUNS.items()},
+              "load_average_1m": round(os.getloadavg()[0], 2)}
     a.out.mkdir(parents=True, exist_ok=True)
     atomic_write(a.out / "memory.json", json.dumps(record, indent=1) + "\n")
     print(json.dumps(record, indent=1))

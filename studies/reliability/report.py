@@ -43,11 +43,16 @@ def page(results_dir: Path) -> str:
         said = r["message"].replace("|", "\\|")
         out.append(f"| {r['case']} | {r['probes']} | {r['class']} | {r['seconds']:g} | {said} |")
     if memory:
+        if "runs" in memory:
+            when = (f"on {memory['date']}, commit {memory['commit']}, a {memory['cpu_count']}-core CPU at load "
+                    f"average {memory['load_average_1m']:g}")
+        else:  # written before the record carried its date and commit
+            when = "its date and commit not recorded"
         out += ["", "## Peak memory of ordinary runs", "",
                 "Peak resident memory of `tops train` in a process of its own, one thread "
-                "(`studies/reliability/memory.py`), on the same machine and day:", "",
+                f"(`studies/reliability/memory.py`), {when}:", "",
                 "| run | peak MiB |", "|---|---|"]
-        out += [f"| {name} | {mb:.0f} |" for name, mb in memory.items()]
+        out += [f"| {name} | {mb:.0f} |" for name, mb in memory.get("runs", memory).items()]
     return "\n".join(out) + "\n"
 
 

@@ -37,4 +37,8 @@ def test_the_page_counts_every_class_and_lists_every_case(tmp_path):
     assert counts(results)["ok"] == 1 and counts(results)["traceback"] == 1 and counts(results)["hang"] == 0
     assert "| ok | 1 |" in text and "| hang | 0 |" in text and "| traceback | 1 |" in text
     assert "| a | hang | ok | 1 | error: x \\| y |" in text and "| run x | 512 |" in text
-    assert "Commit: abc" in text
+    assert "Commit: abc" in text and "date and commit not recorded" in text
+    (tmp_path / "memory.json").write_text(json.dumps({"date": "2026-12-26", "commit": "def", "cpu_count": 2,
+                                                      "load_average_1m": 2.5, "runs": {"run y": 300.0}}))
+    text = page(tmp_path)
+    assert "on 2026-12-26, commit def, a 2-core CPU at load average 2.5:" in text and "| run y | 300 |" in text
