@@ -153,6 +153,9 @@ def test_frontier_of_a_conditioned_run_draws_the_per_lam_runs_beside_it(tmp_path
     assert "instance=1" not in table and "instance=2" not in table  # only the conditioned run's MDP
     for label in ("[single-256]", "[single-512]"):  # two budgets stay two contenders
         assert len([line for line in table.splitlines() if label in line and line.endswith("| exact |")]) == 2
+    one = next((study / "single-256" / "runs").iterdir())  # named, and inside a sweep found beside
+    res = runner.invoke(app, ["frontier", str(cond), "--with", str(one), "--out", str(tmp_path / "twice")])
+    assert res.exit_code == 2 and "reached twice" in res.output, res.output
     res = runner.invoke(app, ["frontier", str(cond), "--alone", "--out", str(tmp_path / "alone")])
     assert res.exit_code == 0 and "beside it" not in res.output
     assert "[single-256]" not in (tmp_path / "alone" / "frontier.md").read_text()

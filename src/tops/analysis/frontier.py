@@ -112,6 +112,8 @@ def frontier_points(sweep_dirs: Dirs, beside: Dirs = ()) -> list[dict]:
     on an MDP (``_env_key``) of a conditioned run in ``sweep_dirs`` count. A contender found in
     several sweeps is one contender per sweep, its label followed by the sweep's name."""
     mdps: dict[tuple, object] = {}
+    if beside:
+        sweepdir.sweep_runs([*as_dirs(sweep_dirs), *as_dirs(beside)])  # refuses a run reached twice
     out = _points(as_dirs(sweep_dirs), mdps)
     if beside:
         drawn = {p["mdp"] for p in out if p["conditioned"]}
