@@ -251,6 +251,23 @@ class Agent:
             )
         return self.eval_metrics(rewards, terminated, None if self.condition is None else lam)
 
+    def evaluate_lams(self, lams: list, episodes: int | None = None, deterministic: bool | None = None,
+                      seed: int | None = None) -> list[dict[str, float]]:
+        """``evaluate`` at each of ``lams`` on common random numbers: the eval envs reseeded with
+        ``seed`` (default: the seed a first ``evaluate`` takes) and the action draws started from the
+        same generator state for every ``lam``, so the results differ only by ``lam`` and each is
+        what ``evaluate`` gives at that ``lam`` alone from the same state. ``None`` in ``lams`` is
+        the config's ``lam``; the generator is left where the last evaluation left it."""
+        if seed is None:
+            n = episodes if isinstance(episodes, int) and episodes > 0 else self.cfg.eval_episodes
+            seed = self.stream_seed("eval-envs", min(n, MAX_EVAL_ENVS))
+        start = self.eval_gen.get_state()
+        out = []
+        for lam in lams:
+            self.eval_gen.set_state(start)
+            out.append(self.evaluate(episodes, deterministic, seed=seed, lam=lam))
+        return out
+
     @property
     def eval_envs(self):
         """The vector env of the last ``eval_setup`` (None before any): the envs it evaluates on."""

@@ -236,16 +236,14 @@ def evaluate(
         "trained with --lam-range answers for any lambda in its range. Default: the run's lam."),
 ) -> None:
     """Rebuild the agent from a run directory alone and print its evaluation metrics (one column
-    per --lam); every lambda is played on the same episodes' randomness."""
-    from .agent import MAX_EVAL_ENVS
+    per --lam); every lambda is played on the same episodes' randomness, the env's and the
+    policy's draws alike, so a column is what --lam with that lambda alone prints."""
     from .runs.train import load_run
 
     try:
         lams = parse_lams(lam) if lam is not None else [None]
         agent = load_run(run_dir, report=lambda t: typer.echo(t, err=True))
-        # the seed a first evaluate() takes, for every lam: each column meets the same episodes' randomness
-        seed = agent.stream_seed("eval-envs", max(0, min(episodes, MAX_EVAL_ENVS)))
-        columns = [agent.evaluate(episodes, deterministic=deterministic, seed=seed, lam=x) for x in lams]
+        columns = agent.evaluate_lams(lams, episodes, deterministic=deterministic)
     except (ValueError, FileNotFoundError, RuntimeError) as exc:
         _fail(exc)
     width = max(map(len, columns[0]))

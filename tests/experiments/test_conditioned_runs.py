@@ -159,3 +159,25 @@ def test_frontier_of_a_conditioned_run_draws_the_per_lam_runs_beside_it(tmp_path
     res = runner.invoke(app, ["frontier", str(cond), "--alone", "--out", str(tmp_path / "alone")])
     assert res.exit_code == 0 and "beside it" not in res.output
     assert "[single-256]" not in (tmp_path / "alone" / "frontier.md").read_text()
+
+
+def test_every_lam_of_one_evaluation_meets_the_same_env_and_action_draws(tmp_path):
+    run = tmp_path / "run"
+    assert runner.invoke(app, [*TRAIN, "--out", str(run)]).exit_code == 0
+
+    def columns(lams):
+        res = runner.invoke(app, ["evaluate", str(run), "--episodes", "7", "--lam", lams])  # stochastic policy
+        assert res.exit_code == 0, res.output
+        rows = {line.split()[0]: line.split()[1:] for line in res.output.splitlines() if line.strip()}
+        return dict(zip(rows["lam"], zip(*(rows[k] for k in ("return_mean", "reward_mean", "episode_length")))))
+
+    together = columns("0,3,10")
+    for lam in ("0", "3", "10"):  # each column is that lam alone
+        assert columns(lam)[lam] == together[lam]
+    from tops.runs.train import load_run
+
+    agent = load_run(run)
+    a, b = agent.evaluate_lams([3.0, 3.0], 7)
+    assert a == b  # the same lam twice: the same draws, not the next ones
+    assert load_run(run).evaluate_lams([3.0], 7) == [a]  # alone, from the same state
+    assert agent.evaluate_lams([3.0], 7) != [a]  # a later call goes on from where the last one ended

@@ -78,17 +78,19 @@ def _scored(point: dict, env, lam: float) -> dict:
 
 def frontier_record(agent: Agent, episodes: int, seed: int | None) -> list[dict] | None:
     """A conditioned agent's final model at each ``lam`` of ``condition.frontier_lams()``: the
-    evaluation's metrics over ``episodes`` episodes (none when 0) on eval envs reseeded with
-    ``seed`` for every ``lam``, so each ``lam`` meets the same episodes' randomness, and where the
-    task allows, the policy table and the exact score at that ``lam`` (final.json's
-    ``"frontier"``). None for an agent of one ``lam``."""
+    evaluation's metrics over ``episodes`` episodes (none when 0) on common random numbers
+    (``Agent.evaluate_lams``: eval envs reseeded with ``seed`` and the same action draws for every
+    ``lam``), and where the task allows, the policy table and the exact score at that ``lam``
+    (final.json's ``"frontier"``). None for an agent of one ``lam``."""
     if agent.condition is None:
         return None
+    lams = agent.condition.frontier_lams()
+    metrics = agent.evaluate_lams(lams, episodes, seed=seed) if episodes else [None] * len(lams)
     out = []
-    for lam in agent.condition.frontier_lams():
+    for lam, m in zip(lams, metrics):
         point: dict = {"lam": lam}
-        if episodes:
-            point["metrics"] = agent.evaluate(episodes, seed=seed, lam=lam)
+        if m is not None:
+            point["metrics"] = m
         table, exact = policy_table(agent, lam), exact_point(agent, lam=lam)
         if table is not None:
             point["policy"] = table
