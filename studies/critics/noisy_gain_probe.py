@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 import tops
-from tops.cli import parse_settings
+from tops.cli_args import parse_settings
 from tops.tasks.noisy_gain import NoisyGainEnv, objectives, optima
 from tops.threads import one_thread
 

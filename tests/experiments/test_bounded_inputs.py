@@ -9,7 +9,8 @@ from typer.testing import CliRunner
 
 import tops
 from tests.experiments.test_faults import assert_one_error_line
-from tops.cli import MAX_LOCKSTEP_SEEDS, app, parse_seeds
+from tops.cli import app
+from tops.cli_args import MAX_LOCKSTEP_SEEDS, parse_seeds
 from tops.persist import MAX_MODEL_DEPTH, read_model
 
 

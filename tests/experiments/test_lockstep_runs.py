@@ -11,7 +11,8 @@ import pytest
 from typer.testing import CliRunner
 
 from tops.agent import Agent
-from tops.cli import app, parse_seeds
+from tops.cli import app
+from tops.cli_args import parse_seeds
 from tops.runs import rundir
 from tops.runs import checkpoints
 from tops.runs import train as R

@@ -66,7 +66,7 @@ def test_aggregates_of_a_dominant_contender(tmp_path):
     # 0 = the worst contender's mean (2), 1 = the best contender's mean (11)
     assert np.allclose(scores["good"][:, 0], (np.array([10.0, 12.0, 11.0]) - 2) / 9)
     assert np.allclose(scores["bad"][:, 1], (np.array([1.0, 3.0, 2.0]) - 2) / 9)
-    from tops.cli import parse_pairs
+    from tops.cli_args import parse_pairs
 
     assert parse_pairs(["good/bad,bad"]) == [("good", "bad")]
     with pytest.raises(ValueError, match="--pair takes X,Y"):
