@@ -6,9 +6,33 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
-from studies.reliability.probe import TINY, Case, tops_cmd
+TINY = ["--steps", "1024", "--eval-interval", "256", "--eval-episodes", "2", "--final-eval-episodes", "2",
+        "--set", "n_envs=2", "--set", "n_steps=64", "--quiet"]
+
+
+@dataclass
+class Case:
+    """One command (``{name}`` fills in a prepared run; ``{dir}`` is the case's own directory), the
+    class of failure it probes, its expected exit status and the words its message must hold;
+    ``setup`` prepares the case's directory, ``check`` says whether what it left is right."""
+
+    name: str
+    probes: str
+    argv: list[str]
+    expect_rc: int = 2
+    words: tuple[str, ...] = ()
+    setup: Callable[[Path, dict], None] | None = None
+    check: Callable[[Path, dict], bool] | None = None
+    check_class: str = "silently wrong"
+
+
+def tops_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "tops.cli", *args]
 
 
 def _copy(src_key: str, name: str = "run"):

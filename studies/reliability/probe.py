@@ -15,36 +15,16 @@ import os
 import resource
 import shutil
 import subprocess
-import sys
 import tempfile
 import time
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
+from studies.reliability.cases import CASES, TINY, Case, tops_cmd
 from studies.reliability.classify import Outcome, classify, error_line
 from tops.persist import atomic_write
 
 MEMORY_CAP = 3 * 2**30  # bytes of address space a case may take
 TIME_LIMIT = 120  # seconds a case may run
-TINY = ["--steps", "1024", "--eval-interval", "256", "--eval-episodes", "2", "--final-eval-episodes", "2",
-        "--set", "n_envs=2", "--set", "n_steps=64", "--quiet"]
-
-
-@dataclass
-class Case:
-    """One command (``{name}`` fills in a prepared run; ``{dir}`` is the case's own directory), the
-    class of failure it probes, its expected exit status and the words its message must hold;
-    ``setup`` prepares the case's directory, ``check`` says whether what it left is right."""
-
-    name: str
-    probes: str
-    argv: list[str]
-    expect_rc: int = 2
-    words: tuple[str, ...] = ()
-    setup: Callable[[Path, dict], None] | None = None
-    check: Callable[[Path, dict], bool] | None = None
-    check_class: str = "silently wrong"
 
 
 def _cap() -> None:
@@ -60,10 +40,6 @@ def _run(argv: list[str], cwd: Path) -> tuple[int | None, str]:
     except subprocess.TimeoutExpired:
         return None, ""
     return p.returncode, p.stdout + p.stderr
-
-
-def tops_cmd(*args: str) -> list[str]:
-    return [sys.executable, "-m", "tops.cli", *args]
 
 
 def _files(root: Path) -> set[str]:
@@ -113,8 +89,6 @@ def prepare(root: Path) -> dict:
 
 
 def main() -> None:
-    from studies.reliability.cases import CASES
-
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", type=Path, default=Path("results/reliability"))
     a = p.parse_args()
