@@ -22,7 +22,7 @@ def test_registry_lists_tops_and_references():
 @pytest.mark.parametrize("algo", list(tops.ALGORITHMS))
 @pytest.mark.parametrize("env", [MDP, count_env(continuous=True, max_steps=10)], ids=["discrete", "box"])
 def test_every_algorithm_is_composed_of_the_declared_interfaces(algo, env):
-    from tops.models.protocols import Actor, Critic, Policy
+    from tops.algorithms.protocols import Actor, Critic, Policy
 
     agent = tops.make(algo, env, gamma=0.9, **SMALL)
     assert isinstance(agent.policy, Policy) and isinstance(agent.actor, Actor)

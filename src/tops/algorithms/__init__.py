@@ -22,7 +22,7 @@ from ..config import (Config, check_names, check_types, config_from_settings, re
 from ..models.critics import CRITICS, ReturnMomentCritic, RewardMomentCritic
 from ..models.nets import net_kwargs
 from ..models.policies import EnergyPolicy, build_policy
-from ..models.protocols import Actor, Critic, Policy
+from .protocols import Actor, Critic, Policy
 from .global_tops import GlobalTOPS
 from .mvp import MVP
 from .mvpi import MVPI

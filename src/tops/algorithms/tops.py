@@ -12,7 +12,7 @@ from ..objective import augmented_reward, estimate_y, estimate_y_discounted
 from ..train_stats import CriticActorStats, UpdateStats
 
 if TYPE_CHECKING:
-    from ..models.protocols import Actor, Critic, Policy
+    from .protocols import Actor, Critic, Policy
 
 
 class Algorithm:
