@@ -105,3 +105,35 @@ def test_a_model_of_ordinary_nesting_still_loads(tmp_path, base_payload):
     path = tmp_path / "m.pt"
     tops.make("tops-npg", "CartPole-v1", n_envs=2, n_steps=64).save(path, extra={"rows": [{"a": [[1.0]]}]})
     assert tops.load(path).cfg.algo == "tops-npg"
+
+
+
+def _wide(obs_dim, n_actions=2):
+    """An env whose observation (or action set) makes a network's first layer too big to allocate."""
+    import functools
+
+    import gymnasium as gym
+    import numpy as np
+
+    class Env(gym.Env):
+        observation_space = gym.spaces.Box(-1.0, 1.0, (obs_dim,), np.float32)
+        action_space = gym.spaces.Discrete(n_actions)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return np.zeros(obs_dim, np.float32), {}
+
+        def step(self, action):
+            return np.zeros(obs_dim, np.float32), 0.0, False, False, {}
+
+    return functools.partial(Env)
+
+
+@pytest.mark.parametrize("obs_dim, n_actions, settings", [
+    (60_000, 2, {"net": "mlp", "hidden": (1024, 64)}), (60_000, 2, {"width": 1024}),  # the observation
+    (4, 60_000, {"net": "mlp", "hidden": (1024, 64)})])  # the one-hot actions of a Discrete policy's input
+def test_a_first_layer_too_big_for_the_task_is_refused_before_it_is_allocated(obs_dim, n_actions, settings):
+    with pytest.raises(ValueError, match=f"first layer would hold {obs_dim + n_actions:,} x 1,024 ") as err:
+        tops.make("tops-npg", _wide(obs_dim, n_actions), n_envs=1, n_steps=8, **settings)
+    assert "smaller observation encoding or a narrower" in str(err.value)
+    tops.make("tops-npg", _wide(600), n_envs=1, n_steps=8, net="mlp", hidden=(1024, 64))  # a large layer that fits

@@ -21,7 +21,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ..config import CHOICES
+from ..config import CHOICES, MAX_LAYER_WEIGHTS
 
 NET_KINDS = CHOICES["net"]  # "overparam", "mlp"
 
@@ -145,7 +145,18 @@ def build_net(
     output_gain: float,
     generator: torch.Generator,
 ) -> nn.Module:
-    """Build a network of the configured kind ("overparam" or "mlp")."""
+    """Build a network of the configured kind ("overparam" or "mlp"). The config bounds the weights
+    between hidden layers; the input and output layers' sizes depend on the task, so they are
+    bounded here, before anything is allocated."""
+    first, last = (width, width) if kind == "overparam" else (hidden[0], hidden[-1])
+    for layer, fan_in, fan_out in (("first", in_dim, first), ("last", last, out_dim)):
+        if fan_in * fan_out > MAX_LAYER_WEIGHTS:
+            raise ValueError(
+                f"the network's {layer} layer would hold {fan_in:,} x {fan_out:,} = {fan_in * fan_out:,} weights "
+                f"(more than {MAX_LAYER_WEIGHTS:,}, about {4 * MAX_LAYER_WEIGHTS // 2**20} MiB): its inputs are the "
+                f"task's observation (with one-hot actions for a Q critic or a Discrete policy) and its outputs one "
+                f"per action dimension; use a smaller observation encoding or a narrower "
+                f"{'width' if kind == 'overparam' else 'hidden layer'}")
     if kind == "overparam":
         return TwoLayerReLU(in_dim, out_dim, width=width, radius=radius, generator=generator)
     if kind == "mlp":
