@@ -251,6 +251,30 @@ def test_a_second_sweep_of_another_definition_on_one_directory_is_refused(tmp_pa
         os.close(fd)
 
 
+def test_the_first_process_of_a_sweep_removes_its_killed_writes_and_a_joining_one_leaves_them(tmp_path):
+    import fcntl
+
+    from tops.sweeps.execute import _sweep_lock
+
+    a = {"spec": {"algos": ["a"]}, "runs": []}
+    sweepdir.write_sweep(tmp_path, a)
+    (tmp_path / "selected").mkdir()
+    stale = [tmp_path / ".sweep.json.x1y2.tmp", tmp_path / ".selection.json.a9.tmp"]
+    keep = [tmp_path / "selected" / ".sweep.json.q.tmp", tmp_path / "notes.tmp"]  # another sweep's; not a temp file
+    for f in stale + keep:
+        f.write_text("half a write")
+    fd = os.open(tmp_path / ".sweep.lock", os.O_RDWR | os.O_CREAT)
+    fcntl.flock(fd, fcntl.LOCK_EX)  # another process runs the sweep: a joiner removes nothing
+    try:
+        with _sweep_lock(tmp_path, a):
+            assert all(f.exists() for f in stale)
+    finally:
+        os.close(fd)
+    with _sweep_lock(tmp_path, a):  # alone: no write of this sweep is in flight
+        assert not any(f.exists() for f in stale) and all(f.exists() for f in keep)
+    assert sweepdir.read_sweep(tmp_path) == a
+
+
 def _table_sweep(tmp_path) -> Path:
     """Four runs of one contender stated at 200 steps: complete, unfinished, extended, empty final.json."""
     d = tmp_path / "sw"

@@ -231,13 +231,17 @@ def run_sweep(
 def _sweep_lock(sweep_dir: Path, record: dict):
     """Hold ``SWEEP_DIR/.sweep.lock`` while the sweep runs. A second process of the same sweep
     joins in (each run has its own lock); one of another definition is refused, since it would
-    replace the sweep.json the first one reads."""
+    replace the sweep.json the first one reads. The first process, alone in the sweep, removes the
+    temp files that killed writes of the sweep's own files left (each run cleans its own)."""
     from ..persist import try_lock
 
     lock = sweepdir.sweep_lock_file(sweep_dir)
     fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
     try:
-        if not try_lock(fd):
+        if try_lock(fd):
+            for f in sweep_dir.glob(".*.tmp"):  # a selected/ sweep has its own lock and cleans its own
+                f.unlink(missing_ok=True)
+        else:
             try:
                 running = sweepdir.read_sweep(sweep_dir)
             except rundir.RunFileError:
