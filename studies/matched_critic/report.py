@@ -2,7 +2,7 @@
 machine, commit, package versions and command:
 
     python -m studies.matched_critic.report results/paper-scale results/matched-critic \\
-        --out docs/matched-critic/verdicts.md
+        --out docs/studies/matched-critic/verdicts.md
 
 It reads the final runs of both studies' selections by the plan's window rule (``--rule``,
 default "steps") and refuses while any of them is incomplete.
