@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from studies.conditioned import analysis as A
+from studies.tools import generated
 from tops.persist import atomic_write
 
 NAMES = {"portfolio": "Portfolio-v0", "regime": "RegimePortfolio-v0", "tabular": "six random MDPs", "npg": "tops-npg",
@@ -67,21 +68,7 @@ def summary(rows: list[A.Score], pendulum: list[A.Evaluated]) -> str:
         "Per lam, every comparison's numbers: [conditioned/results.md](conditioned/results.md)."])
 
 
-MARKERS = ("<!-- begin results: python -m studies.conditioned.report results/conditioned --out docs/studies/conditioned -->",
-           "<!-- end results: python -m studies.conditioned.report results/conditioned --out docs/studies/conditioned -->")
-
-
-def write_block(page_path: Path, body: str) -> bool:
-    """Replace the generated block of the study page (between ``MARKERS``); False when it has none."""
-    if not page_path.exists():
-        return False
-    text = page_path.read_text()
-    begin, end = MARKERS
-    if begin not in text or end not in text:
-        return False
-    start, stop = text.index(begin) + len(begin), text.index(end)
-    atomic_write(page_path, text[:start] + "\n" + body + "\n" + text[stop:])
-    return True
+MARKERS = generated.markers("results", "python -m studies.conditioned.report results/conditioned --out docs/studies/conditioned")
 
 
 def arms_table(rows: list[A.Score]) -> str:
@@ -145,7 +132,8 @@ def main() -> None:
     pendulum = A.pendulum_scores(args.results)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write(args.out / "results.md", page(rows) + ("\n" + pendulum_page(pendulum) if pendulum else ""))
-    write_block(args.out.with_suffix(".md"), summary(rows, pendulum))
+    if args.out.with_suffix(".md").exists():  # the study page beside the folder holds the summary
+        generated.write(args.out.with_suffix(".md"), MARKERS, summary(rows, pendulum))
     from tops.analysis.frontier import plot_frontier
 
     for family, budget in (("portfolio", "200k"), ("regime", "200k"), ("tabular", "200k"), ("pendulum", "100k")):

@@ -2,6 +2,7 @@
 arms' verdicts and the monotone check, on small cases whose answers are known."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -119,14 +120,14 @@ def test_the_variance_table_sets_each_arms_risk_beside_the_exact_optimums():
     assert report.effective_lam(0.005, curve) == ">= 4" and report.effective_lam(float("nan"), curve) == ""
 
 
-def test_the_page_block_is_replaced_between_its_markers_only(tmp_path):
-    page = tmp_path / "conditioned.md"
-    page.write_text(f"# title\n\n{report.MARKERS[0]}\nold\n{report.MARKERS[1]}\n\nafter\n")
-    assert report.write_block(page, "new block")
-    assert page.read_text() == f"# title\n\n{report.MARKERS[0]}\nnew block\n{report.MARKERS[1]}\n\nafter\n"
-    other = tmp_path / "other.md"
-    other.write_text("no markers")
-    assert not report.write_block(other, "x") and other.read_text() == "no markers"
+def test_the_study_page_holds_the_reports_block():
+    from studies.tools import generated
+
+    page = Path(__file__).resolve().parents[2] / "docs" / "studies" / "conditioned.md"
+    assert "Monotone check" in generated.block(page.read_text(), report.MARKERS)
+
+
+def test_the_summary_names_each_arm_and_the_rises():
     rows = [_s("conditioned", lam, 0.0, seed) for lam in A.LAMS for seed in range(2)]
     rows += [_s("single-80k", lam, 0.1, seed) for lam in A.LAMS for seed in range(2)]
     text = report.summary(rows, [])

@@ -7,9 +7,11 @@ import re
 import shlex
 from pathlib import Path
 
+from studies.tools import generated
+
 README = Path(__file__).resolve().parents[2] / "README.md"
 TABULAR_START = "P, R, mu0 = tabular.random_mdp("  # the snippet's tabular part starts at this line
-BLOCKS = ("quickstart", "tabular")
+COMMAND = "python -m studies.quickstart.report results/quickstart --write"
 
 
 def _fences(text: str) -> list[str]:
@@ -30,20 +32,6 @@ def tabular_snippet(text: str) -> str:
     return "\n".join(imports) + "\n" + code[code.index(TABULAR_START):]
 
 
-def marker(name: str, end: bool = False) -> str:
-    return f"<!-- {'end' if end else 'begin'} {name}: python -m studies.quickstart.report results/quickstart --write -->"
-
-
-def block(text: str, name: str) -> str:
-    """The README's generated block ``name``, without its markers."""
-    begin, end = marker(name), marker(name, end=True)
-    if begin not in text or end not in text:
-        raise ValueError(f"the README has no generated block {name!r} (between {begin} and {end})")
-    return text[text.index(begin) + len(begin):text.index(end)].strip("\n")
-
-
-def replace_block(text: str, name: str, body: str) -> str:
-    """``text`` with the generated block ``name`` replaced by ``body``."""
-    block(text, name)  # both markers are there
-    start, stop = text.index(marker(name)) + len(marker(name)), text.index(marker(name, end=True))
-    return text[:start] + "\n" + body + "\n" + text[stop:]
+def marks(name: str) -> tuple[str, str]:
+    """The markers of the README's generated block ``name`` (``studies.tools.generated``)."""
+    return generated.markers(name, COMMAND)

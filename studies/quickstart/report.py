@@ -12,7 +12,8 @@ import json
 import textwrap
 from pathlib import Path
 
-from studies.quickstart.readme import README, replace_block, train_commands
+from studies.quickstart.readme import README, marks, train_commands
+from studies.tools import generated
 from tops.persist import atomic_write
 from tops.runs import rundir
 
@@ -64,8 +65,8 @@ def tabular_block(results: Path) -> str:
 
 def render(results: Path, text: str) -> str:
     """``text`` (the README) with both generated blocks rendered from ``results``."""
-    text = replace_block(text, "quickstart", quickstart_block(results, text))
-    return replace_block(text, "tabular", tabular_block(results))
+    text = generated.replace(text, marks("quickstart"), quickstart_block(results, text))
+    return generated.replace(text, marks("tabular"), tabular_block(results))
 
 
 def main() -> None:

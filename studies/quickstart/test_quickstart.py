@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from studies.quickstart import readme, report, run
+from studies.tools import generated
 from tops.runs import rundir
 
 RESULTS = Path(__file__).resolve().parents[2] / "results" / "quickstart"
@@ -44,12 +45,10 @@ def test_the_paragraph_reports_the_runs_numbers(tmp_path):
     assert f"mean {lam0['reward_mean_sigma']:.4f}" in block
 
 
-def test_blocks_are_replaced_between_their_markers_and_refused_without_them():
-    text = f"a\n{readme.marker('tabular')}\nold\n{readme.marker('tabular', end=True)}\nb\n"
-    new = readme.replace_block(text, "tabular", "new text")
-    assert readme.block(new, "tabular") == "new text" and new.startswith("a\n") and new.endswith("\nb\n")
-    with pytest.raises(ValueError, match="no generated block 'quickstart'"):
-        readme.block(text, "quickstart")
+def test_the_readme_has_both_blocks_of_the_quickstart_command():
+    text = readme.README.read_text()
+    for name in ("quickstart", "tabular"):
+        assert readme.marks(name)[0] in text and generated.block(text, readme.marks(name))
 
 
 def test_the_tabular_snippet_is_the_readme_code_from_its_mdp_on():
