@@ -5,7 +5,9 @@ machine, commit, package versions and command:
         --out docs/studies/matched-critic/verdicts.md
 
 It reads the final runs of both studies' selections by the plan's window rule (``--rule``,
-default "steps") and refuses while any of them is incomplete.
+default "steps") and refuses while any of them is incomplete. With ``--pages`` it also writes the
+plan's sentences, one per critic and one across critics (``sentences``), into the generated block
+``critics`` of the README, docs/studies/paper-scale.md and docs/studies/reproduction.md.
 """
 
 from __future__ import annotations
@@ -19,11 +21,19 @@ import sys
 from importlib import metadata
 from pathlib import Path
 
+from studies.tools import generated
 from tops.persist import atomic_write
 
 from . import analysis
 
 LOCK = Path("results/matched-critic/lock.txt")
+VERDICT_PAGE = Path("docs/studies/matched-critic/verdicts.md")
+PAGES = (Path("README.md"), Path("docs/studies/paper-scale.md"), Path("docs/studies/reproduction.md"))
+COMMAND = (f"python -m studies.matched_critic.report results/paper-scale results/matched-critic --out {VERDICT_PAGE} "
+           "--pages")
+MARKS = generated.markers("critics", COMMAND)
+CRITIC_TEXT = {"q": "`Q~` re-evaluated per minibatch (Eq. 13 as the paper-scale study ran it)",
+               "q-epoch": "`Q~` held per epoch", "v": "`V~` fit to GAE returns"}
 
 
 def lock_lines(path: Path) -> dict[str, str]:
@@ -62,14 +72,57 @@ def page(answers: list[analysis.Answer]) -> str:
     return "\n".join(parts) + "\n"
 
 
+def _g_range(a: analysis.Answer, opponent: str | None = None) -> str:
+    """Hedges' g over an answer's comparisons (those against ``opponent``'s arms only, if given)."""
+    gs = [r.welch.g for r in a.rows if opponent is None or analysis.arm_of(r.b)[0] == opponent]
+    lo, hi = min(gs), max(gs)
+    return f"g {lo:+.1f}" if round(lo, 1) == round(hi, 1) else f"g {lo:+.1f} to {hi:+.1f}"
+
+
+def sentences(answers: list[analysis.Answer], link: str) -> str:
+    """The plan's README sentences: per critic, what the paper's claims (a), (b), (c) read against
+    MVPI and VARAC with that critic, and across critics what the held target and ``V~`` change;
+    each verdict with its Hedges' g range; ``link`` the verdict page from where the text stands."""
+    by = {(a.question.name, a.measure): a for a in answers}
+    out = []
+    for c in analysis.CRITICS:
+        early, final = by[(f"a-{c}", "early_return")], by[(f"a-{c}", "final_return")]
+        area, order = by[(f"b-{c}", "curve_area")], by[(f"c-{c}", "j_lambda")]
+        out.append(f"- With {CRITIC_TEXT[c]}: (a) TOPS ahead of MVPI and VARAC, **{final.verdict}** on the final "
+                   f"return ({_g_range(final, 'mvpi')} against MVPI, {_g_range(final, 'varac')} against VARAC) "
+                   f"and **{early.verdict}** on the early one; (b) by a large margin on the learning curve, "
+                   f"**{area.verdict}**; (c) TOPS > VARAC > MVPI on `J_lambda`, **{order.verdict}**.")
+    across = []
+    for kind, text in (("hold", "holding the `Q~` target per epoch rather than per minibatch"),
+                       ("v", "`V~` rather than the held `Q~`")):
+        parts = [f"**{by[(f'{kind}-{a}', 'final_return')].verdict}** for {analysis.NAMES[a]} "
+                 f"({_g_range(by[(f'{kind}-{a}', 'final_return')])})" for a in analysis.ALGOS]
+        across.append(f"{text}: {', '.join(parts)}")
+    out.append(f"- Across critics, on the final return, {across[0]}; {across[1]}.")
+    out.append(f"\nWelch with Holm, ten seeds an arm, 1e6 steps, Hopper-v5 and Walker2d-v5 with both actors; at ten "
+               f"seeds effects under g = 1.5 are likely missed, so \"not detected\" is not \"equal\" "
+               f"([every comparison]({link})).")
+    return "\n".join(out)
+
+
+def write_pages(answers: list[analysis.Answer], root: Path = Path(".")) -> None:
+    """The ``critics`` block of every page in ``PAGES`` (under ``root``), linked to the verdict page."""
+    for page in PAGES:
+        link = os.path.relpath(VERDICT_PAGE, page.parent)
+        generated.write(root / page, MARKS, sentences(answers, link))
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("paper_scale", help="the paper-scale study's tuning sweep (its final runs under selected/)")
     p.add_argument("matched", help="this study's tuning sweep (its final runs under selected/)")
     p.add_argument("--rule", default="steps", help="the selection's window rule")
     p.add_argument("--out", type=Path, help="write the page here (default: print it)")
+    p.add_argument("--pages", action="store_true", help="also write the sentences into the README and study pages")
     a = p.parse_args(argv)
     answers = analysis.answers(analysis.arm_runs(a.paper_scale, a.matched, a.rule))
+    if a.pages:
+        write_pages(answers)
     text = header("Matched-critic study: the verdicts", "python -m studies.matched_critic.report "
                   + " ".join(sys.argv[1:] if argv is None else argv)) + page(answers)
     if a.out is None:

@@ -159,3 +159,48 @@ def test_the_hold_grid_pairs_each_tops_point_with_its_held_twin(monkeypatch):
     text = hold_grid.table("ps", "mc")
     assert "| PPO | Hopper-v5 | actor_lr=0.003, critic_lr=0.01 | 150 / 1100 |" in text
     assert "ahead on the final return at 1 of 1 grid points; at critic_lr 0.01: 1 of 1." in text
+
+
+def test_the_sentences_name_each_critics_verdicts_and_effects(tmp_path):
+    # TOPS far ahead with V~ only; MVPI gains from the held target; nothing else differs
+    def shift(a, c, t, f):
+        return (8.0 if (a, c) == ("tops", "v") else 0.0) + (6.0 if (a, c) in (("mvpi", "q-epoch"), ("mvpi", "v")) else 0.0)
+
+    values = _values(shift)
+    answers = [x for q in A.questions() for x in A.answer(q, values, resamples=99)]
+    text = report.sentences(answers, "verdicts.md").splitlines()
+    q, held, v, across = text[:4]
+    assert q.startswith("- With `Q~` re-evaluated per minibatch") and "**not detected** on the final return (g +0.0" in q
+    assert "**contradicted** on the final return" in held  # MVPI ahead of TOPS with the held Q~
+    assert "**supported** on the final return" in v and "(b) by a large margin on the learning curve, **supported**" in v
+    assert "per minibatch: **not detected** for TOPS (g +0.0), **supported** for MVPI" in across
+    assert "`V~` rather than the held `Q~`: **supported** for TOPS" in across and "[every comparison](verdicts.md)" in text[-1]
+    for page in report.PAGES:
+        (tmp_path / page).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / page).write_text(f"before\n{report.MARKS[0]}\nSTALE\n{report.MARKS[1]}\nafter\n")
+    report.write_pages(answers, tmp_path)
+    readme, study = (tmp_path / "README.md").read_text(), (tmp_path / "docs/studies/paper-scale.md").read_text()
+    assert "(docs/studies/matched-critic/verdicts.md))" in readme and "(matched-critic/verdicts.md))" in study
+    assert "STALE" not in readme and readme.startswith("before\n") and readme.endswith("after\n")
+    (tmp_path / "README.md").write_text("no block")
+    with pytest.raises(ValueError, match="README.md: no generated block"):
+        report.write_pages(answers, tmp_path)
+
+
+def test_the_pages_sentences_are_the_committed_runs_once_all_are_in():
+    import os
+    from pathlib import Path
+
+    from studies.paper_scale import claims
+    from studies.tools import generated
+
+    root = Path(__file__).resolve().parents[2]
+    runs = A.arm_runs(root / "results/paper-scale", root / "results/matched-critic")
+    missing = claims.incomplete_runs(runs)
+    if missing:
+        pytest.skip(f"the study's final runs are not all in ({len(missing)} missing): no verdict to check yet")
+    answers = A.answers(runs, resamples=99)  # the sentences read Welch's verdicts and g, not the bootstrap
+    for page in report.PAGES:
+        link = os.path.relpath(report.VERDICT_PAGE, page.parent)
+        assert generated.block((root / page).read_text(), report.MARKS) == report.sentences(answers, link), (
+            f"{page}: run {report.COMMAND}")
