@@ -1,8 +1,9 @@
 """The matched-critic study's verdict page, from the committed final runs, headed by its date,
 machine, commit, package versions and command:
 
-    python -m studies.matched_critic.report results/paper-scale results/matched-critic \\
-        --out docs/studies/matched-critic/verdicts.md
+    python -m studies.matched_critic.report --pages
+
+(the two studies' sweeps ``results/paper-scale`` and ``results/matched-critic`` by default).
 
 It reads the final runs of both studies' selections by the plan's window rule (``--rule``,
 default "steps") and refuses while any of them is incomplete. With ``--pages`` it also writes the
@@ -29,11 +30,10 @@ from . import analysis
 LOCK = Path("results/matched-critic/lock.txt")
 VERDICT_PAGE = Path("docs/studies/matched-critic/verdicts.md")
 PAGES = (Path("README.md"), Path("docs/studies/paper-scale.md"), Path("docs/studies/reproduction.md"))
-COMMAND = (f"python -m studies.matched_critic.report results/paper-scale results/matched-critic --out {VERDICT_PAGE} "
-           "--pages")
+COMMAND = "python -m studies.matched_critic.report --pages"
 MARKS = generated.markers("critics", COMMAND)
-CRITIC_TEXT = {"q": "`Q~` re-evaluated per minibatch (Eq. 13 as the paper-scale study ran it)",
-               "q-epoch": "`Q~` held per epoch", "v": "`V~` fit to GAE returns"}
+CRITIC_TEXT = {"q": "`Q~` re-evaluated per minibatch (as the paper-scale study ran Eq. 13)",
+               "q-epoch": "`Q~` held per epoch", "v": "`V~` (GAE)"}
 
 
 def lock_lines(path: Path) -> dict[str, str]:
@@ -88,20 +88,18 @@ def sentences(answers: list[analysis.Answer], link: str) -> str:
     for c in analysis.CRITICS:
         early, final = by[(f"a-{c}", "early_return")], by[(f"a-{c}", "final_return")]
         area, order = by[(f"b-{c}", "curve_area")], by[(f"c-{c}", "j_lambda")]
-        out.append(f"- With {CRITIC_TEXT[c]}: (a) TOPS ahead of MVPI and VARAC, **{final.verdict}** on the final "
-                   f"return ({_g_range(final, 'mvpi')} against MVPI, {_g_range(final, 'varac')} against VARAC) "
-                   f"and **{early.verdict}** on the early one; (b) by a large margin on the learning curve, "
-                   f"**{area.verdict}**; (c) TOPS > VARAC > MVPI on `J_lambda`, **{order.verdict}**.")
+        out.append(f"- With {CRITIC_TEXT[c]}: (a) TOPS ahead of MVPI and VARAC **{final.verdict}** on the final "
+                   f"return ({_g_range(final, 'mvpi')} against MVPI, {_g_range(final, 'varac')} against VARAC), "
+                   f"**{early.verdict}** on the early one; (b) by a large margin **{area.verdict}**; (c) TOPS > "
+                   f"VARAC > MVPI **{order.verdict}**.")
     across = []
-    for kind, text in (("hold", "holding the `Q~` target per epoch rather than per minibatch"),
-                       ("v", "`V~` rather than the held `Q~`")):
+    for kind, text in (("hold", "the held `Q~` over the per-minibatch one"), ("v", "`V~` over the held `Q~`")):
         parts = [f"**{by[(f'{kind}-{a}', 'final_return')].verdict}** for {analysis.NAMES[a]} "
                  f"({_g_range(by[(f'{kind}-{a}', 'final_return')])})" for a in analysis.ALGOS]
-        across.append(f"{text}: {', '.join(parts)}")
-    out.append(f"- Across critics, on the final return, {across[0]}; {across[1]}.")
-    out.append(f"\nWelch with Holm, ten seeds an arm, 1e6 steps, Hopper-v5 and Walker2d-v5 with both actors; at ten "
-               f"seeds effects under g = 1.5 are likely missed, so \"not detected\" is not \"equal\" "
-               f"([every comparison]({link})).")
+        across.append(f"{text} {', '.join(parts)}")
+    out.append(f"- Across critics (final return): {across[0]}; {across[1]}.")
+    out.append(f"\nWelch with Holm, ten seeds, 1e6 steps on Hopper-v5 and Walker2d-v5, both actors; effects under "
+               f"g = 1.5 are likely missed ([every comparison]({link})).")
     return "\n".join(out)
 
 
@@ -114,15 +112,20 @@ def write_pages(answers: list[analysis.Answer], root: Path = Path(".")) -> None:
 
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("paper_scale", help="the paper-scale study's tuning sweep (its final runs under selected/)")
-    p.add_argument("matched", help="this study's tuning sweep (its final runs under selected/)")
+    p.add_argument("paper_scale", nargs="?", default="results/paper-scale",
+                   help="the paper-scale study's tuning sweep (its final runs under selected/)")
+    p.add_argument("matched", nargs="?", default="results/matched-critic",
+                   help="this study's tuning sweep (its final runs under selected/)")
     p.add_argument("--rule", default="steps", help="the selection's window rule")
-    p.add_argument("--out", type=Path, help="write the page here (default: print it)")
-    p.add_argument("--pages", action="store_true", help="also write the sentences into the README and study pages")
+    p.add_argument("--out", type=Path, help="write the page here (default: print it; with --pages: "
+                   f"{VERDICT_PAGE})")
+    p.add_argument("--pages", action="store_true", help="write the verdict page and the sentences into the README and "
+                   "study pages")
     a = p.parse_args(argv)
     answers = analysis.answers(analysis.arm_runs(a.paper_scale, a.matched, a.rule))
     if a.pages:
         write_pages(answers)
+        a.out = a.out or VERDICT_PAGE
     text = header("Matched-critic study: the verdicts", "python -m studies.matched_critic.report "
                   + " ".join(sys.argv[1:] if argv is None else argv)) + page(answers)
     if a.out is None:

@@ -170,11 +170,11 @@ def test_the_sentences_name_each_critics_verdicts_and_effects(tmp_path):
     answers = [x for q in A.questions() for x in A.answer(q, values, resamples=99)]
     text = report.sentences(answers, "verdicts.md").splitlines()
     q, held, v, across = text[:4]
-    assert q.startswith("- With `Q~` re-evaluated per minibatch") and "**not detected** on the final return (g +0.0" in q
+    assert q.startswith("- With `Q~` re-evaluated per minibatch") and "VARAC **not detected** on the final return (g +0.0" in q
     assert "**contradicted** on the final return" in held  # MVPI ahead of TOPS with the held Q~
-    assert "**supported** on the final return" in v and "(b) by a large margin on the learning curve, **supported**" in v
-    assert "per minibatch: **not detected** for TOPS (g +0.0), **supported** for MVPI" in across
-    assert "`V~` rather than the held `Q~`: **supported** for TOPS" in across and "[every comparison](verdicts.md)" in text[-1]
+    assert "**supported** on the final return" in v and "(b) by a large margin **supported**" in v
+    assert "per-minibatch one **not detected** for TOPS (g +0.0), **supported** for MVPI" in across
+    assert "`V~` over the held `Q~` **supported** for TOPS" in across and "[every comparison](verdicts.md)" in text[-1]
     for page in report.PAGES:
         (tmp_path / page).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / page).write_text(f"before\n{report.MARKS[0]}\nSTALE\n{report.MARKS[1]}\nafter\n")
