@@ -260,7 +260,7 @@ class Agent:
         the config's ``lam``; the generator is left where the last evaluation left it."""
         if seed is None:
             n = episodes if isinstance(episodes, int) and episodes > 0 else self.cfg.eval_episodes
-            seed = self.first_eval_seed(min(n, MAX_EVAL_ENVS))
+            seed = self.first_eval_seed(n)
         start = self.eval_gen.get_state()
         out = []
         for lam in lams:
@@ -273,9 +273,10 @@ class Agent:
         """The vector env of the last ``eval_setup`` (None before any): the envs it evaluates on."""
         return self._eval_envs
 
-    def first_eval_seed(self, n_envs: int) -> int:
-        """The seed a new set of ``n_envs`` eval envs starts from when no seed is given."""
-        return self.stream_seed("eval-envs", n_envs)
+    def first_eval_seed(self, episodes: int) -> int:
+        """The seed a new set of eval envs for ``episodes`` episodes (one env each, at most
+        ``MAX_EVAL_ENVS``) starts from when no seed is given."""
+        return self.stream_seed("eval-envs", min(episodes, MAX_EVAL_ENVS))
 
     def eval_setup(self, episodes: int | None, deterministic: bool | None, seed: int | None
                    ) -> tuple[int, bool, int | None]:
@@ -289,7 +290,7 @@ class Agent:
         if self._eval_envs is None or self._eval_envs.num_envs != n:
             self._eval_envs = self._vector_env(n)
             if seed is None:  # a new set of eval envs starts from a seed of its own
-                seed = self.first_eval_seed(n)
+                seed = self.first_eval_seed(episodes)
         return episodes, det, seed
 
     def eval_metrics(self, rewards: list[np.ndarray], terminated: list[bool], lam: float | None = None

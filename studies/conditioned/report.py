@@ -132,8 +132,9 @@ def main() -> None:
     pendulum = A.pendulum_scores(args.results)
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write(args.out / "results.md", page(rows) + ("\n" + pendulum_page(pendulum) if pendulum else ""))
-    if args.out.with_suffix(".md").exists():  # the study page beside the folder holds the summary
-        generated.write(args.out.with_suffix(".md"), MARKERS, summary(rows, pendulum))
+    page = args.out.with_suffix(".md")  # the study page beside the folder holds the summary
+    if page.exists():
+        generated.write(page, MARKERS, summary(rows, pendulum))
     from tops.analysis.frontier import plot_frontier
 
     for family, budget in (("portfolio", "200k"), ("regime", "200k"), ("tabular", "200k"), ("pendulum", "100k")):

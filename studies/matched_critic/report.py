@@ -103,11 +103,16 @@ def sentences(answers: list[analysis.Answer], link: str) -> str:
     return "\n".join(out)
 
 
+def page_block(answers: list[analysis.Answer], page: Path) -> str:
+    """The ``critics`` block of ``page`` (one of ``PAGES``): the sentences, linked to the verdict
+    page from where ``page`` stands."""
+    return sentences(answers, os.path.relpath(VERDICT_PAGE, page.parent))
+
+
 def write_pages(answers: list[analysis.Answer], root: Path = Path(".")) -> None:
-    """The ``critics`` block of every page in ``PAGES`` (under ``root``), linked to the verdict page."""
+    """The ``critics`` block of every page in ``PAGES`` (under ``root``)."""
     for page in PAGES:
-        link = os.path.relpath(VERDICT_PAGE, page.parent)
-        generated.write(root / page, MARKS, sentences(answers, link))
+        generated.write(root / page, MARKS, page_block(answers, page))
 
 
 def main(argv: list[str] | None = None) -> None:

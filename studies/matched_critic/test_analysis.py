@@ -188,7 +188,6 @@ def test_the_sentences_name_each_critics_verdicts_and_effects(tmp_path):
 
 
 def test_the_pages_sentences_are_the_committed_runs_once_all_are_in():
-    import os
     from pathlib import Path
 
     from studies.paper_scale import claims
@@ -201,6 +200,5 @@ def test_the_pages_sentences_are_the_committed_runs_once_all_are_in():
         pytest.skip(f"the study's final runs are not all in ({len(missing)} missing): no verdict to check yet")
     answers = A.answers(runs, resamples=99)  # the sentences read Welch's verdicts and g, not the bootstrap
     for page in report.PAGES:
-        link = os.path.relpath(report.VERDICT_PAGE, page.parent)
-        assert generated.block((root / page).read_text(), report.MARKS) == report.sentences(answers, link), (
+        assert generated.block((root / page).read_text(), report.MARKS) == report.page_block(answers, page), (
             f"{page}: run {report.COMMAND}")
