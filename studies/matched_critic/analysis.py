@@ -184,6 +184,19 @@ def answer(q: Question, values: dict, tasks=TASKS, alpha: float = 0.05, resample
     return out
 
 
+def hold_default(answers: list[Answer]) -> str:
+    """tops' default ``td_hold`` by the study page's rule: "epoch" when some ``hold-<algo>`` question
+    is supported or partly supported on a measure and no cell of any of them is contradicted on
+    either; "minibatch" otherwise. One default for every algorithm: contenders compared under one
+    critic fit it the same way."""
+    holds = [a for a in answers if a.question.name.startswith("hold-")]
+    if not holds:
+        raise ValueError("no hold-<algo> answer: the default follows from those questions")
+    if any("contradicted" in a.cells.values() for a in holds):
+        return "minibatch"
+    return "epoch" if any(a.verdict in ("supported", "partly supported") for a in holds) else "minibatch"
+
+
 def arm_runs(paper_scale: str | Path, matched: str | Path, rule: str = "steps") -> list[sweepdir.SweepRun]:
     """The final runs of every arm on the study's tasks: the paper-scale study's selection and this
     study's, each by the window ``rule``; runs of other contenders or tasks are left out."""
@@ -246,4 +259,5 @@ def power_table(seeds: int = 10, effects=(1.0, 1.5, 2.0), alpha: float = 0.05) -
 
 
 __all__ = ["ALGOS", "CRITICS", "FAMILIES", "TASKS", "VERDICTS", "Answer", "Question", "Row", "answer", "answers",
-           "arm_of", "arm_runs", "cell_verdict", "details", "label", "power_table", "questions", "roll_up", "summary"]
+           "arm_of", "arm_runs", "cell_verdict", "details", "hold_default", "label", "power_table", "questions",
+           "roll_up", "summary"]

@@ -97,7 +97,8 @@ def sentences(answers: list[analysis.Answer], link: str) -> str:
         parts = [f"**{by[(f'{kind}-{a}', 'final_return')].verdict}** for {analysis.NAMES[a]} "
                  f"({_g_range(by[(f'{kind}-{a}', 'final_return')])})" for a in analysis.ALGOS]
         across.append(f"{text} {', '.join(parts)}")
-    out.append(f"- Across critics (final return): {across[0]}; {across[1]}.")
+    out.append(f"- Across critics (final return): {across[0]}; {across[1]}. So tops' default `td_hold` is "
+               f"`\"{analysis.hold_default(answers)}\"` (the study page's rule).")
     out.append(f"\nWelch with Holm, ten seeds, 1e6 steps on Hopper-v5 and Walker2d-v5, both actors; effects under "
                f"g = 1.5 are likely missed ([every comparison]({link})).")
     return "\n".join(out)

@@ -104,6 +104,25 @@ def test_the_critic_questions_compare_one_algorithm_across_critics():
     assert A.answer(_q("hold-tops"), values, resamples=999)[0].verdict == "not detected"
 
 
+def _holds(shift):
+    values = _values(shift)
+    return [x for a in A.ALGOS for x in A.answer(_q(f"hold-{a}"), values, resamples=99)]
+
+
+def test_the_default_hold_is_epoch_only_where_a_hold_gains_and_none_loses():
+    assert A.hold_default(_holds(lambda a, c, t, f: 6.0 if (a, c) == ("mvpi", "q-epoch") else 0.0)) == "epoch"
+    # one cell of one algorithm gaining is "partly supported": enough
+    one = lambda a, c, t, f: 6.0 if (a, c, t, f) == ("tops", "q-epoch", "Hopper-v5", "ppo") else 0.0  # noqa: E731
+    assert A.hold_default(_holds(one)) == "epoch"
+    assert A.hold_default(_holds(lambda *_: 0.0)) == "minibatch"  # nothing detected: no reason to change
+    # a gain for MVPI everywhere, a loss for VARAC in one cell: the default does not change
+    mixed = lambda a, c, t, f: {("mvpi", "q-epoch"): 6.0}.get((a, c), 0.0) - (  # noqa: E731
+        6.0 if (a, c, t, f) == ("varac", "q-epoch", "Walker2d-v5", "npg") else 0.0)
+    assert A.hold_default(_holds(mixed)) == "minibatch"
+    with pytest.raises(ValueError, match="hold-<algo>"):
+        A.hold_default(A.answer(_q("a-q"), _values(lambda *_: 0.0), resamples=99))
+
+
 def test_a_question_refuses_missing_arms_by_name():
     values = _values(lambda *_: 0.0)
     del values[("Hopper-v5", "varac-npg-v")]
@@ -175,6 +194,7 @@ def test_the_sentences_name_each_critics_verdicts_and_effects(tmp_path):
     assert "**supported** on the final return" in v and "(b) by a large margin **supported**" in v
     assert "per-minibatch one **not detected** for TOPS (g +0.0), **supported** for MVPI" in across
     assert "`V~` over the held `Q~` **supported** for TOPS" in across and "[every comparison](verdicts.md)" in text[-1]
+    assert across.endswith('default `td_hold` is `"epoch"` (the study page\'s rule).')  # MVPI gains, none loses
     for page in report.PAGES:
         (tmp_path / page).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / page).write_text(f"before\n{report.MARKS[0]}\nSTALE\n{report.MARKS[1]}\nafter\n")
@@ -202,3 +222,6 @@ def test_the_pages_sentences_are_the_committed_runs_once_all_are_in():
     for page in report.PAGES:
         assert generated.block((root / page).read_text(), report.MARKS) == report.page_block(answers, page), (
             f"{page}: run {report.COMMAND}")
+    from tops.config import Config
+
+    assert Config().td_hold == A.hold_default(answers), "the default td_hold is the study page's rule's"
