@@ -68,7 +68,7 @@ ratio, but the Q critic learns an action's value only from the batch: inner roun
 policy far from the sampling policy optimised values it never saw and, on a random 6-state MDP,
 fixed the policy before ``y`` had settled. Measured there (docs/guide/algorithms.md): 0.01-0.03 leave
 MVPI little more than TOPS's one step per batch; 0.3 keeps its inner loop and ends the stall."""
-PREDATED = {"mvpi_max_kl": None, "seeding": "offset"}
+PREDATED = {"mvpi_max_kl": None, "seeding": "offset", "td_hold": "minibatch"}
 """For a setting added with a behaviour change: the value that stands for how runs made before it
 existed behaved (sweeps compare it with today's default, ``drifted_defaults``). A setting not
 listed kept the old behaviour at its default."""
@@ -168,15 +168,16 @@ class Config:
     critic's GAE returns are. It needs the batch's sequences (not single transitions) and
     on-policy data; on MuJoCo the one-step targets leave the advantage of Box actions mostly
     noise, the lambda-return does not (docs/studies/reproduction.md)."""
-    td_hold: str = setting("minibatch", choices=("minibatch", "epoch"), applies=("critic", "moments"))
+    td_hold: str = setting("epoch", choices=("minibatch", "epoch"), applies=("critic", "moments"))
     """How long the bootstrapped one-step target (``td_target`` "sample" or "expected") is held
     fixed while a critic update fits it. "minibatch": re-evaluated with the current weights
     before every minibatch step (so Adam chases a target that its own steps move);
     "epoch": evaluated once at the start of each of the ``critic_epochs`` passes over the batch
     and fixed during it. Eq. 13 is small-step TD, where the target moves by little between steps;
     at the step sizes of MuJoCo training, holding it fixed keeps each pass a regression. The
-    lambda-return target is computed once per update and does not read this. "minibatch" is tops'
-    behaviour before this setting existed (docs/guide/algorithms.md compares the two)."""
+    lambda-return target is computed once per update and does not read this. "minibatch" was the
+    default until 2026-12-25 and is tops' behaviour before this setting existed; the matched-critic
+    study chose "epoch" (docs/guide/algorithms.md compares the two)."""
     critic_action_samples: int = setting(4, above=0, applies=("critic", "moments"))
     """Actions drawn per state to estimate E_pi Q(s, .) for Box actions."""
     gae_lambda: float = setting(0.95, at_least=0, at_most=1, applies=("critic", "moments"))

@@ -12,7 +12,7 @@ runs (ten seeds a process): a run's share of its process clock is a half or a te
 from __future__ import annotations
 
 import argparse
-
+from dataclasses import replace
 from pathlib import Path
 
 from tops.sweeps import budget
@@ -60,6 +60,8 @@ def reused_drift(sweep: str) -> tuple[int, list[str]]:
     chosen = spec.select
     selection = best_points(sweep, chosen.metric, chosen.minimize, window=chosen.window, window_rule="steps")
     runs = [r for r in expand(selected_spec(spec, selection)) if arm_of(r.label) is not None and r.env in STUDY_TASKS]
+    # this study's `q` arms are the per-minibatch Q~ by definition, whatever today's default hold
+    runs = [replace(r, settings={**r.settings, "td_hold": "minibatch"}) if arm_of(r.label)[1] == "q" else r for r in runs]
     return len(runs), drifted_defaults(runs, Path(sweep) / "selected")
 
 
