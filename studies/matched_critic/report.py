@@ -17,11 +17,13 @@ import argparse
 import datetime
 import os
 import platform
+import statistics
 import subprocess
 import sys
 from importlib import metadata
 from pathlib import Path
 
+from studies.paper_scale import claims
 from studies.tools import generated
 from tops.persist import atomic_write
 
@@ -64,9 +66,33 @@ def header(title: str, command: str) -> str:
             f"Commit: {commit or 'unknown'}. Package versions: {versions_note(LOCK)}. Command:\n\n    {command}\n\n")
 
 
-def page(answers: list[analysis.Answer]) -> str:
-    """The verdict page's body: the summary, every comparison, the power at ten seeds."""
-    parts = ["## Summary\n", analysis.summary(answers), "\n## Every comparison\n"]
+ARM_MEASURES = {"final_return": "Final return", "early_return": "Early return (evaluations up to 3.3e5 steps)",
+                "j_lambda": "`J_lambda` (the final evaluation's `j_lambda_sigma`)"}
+
+
+def arms_table(values: dict, measure: str) -> str:
+    """Every arm's median of ``measure`` over its seeds, with the mean in brackets: a row per task,
+    family and critic, a column per algorithm (``values``: ``claims.seed_values``' output)."""
+    fmt = "{:.0f}" if measure.endswith("return") else "{:.3f}"
+    lines = ["| task | actor | critic | " + " | ".join(analysis.NAMES[a] for a in analysis.ALGOS) + " |",
+             "|---|---|---|" + "---|" * len(analysis.ALGOS)]
+    for task in analysis.TASKS:
+        for f in analysis.FAMILIES:
+            for c in analysis.CRITICS:
+                cells = []
+                for a in analysis.ALGOS:
+                    v = values[(task, analysis.label(a, c, f))][measure]
+                    cells.append(f"{fmt.format(statistics.median(v))} ({fmt.format(statistics.fmean(v))})")
+                lines.append(f"| {task} | {f.upper()} | {analysis.NAMES[c]} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def page(answers: list[analysis.Answer], values: dict) -> str:
+    """The verdict page's body: the arms' medians, the summary, every comparison, the power at
+    ten seeds (``values``: the seeds' measures, ``claims.seed_values``)."""
+    parts = ["## The arms\n", "Median over the ten seeds (mean in brackets), 1e6 steps.\n"]
+    parts += [f"{text}:\n\n{arms_table(values, m)}" for m, text in ARM_MEASURES.items()]
+    parts += ["## Summary\n", analysis.summary(answers), "\n## Every comparison\n"]
     parts += [analysis.details(a) for a in answers]
     parts += ["## Power at ten seeds\n", analysis.power_table(10)]
     return "\n".join(parts) + "\n"
@@ -128,12 +154,13 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--pages", action="store_true", help="write the verdict page and the sentences into the README and "
                    "study pages")
     a = p.parse_args(argv)
-    answers = analysis.answers(analysis.arm_runs(a.paper_scale, a.matched, a.rule))
+    runs = analysis.arm_runs(a.paper_scale, a.matched, a.rule)
+    answers = analysis.answers(runs)
     if a.pages:
         write_pages(answers)
         a.out = a.out or VERDICT_PAGE
     text = header("Matched-critic study: the verdicts", "python -m studies.matched_critic.report "
-                  + " ".join(sys.argv[1:] if argv is None else argv)) + page(answers)
+                  + " ".join(sys.argv[1:] if argv is None else argv)) + page(answers, claims.seed_values(runs))
     if a.out is None:
         print(text)
     else:

@@ -1,5 +1,7 @@
 """The matched-critic study's analysis on data built to give a known answer."""
 
+import statistics
+
 import numpy as np
 import pytest
 
@@ -133,7 +135,12 @@ def test_a_question_refuses_missing_arms_by_name():
 def test_the_pages_print_every_comparison_and_the_disagreements():
     values = _values(lambda a, c, t, f: 8.0 if a == "tops" else 0.0)
     answers = [x for q in A.questions()[:3] for x in A.answer(q, values, resamples=199)]
-    text = report.page(answers)
+    text = report.page(answers, values)
+    tops_ppo = statistics.median(values[("Hopper-v5", "tops-ppo-v")]["final_return"])
+    mvpi_ppo = values[("Hopper-v5", "mvpi-ppo")]["final_return"]  # the paper-scale V~ MVPI
+    assert (f"| Hopper-v5 | PPO | V~ (GAE) | {tops_ppo:.0f} (" in text and
+            f") | {statistics.median(mvpi_ppo):.0f} ({statistics.fmean(mvpi_ppo):.0f}) | " in text)
+    assert text.index("## The arms") < text.index("## Summary") and text.count("| task | actor | critic |") == 3
     assert text.count("| Walker2d-v5 | NPG | tops-npg-q | mvpi-npg-q |") == 3  # early, final, curve area
     assert "**supported**" in A.summary(answers) and "Power at ten seeds" in text
 
