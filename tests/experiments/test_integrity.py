@@ -594,13 +594,16 @@ def test_a_sweep_killed_at_random_moments_writes_the_files_of_an_uninterrupted_o
     spec_file = tmp_path / "s.yaml"
     spec_file.write_text(yaml.safe_dump(KILL_SWEEP))
     env = os.environ | {"TOPS_NUM_THREADS": "1"}
+    start = time.monotonic()
     subprocess.run(_sweep_cmd(spec_file, tmp_path / "whole"), check=True, env=env, capture_output=True)
+    whole = time.monotonic() - start
     rng, kills, runs = random.Random(0), 0, tmp_path / "killed" / "runs"
     while not (runs.exists() and len(list(runs.glob("*/final.json"))) == 8):
         proc = subprocess.Popen(_sweep_cmd(spec_file, tmp_path / "killed"), env=env, stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
-        try:  # six kills at random moments, then the sweep may finish
-            assert proc.wait(timeout=rng.uniform(3, 40) if kills < 6 else None) == 0
+        try:  # six kills at random moments, then the sweep may finish; the moments scale with the uninterrupted
+            # sweep's time (so a faster machine or build still gets killed), and three of them fit in 0.9 of it
+            assert proc.wait(timeout=rng.uniform(0.05, 0.3) * whole if kills < 6 else None) == 0
         except subprocess.TimeoutExpired:
             proc.send_signal(signal.SIGKILL)
             proc.wait()
