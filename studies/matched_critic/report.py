@@ -115,7 +115,7 @@ def sentences(answers: list[analysis.Answer], link: str) -> str:
         early, final = by[(f"a-{c}", "early_return")], by[(f"a-{c}", "final_return")]
         area, order = by[(f"b-{c}", "curve_area")], by[(f"c-{c}", "j_lambda")]
         out.append(f"- With {CRITIC_TEXT[c]}: (a) TOPS ahead of MVPI and VARAC **{final.verdict}** on the final "
-                   f"return ({_g_range(final, 'mvpi')} against MVPI, {_g_range(final, 'varac')} against VARAC), "
+                   f"return ({_g_range(final, 'mvpi')} vs MVPI, {_g_range(final, 'varac')} vs VARAC), "
                    f"**{early.verdict}** on the early one; (b) by a large margin **{area.verdict}**; (c) TOPS > "
                    f"VARAC > MVPI **{order.verdict}**.")
     across = []
