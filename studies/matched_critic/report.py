@@ -8,7 +8,8 @@ machine, commit, package versions and command:
 It reads the final runs of both studies' selections by the plan's window rule (``--rule``,
 default "steps") and refuses while any of them is incomplete. With ``--pages`` it also writes the
 plan's sentences, one per critic and one across critics (``sentences``), into the generated block
-``critics`` of the README, docs/studies/paper-scale.md and docs/studies/reproduction.md.
+``critics`` of the README, docs/studies/matched-critic.md, docs/studies/paper-scale.md and
+docs/studies/reproduction.md.
 """
 
 from __future__ import annotations
@@ -31,7 +32,8 @@ from . import analysis
 
 LOCK = Path("results/matched-critic/lock.txt")
 VERDICT_PAGE = Path("docs/studies/matched-critic/verdicts.md")
-PAGES = (Path("README.md"), Path("docs/studies/paper-scale.md"), Path("docs/studies/reproduction.md"))
+PAGES = (Path("README.md"), Path("docs/studies/matched-critic.md"), Path("docs/studies/paper-scale.md"),
+         Path("docs/studies/reproduction.md"))
 COMMAND = "python -m studies.matched_critic.report --pages"
 MARKS = generated.markers("critics", COMMAND)
 CRITIC_TEXT = {"q": "`Q~` re-evaluated per minibatch (as the paper-scale study ran Eq. 13)",
