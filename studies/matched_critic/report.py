@@ -36,7 +36,7 @@ PAGES = (Path("README.md"), Path("docs/studies/matched-critic.md"), Path("docs/s
          Path("docs/studies/reproduction.md"))
 COMMAND = "python -m studies.matched_critic.report --pages"
 MARKS = generated.markers("critics", COMMAND)
-CRITIC_TEXT = {"q": "`Q~` re-evaluated per minibatch (as the paper-scale study ran Eq. 13)",
+CRITIC_TEXT = {"q": "`Q~` re-evaluated per minibatch (the paper-scale study's)",
                "q-epoch": "`Q~` held per epoch", "v": "`V~` (GAE)"}
 
 
